@@ -1,0 +1,173 @@
+//! The one batch layout both evaluators share: a scenario (car, damper, speeds, roads, time
+//! grid) prepared once, and a list of items (a design at a speed), each driven over every road
+//! realisation. Results are indexed `item * realisations + road`.
+
+use crate::error::{positive, Error, Result};
+use crate::model::{BoucWen, Design, Model, QuarterCar, RoadSet};
+use crate::sim::block::Grid;
+use crate::sim::Integrator;
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// Most road samples a prepared scenario may hold (8 bytes each): a guard against a step or
+/// road length that would exhaust memory.
+const MAX_ROAD_SAMPLES: usize = 500_000_000;
+
+/// Everything the time-domain runs of a study share.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    pub model: Model,
+    pub car: QuarterCar,
+    pub damper: BoucWen,
+    /// Vehicle speeds, m/s.
+    pub speeds: Vec<f64>,
+    pub roads: Arc<RoadSet>,
+    /// Measured road length L, m (T = L / v).
+    pub length: f64,
+    /// Road driven before measuring starts, m (0: measure from rest, as the paper).
+    pub warmup: f64,
+    pub integrator: Integrator,
+    /// Largest step, s; the step is T / ceil(T / dt_max).
+    pub dt_max: f64,
+}
+
+/// A design at one of the scenario's speeds (index into `Scenario::speeds`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Item {
+    pub design: Design,
+    pub speed: usize,
+}
+
+/// A scenario with its time grids and its roads sampled at every half step, per speed and
+/// realisation: built once, read by every item of every batch.
+#[derive(Debug)]
+pub struct Prepared {
+    pub scenario: Scenario,
+    /// Time grid per speed.
+    pub grids: Vec<Grid>,
+    /// z_r (m) at t = k dt / 2, k = 0..=2·total steps, as `[speed][road]`.
+    pub samples: Vec<Vec<Vec<f64>>>,
+}
+
+impl Scenario {
+    pub fn validate(&self) -> Result<()> {
+        self.car.validate()?;
+        if self.model == Model::Mr {
+            self.damper.validate()?;
+            if self.integrator == Integrator::ExactW {
+                self.damper.validate_exact_w()?;
+            }
+        }
+        if self.speeds.is_empty() {
+            return Err(Error::invalid(
+                "speeds",
+                "(none)",
+                "need at least one speed",
+            ));
+        }
+        for &v in &self.speeds {
+            positive("speed", v, "m/s")?;
+        }
+        positive("road length", self.length, "m")?;
+        crate::error::non_negative("warm-up length", self.warmup, "m")?;
+        positive("dt", self.dt_max, "s")?;
+        if self.roads.is_empty() {
+            return Err(Error::invalid("roads", 0, "need at least 1 realisation"));
+        }
+        let need = self.warmup + self.length;
+        for p in &self.roads.profiles {
+            if p.length() < need {
+                return Err(Error::invalid(
+                    "road length",
+                    need,
+                    &format!("the road profile is only {:.3} m long", p.length()),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The time grid at speed `v`.
+    pub fn grid(&self, v: f64) -> Grid {
+        let duration = self.length / v;
+        let steps = (duration / self.dt_max).ceil().max(1.0);
+        let dt = duration / steps;
+        let warm_steps = (self.warmup / v / dt).ceil();
+        Grid {
+            dt,
+            steps: steps as u64,
+            warm_steps: warm_steps as u64,
+        }
+    }
+
+    /// Validates the scenario, builds its grids and samples its roads.
+    pub fn prepare(self) -> Result<Prepared> {
+        self.validate()?;
+        let grids: Vec<Grid> = self.speeds.iter().map(|&v| self.grid(v)).collect();
+        let count: f64 = grids
+            .iter()
+            .map(|g| (2 * g.total_steps() + 1) as f64 * self.roads.len() as f64)
+            .sum();
+        if count > MAX_ROAD_SAMPLES as f64 {
+            return Err(Error::invalid(
+                "dt",
+                self.dt_max,
+                &format!(
+                    "the runs would need {count:.3e} road samples (at most {MAX_ROAD_SAMPLES}): use a larger dt, fewer roads or a shorter road"
+                ),
+            ));
+        }
+        let samples = self
+            .speeds
+            .iter()
+            .zip(&grids)
+            .map(|(&v, g)| {
+                let half = v * g.dt / 2.0;
+                self.roads
+                    .profiles
+                    .par_iter()
+                    .map(|p| {
+                        (0..=2 * g.total_steps())
+                            .map(|k| p.at(k as f64 * half))
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok(Prepared {
+            scenario: self,
+            grids,
+            samples,
+        })
+    }
+}
+
+impl Prepared {
+    pub fn realisations(&self) -> usize {
+        self.scenario.roads.len()
+    }
+
+    /// Checks the items of a batch against the scenario.
+    pub fn check_items(&self, items: &[Item]) -> Result<()> {
+        for it in items {
+            if it.speed >= self.grids.len() {
+                return Err(Error::invalid(
+                    "speed index",
+                    it.speed,
+                    &format!("the scenario has {} speeds", self.grids.len()),
+                ));
+            }
+            it.design.validate()?;
+        }
+        Ok(())
+    }
+
+    /// Trajectory-steps a batch of `items` integrates (the throughput unit).
+    pub fn trajectory_steps(&self, items: &[Item]) -> u64 {
+        items
+            .iter()
+            .map(|it| self.grids[it.speed].total_steps())
+            .sum::<u64>()
+            * self.realisations() as u64
+    }
+}

@@ -1,0 +1,18 @@
+//! Evaluators: the CPU reference and the GPU path, behind one trait over one batch layout.
+
+pub mod cpu;
+pub mod gpu;
+
+use crate::batch::{Item, Prepared};
+use crate::error::Result;
+use crate::model::Metrics;
+
+/// Integrates a batch: every item over every road realisation of the prepared scenario.
+pub trait Evaluator {
+    /// Backend name ("cpu" or "gpu").
+    fn backend(&self) -> &'static str;
+    /// What runs the batch (CPU threads, or the adapter's name and type).
+    fn device(&self) -> String;
+    /// Metrics indexed `item * realisations + road`.
+    fn evaluate(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>>;
+}

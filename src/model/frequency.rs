@@ -1,0 +1,218 @@
+//! The linear quarter car in the frequency domain (paper eq. 9, MODEL.md §4): the variance of a
+//! response is ∫ |H(2π v Ω)|² S(Ω) dΩ, Ω in cycles/m; its RMS is the square root.
+
+use super::road::{Harmonics, RoadPsd};
+use super::{Design, QuarterCar};
+use nalgebra::{Complex, Matrix4, Vector4};
+use serde::{Deserialize, Serialize};
+
+/// Which frequency-domain form to evaluate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum FreqSum {
+    /// ∫ over the band the harmonics cover, [ΔΩ, N ΔΩ]: an infinitely long road.
+    Continuous,
+    /// Σ over the N harmonics (the paper's "digit sum"): a long road of this harmonic set.
+    Discrete,
+}
+
+/// Frequency responses of the linear quarter car to the road height z_r.
+#[derive(Clone, Copy, Debug)]
+pub struct LinearResponse {
+    a: Matrix4<f64>,
+    b: Vector4<f64>,
+    ks: f64,
+    c: f64,
+    kt: f64,
+}
+
+/// |H|² of the three outputs at one frequency.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Gains {
+    /// Sprung-mass force m_s z̈_s per road height, (N/m)².
+    pub sprung: f64,
+    /// Tyre load k_t (z_u - z_r) per road height, (N/m)².
+    pub tyre: f64,
+    /// Suspension travel per road height (dimensionless)².
+    pub travel: f64,
+}
+
+impl Gains {
+    fn scaled(self, s: f64) -> Gains {
+        Gains {
+            sprung: self.sprung * s,
+            tyre: self.tyre * s,
+            travel: self.travel * s,
+        }
+    }
+    fn add(self, o: Gains) -> Gains {
+        Gains {
+            sprung: self.sprung + o.sprung,
+            tyre: self.tyre + o.tyre,
+            travel: self.travel + o.travel,
+        }
+    }
+}
+
+impl LinearResponse {
+    /// State q = (z_s, z_u, ż_s, ż_u), input z_r: q̇ = A q + B z_r.
+    pub fn new(car: &QuarterCar, design: &Design) -> Self {
+        let (ms, mu, kt) = (car.sprung_mass, car.unsprung_mass, car.tyre_stiffness);
+        let (ks, c) = (design.ks, design.damping);
+        #[rustfmt::skip]
+        let a = Matrix4::new(
+            0.0, 0.0, 1.0, 0.0,
+            0.0, 0.0, 0.0, 1.0,
+            -ks / ms, ks / ms, -c / ms, c / ms,
+            ks / mu, -(ks + kt) / mu, c / mu, -c / mu,
+        );
+        LinearResponse {
+            a,
+            b: Vector4::new(0.0, 0.0, 0.0, kt / mu),
+            ks,
+            c,
+            kt,
+        }
+    }
+
+    /// |H(ω)|² of each output, ω in rad/s.
+    pub fn gains(&self, omega: f64) -> Gains {
+        let m: Matrix4<Complex<f64>> = self.a.map(|v| Complex::new(-v, 0.0))
+            + Matrix4::from_diagonal_element(Complex::new(0.0, omega));
+        let q = m
+            .lu()
+            .solve(&self.b.map(|v| Complex::new(v, 0.0)))
+            .unwrap_or_else(|| Vector4::repeat(Complex::new(f64::NAN, 0.0)));
+        let x = q[0] - q[1];
+        let xd = q[2] - q[3];
+        let sprung = -(x * self.ks + xd * self.c);
+        let tyre = (q[1] - Complex::new(1.0, 0.0)) * self.kt;
+        Gains {
+            sprung: sprung.norm_sqr(),
+            tyre: tyre.norm_sqr(),
+            travel: x.norm_sqr(),
+        }
+    }
+}
+
+/// Variances of the outputs at speed v (m/s) over the road `psd`.
+pub fn variances(
+    response: &LinearResponse,
+    psd: &RoadPsd,
+    harmonics: &Harmonics,
+    speed: f64,
+    form: FreqSum,
+) -> Gains {
+    let integrand = |omega: f64| {
+        response
+            .gains(2.0 * std::f64::consts::PI * speed * omega)
+            .scaled(psd.at(omega))
+    };
+    match form {
+        FreqSum::Discrete => (1..=harmonics.count).fold(Gains::default(), |acc, i| {
+            let omega = i as f64 * harmonics.d_omega;
+            acc.add(integrand(omega).scaled(harmonics.d_omega))
+        }),
+        FreqSum::Continuous => band_integral(
+            integrand,
+            harmonics.d_omega,
+            harmonics.max_omega(),
+            psd.omega0,
+        ),
+    }
+}
+
+/// ∫ f over [lo, hi] on log-spaced panels (split at the PSD's kink), each integrated by
+/// adaptive Gauss-Legendre: resonance peaks are refined until 10- and 5-point rules agree.
+pub fn band_integral(f: impl Fn(f64) -> Gains, lo: f64, hi: f64, kink: f64) -> Gains {
+    let mut edges = vec![lo];
+    if kink > lo && kink < hi {
+        edges.push(kink);
+    }
+    edges.push(hi);
+    let mut total = Gains::default();
+    for w in edges.windows(2) {
+        let decades = (w[1] / w[0]).log10();
+        let panels = ((decades * 64.0).ceil() as usize).max(1);
+        let ratio = (w[1] / w[0]).powf(1.0 / panels as f64);
+        for p in 0..panels {
+            let a = w[0] * ratio.powi(p as i32);
+            let b = if p + 1 == panels { w[1] } else { a * ratio };
+            total = total.add(adaptive(&f, a, b, 0));
+        }
+    }
+    total
+}
+
+/// Gauss-Legendre nodes and weights on [-1, 1].
+const GL5: [(f64, f64); 5] = [
+    (0.0, 0.568_888_888_888_888_9),
+    (-0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+    (0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+    (-0.906_179_845_938_664, 0.236_926_885_056_189_1),
+    (0.906_179_845_938_664, 0.236_926_885_056_189_1),
+];
+const GL10: [(f64, f64); 10] = [
+    (-0.148_874_338_981_631_2, 0.295_524_224_714_752_9),
+    (0.148_874_338_981_631_2, 0.295_524_224_714_752_9),
+    (-0.433_395_394_129_247_2, 0.269_266_719_309_996_4),
+    (0.433_395_394_129_247_2, 0.269_266_719_309_996_4),
+    (-0.679_409_568_299_024_4, 0.219_086_362_515_982),
+    (0.679_409_568_299_024_4, 0.219_086_362_515_982),
+    (-0.865_063_366_688_984_5, 0.149_451_349_150_580_6),
+    (0.865_063_366_688_984_5, 0.149_451_349_150_580_6),
+    (-0.973_906_528_517_171_7, 0.066_671_344_308_688_14),
+    (0.973_906_528_517_171_7, 0.066_671_344_308_688_14),
+];
+
+fn rule(f: &impl Fn(f64) -> Gains, a: f64, b: f64, nodes: &[(f64, f64)]) -> Gains {
+    let (mid, half) = ((a + b) / 2.0, (b - a) / 2.0);
+    nodes.iter().fold(Gains::default(), |acc, &(x, w)| {
+        acc.add(f(mid + half * x).scaled(w * half))
+    })
+}
+
+fn adaptive(f: &impl Fn(f64) -> Gains, a: f64, b: f64, depth: u32) -> Gains {
+    let fine = rule(f, a, b, &GL10);
+    let coarse = rule(f, a, b, &GL5);
+    let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(1e-300);
+    if depth >= 30
+        || (close(fine.sprung, coarse.sprung)
+            && close(fine.tyre, coarse.tyre)
+            && close(fine.travel, coarse.travel))
+    {
+        fine
+    } else {
+        let m = (a + b) / 2.0;
+        adaptive(f, a, m, depth + 1).add(adaptive(f, m, b, depth + 1))
+    }
+}
+
+/// P(X > threshold) for a zero-mean Gaussian of standard deviation `sd`: the linear model's
+/// lift-off fraction, since its response to a Gaussian road is Gaussian.
+pub fn gaussian_exceedance(threshold: f64, sd: f64) -> f64 {
+    if sd <= 0.0 {
+        return 0.0;
+    }
+    0.5 * erfc(threshold / (sd * std::f64::consts::SQRT_2))
+}
+
+/// Complementary error function (Numerical Recipes' erfcc, relative error < 1.2e-7).
+fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let poly = -z * z - 1.265_512_23
+        + t * (1.000_023_68
+            + t * (0.374_091_96
+                + t * (0.096_784_18
+                    + t * (-0.186_288_06
+                        + t * (0.278_868_07
+                            + t * (-1.135_203_98
+                                + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
+    let r = t * poly.exp();
+    if x >= 0.0 {
+        r
+    } else {
+        2.0 - r
+    }
+}

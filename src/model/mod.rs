@@ -1,0 +1,15 @@
+//! The physics of MODEL.md: the quarter car, the MR damper, the road and the objective.
+
+pub mod damper;
+pub mod frequency;
+pub mod objective;
+pub mod road;
+pub mod vehicle;
+
+pub use damper::BoucWen;
+pub use objective::{Metrics, Weights};
+pub use road::{RoadClass, RoadProfile, RoadPsd, RoadSet};
+pub use vehicle::{Design, Model, QuarterCar};
+
+/// Standard gravity, m/s^2 (for the static wheel load).
+pub const GRAVITY: f64 = 9.806_65;

@@ -1,0 +1,440 @@
+//! Random roads (MODEL.md §3): the displacement PSD, realisations as sums of harmonics, and the
+//! spatial profile that every speed reads at x = v t.
+//!
+//! A realisation is built once, as a fine uniform grid of heights and slopes over one period
+//! (an inverse FFT of the harmonics), and read by cubic Hermite interpolation: exact slopes make
+//! the interpolation error O((2π Ω h)^4 / 384), far below 1e-7 of J with the default grid. Measured
+//! profiles are put on the same kind of grid.
+
+use crate::error::{positive, Error, Result};
+use rand::{RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rustfft::num_complex::Complex;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use std::path::Path;
+
+/// Road roughness class, ISO 8608 ladder: S(Ω0) = 16e-6 m^3 × 4^k for A, B, C, ...
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+pub enum RoadClass {
+    A,
+    B,
+    C,
+    D,
+    E,
+    F,
+    G,
+    H,
+}
+
+impl RoadClass {
+    /// PSD level at the reference frequency, m^3.
+    pub fn s0(self) -> f64 {
+        16e-6 * 4f64.powi(self as i32)
+    }
+
+    pub fn parse(text: &str) -> Result<Self> {
+        use clap::ValueEnum;
+        RoadClass::from_str(text, true)
+            .map_err(|_| Error::invalid("road class", text, "one of A, B, C, D, E, F, G, H"))
+    }
+}
+
+/// Which PSD convention a road class refers to (MODEL.md §3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum PsdConvention {
+    /// The paper's: Ω0 = 1/(2π) cycles/m, n1 = 2, n2 = 1.5.
+    Paper,
+    /// ISO 8608: n0 = 0.1 cycles/m, one slope w = 2.
+    Iso8608,
+}
+
+/// One-sided displacement PSD S(Ω) in spatial frequency Ω (cycles/m), m^3 (paper eq. 3).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoadPsd {
+    /// S(Ω0), m^3.
+    pub s0: f64,
+    /// Reference spatial frequency Ω0, cycles/m.
+    pub omega0: f64,
+    /// Exponent below Ω0.
+    pub n1: f64,
+    /// Exponent above Ω0.
+    pub n2: f64,
+}
+
+impl RoadPsd {
+    pub fn new(convention: PsdConvention, class: RoadClass) -> Self {
+        match convention {
+            PsdConvention::Paper => RoadPsd {
+                s0: class.s0(),
+                omega0: 1.0 / (2.0 * PI),
+                n1: 2.0,
+                n2: 1.5,
+            },
+            PsdConvention::Iso8608 => RoadPsd {
+                s0: class.s0(),
+                omega0: 0.1,
+                n1: 2.0,
+                n2: 2.0,
+            },
+        }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        positive("road S(Omega0)", self.s0, "m^3")?;
+        positive("road Omega0", self.omega0, "cycles/m")?;
+        for (name, n) in [("road n1", self.n1), ("road n2", self.n2)] {
+            if !n.is_finite() {
+                return Err(Error::invalid(name, n, "must be a finite exponent"));
+            }
+        }
+        Ok(())
+    }
+
+    /// S(Ω), m^3, for Ω in cycles/m.
+    pub fn at(&self, omega: f64) -> f64 {
+        let n = if omega <= self.omega0 {
+            self.n1
+        } else {
+            self.n2
+        };
+        self.s0 * (omega / self.omega0).powf(-n)
+    }
+}
+
+/// The harmonic grid of a realisation: Ω_i = i ΔΩ, i = 1..=count.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Harmonics {
+    /// ΔΩ, cycles/m.
+    pub d_omega: f64,
+    /// Number of harmonics N.
+    pub count: usize,
+}
+
+impl Default for Harmonics {
+    /// The paper's ΔΩ = 0.011 cycles/m; N = 257 covers the ISO 8608 band up to 2.83 cycles/m.
+    fn default() -> Self {
+        Harmonics {
+            d_omega: 0.011,
+            count: 257,
+        }
+    }
+}
+
+impl Harmonics {
+    pub fn validate(&self) -> Result<()> {
+        positive("road delta Omega", self.d_omega, "cycles/m")?;
+        if self.count == 0 || self.count > 1 << 20 {
+            return Err(Error::invalid(
+                "number of road harmonics",
+                self.count,
+                "must be between 1 and 1048576",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Amplitude sqrt(2 S(Ω_i) ΔΩ) of harmonic i (1-based), m.
+    pub fn amplitude(&self, psd: &RoadPsd, i: usize) -> f64 {
+        (2.0 * psd.at(i as f64 * self.d_omega) * self.d_omega).sqrt()
+    }
+
+    /// The highest spatial frequency N ΔΩ, cycles/m.
+    pub fn max_omega(&self) -> f64 {
+        self.count as f64 * self.d_omega
+    }
+}
+
+/// Phases of realisation `index` for `seed`: ChaCha8 (portable, identical on every machine and
+/// version), stream = realisation index, each phase = 2π × (53 random bits) / 2^53.
+pub fn random_phases(seed: u64, index: u64, count: usize) -> Vec<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(index);
+    (0..count)
+        .map(|_| (rng.next_u64() >> 11) as f64 * (2.0 * PI / (1u64 << 53) as f64))
+        .collect()
+}
+
+/// A road as heights z (m) and slopes dz/dx on a uniform grid of spacing `spacing` (m) from
+/// x = 0, read by cubic Hermite interpolation. A harmonic road is periodic and stores one period.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RoadProfile {
+    spacing: f64,
+    height: Vec<f64>,
+    slope: Vec<f64>,
+    periodic: bool,
+}
+
+/// Grid points per period of a harmonic road (a power of two for the FFT).
+fn grid_size(count: usize) -> usize {
+    // At least 64 points per shortest wavelength, and at least 2^15 points.
+    (64 * count).next_power_of_two().max(1 << 15)
+}
+
+impl RoadProfile {
+    /// The harmonic road z(x) = Σ a_i sin(2π i ΔΩ x + φ_i) (paper eq. 4 in space).
+    pub fn from_harmonics(psd: &RoadPsd, harmonics: &Harmonics, phases: &[f64]) -> Self {
+        let m = grid_size(phases.len());
+        let period = 1.0 / harmonics.d_omega;
+        // c_i = a_i e^{iφ_i}; z_j = Im Σ c_i e^{2πi·i·j/m}, slope_j = Re Σ 2π Ω_i c_i e^{...}.
+        let mut z = vec![Complex::new(0.0, 0.0); m];
+        let mut dz = vec![Complex::new(0.0, 0.0); m];
+        for (k, &phi) in phases.iter().enumerate() {
+            let i = k + 1;
+            let c = Complex::from_polar(harmonics.amplitude(psd, i), phi);
+            z[i % m] += c;
+            dz[i % m] += c * (2.0 * PI * i as f64 * harmonics.d_omega);
+        }
+        let mut planner = rustfft::FftPlanner::new();
+        let ifft = planner.plan_fft_inverse(m);
+        ifft.process(&mut z);
+        ifft.process(&mut dz);
+        RoadProfile {
+            spacing: period / m as f64,
+            height: z.iter().map(|c| c.im).collect(),
+            slope: dz.iter().map(|c| c.re).collect(),
+            periodic: true,
+        }
+    }
+
+    /// A measured profile (x_m, z_m) with spacing up to 5 cm, put on a uniform grid of the finest
+    /// spacing found (at most 5 mm) by linear interpolation; slopes by central differences.
+    pub fn from_measured(points: &[(f64, f64)]) -> Result<Self> {
+        let x0 = points[0].0;
+        let length = points[points.len() - 1].0 - x0;
+        let finest = points
+            .windows(2)
+            .map(|p| p[1].0 - p[0].0)
+            .fold(f64::INFINITY, f64::min);
+        let n = (length / finest.min(0.005)).ceil() as usize;
+        let spacing = length / n as f64;
+        let mut k = 0;
+        let height: Vec<f64> = (0..=n)
+            .map(|j| {
+                let x = x0 + j as f64 * spacing;
+                while k + 2 < points.len() && points[k + 1].0 < x {
+                    k += 1;
+                }
+                let (xa, za) = points[k];
+                let (xb, zb) = points[k + 1];
+                za + (zb - za) * ((x - xa) / (xb - xa)).clamp(0.0, 1.0)
+            })
+            .collect();
+        let slope = (0..=n)
+            .map(|j| {
+                let (a, b) = (j.saturating_sub(1), (j + 1).min(n));
+                (height[b] - height[a]) / ((b - a) as f64 * spacing)
+            })
+            .collect();
+        Ok(RoadProfile {
+            spacing,
+            height,
+            slope,
+            periodic: false,
+        })
+    }
+
+    /// Length covered, m (infinite for a periodic road).
+    pub fn length(&self) -> f64 {
+        if self.periodic {
+            f64::INFINITY
+        } else {
+            (self.height.len() - 1) as f64 * self.spacing
+        }
+    }
+
+    /// Grid spacing, m.
+    pub fn spacing(&self) -> f64 {
+        self.spacing
+    }
+
+    /// Height z_r at distance x >= 0 (m), cubic Hermite between grid points.
+    pub fn at(&self, x: f64) -> f64 {
+        let s = x / self.spacing;
+        let cell = s.floor();
+        let f = s - cell;
+        let m = self.height.len();
+        let (i, j) = if self.periodic {
+            let i = (cell as usize) % m;
+            (i, (i + 1) % m)
+        } else {
+            let i = (cell as usize).min(m - 2);
+            (i, i + 1)
+        };
+        let (z0, z1) = (self.height[i], self.height[j]);
+        let (d0, d1) = (self.slope[i] * self.spacing, self.slope[j] * self.spacing);
+        let f2 = f * f;
+        let f3 = f2 * f;
+        (2.0 * f3 - 3.0 * f2 + 1.0) * z0
+            + (f3 - 2.0 * f2 + f) * d0
+            + (-2.0 * f3 + 3.0 * f2) * z1
+            + (f3 - f2) * d1
+    }
+}
+
+/// The realisations a study drives on (common random numbers: every candidate gets the same).
+#[derive(Clone, Debug)]
+pub struct RoadSet {
+    pub profiles: Vec<RoadProfile>,
+    /// Phases per realisation, when the roads are harmonic (for export and PSD checks).
+    pub phases: Vec<Vec<f64>>,
+}
+
+impl RoadSet {
+    /// `count` random realisations from `seed`.
+    pub fn random(psd: &RoadPsd, harmonics: &Harmonics, count: usize, seed: u64) -> Result<Self> {
+        if count == 0 {
+            return Err(Error::invalid("roads", 0, "need at least 1 realisation"));
+        }
+        let phases: Vec<Vec<f64>> = (0..count as u64)
+            .map(|r| random_phases(seed, r, harmonics.count))
+            .collect();
+        Ok(Self::from_phases(psd, harmonics, phases))
+    }
+
+    /// Realisations with given phases (one row per realisation).
+    pub fn from_phases(psd: &RoadPsd, harmonics: &Harmonics, phases: Vec<Vec<f64>>) -> Self {
+        use rayon::prelude::*;
+        let profiles = phases
+            .par_iter()
+            .map(|p| RoadProfile::from_harmonics(psd, harmonics, p))
+            .collect();
+        RoadSet { profiles, phases }
+    }
+
+    /// One measured road.
+    pub fn measured(profile: RoadProfile) -> Self {
+        RoadSet {
+            profiles: vec![profile],
+            phases: Vec::new(),
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.profiles.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.profiles.is_empty()
+    }
+}
+
+fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn parse_error(path: &Path, line: usize, message: String) -> Error {
+    Error::Parse {
+        path: path.to_path_buf(),
+        line,
+        message,
+    }
+}
+
+/// Parses one CSV field as a finite number.
+fn number(path: &Path, line: usize, field: &str, what: &str) -> Result<f64> {
+    match field.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(parse_error(
+            path,
+            line,
+            format!("{what} '{}' is not a finite number", field.trim()),
+        )),
+    }
+}
+
+/// Data lines of a CSV file (1-based line number, fields); blank lines and lines starting with
+/// '#' are skipped, and a first line that is not numeric is taken as a header.
+fn csv_rows(text: &str) -> Vec<(usize, Vec<&str>)> {
+    let mut rows: Vec<(usize, Vec<&str>)> = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
+        .map(|(i, l)| (i + 1, l.split(',').collect()))
+        .collect();
+    let header = rows
+        .first()
+        .is_some_and(|(_, f)| f.iter().any(|v| v.trim().parse::<f64>().is_err()));
+    if header {
+        rows.remove(0);
+    }
+    rows
+}
+
+/// Reads a phase file: one realisation per row, one phase (radians) per harmonic.
+pub fn read_phases(path: &Path) -> Result<Vec<Vec<f64>>> {
+    let text = read_text(path)?;
+    let mut out: Vec<Vec<f64>> = Vec::new();
+    for (line, fields) in csv_rows(&text) {
+        if let Some(first) = out.first() {
+            if fields.len() != first.len() {
+                return Err(parse_error(
+                    path,
+                    line,
+                    format!(
+                        "{} phases, but the first row has {} (rows must not be ragged)",
+                        fields.len(),
+                        first.len()
+                    ),
+                ));
+            }
+        }
+        let row = fields
+            .iter()
+            .map(|f| number(path, line, f, "phase"))
+            .collect::<Result<Vec<_>>>()?;
+        out.push(row);
+    }
+    if out.is_empty() {
+        return Err(parse_error(
+            path,
+            1,
+            "no phases found (file is empty)".into(),
+        ));
+    }
+    Ok(out)
+}
+
+/// Reads a measured profile: columns x_m, z_m, x strictly increasing, spacing at most 5 cm.
+pub fn read_profile(path: &Path) -> Result<RoadProfile> {
+    let text = read_text(path)?;
+    let mut points: Vec<(f64, f64)> = Vec::new();
+    for (line, fields) in csv_rows(&text) {
+        if fields.len() != 2 {
+            return Err(parse_error(
+                path,
+                line,
+                format!("expected 2 columns x_m,z_m, found {}", fields.len()),
+            ));
+        }
+        let x = number(path, line, fields[0], "x_m")?;
+        let z = number(path, line, fields[1], "z_m")?;
+        if let Some(&(xp, _)) = points.last() {
+            let gap = x - xp;
+            if gap <= 0.0 || gap > 0.05 {
+                return Err(parse_error(
+                    path,
+                    line,
+                    format!(
+                        "x_m = {x} is {gap} m after the previous point; x must increase in steps of at most 0.05 m"
+                    ),
+                ));
+            }
+        }
+        points.push((x, z));
+    }
+    if points.len() < 2 {
+        return Err(parse_error(
+            path,
+            1,
+            format!("a profile needs at least 2 points, found {}", points.len()),
+        ));
+    }
+    RoadProfile::from_measured(&points)
+}

@@ -1,0 +1,104 @@
+//! Quarter-car parameters (MODEL.md §1).
+
+use crate::error::{positive, Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// Which suspension model a trajectory integrates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Model {
+    /// Linear spring and viscous damper (paper eq. 1-2).
+    Linear,
+    /// Linear spring in parallel with an MR damper (modified Bouc-Wen).
+    Mr,
+}
+
+impl Model {
+    pub fn name(self) -> &'static str {
+        match self {
+            Model::Linear => "linear",
+            Model::Mr => "mr",
+        }
+    }
+}
+
+/// The fixed part of the quarter car. SI units.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct QuarterCar {
+    /// Sprung (body) mass, kg.
+    pub sprung_mass: f64,
+    /// Unsprung (wheel) mass, kg.
+    pub unsprung_mass: f64,
+    /// Tyre stiffness, N/m (the paper's table writes N s/m; it is a stiffness).
+    pub tyre_stiffness: f64,
+}
+
+impl Default for QuarterCar {
+    fn default() -> Self {
+        QuarterCar {
+            sprung_mass: 375.0,
+            unsprung_mass: 60.0,
+            tyre_stiffness: 200_000.0,
+        }
+    }
+}
+
+impl QuarterCar {
+    pub fn validate(&self) -> Result<()> {
+        positive("sprung_mass", self.sprung_mass, "kg")?;
+        positive("unsprung_mass", self.unsprung_mass, "kg")?;
+        positive("tyre_stiffness", self.tyre_stiffness, "N/m")
+    }
+
+    /// Static wheel load (m_s + m_u) g, N: a dynamic tyre load above it lifts the tyre off.
+    pub fn static_wheel_load(&self) -> f64 {
+        (self.sprung_mass + self.unsprung_mass) * super::GRAVITY
+    }
+}
+
+/// The designed (optimised) parameters of one candidate suspension.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Design {
+    /// Suspension stiffness k_s, N/m.
+    pub ks: f64,
+    /// Linear damping c, N s/m (linear model only).
+    pub damping: f64,
+    /// Factor on the MR damper's α, c0 and c1 (MR model only; 1 = the published damper).
+    pub damper_scale: f64,
+}
+
+impl Default for Design {
+    fn default() -> Self {
+        Design {
+            ks: 16_000.0,
+            damping: 1_425.0,
+            damper_scale: 1.0,
+        }
+    }
+}
+
+impl Design {
+    pub fn validate(&self) -> Result<()> {
+        positive("ks", self.ks, "N/m")?;
+        crate::error::non_negative("c", self.damping, "N s/m")?;
+        positive("damper_scale", self.damper_scale, "(dimensionless)")
+    }
+
+    /// A design with another stiffness.
+    pub fn with_ks(self, ks: f64) -> Self {
+        Design { ks, ..self }
+    }
+}
+
+/// Rejects a stiffness range that is empty or not positive.
+pub fn check_bounds(name: &str, low: f64, high: f64) -> Result<()> {
+    if !(low.is_finite() && high.is_finite() && low < high) {
+        return Err(Error::invalid(
+            name,
+            format!("[{low}, {high}]"),
+            "needs finite bounds with min < max",
+        ));
+    }
+    Ok(())
+}
