@@ -1,7 +1,12 @@
 pub mod batch;
+pub mod cli;
+pub mod config;
 pub mod error;
 pub mod eval;
 pub mod model;
+pub mod optim;
+pub mod output;
 pub mod sim;
+pub mod study;
 
 pub use error::{Error, Result};

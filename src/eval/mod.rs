@@ -2,6 +2,7 @@
 
 pub mod cpu;
 pub mod gpu;
+pub mod select;
 
 use crate::batch::{Item, Prepared};
 use crate::error::Result;

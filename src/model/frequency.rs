@@ -55,42 +55,43 @@ impl Gains {
 }
 
 impl LinearResponse {
-    /// State q = (z_s, z_u, ż_s, ż_u), input z_r: q̇ = A q + B z_r.
+    /// State r = (x, z_u - z_r, ẋ, ż_u) driven by the road velocity ż_r: ṙ = A r + B ż_r.
+    /// Relative coordinates keep the small outputs at low frequency free of cancellation.
     pub fn new(car: &QuarterCar, design: &Design) -> Self {
         let (ms, mu, kt) = (car.sprung_mass, car.unsprung_mass, car.tyre_stiffness);
         let (ks, c) = (design.ks, design.damping);
+        let (ks_m, c_m) = (ks * (1.0 / ms + 1.0 / mu), c * (1.0 / ms + 1.0 / mu));
         #[rustfmt::skip]
         let a = Matrix4::new(
             0.0, 0.0, 1.0, 0.0,
             0.0, 0.0, 0.0, 1.0,
-            -ks / ms, ks / ms, -c / ms, c / ms,
-            ks / mu, -(ks + kt) / mu, c / mu, -c / mu,
+            -ks_m, kt / mu, -c_m, 0.0,
+            ks / mu, -kt / mu, c / mu, 0.0,
         );
         LinearResponse {
             a,
-            b: Vector4::new(0.0, 0.0, 0.0, kt / mu),
+            b: Vector4::new(0.0, -1.0, 0.0, 0.0),
             ks,
             c,
             kt,
         }
     }
 
-    /// |H(ω)|² of each output, ω in rad/s.
+    /// |H(ω)|² of each output per road height, ω in rad/s.
     pub fn gains(&self, omega: f64) -> Gains {
         let m: Matrix4<Complex<f64>> = self.a.map(|v| Complex::new(-v, 0.0))
             + Matrix4::from_diagonal_element(Complex::new(0.0, omega));
-        let q = m
+        // Road height 1 is road velocity iω.
+        let b = self.b.map(|v| Complex::new(0.0, v * omega));
+        let r = m
             .lu()
-            .solve(&self.b.map(|v| Complex::new(v, 0.0)))
+            .solve(&b)
             .unwrap_or_else(|| Vector4::repeat(Complex::new(f64::NAN, 0.0)));
-        let x = q[0] - q[1];
-        let xd = q[2] - q[3];
-        let sprung = -(x * self.ks + xd * self.c);
-        let tyre = (q[1] - Complex::new(1.0, 0.0)) * self.kt;
+        let sprung = -(r[0] * self.ks + r[2] * self.c);
         Gains {
             sprung: sprung.norm_sqr(),
-            tyre: tyre.norm_sqr(),
-            travel: x.norm_sqr(),
+            tyre: (r[1] * self.kt).norm_sqr(),
+            travel: r[0].norm_sqr(),
         }
     }
 }
@@ -122,26 +123,31 @@ pub fn variances(
     }
 }
 
-/// ∫ f over [lo, hi] on log-spaced panels (split at the PSD's kink), each integrated by
-/// adaptive Gauss-Legendre: resonance peaks are refined until 10- and 5-point rules agree.
+/// ∫ f over [lo, hi] on log-spaced panels (split at the PSD's kink), each refined by adaptive
+/// Gauss-Legendre until the 10- and 5-point rules agree to 1e-12 of the whole integral (a first
+/// pass estimates it), so resonance peaks are resolved and rounding noise is not chased.
 pub fn band_integral(f: impl Fn(f64) -> Gains, lo: f64, hi: f64, kink: f64) -> Gains {
     let mut edges = vec![lo];
     if kink > lo && kink < hi {
         edges.push(kink);
     }
     edges.push(hi);
-    let mut total = Gains::default();
+    let mut panels = Vec::new();
     for w in edges.windows(2) {
-        let decades = (w[1] / w[0]).log10();
-        let panels = ((decades * 64.0).ceil() as usize).max(1);
-        let ratio = (w[1] / w[0]).powf(1.0 / panels as f64);
-        for p in 0..panels {
+        let count = (((w[1] / w[0]).log10() * 64.0).ceil() as usize).max(1);
+        let ratio = (w[1] / w[0]).powf(1.0 / count as f64);
+        for p in 0..count {
             let a = w[0] * ratio.powi(p as i32);
-            let b = if p + 1 == panels { w[1] } else { a * ratio };
-            total = total.add(adaptive(&f, a, b, 0));
+            panels.push((a, if p + 1 == count { w[1] } else { a * ratio }));
         }
     }
-    total
+    let estimate = panels.iter().fold(Gains::default(), |acc, &(a, b)| {
+        acc.add(rule(&f, a, b, &GL10))
+    });
+    let tol = estimate.scaled(1e-12 / panels.len() as f64);
+    panels.iter().fold(Gains::default(), |acc, &(a, b)| {
+        acc.add(adaptive(&f, a, b, &tol, 0))
+    })
 }
 
 /// Gauss-Legendre nodes and weights on [-1, 1].
@@ -172,19 +178,20 @@ fn rule(f: &impl Fn(f64) -> Gains, a: f64, b: f64, nodes: &[(f64, f64)]) -> Gain
     })
 }
 
-fn adaptive(f: &impl Fn(f64) -> Gains, a: f64, b: f64, depth: u32) -> Gains {
+fn adaptive(f: &impl Fn(f64) -> Gains, a: f64, b: f64, tol: &Gains, depth: u32) -> Gains {
     let fine = rule(f, a, b, &GL10);
     let coarse = rule(f, a, b, &GL5);
-    let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(1e-300);
-    if depth >= 30
-        || (close(fine.sprung, coarse.sprung)
-            && close(fine.tyre, coarse.tyre)
-            && close(fine.travel, coarse.travel))
+    let ok = |x: f64, y: f64, t: f64| (x - y).abs() <= t;
+    if depth >= 20
+        || (ok(fine.sprung, coarse.sprung, tol.sprung)
+            && ok(fine.tyre, coarse.tyre, tol.tyre)
+            && ok(fine.travel, coarse.travel, tol.travel))
     {
         fine
     } else {
         let m = (a + b) / 2.0;
-        adaptive(f, a, m, depth + 1).add(adaptive(f, m, b, depth + 1))
+        let half = tol.scaled(0.5);
+        adaptive(f, a, m, &half, depth + 1).add(adaptive(f, m, b, &half, depth + 1))
     }
 }
 

@@ -93,7 +93,7 @@ impl<T: Real> Accumulator<T> {
             travel_peak: peak,
             lift_off_fraction: self.lift.to_f64() / n,
             steps: grid.total_steps(),
-            failed: !finite || !(peak <= TRAVEL_LIMIT),
+            failed: !finite || !peak.is_finite() || peak > TRAVEL_LIMIT,
         }
     }
 }
@@ -155,6 +155,8 @@ pub fn at_rest<T: Real>(zr0: T) -> State<T> {
 
 /// Integrates `L` trajectories over `grid`; `road` holds z_r at every half step
 /// (2 · total steps + 1 samples, m).
+// The indexed lane loops are what the compiler vectorises across trajectories.
+#[allow(clippy::needless_range_loop)]
 pub fn integrate_block<T: Real, S: Stepper<T>, const L: usize>(
     stepper: S,
     sh: &Shared<T>,

@@ -3,6 +3,7 @@
 
 pub mod block;
 pub mod kernel;
+pub mod stroke;
 
 use serde::{Deserialize, Serialize};
 

@@ -1,0 +1,412 @@
+// The GPU twin of `src/sim/kernel.rs` (one step of one trajectory) and of the loop of
+// `src/sim/block.rs` (`integrate_block`, `Accumulator`), in f32.
+//
+// Names, loop shape and operation order follow the CPU code, so a difference is easy to spot.
+// One invocation integrates one trajectory: each dispatch advances it by up to `ctl.chunk`
+// steps from where its `Track` (state, compensated sums, step counter) stands, so a run is
+// many dispatches of the same pipeline and no shader loop comes near llvmpipe's silent cut at
+// 65 535 iterations. The host checks every step counter after the run.
+//
+// Every struct here has one `#[repr(C)]` twin in `src/eval/gpu/layout.rs`; a test compares
+// their sizes and member offsets. Keep them in sync.
+
+// Invocations per workgroup, chosen by the host.
+override WG: u32 = 64u;
+// Which `Stepper` of kernel.rs: 0 = LinearRk4, 1 = MrRk4, 2 = MrExactW. A pipeline constant,
+// so the branches on it fold away when the pipeline is built: nothing branches per step.
+override STEPPER: u32 = 1u;
+
+// kernel.rs `Shared<f32>`: parameters every trajectory of a batch shares.
+struct Shared {
+    inv_sprung_mass: f32,
+    inv_unsprung_mass: f32,
+    sprung_mass: f32,
+    tyre_stiffness: f32,
+    lift_load: f32,
+    k1: f32,
+    gamma: f32,
+    beta: f32,
+    a: f32,
+    y_alpha: f32,
+    y_c0: f32,
+    w_limit: f32,
+    w_rate: f32,
+    w_back_limit: f32,
+    w_back_rate: f32,
+    _pad: f32,
+}
+
+// Per sub-batch control (not in kernel.rs).
+struct Control {
+    // Trajectories in this sub-batch.
+    count: u32,
+    // Steps per dispatch K (< 65 535).
+    chunk: u32,
+    // 0 at run time. XOR-ed into the bits of each Kahan sum, so the shader compiler cannot
+    // prove (s + y) - s == y and fold the compensation away.
+    guard: u32,
+    _pad: u32,
+}
+
+// kernel.rs `Lane<f32>`: parameters of one trajectory's design.
+struct Lane {
+    ks: f32,
+    damping: f32,
+    y_k0: f32,
+}
+
+// One trajectory: its design, its speed's grid (block.rs `Grid`) and where its road is.
+struct Trajectory {
+    lane: Lane,
+    // Step h, s.
+    h: f32,
+    // Index of z_r(0) in `road`; z_r at t = k h / 2 is road[road + k], k = 0..=2 total.
+    road: u32,
+    // Warm-up plus measured steps.
+    total: u32,
+    // Warm-up steps.
+    warm: u32,
+    _pad: u32,
+}
+
+// kernel.rs `State<f32>`.
+struct State {
+    zs: f32,
+    vs: f32,
+    zu: f32,
+    vu: f32,
+    y: f32,
+    w: f32,
+}
+
+// kernel.rs `Rates<f32>`.
+struct Rates {
+    d: State,
+    slip: f32,
+    sprung_force: f32,
+    tyre_load: f32,
+}
+
+// block.rs `Accumulator<f32>`: compensated sums [sum, compensation].
+struct Accumulator {
+    sprung: array<f32, 2>,
+    tyre: array<f32, 2>,
+    travel: array<f32, 2>,
+    peak: f32,
+    lift: f32,
+}
+
+// What persists between dispatches: the state, the sums and the steps done.
+struct Track {
+    state: State,
+    acc: Accumulator,
+    steps: u32,
+    _pad: u32,
+}
+
+@group(0) @binding(0) var<uniform> sh: Shared;
+@group(0) @binding(1) var<uniform> ctl: Control;
+@group(0) @binding(2) var<storage, read> trajectories: array<Trajectory>;
+@group(0) @binding(3) var<storage, read> road: array<f32>;
+@group(0) @binding(4) var<storage, read_write> tracks: array<Track>;
+
+const SIXTH: f32 = 1.0 / 6.0;
+
+// ---------------------------------------------------------------------------------------------
+// Accurate tanh and atanh for x >= 0. WGSL lets drivers compute these loosely (lavapipe uses
+// (e^2x - 1) / (e^2x + 1), whose relative error grows like 1e-7 / x for small x), while the
+// CPU reference calls libm; so they are spelled out here: a Taylor series below 0.25 (relative
+// error < 1e-8), the exp / log form above, where it loses nothing.
+
+fn tanh_pos(x: f32) -> f32 {
+    if (x < 0.25) {
+        let x2 = x * x;
+        return x + x * x2 * (-1.0 / 3.0 + x2 * (2.0 / 15.0 + x2 * (-17.0 / 315.0 + x2 * (62.0 / 2835.0))));
+    }
+    // tanh(10) rounds to 1 in f32; the clamp keeps exp away from underflow.
+    let e = exp(-2.0 * min(x, 10.0));
+    return (1.0 - e) / (1.0 + e);
+}
+
+fn atanh_pos(x: f32) -> f32 {
+    if (x < 0.25) {
+        let x2 = x * x;
+        return x + x * x2 * (1.0 / 3.0 + x2 * (1.0 / 5.0 + x2 * (1.0 / 7.0 + x2 * (1.0 / 9.0 + x2 * (1.0 / 11.0)))));
+    }
+    return 0.5 * log((1.0 + x) / (1.0 - x));
+}
+
+// ---------------------------------------------------------------------------------------------
+// kernel.rs
+
+// Linear model (paper eq. 1-2).
+fn rates_linear(ln: Lane, s: State, zr: f32) -> Rates {
+    let x = s.zs - s.zu;
+    let xd = s.vs - s.vu;
+    let spring_damper = ln.ks * x + ln.damping * xd;
+    let tyre = sh.tyre_stiffness * (s.zu - zr);
+    return Rates(
+        State(
+            s.vs,
+            -spring_damper * sh.inv_sprung_mass,
+            s.vu,
+            (spring_damper - tyre) * sh.inv_unsprung_mass,
+            0.0,
+            0.0,
+        ),
+        0.0,
+        -spring_damper,
+        tyre,
+    );
+}
+
+// kernel.rs returns the tuple (ẏ, u, F).
+struct Damper {
+    yd: f32,
+    u: f32,
+    force: f32,
+}
+
+// The MR damper's internal rates for stroke x, ẋ; F = c1 ẏ + k1 x.
+fn damper_rates(ln: Lane, x: f32, xd: f32, y: f32, w: f32) -> Damper {
+    let yd = sh.y_alpha * w + sh.y_c0 * xd + ln.y_k0 * (x - y);
+    let u = xd - yd;
+    return Damper(yd, u, ln.damping * yd + sh.k1 * x);
+}
+
+// ẇ = -γ|u| w|w| - β u w² + A u (n = 2).
+fn w_rate(u: f32, w: f32) -> f32 {
+    return -sh.gamma * abs(u) * w * abs(w) - sh.beta * u * w * w + sh.a * u;
+}
+
+// MR model: spring k_s in parallel with the modified Bouc-Wen damper.
+fn rates_mr(ln: Lane, s: State, zr: f32) -> Rates {
+    let x = s.zs - s.zu;
+    let xd = s.vs - s.vu;
+    let dmp = damper_rates(ln, x, xd, s.y, s.w);
+    let suspension = ln.ks * x + dmp.force;
+    let tyre = sh.tyre_stiffness * (s.zu - zr);
+    return Rates(
+        State(
+            s.vs,
+            -suspension * sh.inv_sprung_mass,
+            s.vu,
+            (suspension - tyre) * sh.inv_unsprung_mass,
+            dmp.yd,
+            w_rate(dmp.u, s.w),
+        ),
+        dmp.u,
+        -suspension,
+        tyre,
+    );
+}
+
+// Exact w after a slip ds (m) from w0 (the Riccati flow; see kernel.rs).
+fn advance_w(w0: f32, ds: f32) -> f32 {
+    let dir = select(1.0, -1.0, ds < 0.0);
+    let sigma = abs(ds);
+    let v0 = dir * w0;
+    // Back branch: slip sigma0 needed to bring v from v0 < 0 to 0, and v after min(σ, σ0).
+    var sigma0: f32;
+    var v_back: f32;
+    if (sh.w_back_rate > 0.0) {
+        let t0 = min(v0 / sh.w_back_limit, 0.0);
+        let s0 = atanh_pos(-t0) / sh.w_back_rate;
+        let tb = tanh_pos(sh.w_back_rate * min(sigma, s0));
+        sigma0 = s0;
+        v_back = sh.w_back_limit * (t0 + tb) / (1.0 + t0 * tb);
+    } else {
+        let s0 = max(-v0, 0.0) / sh.a;
+        sigma0 = s0;
+        v_back = min(v0, 0.0) + sh.a * min(sigma, s0);
+    }
+    // v_back is v0 itself when v0 >= 0 (σ0 = 0); otherwise the branch's end point.
+    let v_start = select(v0, v_back, v0 < 0.0);
+    let rest = max(sigma - sigma0, 0.0);
+    let t0 = v_start / sh.w_limit;
+    let tp = tanh_pos(sh.w_rate * rest);
+    return dir * sh.w_limit * (t0 + tp) / (1.0 + t0 * tp);
+}
+
+// Exact w over a step of slip `slip` whose slip rate goes from u_start to u_end, through the
+// reversal if the slip reverses inside the step.
+fn advance_w_reversing(w0: f32, slip: f32, u_start: f32, u_end: f32, h: f32) -> f32 {
+    var first = 0.0;
+    if (u_start * u_end < 0.0) {
+        let frac = u_start / (u_start - u_end);
+        first = 0.5 * u_start * frac * h;
+    }
+    return advance_w(advance_w(w0, first), slip - first);
+}
+
+// A state advanced by `h` times the rates.
+fn euler(s: State, d: State, h: f32) -> State {
+    return State(
+        s.zs + h * d.zs,
+        s.vs + h * d.vs,
+        s.zu + h * d.zu,
+        s.vu + h * d.vu,
+        s.y + h * d.y,
+        s.w + h * d.w,
+    );
+}
+
+fn combine1(a: f32, b: f32, c: f32, d: f32) -> f32 {
+    return (a + 2.0 * (b + c) + d) * SIXTH;
+}
+
+// The RK4 combination (k1 + 2 k2 + 2 k3 + k4) / 6 of the stage rates.
+fn combine(k1: State, k2: State, k3: State, k4: State) -> State {
+    return State(
+        combine1(k1.zs, k2.zs, k3.zs, k4.zs),
+        combine1(k1.vs, k2.vs, k3.vs, k4.vs),
+        combine1(k1.zu, k2.zu, k3.zu, k4.zu),
+        combine1(k1.vu, k2.vu, k3.vu, k4.vu),
+        combine1(k1.y, k2.y, k3.y, k4.y),
+        combine1(k1.w, k2.w, k3.w, k4.w),
+    );
+}
+
+// `Stepper::step` returns the new state and the rates at the step's start node.
+struct Step {
+    next: State,
+    r: Rates,
+}
+
+// `Stepper::rates` of the pipeline's stepper.
+fn rates(ln: Lane, s: State, zr: f32) -> Rates {
+    if (STEPPER == 0u) {
+        return rates_linear(ln, s, zr);
+    }
+    return rates_mr(ln, s, zr);
+}
+
+// Classic RK4 (LinearRk4, MrRk4).
+fn rk4(ln: Lane, s: State, zr: array<f32, 3>, h: f32) -> Step {
+    let half = h * 0.5;
+    let r1 = rates(ln, s, zr[0]);
+    let r2 = rates(ln, euler(s, r1.d, half), zr[1]);
+    let r3 = rates(ln, euler(s, r2.d, half), zr[1]);
+    let r4 = rates(ln, euler(s, r3.d, h), zr[2]);
+    return Step(euler(s, combine(r1.d, r2.d, r3.d, r4.d), h), r1);
+}
+
+// Stage i of MrExactW sees w exact for the slip its RK4 predictor reaches: w_i = Φ(w_n, s_i).
+fn at(s: State, d: State, slip: f32, dt: f32) -> State {
+    var p = euler(s, d, dt);
+    p.w = advance_w(s.w, slip * dt);
+    return p;
+}
+
+// RK4 of the MR model in the mechanical states and the slip, w exact (MrExactW).
+fn exact_w(ln: Lane, s: State, zr: array<f32, 3>, h: f32) -> Step {
+    let half = h * 0.5;
+    let r1 = rates_mr(ln, s, zr[0]);
+    let r2 = rates_mr(ln, at(s, r1.d, r1.slip, half), zr[1]);
+    let r3 = rates_mr(ln, at(s, r2.d, r2.slip, half), zr[1]);
+    let r4 = rates_mr(ln, at(s, r3.d, r3.slip, h), zr[2]);
+    let mean = combine(r1.d, r2.d, r3.d, r4.d);
+    let slip = (r1.slip + 2.0 * (r2.slip + r3.slip) + r4.slip) * SIXTH * h;
+    var next = euler(s, mean, h);
+    next.w = advance_w_reversing(s.w, slip, r1.slip, r4.slip, h);
+    return Step(next, r1);
+}
+
+// `Stepper::step` of the pipeline's stepper.
+fn step(ln: Lane, s: State, zr: array<f32, 3>, h: f32) -> Step {
+    if (STEPPER == 2u) {
+        return exact_w(ln, s, zr, h);
+    }
+    return rk4(ln, s, zr, h);
+}
+
+// ---------------------------------------------------------------------------------------------
+// block.rs
+
+// `Grid::weight`: trapezoid weight of node n (0 in the warm-up, 1/2 at the measured ends).
+fn weight(tr: Trajectory, n: u32) -> f32 {
+    if (n < tr.warm) {
+        return 0.0;
+    }
+    if (n == tr.warm || n == tr.total) {
+        return 0.5;
+    }
+    return 1.0;
+}
+
+// Hides x from the optimiser (ctl.guard is 0): see `Control::guard`.
+fn opaque(x: f32) -> f32 {
+    return bitcast<f32>(bitcast<u32>(x) ^ ctl.guard);
+}
+
+// `kahan`: adds `value` to the compensated sum acc = [sum, compensation].
+fn kahan(acc: array<f32, 2>, value: f32) -> array<f32, 2> {
+    let y = value - acc[1];
+    let t = opaque(acc[0] + y);
+    return array<f32, 2>(t, (t - acc[0]) - y);
+}
+
+// `Accumulator::add`: adds node rates `r` with trapezoid weight `wgt` > 0.
+fn add(acc: Accumulator, r: Rates, travel: f32, wgt: f32) -> Accumulator {
+    var out = acc;
+    out.sprung = kahan(acc.sprung, wgt * r.sprung_force * r.sprung_force);
+    out.tyre = kahan(acc.tyre, wgt * r.tyre_load * r.tyre_load);
+    out.travel = kahan(acc.travel, wgt * travel * travel);
+    out.peak = max(acc.peak, abs(travel));
+    if (r.tyre_load > sh.lift_load) {
+        out.lift = acc.lift + wgt;
+    }
+    return out;
+}
+
+// `at_rest`: z_s = z_u = z_r(0), x = y = w = 0, velocities 0.
+fn at_rest(zr0: f32) -> State {
+    return State(zr0, 0.0, zr0, 0.0, 0.0, 0.0);
+}
+
+// `integrate_block` for one trajectory, resumable: steps n = steps..min(steps + K, total),
+// then, once the last step is done, the final node with weight 1/2.
+@compute @workgroup_size(WG)
+fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= ctl.count) {
+        return;
+    }
+    let tr = trajectories[i];
+    var track = tracks[i];
+    let start = track.steps;
+    if (start >= tr.total) {
+        return;
+    }
+    let end = start + min(ctl.chunk, tr.total - start);
+    let h = tr.h;
+    var st = track.state;
+    if (start == 0u) {
+        st = at_rest(road[tr.road]);
+    }
+    var acc = track.acc;
+    var n = start;
+    loop {
+        if (n >= end) {
+            break;
+        }
+        let k = tr.road + 2u * n;
+        let zr = array<f32, 3>(road[k], road[k + 1u], road[k + 2u]);
+        let wgt = weight(tr, n);
+        let s = st;
+        let next = step(tr.lane, s, zr, h);
+        if (wgt > 0.0) {
+            acc = add(acc, next.r, s.zs - s.zu, wgt);
+        }
+        st = next.next;
+        n = n + 1u;
+    }
+    if (n == tr.total) {
+        let r = rates(tr.lane, st, road[tr.road + 2u * tr.total]);
+        acc = add(acc, r, st.zs - st.zu, 0.5);
+    }
+    track.state = st;
+    track.acc = acc;
+    track.steps = n;
+    tracks[i] = track;
+}

@@ -1,0 +1,179 @@
+//! Flags shared by the commands that drive the car over roads; each overrides the config file.
+
+use crate::config::{Config, Speeds};
+use crate::error::{Error, Result};
+use crate::model::road::{Harmonics, PsdConvention};
+use crate::model::{RoadClass, RoadPsd, Weights};
+use crate::sim::{Integrator, Precision};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Args)]
+pub struct PhysicsArgs {
+    /// TOML configuration file (`suspgpu config --default` prints one); flags override it.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Speeds, m/s: start:end[:step] (step 5 by default) or a comma list.
+    #[arg(long)]
+    pub speeds: Option<String>,
+    /// Road class (ISO 8608 ladder A..H: S(Ω0) = 16e-6 m³ × 4^k).
+    #[arg(long, value_parser = parse_class)]
+    pub class: Option<RoadClass>,
+    /// PSD convention the class refers to.
+    #[arg(long, value_enum)]
+    pub psd: Option<PsdConvention>,
+    /// Custom PSD: S(Ω0) in m³ (with --psd-omega0, --psd-n1, --psd-n2; unset ones from --psd).
+    #[arg(long, value_name = "M3")]
+    pub psd_s0: Option<f64>,
+    /// Custom PSD: reference spatial frequency Ω0, cycles/m.
+    #[arg(long, value_name = "CYCLES_PER_M")]
+    pub psd_omega0: Option<f64>,
+    /// Custom PSD: exponent below Ω0.
+    #[arg(long)]
+    pub psd_n1: Option<f64>,
+    /// Custom PSD: exponent above Ω0.
+    #[arg(long)]
+    pub psd_n2: Option<f64>,
+    /// Harmonic spacing ΔΩ, cycles/m.
+    #[arg(long, value_name = "CYCLES_PER_M")]
+    pub d_omega: Option<f64>,
+    /// Number of road harmonics N.
+    #[arg(long)]
+    pub harmonics: Option<usize>,
+    /// Number of road realisations R (common to every design).
+    #[arg(long)]
+    pub roads: Option<usize>,
+    /// Seed of the road phases (ChaCha8, portable).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// CSV of road phases (radians), one realisation per row, one column per harmonic.
+    #[arg(long, value_name = "FILE")]
+    pub road_phases: Option<PathBuf>,
+    /// CSV of a measured road profile with columns x_m,z_m (spacing up to 5 cm).
+    #[arg(long, value_name = "FILE")]
+    pub road_profile: Option<PathBuf>,
+    /// Measured road length, m.
+    #[arg(long, value_name = "M")]
+    pub length: Option<f64>,
+    /// Road driven before measuring starts, m.
+    #[arg(long, value_name = "M")]
+    pub warmup: Option<f64>,
+    /// Largest time step, s (default: 1e-3 for exact-w, 2.5e-5 for rk4).
+    #[arg(long, value_name = "S")]
+    pub dt: Option<f64>,
+    /// Time integrator.
+    #[arg(long, value_enum)]
+    pub integrator: Option<Integrator>,
+    /// Floating-point precision of the time-domain kernel.
+    #[arg(long, value_enum)]
+    pub precision: Option<Precision>,
+    /// Sprung mass m_s, kg.
+    #[arg(long, value_name = "KG")]
+    pub sprung_mass: Option<f64>,
+    /// Unsprung mass m_u, kg.
+    #[arg(long, value_name = "KG")]
+    pub unsprung_mass: Option<f64>,
+    /// Tyre stiffness k_t, N/m.
+    #[arg(long, value_name = "N_PER_M")]
+    pub tyre_stiffness: Option<f64>,
+    /// Weights w1,w2 of J = w1 J1 + w2 J2.
+    #[arg(long, value_name = "W1,W2")]
+    pub weights: Option<String>,
+}
+
+fn parse_class(s: &str) -> std::result::Result<RoadClass, String> {
+    RoadClass::parse(s).map_err(|e| e.to_string())
+}
+
+/// Parses `w1,w2`.
+pub fn parse_weights(text: &str) -> Result<Weights> {
+    let parts: Vec<&str> = text.split(',').collect();
+    let bad = || Error::invalid("weights", text, "two numbers w1,w2 >= 0, e.g. 0.15,0.85");
+    if parts.len() != 2 {
+        return Err(bad());
+    }
+    let w = |s: &str| s.trim().parse::<f64>().map_err(|_| bad());
+    let weights = Weights {
+        comfort: w(parts[0])?,
+        road_holding: w(parts[1])?,
+    };
+    weights.validate()?;
+    Ok(weights)
+}
+
+/// Reads a TOML file into `T`, naming the file in any error.
+pub fn read_toml<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    toml::from_str(&text).map_err(|e| Error::Parse {
+        path: path.to_path_buf(),
+        line: e
+            .span()
+            .map_or(1, |s| text[..s.start].matches('\n').count() + 1),
+        message: e.message().to_string(),
+    })
+}
+
+impl PhysicsArgs {
+    /// Applies the flags over `cfg`.
+    pub fn apply(&self, cfg: &mut Config) -> Result<()> {
+        if let Some(s) = &self.speeds {
+            cfg.speeds = Speeds::parse(s)?;
+        }
+        let road = &mut cfg.road;
+        if let Some(c) = self.class {
+            road.class = c;
+        }
+        if let Some(p) = self.psd {
+            road.psd = p;
+        }
+        if self.psd_s0.is_some()
+            || self.psd_omega0.is_some()
+            || self.psd_n1.is_some()
+            || self.psd_n2.is_some()
+        {
+            let base = road.spectrum();
+            road.custom = Some(RoadPsd {
+                s0: self.psd_s0.unwrap_or(base.s0),
+                omega0: self.psd_omega0.unwrap_or(base.omega0),
+                n1: self.psd_n1.unwrap_or(base.n1),
+                n2: self.psd_n2.unwrap_or(base.n2),
+            });
+        }
+        road.harmonics = Harmonics {
+            d_omega: self.d_omega.unwrap_or(road.harmonics.d_omega),
+            count: self.harmonics.unwrap_or(road.harmonics.count),
+        };
+        set(&mut road.realisations, self.roads);
+        set(&mut road.seed, self.seed);
+        set(&mut road.length, self.length);
+        set(&mut road.warmup, self.warmup);
+        if self.road_phases.is_some() {
+            road.phases_file = self.road_phases.clone();
+        }
+        if self.road_profile.is_some() {
+            road.profile_file = self.road_profile.clone();
+        }
+        let integ = &mut cfg.integration;
+        if self.dt.is_some() {
+            integ.dt = self.dt;
+        }
+        set(&mut integ.integrator, self.integrator);
+        set(&mut integ.precision, self.precision);
+        set(&mut cfg.vehicle.sprung_mass, self.sprung_mass);
+        set(&mut cfg.vehicle.unsprung_mass, self.unsprung_mass);
+        set(&mut cfg.vehicle.tyre_stiffness, self.tyre_stiffness);
+        if let Some(w) = &self.weights {
+            cfg.weights = parse_weights(w)?;
+        }
+        cfg.validate()
+    }
+}
+
+fn set<T>(slot: &mut T, value: Option<T>) {
+    if let Some(v) = value {
+        *slot = v;
+    }
+}

@@ -1,1 +1,0 @@
-//! GPU evaluator (wgpu).

@@ -1,0 +1,206 @@
+//! How a batch is laid out on the GPU: road tables packed into pages of at most one binding,
+//! trajectories ordered so that a workgroup mostly shares (speed, road), and cut into
+//! sub-batches that fit one binding and one dispatch.
+
+use super::layout;
+use crate::batch::{Item, Prepared};
+use crate::error::{Error, Result};
+use crate::sim::kernel;
+
+/// Identifies the road tables of a Prepared: its address, every table's length, a hash of
+/// every sample and the page limit they were packed for. The hash makes a new Prepared at a
+/// recycled address (or samples changed in place) a miss, never stale roads.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RoadKey {
+    addr: usize,
+    lens: Vec<usize>,
+    hash: u64,
+    limit: u64,
+}
+
+impl RoadKey {
+    pub fn of(prepared: &Prepared, limit: u64) -> Self {
+        let mut lens = Vec::new();
+        let mut h = [
+            0x9e37_79b9_7f4a_7c15u64,
+            0xc2b2_ae3d_27d4_eb4f,
+            0x1656_67b1_9e37_79f9,
+            0x27d4_eb2f_1656_67c5,
+        ];
+        for speed in &prepared.samples {
+            for table in speed {
+                lens.push(table.len());
+                let mut chunks = table.chunks_exact(4);
+                for c in &mut chunks {
+                    for l in 0..4 {
+                        h[l] = (h[l] ^ c[l].to_bits())
+                            .wrapping_mul(0x0000_0100_0000_01b3)
+                            .rotate_left(29);
+                    }
+                }
+                for (l, v) in chunks.remainder().iter().enumerate() {
+                    h[l] = (h[l] ^ v.to_bits()).wrapping_mul(0x0000_0100_0000_01b3);
+                }
+            }
+        }
+        let hash = h
+            .iter()
+            .fold(0u64, |a, &x| (a ^ x).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        RoadKey {
+            addr: prepared as *const Prepared as usize,
+            lens,
+            hash,
+            limit,
+        }
+    }
+}
+
+/// Where each (speed, road) table lies: `pages[p]` lists its tables in order, `loc[speed][road]`
+/// gives (page, index of the table's first sample in the page).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RoadLayout {
+    pub pages: Vec<Vec<(usize, usize)>>,
+    pub loc: Vec<Vec<(usize, u32)>>,
+}
+
+/// Speeds ordered by decreasing run length, so that the longest runs start first.
+fn speed_order(prepared: &Prepared) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..prepared.grids.len()).collect();
+    order.sort_by_key(|&s| std::cmp::Reverse(prepared.grids[s].total_steps()));
+    order
+}
+
+impl RoadLayout {
+    /// Packs the tables greedily into pages of at most `limit` bytes.
+    pub fn pack(prepared: &Prepared, limit: u64) -> Result<Self> {
+        let cap = (limit / 4) as usize;
+        let mut pages: Vec<Vec<(usize, usize)>> = vec![Vec::new()];
+        let mut loc = vec![vec![(0usize, 0u32); prepared.realisations()]; prepared.grids.len()];
+        let mut used = 0usize;
+        // The first table always starts page 0, so the first page is never empty.
+        for speed in speed_order(prepared) {
+            for (road, table) in prepared.samples[speed].iter().enumerate() {
+                let len = table.len();
+                if len > cap {
+                    return Err(Error::Gpu(format!(
+                        "the road table at {} m/s has {len} samples ({:.1} MiB in f32), more than one GPU binding holds ({:.1} MiB): use a larger dt or a shorter road, or the CPU backend",
+                        prepared.scenario.speeds[speed],
+                        len as f64 * 4.0 / 1048576.0,
+                        limit as f64 / 1048576.0
+                    )));
+                }
+                if used + len > cap {
+                    pages.push(Vec::new());
+                    used = 0;
+                }
+                loc[speed][road] = (pages.len() - 1, used as u32);
+                pages.last_mut().unwrap().push((speed, road));
+                used += len;
+            }
+        }
+        Ok(RoadLayout { pages, loc })
+    }
+
+    /// The f32 samples of one page, tables one after the other.
+    pub fn page_samples(&self, prepared: &Prepared, tables: &[(usize, usize)]) -> Vec<f32> {
+        let len = tables
+            .iter()
+            .map(|&(s, r)| prepared.samples[s][r].len())
+            .sum();
+        let mut out = Vec::with_capacity(len);
+        for &(s, r) in tables {
+            out.extend(prepared.samples[s][r].iter().map(|&z| z as f32));
+        }
+        out
+    }
+}
+
+/// Checks that the grid fits the shader's u32 counters.
+pub fn check_sizes(prepared: &Prepared) -> Result<()> {
+    for (g, &v) in prepared.grids.iter().zip(&prepared.scenario.speeds) {
+        if 2 * g.total_steps() + 1 > u32::MAX as u64 {
+            return Err(Error::Gpu(format!(
+                "{} steps at {v} m/s: the GPU path counts steps in 32 bits",
+                g.total_steps()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Trajectories that read one road page and fit one binding and one dispatch.
+#[derive(Clone, Debug)]
+pub struct SubBatch {
+    pub page: usize,
+    /// Position of the first trajectory in the batch's GPU order (for error messages).
+    pub first: usize,
+    pub trajectories: Vec<layout::Trajectory>,
+    /// Per trajectory: (result index `item * realisations + road`, speed index).
+    pub outputs: Vec<(usize, usize)>,
+    /// Longest run of the sub-batch, steps: it needs ceil(max_total / K) dispatches.
+    pub max_total: u32,
+}
+
+/// Orders the trajectories page by page, and within a page by (speed, road) table, the items
+/// of the table's speed together (so a workgroup shares a speed and mostly a road), and cuts
+/// them into sub-batches of at most `max` trajectories.
+pub fn sub_batches(
+    prepared: &Prepared,
+    items: &[Item],
+    roads: &RoadLayout,
+    max: usize,
+) -> Vec<SubBatch> {
+    let sc = &prepared.scenario;
+    let realisations = prepared.realisations();
+    let mut by_speed = vec![Vec::new(); prepared.grids.len()];
+    for (i, it) in items.iter().enumerate() {
+        by_speed[it.speed].push(i);
+    }
+    let lanes: Vec<layout::Lane> = items
+        .iter()
+        .map(|it| layout::Lane::from(&kernel::Lane::<f32>::new(sc.model, &sc.damper, &it.design)))
+        .collect();
+    let mut out: Vec<SubBatch> = Vec::new();
+    let mut first = 0usize;
+    for (p, tables) in roads.pages.iter().enumerate() {
+        let mut cur = SubBatch {
+            page: p,
+            first,
+            trajectories: Vec::new(),
+            outputs: Vec::new(),
+            max_total: 0,
+        };
+        for &(speed, road) in tables {
+            let grid = &prepared.grids[speed];
+            let (_, offset) = roads.loc[speed][road];
+            for &i in &by_speed[speed] {
+                let total = grid.total_steps() as u32;
+                cur.trajectories.push(layout::Trajectory {
+                    lane: lanes[i],
+                    h: grid.dt as f32,
+                    road: offset,
+                    total,
+                    warm: grid.warm_steps as u32,
+                    _pad: 0,
+                });
+                cur.outputs.push((i * realisations + road, speed));
+                cur.max_total = cur.max_total.max(total);
+                first += 1;
+                if cur.trajectories.len() == max {
+                    let next = SubBatch {
+                        page: p,
+                        first,
+                        trajectories: Vec::new(),
+                        outputs: Vec::new(),
+                        max_total: 0,
+                    };
+                    out.push(std::mem::replace(&mut cur, next));
+                }
+            }
+        }
+        if !cur.trajectories.is_empty() {
+            out.push(cur);
+        }
+    }
+    out
+}

@@ -1,0 +1,204 @@
+//! One design evaluated at every speed: in the time domain on the batch evaluators, or, for the
+//! linear model, in the frequency domain.
+
+use crate::batch::{Item, Prepared, Scenario};
+use crate::error::Result;
+use crate::eval::Evaluator;
+use crate::model::frequency::{gaussian_exceedance, variances, FreqSum, LinearResponse};
+use crate::model::objective::Summary;
+use crate::model::road::Harmonics;
+use crate::model::{Design, Metrics, QuarterCar, RoadPsd, Weights};
+use serde::Serialize;
+
+/// J1 and J2 of one road realisation.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct RealisationResult {
+    #[serde(rename = "J1")]
+    pub j1: f64,
+    #[serde(rename = "J2")]
+    pub j2: f64,
+    pub failed: bool,
+}
+
+/// The result of one design at one speed.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct SpeedResult {
+    /// Vehicle speed, m/s.
+    pub speed: f64,
+    /// Suspension stiffness, N/m.
+    pub ks: f64,
+    /// Linear damping, N s/m (linear model).
+    pub c: f64,
+    /// MR damper force scale (MR model).
+    pub damper_scale: f64,
+    #[serde(flatten)]
+    pub summary: Summary,
+    /// Step, s (time domain only).
+    pub dt: Option<f64>,
+    /// Steps per trajectory (time domain only).
+    pub steps: Option<u64>,
+    pub realisations: Vec<RealisationResult>,
+}
+
+impl SpeedResult {
+    fn new(speed: f64, design: &Design, summary: Summary) -> Self {
+        SpeedResult {
+            speed,
+            ks: design.ks,
+            c: design.damping,
+            damper_scale: design.damper_scale,
+            summary,
+            dt: None,
+            steps: None,
+            realisations: Vec::new(),
+        }
+    }
+}
+
+/// Summaries of `metrics` (indexed `item * roads + road`) per item.
+pub fn summarise(metrics: &[Metrics], roads: usize, weights: &Weights) -> Vec<Summary> {
+    metrics
+        .chunks(roads)
+        .map(|m| Summary::of(m, weights))
+        .collect()
+}
+
+/// `design` at every speed of `prepared`, time domain.
+pub fn time_domain(
+    evaluator: &mut dyn Evaluator,
+    prepared: &Prepared,
+    design: &Design,
+    weights: &Weights,
+) -> Result<Vec<SpeedResult>> {
+    let items: Vec<Item> = (0..prepared.grids.len())
+        .map(|speed| Item {
+            design: *design,
+            speed,
+        })
+        .collect();
+    let metrics = evaluator.evaluate(prepared, &items)?;
+    let roads = prepared.realisations();
+    Ok(items
+        .iter()
+        .zip(metrics.chunks(roads))
+        .map(|(it, m)| {
+            let grid = &prepared.grids[it.speed];
+            let mut r = SpeedResult::new(
+                prepared.scenario.speeds[it.speed],
+                design,
+                Summary::of(m, weights),
+            );
+            r.dt = Some(grid.dt);
+            r.steps = Some(grid.total_steps());
+            r.realisations = m
+                .iter()
+                .map(|m| RealisationResult {
+                    j1: m.j1,
+                    j2: m.j2,
+                    failed: m.failed,
+                })
+                .collect();
+            r
+        })
+        .collect())
+}
+
+/// The linear model's metrics at speed v from the road PSD (paper eq. 9). Travel peak is not
+/// defined for a Gaussian process and is reported as 0; lift-off is the Gaussian tail.
+pub fn frequency_domain_summary(
+    car: &QuarterCar,
+    design: &Design,
+    psd: &RoadPsd,
+    harmonics: &Harmonics,
+    speed: f64,
+    form: FreqSum,
+    weights: &Weights,
+) -> Summary {
+    let v = variances(
+        &LinearResponse::new(car, design),
+        psd,
+        harmonics,
+        speed,
+        form,
+    );
+    let (j1, j2) = (v.sprung.sqrt(), v.tyre.sqrt());
+    Summary {
+        j: weights.combine(j1, j2),
+        j1,
+        j2,
+        j_stderr: 0.0,
+        travel_rms: v.travel.sqrt(),
+        travel_peak: 0.0,
+        lift_off_fraction: gaussian_exceedance(car.static_wheel_load(), j2),
+        failed: 0,
+    }
+}
+
+/// `design` at every speed, frequency domain (linear model).
+pub fn frequency_domain(
+    car: &QuarterCar,
+    design: &Design,
+    psd: &RoadPsd,
+    harmonics: &Harmonics,
+    speeds: &[f64],
+    form: FreqSum,
+    weights: &Weights,
+) -> Vec<SpeedResult> {
+    speeds
+        .iter()
+        .map(|&v| {
+            SpeedResult::new(
+                v,
+                design,
+                frequency_domain_summary(car, design, psd, harmonics, v, form, weights),
+            )
+        })
+        .collect()
+}
+
+/// The estimated integration error of a sample of items: each re-run at half the step.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct AccuracyCheck {
+    /// Trajectories re-run.
+    pub trajectories: usize,
+    /// Largest relative change of J1 and of J2 when the step is halved.
+    pub max_rel_change_j1: f64,
+    pub max_rel_change_j2: f64,
+    /// Trajectories that failed at either step.
+    pub failed: usize,
+}
+
+/// Re-runs up to `sample` items at half the step and compares J1 and J2 (each trajectory, over
+/// every road). A failed trajectory is counted, never compared.
+pub fn check_accuracy(
+    evaluator: &mut dyn Evaluator,
+    scenario: &Scenario,
+    items: &[Item],
+    sample: usize,
+) -> Result<AccuracyCheck> {
+    let stride = items.len().div_ceil(sample.max(1)).max(1);
+    let picked: Vec<Item> = items.iter().step_by(stride).copied().collect();
+    let coarse = scenario.clone().prepare()?;
+    let fine = Scenario {
+        dt_max: scenario.dt_max / 2.0,
+        ..scenario.clone()
+    }
+    .prepare()?;
+    let a = evaluator.evaluate(&coarse, &picked)?;
+    let b = evaluator.evaluate(&fine, &picked)?;
+    let mut check = AccuracyCheck {
+        trajectories: a.len(),
+        max_rel_change_j1: 0.0,
+        max_rel_change_j2: 0.0,
+        failed: 0,
+    };
+    for (x, y) in a.iter().zip(&b) {
+        if x.failed || y.failed {
+            check.failed += 1;
+            continue;
+        }
+        check.max_rel_change_j1 = check.max_rel_change_j1.max(((x.j1 - y.j1) / y.j1).abs());
+        check.max_rel_change_j2 = check.max_rel_change_j2.max(((x.j2 - y.j2) / y.j2).abs());
+    }
+    Ok(check)
+}

@@ -1,0 +1,628 @@
+//! The GPU evaluator: shader validation and struct layouts (plain CPU tests, no adapter), GPU
+//! against CPU equivalence on whatever adapter wgpu finds (lavapipe in CI), independence of the
+//! steps per dispatch and of batch splitting, the step-counter check, the road cache, backend
+//! selection and the CPU fallback.
+//!
+//! Tests that need an adapter and find none print "SKIPPED: no GPU adapter" and pass, unless
+//! `SUSPGPU_REQUIRE_GPU=1` (CI sets it), where they fail.
+
+use std::sync::{Arc, OnceLock};
+use suspgpu::batch::{Item, Prepared, Scenario};
+use suspgpu::eval::cpu::CpuEvaluator;
+use suspgpu::eval::gpu::{layout, Fault, GpuConfig, GpuEvaluator, SHADER};
+use suspgpu::eval::select::{
+    self, adapter_table, find_adapter, list_adapters_with, open_with, Backend, Fallback, Options,
+};
+use suspgpu::eval::Evaluator;
+use suspgpu::model::road::{Harmonics, PsdConvention};
+use suspgpu::model::{BoucWen, Design, Metrics, Model, QuarterCar, RoadClass, RoadPsd, RoadSet};
+use suspgpu::sim::{Integrator, Precision};
+use suspgpu::Error;
+
+// ---------------------------------------------------------------------------------------------
+// Helpers
+
+/// One device for the whole test process (as one run of suspgpu has one); each test builds its
+/// own evaluator on it.
+fn device() -> Option<&'static (wgpu::Device, wgpu::Queue, wgpu::AdapterInfo)> {
+    static DEVICE: OnceLock<Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo), String>> =
+        OnceLock::new();
+    let d = DEVICE.get_or_init(|| {
+        let filter = std::env::var("SUSPGPU_TEST_ADAPTER").ok();
+        let (adapter, _) = find_adapter(filter.as_deref(), false).map_err(|e| e.to_string())?;
+        let (device, queue) =
+            suspgpu::eval::gpu::request_device(&adapter).map_err(|e| e.to_string())?;
+        Ok((device, queue, adapter.get_info()))
+    });
+    match d {
+        Ok(d) => Some(d),
+        Err(e) => {
+            if std::env::var("SUSPGPU_REQUIRE_GPU").is_ok_and(|v| v.trim() == "1") {
+                panic!("SUSPGPU_REQUIRE_GPU=1 but there is no GPU adapter: {e}");
+            }
+            eprintln!("SKIPPED: no GPU adapter ({e}); set SUSPGPU_REQUIRE_GPU=1 to fail instead");
+            None
+        }
+    }
+}
+
+/// A GPU evaluator with `config` on the shared device, or None (skipped).
+fn gpu(config: GpuConfig) -> Option<GpuEvaluator> {
+    let (device, queue, info) = device()?;
+    Some(GpuEvaluator::new(device.clone(), queue.clone(), info.clone(), config).unwrap())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn prepare(
+    model: Model,
+    integrator: Integrator,
+    class: RoadClass,
+    dt: f64,
+    speeds: &[f64],
+    roads: usize,
+    seed: u64,
+    length: f64,
+    warmup: f64,
+) -> Prepared {
+    let psd = RoadPsd::new(PsdConvention::Paper, class);
+    let roads = Arc::new(RoadSet::random(&psd, &Harmonics::default(), roads, seed).unwrap());
+    Scenario {
+        model,
+        car: QuarterCar::default(),
+        damper: BoucWen::default(),
+        speeds: speeds.to_vec(),
+        roads,
+        length,
+        warmup,
+        integrator,
+        dt_max: dt,
+    }
+    .prepare()
+    .unwrap()
+}
+
+/// `n` stiffnesses linearly spaced over [lo, hi] at every speed.
+fn items(n: usize, lo: f64, hi: f64, speeds: usize) -> Vec<Item> {
+    (0..speeds)
+        .flat_map(|s| {
+            (0..n).map(move |i| Item {
+                design: Design::default().with_ks(lo + (hi - lo) * i as f64 / (n - 1) as f64),
+                speed: s,
+            })
+        })
+        .collect()
+}
+
+fn max_rel(a: &[Metrics], b: &[Metrics], f: fn(&Metrics) -> f64) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            let (x, y) = (f(x), f(y));
+            if x == y {
+                0.0
+            } else {
+                ((x - y) / y).abs()
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+fn max_abs(a: &[Metrics], b: &[Metrics], f: fn(&Metrics) -> f64) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (f(x) - f(y)).abs())
+        .fold(0.0, f64::max)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Shader validation and layouts: no adapter needed.
+
+fn shader_files() -> Vec<(std::path::PathBuf, String)> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut out: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "wgsl"))
+        .map(|p| {
+            let text = std::fs::read_to_string(&p).unwrap();
+            (p, text)
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+fn parse(path: &str, text: &str) -> naga::Module {
+    let module = naga::front::wgsl::parse_str(text)
+        .unwrap_or_else(|e| panic!("{}", e.emit_to_string_with_path(text, path)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::empty(),
+    )
+    .validate(&module)
+    .unwrap_or_else(|e| panic!("{}", e.emit_to_string_with_path(text, path)));
+    module
+}
+
+#[test]
+fn every_shader_parses_and_validates() {
+    let files = shader_files();
+    assert!(!files.is_empty(), "no shaders found");
+    for (path, text) in &files {
+        parse(&path.display().to_string(), text);
+    }
+    // The evaluator embeds the file it validates.
+    let q = files
+        .iter()
+        .find(|(p, _)| p.ends_with("quarter_car.wgsl"))
+        .expect("shaders/quarter_car.wgsl");
+    assert_eq!(q.1, SHADER);
+}
+
+#[test]
+fn shader_has_the_entry_point_and_constants_the_host_uses() {
+    let m = parse("quarter_car.wgsl", SHADER);
+    let ep = m
+        .entry_points
+        .iter()
+        .find(|e| e.name == "integrate")
+        .expect("entry point integrate");
+    assert_eq!(ep.stage, naga::ShaderStage::Compute);
+    let overrides: Vec<&str> = m
+        .overrides
+        .iter()
+        .filter_map(|(_, o)| o.name.as_deref())
+        .collect();
+    for name in ["WG", "STEPPER"] {
+        assert!(
+            overrides.contains(&name),
+            "override {name} missing: {overrides:?}"
+        );
+    }
+}
+
+#[test]
+fn host_structs_match_the_shader_layout() {
+    let m = parse("quarter_car.wgsl", SHADER);
+    let gctx = m.to_ctx();
+    for host in layout::table() {
+        let ty = m
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(host.name))
+            .unwrap_or_else(|| panic!("WGSL struct {} missing", host.name))
+            .1;
+        let naga::TypeInner::Struct { members, span } = &ty.inner else {
+            panic!("{} is not a struct", host.name)
+        };
+        assert_eq!(
+            *span as usize, host.size,
+            "size of {} (WGSL {span}, Rust {})",
+            host.name, host.size
+        );
+        let wgsl: Vec<(String, usize, usize)> = members
+            .iter()
+            .map(|mem| {
+                (
+                    mem.name.clone().unwrap(),
+                    mem.offset as usize,
+                    m.types[mem.ty].inner.size(gctx) as usize,
+                )
+            })
+            .collect();
+        let rust: Vec<(String, usize, usize)> = host
+            .members
+            .iter()
+            .map(|&(n, o, s)| (n.to_string(), o, s))
+            .collect();
+        assert_eq!(wgsl, rust, "members of {}", host.name);
+    }
+}
+
+#[test]
+fn config_is_validated() {
+    let bad = |c: GpuConfig| c.validate().is_err();
+    assert!(GpuConfig::default().validate().is_ok());
+    assert!(bad(GpuConfig {
+        steps_per_dispatch: 0,
+        ..GpuConfig::default()
+    }));
+    assert!(bad(GpuConfig {
+        steps_per_dispatch: 65_535,
+        ..GpuConfig::default()
+    }));
+    assert!(bad(GpuConfig {
+        workgroup_size: 0,
+        ..GpuConfig::default()
+    }));
+}
+
+// ---------------------------------------------------------------------------------------------
+// GPU against CPU
+
+/// Per trajectory, GPU f32 against CPU f32 and CPU f64, on classes A and C: 32 k_s values
+/// 4 000..60 000 N/m x speeds 10, 20, 30, 40 m/s x 2 roads x 2 classes = 512 trajectories.
+fn equivalence(model: Model, integrator: Integrator) {
+    let Some(mut g) = gpu(GpuConfig::default()) else {
+        return;
+    };
+    let speeds = [10.0, 20.0, 30.0, 40.0];
+    let its = items(32, 4_000.0, 60_000.0, speeds.len());
+    let mut worst = [0.0f64; 4];
+    let mut trajectories = 0;
+    for (class, seed) in [(RoadClass::A, 11), (RoadClass::C, 12)] {
+        let dt = match (integrator, class) {
+            (Integrator::ExactW, _) => Integrator::ExactW.default_dt(),
+            (Integrator::Rk4, RoadClass::C) => 5e-5,
+            (Integrator::Rk4, _) => 1e-4,
+        };
+        let p = prepare(model, integrator, class, dt, &speeds, 2, seed, 100.0, 0.0);
+        let got = g.evaluate(&p, &its).unwrap();
+        let f32s = CpuEvaluator::new(Precision::F32)
+            .evaluate(&p, &its)
+            .unwrap();
+        let f64s = CpuEvaluator::new(Precision::F64)
+            .evaluate(&p, &its)
+            .unwrap();
+        trajectories += got.len();
+        let what = format!("{model:?} {} class {class:?} dt {dt:e}", integrator.name());
+        for (i, (a, b)) in got.iter().zip(&f32s).enumerate() {
+            assert_eq!(a.failed, b.failed, "{what}: failed flag of trajectory {i}");
+            assert!(!a.failed, "{what}: trajectory {i} failed");
+            assert_eq!(a.steps, b.steps, "{what}: steps of trajectory {i}");
+        }
+        // f32 against f32: the same arithmetic up to fused and reordered operations.
+        let j1 = max_rel(&got, &f32s, |m| m.j1);
+        let j2 = max_rel(&got, &f32s, |m| m.j2);
+        // Travel x = z_s - z_u cancels in f32 (z ~ cm, x ~ mm): looser.
+        let tr = max_rel(&got, &f32s, |m| m.travel_rms);
+        let pk = max_rel(&got, &f32s, |m| m.travel_peak);
+        // A node that sits on the lift-off threshold may flip: a few nodes' weight.
+        let lift = max_abs(&got, &f32s, |m| m.lift_off_fraction);
+        // f32 against f64 at the same step: the accuracy bound of the f32 path.
+        let j1_64 = max_rel(&got, &f64s, |m| m.j1);
+        let j2_64 = max_rel(&got, &f64s, |m| m.j2);
+        eprintln!(
+            "{what}: gpu vs cpu f32: J1 {j1:.2e} J2 {j2:.2e} travel_rms {tr:.2e} peak {pk:.2e} lift {lift:.1e}; vs cpu f64: J1 {j1_64:.2e} J2 {j2_64:.2e}"
+        );
+        assert!(
+            j1 <= 1e-5 && j2 <= 1e-5,
+            "{what}: GPU vs CPU f32 J1 {j1:e} J2 {j2:e}"
+        );
+        assert!(
+            tr <= 1e-4 && pk <= 1e-4,
+            "{what}: travel {tr:e} peak {pk:e}"
+        );
+        assert!(
+            lift <= 1e-3,
+            "{what}: lift-off fraction differs by {lift:e}"
+        );
+        assert!(
+            j1_64 <= 1e-4 && j2_64 <= 1e-4,
+            "{what}: GPU vs CPU f64 J1 {j1_64:e} J2 {j2_64:e}"
+        );
+        for (w, v) in worst.iter_mut().zip([j1, j2, j1_64, j2_64]) {
+            *w = w.max(v);
+        }
+    }
+    assert_eq!(trajectories, 512);
+    eprintln!(
+        "{model:?} {}: worst gpu vs f32 J1 {:.2e} J2 {:.2e}, vs f64 J1 {:.2e} J2 {:.2e}",
+        integrator.name(),
+        worst[0],
+        worst[1],
+        worst[2],
+        worst[3]
+    );
+}
+
+#[test]
+fn gpu_matches_cpu_mr_rk4() {
+    equivalence(Model::Mr, Integrator::Rk4);
+}
+
+#[test]
+fn gpu_matches_cpu_mr_exact_w() {
+    equivalence(Model::Mr, Integrator::ExactW);
+}
+
+#[test]
+fn gpu_matches_cpu_linear_rk4() {
+    equivalence(Model::Linear, Integrator::Rk4);
+}
+
+/// A short class C run with a warm-up, exact-w: 24 k_s x 2 speeds x 3 roads.
+fn short_case() -> (Prepared, Vec<Item>) {
+    let p = prepare(
+        Model::Mr,
+        Integrator::ExactW,
+        RoadClass::C,
+        1e-3,
+        &[10.0, 25.0],
+        3,
+        5,
+        20.0,
+        5.0,
+    );
+    (p, items(24, 4_000.0, 60_000.0, 2))
+}
+
+#[test]
+fn results_do_not_depend_on_steps_per_dispatch_or_splitting() {
+    let Some(mut g) = gpu(GpuConfig::default()) else {
+        return;
+    };
+    let (p, its) = short_case();
+    let reference = g.evaluate(&p, &its).unwrap();
+    assert_eq!(g.last_run().sub_batches, 1);
+    // The warm-up path agrees with the CPU too.
+    let cpu = CpuEvaluator::new(Precision::F32)
+        .evaluate(&p, &its)
+        .unwrap();
+    assert!(max_rel(&reference, &cpu, |m| m.j1) <= 1e-5);
+    assert!(max_rel(&reference, &cpu, |m| m.j2) <= 1e-5);
+    for k in [1, 7, 333, 2_499, 2_500, 65_000] {
+        g.set_config(GpuConfig {
+            steps_per_dispatch: k,
+            ..GpuConfig::default()
+        })
+        .unwrap();
+        let got = g.evaluate(&p, &its).unwrap();
+        assert_eq!(got, reference, "K = {k}");
+        assert_eq!(
+            g.last_run().dispatches as u64,
+            p.grids[0].total_steps().div_ceil(k as u64),
+            "K = {k}"
+        );
+    }
+    // Tiny bindings: several road pages (a 10 m/s table is 20 kB) and sub-batches of 13.
+    for (sub, bytes) in [(13, None), (1_000, Some(32 << 10)), (13, Some(32 << 10))] {
+        g.set_config(GpuConfig {
+            steps_per_dispatch: 600,
+            max_sub_batch: Some(sub),
+            max_binding_bytes: bytes,
+            ..GpuConfig::default()
+        })
+        .unwrap();
+        let got = g.evaluate(&p, &its).unwrap();
+        let s = g.last_run().clone();
+        assert_eq!(got, reference, "sub-batch {sub}, binding {bytes:?}: {s:?}");
+        assert!(s.sub_batches > 1, "{s:?}");
+        if bytes.is_some() {
+            assert!(s.road_pages > 1, "{s:?}");
+        }
+    }
+    // Another workgroup size.
+    g.set_config(GpuConfig {
+        workgroup_size: 32,
+        ..GpuConfig::default()
+    })
+    .unwrap();
+    assert_eq!(g.evaluate(&p, &its).unwrap(), reference, "workgroup 32");
+}
+
+#[test]
+fn a_short_step_count_is_an_error_not_numbers() {
+    let Some(mut g) = gpu(GpuConfig::default()) else {
+        return;
+    };
+    let (p, its) = short_case();
+    let good = g.evaluate(&p, &its).unwrap();
+    for fault in [Fault::SkipLastDispatch, Fault::ExpectExtraStep] {
+        g.set_config(GpuConfig {
+            steps_per_dispatch: 1_000,
+            fault: Some(fault),
+            ..GpuConfig::default()
+        })
+        .unwrap();
+        match g.evaluate(&p, &its) {
+            Err(Error::Gpu(msg)) => {
+                assert!(msg.contains("steps, expected"), "{fault:?}: {msg}");
+                eprintln!("{fault:?}: {msg}");
+            }
+            other => panic!("{fault:?}: expected Error::Gpu, got {other:?}"),
+        }
+    }
+    // The evaluator recovers once the fault is gone.
+    g.set_config(GpuConfig::default()).unwrap();
+    assert_eq!(g.evaluate(&p, &its).unwrap(), good);
+}
+
+#[test]
+fn roads_are_uploaded_once_per_prepared() {
+    let Some(mut g) = gpu(GpuConfig::default()) else {
+        return;
+    };
+    let (mut p, its) = short_case();
+    let first = g.evaluate(&p, &its).unwrap();
+    assert!(g.last_run().road_uploaded);
+    let again = g.evaluate(&p, &its[..10]).unwrap();
+    assert!(!g.last_run().road_uploaded, "same Prepared: no upload");
+    let roads = p.realisations();
+    assert_eq!(again[..], first[..10 * roads]);
+    // Another scenario: uploaded, different numbers.
+    let (q, _) = (
+        prepare(
+            Model::Mr,
+            Integrator::ExactW,
+            RoadClass::C,
+            1e-3,
+            &[10.0, 25.0],
+            3,
+            6,
+            20.0,
+            5.0,
+        ),
+        (),
+    );
+    let other = g.evaluate(&q, &its).unwrap();
+    assert!(g.last_run().road_uploaded);
+    assert_ne!(other, first);
+    // Samples changed in place (same address, same lengths): seen, uploaded again.
+    assert_eq!(g.evaluate(&p, &its).unwrap(), first);
+    assert!(g.last_run().road_uploaded);
+    for v in p.samples[0][0].iter_mut() {
+        *v *= 1.5;
+    }
+    let scaled = g.evaluate(&p, &its).unwrap();
+    assert!(
+        g.last_run().road_uploaded,
+        "changed samples must be re-uploaded"
+    );
+    let cpu = CpuEvaluator::new(Precision::F32)
+        .evaluate(&p, &its)
+        .unwrap();
+    assert!(max_rel(&scaled, &cpu, |m| m.j2) <= 1e-5);
+    assert_ne!(scaled, first);
+}
+
+#[test]
+fn empty_batch_and_bad_items() {
+    let Some(mut g) = gpu(GpuConfig::default()) else {
+        return;
+    };
+    let (p, _) = short_case();
+    assert!(g.evaluate(&p, &[]).unwrap().is_empty());
+    let bad = [Item {
+        design: Design::default(),
+        speed: 9,
+    }];
+    assert!(matches!(g.evaluate(&p, &bad), Err(Error::Invalid { .. })));
+    assert_eq!(g.backend(), "gpu");
+    assert!(!g.device().is_empty());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Backend selection and fallback
+
+#[test]
+fn backend_resolution() {
+    assert_eq!(Backend::resolve_with(None, None).unwrap(), Backend::Auto);
+    assert_eq!(
+        Backend::resolve_with(None, Some("")).unwrap(),
+        Backend::Auto
+    );
+    assert_eq!(
+        Backend::resolve_with(None, Some("GPU")).unwrap(),
+        Backend::Gpu
+    );
+    assert_eq!(
+        Backend::resolve_with(Some(Backend::Cpu), Some("gpu")).unwrap(),
+        Backend::Cpu
+    );
+    assert!(matches!(
+        Backend::resolve_with(None, Some("tpu")),
+        Err(Error::Invalid { .. })
+    ));
+    assert_eq!(serde_json::to_string(&Backend::Gpu).unwrap(), "\"gpu\"");
+    let b: Backend = serde_json::from_str("\"cpu\"").unwrap();
+    assert_eq!(b, Backend::Cpu);
+    use clap::ValueEnum;
+    let names: Vec<String> = Backend::value_variants()
+        .iter()
+        .map(|v| v.to_possible_value().unwrap().get_name().to_string())
+        .collect();
+    assert_eq!(names, ["auto", "gpu", "cpu"]);
+}
+
+fn forced() -> Options {
+    Options {
+        force_no_adapter: true,
+        ..Options::default()
+    }
+}
+
+#[test]
+fn without_adapters_auto_runs_on_the_cpu_and_gpu_fails() {
+    assert!(list_adapters_with(true).is_empty());
+    assert!(adapter_table(&[]).contains("no GPU adapter"));
+    let (e, line) = open_with(Backend::Auto, None, Precision::F32, &forced()).unwrap();
+    assert_eq!(e.backend(), "cpu");
+    assert!(
+        line.contains("cpu") && line.contains("no GPU adapter"),
+        "{line}"
+    );
+    match open_with(Backend::Gpu, None, Precision::F32, &forced()) {
+        Err(Error::NoAdapter { found, .. }) => {
+            assert!(found.contains(select::FORCE_NO_ADAPTER_ENV), "{found}")
+        }
+        Err(e) => panic!("expected NoAdapter, got {e}"),
+        Ok((_, line)) => panic!("expected NoAdapter, got {line}"),
+    }
+    let (e, _) = open_with(Backend::Cpu, None, Precision::F64, &forced()).unwrap();
+    assert_eq!(e.backend(), "cpu");
+}
+
+#[test]
+fn f64_precision_is_cpu_only() {
+    let (e, line) = open_with(Backend::Auto, None, Precision::F64, &Options::default()).unwrap();
+    assert_eq!(e.backend(), "cpu");
+    assert!(line.contains("f32 only"), "{line}");
+    assert!(matches!(
+        open_with(Backend::Gpu, None, Precision::F64, &Options::default()),
+        Err(Error::Invalid { .. })
+    ));
+}
+
+#[test]
+fn an_adapter_filter_that_matches_nothing() {
+    let none = Some("no-such-adapter-name-xyz");
+    match open_with(Backend::Gpu, none, Precision::F32, &Options::default()) {
+        Err(Error::NoAdapter { wanted, .. }) => assert!(wanted.contains("no-such"), "{wanted}"),
+        Err(e) => panic!("expected NoAdapter, got {e}"),
+        Ok((_, line)) => panic!("expected NoAdapter, got {line}"),
+    }
+    let (e, line) = open_with(Backend::Auto, none, Precision::F32, &Options::default()).unwrap();
+    assert_eq!(e.backend(), "cpu", "{line}");
+}
+
+#[test]
+fn auto_takes_the_gpu_when_there_is_one() {
+    if device().is_none() {
+        return;
+    }
+    let adapters = select::list_adapters_with(false);
+    assert!(!adapters.is_empty());
+    eprint!("{}", adapter_table(&adapters));
+    let (e, line) = open_with(Backend::Auto, None, Precision::F32, &Options::default()).unwrap();
+    assert_eq!(e.backend(), "gpu", "{line}");
+    assert!(line.contains(&adapters[0].name), "{line}");
+    // The filter is a case-insensitive substring.
+    let upper = adapters[0].name.to_uppercase();
+    let (e, _) = open_with(
+        Backend::Gpu,
+        Some(&upper[..3]),
+        Precision::F32,
+        &Options::default(),
+    )
+    .unwrap();
+    assert_eq!(e.backend(), "gpu");
+}
+
+#[test]
+fn a_gpu_failure_reruns_the_batch_on_the_cpu() {
+    let Some(g) = gpu(GpuConfig {
+        steps_per_dispatch: 1_000,
+        fault: Some(Fault::SkipLastDispatch),
+        ..GpuConfig::default()
+    }) else {
+        return;
+    };
+    let (p, its) = short_case();
+    let mut fb = Fallback::new(Box::new(g), CpuEvaluator::new(Precision::F32));
+    assert_eq!(fb.backend(), "gpu");
+    let got = fb.evaluate(&p, &its).unwrap();
+    let cpu = CpuEvaluator::new(Precision::F32)
+        .evaluate(&p, &its)
+        .unwrap();
+    assert_eq!(got, cpu);
+    assert_eq!(fb.backend(), "cpu");
+    assert!(fb.failure().is_some_and(|m| m.contains("expected")));
+    // Bad input is not a GPU failure: it passes through.
+    let bad = [Item {
+        design: Design::default(),
+        speed: 9,
+    }];
+    assert!(matches!(fb.evaluate(&p, &bad), Err(Error::Invalid { .. })));
+}
