@@ -4,7 +4,7 @@
 //! 8 realisations (seed 1) of the paper's class A road, 100 m, classic RK4 at dt = 1e-4 s
 //! (2 800 trajectories, 137.4 M trajectory-steps); then the same with exact-w at dt = 1e-3 s.
 //!
-//! Run: `cargo run --release --example gpu_w1 [-- [--adapter NAME] [--wg N] [--k N] [--reps N] [--rk4-only] [--gpu-only]]`
+//! Run: `cargo run --release --example gpu_w1 [-- [--adapter NAME] [--wg N] [--k N] [--reps N] [--rk4-only | --exact-w-only] [--gpu-only]]`
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -69,6 +69,8 @@ fn main() {
 
     let cases: &[(Integrator, f64)] = if args.iter().any(|a| a == "--rk4-only") {
         &[(Integrator::Rk4, 1e-4)]
+    } else if args.iter().any(|a| a == "--exact-w-only") {
+        &[(Integrator::ExactW, 1e-3)]
     } else {
         &[(Integrator::Rk4, 1e-4), (Integrator::ExactW, 1e-3)]
     };

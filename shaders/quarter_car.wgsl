@@ -15,6 +15,10 @@ override WG: u32 = 64u;
 // Which `Stepper` of kernel.rs: 0 = LinearRk4, 1 = MrRk4, 2 = MrExactW. A pipeline constant,
 // so the branches on it fold away when the pipeline is built: nothing branches per step.
 override STEPPER: u32 = 1u;
+// Whether the "back" branch of the exact w flow is a tanh (β > γ, `w_back_rate > 0`) rather
+// than linear (β = γ). kernel.rs branches on `sh.w_back_rate > 0` at every call; here the host
+// sets it per pipeline from the same test, so nothing branches on a uniform per step.
+override BACK_TANH: bool = false;
 
 // kernel.rs `Shared<f32>`: parameters every trajectory of a batch shares.
 struct Shared {
@@ -27,13 +31,18 @@ struct Shared {
     gamma: f32,
     beta: f32,
     a: f32,
+    inv_a: f32,
     y_alpha: f32,
     y_c0: f32,
     w_limit: f32,
+    inv_w_limit: f32,
     w_rate: f32,
     w_back_limit: f32,
     w_back_rate: f32,
-    _pad: f32,
+    // Pads the uniform to a multiple of 16 bytes.
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
 }
 
 // Per sub-batch control (not in kernel.rs).
@@ -113,10 +122,11 @@ struct Track {
 const SIXTH: f32 = 1.0 / 6.0;
 
 // ---------------------------------------------------------------------------------------------
-// Accurate tanh and atanh for x >= 0. WGSL lets drivers compute these loosely (lavapipe uses
-// (e^2x - 1) / (e^2x + 1), whose relative error grows like 1e-7 / x for small x), while the
-// CPU reference calls libm; so they are spelled out here: a Taylor series below 0.25 (relative
-// error < 1e-8), the exp / log form above, where it loses nothing.
+// Accurate tanh and atanh for x >= 0, for the back branch of the exact w flow (β > γ only).
+// WGSL lets drivers compute these loosely (lavapipe uses (e^2x - 1) / (e^2x + 1), whose
+// relative error grows like 1e-7 / x for small x), while the CPU reference calls libm; so they
+// are spelled out here: a Taylor series below 0.25 (relative error < 1e-8), the exp / log form
+// above, where it loses nothing.
 
 fn tanh_pos(x: f32) -> f32 {
     if (x < 0.25) {
@@ -201,7 +211,9 @@ fn rates_mr(ln: Lane, s: State, zr: f32) -> Rates {
     );
 }
 
-// Exact w after a slip ds (m) from w0 (the Riccati flow; see kernel.rs).
+// Exact w after a slip ds (m) from w0 (the Riccati flow; see kernel.rs): the forward branch
+// v = a tanh(kσ + atanh(v0/a)) = a (t0 (1 + e) + 1 - e) / (1 + e + t0 (1 - e)), e = e^{-2kσ}.
+// kernel.rs computes e with its own branch-free `exp_nonpos`; here the driver's exp.
 fn advance_w(w0: f32, ds: f32) -> f32 {
     let dir = select(1.0, -1.0, ds < 0.0);
     let sigma = abs(ds);
@@ -209,23 +221,23 @@ fn advance_w(w0: f32, ds: f32) -> f32 {
     // Back branch: slip sigma0 needed to bring v from v0 < 0 to 0, and v after min(σ, σ0).
     var sigma0: f32;
     var v_back: f32;
-    if (sh.w_back_rate > 0.0) {
+    if (BACK_TANH) {
         let t0 = min(v0 / sh.w_back_limit, 0.0);
         let s0 = atanh_pos(-t0) / sh.w_back_rate;
         let tb = tanh_pos(sh.w_back_rate * min(sigma, s0));
         sigma0 = s0;
         v_back = sh.w_back_limit * (t0 + tb) / (1.0 + t0 * tb);
     } else {
-        let s0 = max(-v0, 0.0) / sh.a;
+        let s0 = max(-v0, 0.0) * sh.inv_a;
         sigma0 = s0;
         v_back = min(v0, 0.0) + sh.a * min(sigma, s0);
     }
     // v_back is v0 itself when v0 >= 0 (σ0 = 0); otherwise the branch's end point.
     let v_start = select(v0, v_back, v0 < 0.0);
     let rest = max(sigma - sigma0, 0.0);
-    let t0 = v_start / sh.w_limit;
-    let tp = tanh_pos(sh.w_rate * rest);
-    return dir * sh.w_limit * (t0 + tp) / (1.0 + t0 * tp);
+    let t0 = v_start * sh.inv_w_limit;
+    let e = exp(-2.0 * sh.w_rate * rest);
+    return dir * sh.w_limit * (t0 * (1.0 + e) + 1.0 - e) / (1.0 + e + t0 * (1.0 - e));
 }
 
 // Exact w over a step of slip `slip` whose slip rate goes from u_start to u_end, through the

@@ -4,8 +4,10 @@
 use crate::batch::Scenario;
 use crate::error::{Error, Result};
 use crate::model::damper::PaperBoucWen;
+use crate::model::frequency::FreqSum;
 use crate::model::road::{read_phases, read_profile, Harmonics, PsdConvention};
 use crate::model::{BoucWen, Model, QuarterCar, RoadClass, RoadPsd, RoadSet, Weights};
+use crate::optim::{BrentConfig, GaConfig, Gene, OptimizerKind};
 use crate::sim::{Integrator, Precision};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -203,8 +205,222 @@ pub struct Config {
     pub damper_paper: Option<PaperBoucWen>,
     pub road: RoadConfig,
     pub integration: IntegrationConfig,
+    /// Weights of J for `eval` and for a study's custom objective.
     pub weights: Weights,
     pub speeds: Speeds,
+    pub search: SearchConfig,
+    pub study: StudyConfig,
+}
+
+/// Which parameters the optimiser varies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Genome {
+    /// k_s alone (the paper).
+    Stiffness,
+    /// k_s with the damping: c for the linear model, the damper force scale for the MR model.
+    StiffnessDamping,
+}
+
+/// The optimiser and the design space.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SearchConfig {
+    pub optimizer: OptimizerKind,
+    pub genome: Genome,
+    /// Bounds of k_s, N/m.
+    pub ks_bounds: [f64; 2],
+    /// Bounds of the linear damping c, N s/m.
+    pub damping_bounds: [f64; 2],
+    /// Bounds of the MR damper force scale.
+    pub damper_scale_bounds: [f64; 2],
+    /// Seed of the optimiser (speed i uses seed + i).
+    pub seed: u64,
+    pub ga: GaConfig,
+    pub brent: BrentConfig,
+    /// Bootstrap resamples of the realisations for the confidence interval of the optimum.
+    pub bootstrap: usize,
+    /// Stiffness values of the scan that the bootstrap re-optimises on (log-spaced in bounds).
+    pub scan_points: usize,
+}
+
+impl Default for SearchConfig {
+    fn default() -> Self {
+        SearchConfig {
+            optimizer: OptimizerKind::Ga,
+            genome: Genome::Stiffness,
+            ks_bounds: [4_000.0, 60_000.0],
+            damping_bounds: [300.0, 6_000.0],
+            damper_scale_bounds: [0.25, 4.0],
+            seed: 1,
+            ga: GaConfig::default(),
+            brent: BrentConfig::default(),
+            bootstrap: 200,
+            scan_points: 41,
+        }
+    }
+}
+
+impl SearchConfig {
+    /// The genes of `model`'s genome.
+    pub fn genes(&self, model: Model) -> Result<Vec<Gene>> {
+        let mut genes = vec![Gene::new("ks", self.ks_bounds[0], self.ks_bounds[1])?];
+        if self.genome == Genome::StiffnessDamping {
+            genes.push(match model {
+                Model::Linear => Gene::new("c", self.damping_bounds[0], self.damping_bounds[1])?,
+                Model::Mr => Gene::new(
+                    "damper_scale",
+                    self.damper_scale_bounds[0],
+                    self.damper_scale_bounds[1],
+                )?,
+            });
+        }
+        if genes.iter().any(|g| g.low <= 0.0) {
+            return Err(Error::invalid(
+                "search bounds",
+                format!(
+                    "{:?}",
+                    genes.iter().map(|g| [g.low, g.high]).collect::<Vec<_>>()
+                ),
+                "stiffness, damping and damper scale must stay > 0",
+            ));
+        }
+        Ok(genes)
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        self.genes(Model::Linear)?;
+        self.genes(Model::Mr)?;
+        self.ga.validate()?;
+        self.brent.validate()?;
+        if self.optimizer == OptimizerKind::Brent && self.genome != Genome::Stiffness {
+            return Err(Error::invalid(
+                "optimizer",
+                "brent",
+                "Brent optimises one gene: use --genome stiffness, or --optimizer ga",
+            ));
+        }
+        if self.scan_points < 5 || self.scan_points > 10_000 {
+            return Err(Error::invalid(
+                "scan_points",
+                self.scan_points,
+                "must be between 5 and 10000",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Which models a study runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Models {
+    Linear,
+    Mr,
+    Both,
+}
+
+impl Models {
+    pub fn list(self) -> Vec<Model> {
+        match self {
+            Models::Linear => vec![Model::Linear],
+            Models::Mr => vec![Model::Mr],
+            Models::Both => vec![Model::Linear, Model::Mr],
+        }
+    }
+}
+
+/// Which objective(s) a study optimises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Objective {
+    /// The paper's J = 0.15 J1 + 0.85 J2.
+    Mixed,
+    /// Ride comfort alone (J1).
+    Comfort,
+    /// Road holding alone (J2).
+    Tyre,
+    /// Mixed, comfort and tyre in one run.
+    All,
+    /// The configured `weights`.
+    Custom,
+}
+
+/// The classic stiffness each objective is compared with, N/m (the paper's Table 1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClassicValues {
+    pub mixed: f64,
+    pub comfort: f64,
+    pub tyre: f64,
+    /// Classic value for a custom objective.
+    pub custom: f64,
+}
+
+impl Default for ClassicValues {
+    fn default() -> Self {
+        ClassicValues {
+            mixed: 16_000.0,
+            comfort: 8_045.0,
+            tyre: 15_836.0,
+            custom: 16_000.0,
+        }
+    }
+}
+
+/// The linear model's evaluation in a study.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum LinearMethod {
+    Freq,
+    Time,
+}
+
+/// What a study runs and where it writes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StudyConfig {
+    pub models: Models,
+    pub objective: Objective,
+    pub classic: ClassicValues,
+    pub linear_method: LinearMethod,
+    pub freq_sum: FreqSum,
+    /// Output folder; default a new folder under ./suspgpu-out/.
+    pub out: Option<PathBuf>,
+}
+
+impl Default for StudyConfig {
+    fn default() -> Self {
+        StudyConfig {
+            models: Models::Both,
+            objective: Objective::Mixed,
+            classic: ClassicValues::default(),
+            linear_method: LinearMethod::Freq,
+            freq_sum: FreqSum::Continuous,
+            out: None,
+        }
+    }
+}
+
+impl StudyConfig {
+    /// (name, weights, classic k_s) of each objective to run.
+    pub fn objectives(&self, custom: &Weights) -> Vec<(&'static str, Weights, f64)> {
+        let c = &self.classic;
+        let one = |w1: f64, w2: f64| Weights {
+            comfort: w1,
+            road_holding: w2,
+        };
+        let mixed = ("mixed", Weights::default(), c.mixed);
+        let comfort = ("comfort", one(1.0, 0.0), c.comfort);
+        let tyre = ("tyre", one(0.0, 1.0), c.tyre);
+        match self.objective {
+            Objective::Mixed => vec![mixed],
+            Objective::Comfort => vec![comfort],
+            Objective::Tyre => vec![tyre],
+            Objective::All => vec![mixed, comfort, tyre],
+            Objective::Custom => vec![("custom", *custom, c.custom)],
+        }
+    }
 }
 
 impl Config {
@@ -227,6 +443,16 @@ impl Config {
         self.vehicle.validate()?;
         self.damper()?.validate()?;
         self.weights.validate()?;
+        self.search.validate()?;
+        let c = &self.study.classic;
+        for (name, v) in [
+            ("classic mixed", c.mixed),
+            ("classic comfort", c.comfort),
+            ("classic tyre", c.tyre),
+            ("classic custom", c.custom),
+        ] {
+            crate::error::positive(name, v, "N/m")?;
+        }
         crate::error::positive("dt", self.integration.dt_max(), "s")
     }
 

@@ -1,4 +1,5 @@
 pub mod batch;
+pub mod bench;
 pub mod cli;
 pub mod config;
 pub mod error;

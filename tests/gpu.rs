@@ -40,7 +40,12 @@ fn device() -> Option<&'static (wgpu::Device, wgpu::Queue, wgpu::AdapterInfo)> {
             if std::env::var("SUSPGPU_REQUIRE_GPU").is_ok_and(|v| v.trim() == "1") {
                 panic!("SUSPGPU_REQUIRE_GPU=1 but there is no GPU adapter: {e}");
             }
-            eprintln!("SKIPPED: no GPU adapter ({e}); set SUSPGPU_REQUIRE_GPU=1 to fail instead");
+            // Straight to stderr, past the harness's capture, so that it shows for passing tests.
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "SKIPPED: no GPU adapter ({e}); set SUSPGPU_REQUIRE_GPU=1 to fail instead"
+            );
             None
         }
     }
@@ -174,7 +179,7 @@ fn shader_has_the_entry_point_and_constants_the_host_uses() {
         .iter()
         .filter_map(|(_, o)| o.name.as_deref())
         .collect();
-    for name in ["WG", "STEPPER"] {
+    for name in ["WG", "STEPPER", "BACK_TANH"] {
         assert!(
             overrides.contains(&name),
             "override {name} missing: {overrides:?}"
@@ -332,6 +337,58 @@ fn gpu_matches_cpu_linear_rk4() {
     equivalence(Model::Linear, Integrator::Rk4);
 }
 
+/// The exact-w back branch as a tanh (β > γ; the published damper has β = γ, where it is
+/// linear): its own pipeline (`BACK_TANH`), and the only user of `atanh`.
+#[test]
+fn gpu_matches_cpu_exact_w_with_beta_above_gamma() {
+    let Some(mut g) = gpu(GpuConfig::default()) else {
+        return;
+    };
+    let psd = RoadPsd::new(PsdConvention::Paper, RoadClass::C);
+    let roads = Arc::new(RoadSet::random(&psd, &Harmonics::default(), 2, 21).unwrap());
+    let damper = BoucWen {
+        beta: 3.0e6,
+        gamma: 1.0e6,
+        ..BoucWen::default()
+    };
+    let p = Scenario {
+        model: Model::Mr,
+        car: QuarterCar::default(),
+        damper,
+        speeds: vec![10.0, 30.0],
+        roads,
+        length: 40.0,
+        warmup: 0.0,
+        integrator: Integrator::ExactW,
+        dt_max: 1e-3,
+    }
+    .prepare()
+    .unwrap();
+    let its = items(16, 4_000.0, 60_000.0, 2);
+    let got = g.evaluate(&p, &its).unwrap();
+    let f32s = CpuEvaluator::new(Precision::F32)
+        .evaluate(&p, &its)
+        .unwrap();
+    let f64s = CpuEvaluator::new(Precision::F64)
+        .evaluate(&p, &its)
+        .unwrap();
+    let (j1, j2) = (
+        max_rel(&got, &f32s, |m| m.j1),
+        max_rel(&got, &f32s, |m| m.j2),
+    );
+    let (j1_64, j2_64) = (
+        max_rel(&got, &f64s, |m| m.j1),
+        max_rel(&got, &f64s, |m| m.j2),
+    );
+    eprintln!("exact-w, beta > gamma: vs f32 J1 {j1:.2e} J2 {j2:.2e}; vs f64 J1 {j1_64:.2e} J2 {j2_64:.2e}");
+    assert!(got.iter().all(|m| !m.failed));
+    assert!(j1 <= 1e-5 && j2 <= 1e-5, "vs f32 J1 {j1:e} J2 {j2:e}");
+    assert!(
+        j1_64 <= 1e-4 && j2_64 <= 1e-4,
+        "vs f64 J1 {j1_64:e} J2 {j2_64:e}"
+    );
+}
+
 /// A short class C run with a warm-up, exact-w: 24 k_s x 2 speeds x 3 roads.
 fn short_case() -> (Prepared, Vec<Item>) {
     let p = prepare(
@@ -423,6 +480,16 @@ fn a_short_step_count_is_an_error_not_numbers() {
             }
             other => panic!("{fault:?}: expected Error::Gpu, got {other:?}"),
         }
+    }
+    // A validation error (caught by the error scopes) is an error too, never numbers.
+    g.set_config(GpuConfig {
+        fault: Some(Fault::OversizedDispatch),
+        ..GpuConfig::default()
+    })
+    .unwrap();
+    match g.evaluate(&p, &its) {
+        Err(Error::Gpu(msg)) => eprintln!("OversizedDispatch: {msg}"),
+        other => panic!("OversizedDispatch: expected Error::Gpu, got {other:?}"),
     }
     // The evaluator recovers once the fault is gone.
     g.set_config(GpuConfig::default()).unwrap();
@@ -538,6 +605,7 @@ fn without_adapters_auto_runs_on_the_cpu_and_gpu_fails() {
     assert!(list_adapters_with(true).is_empty());
     assert!(adapter_table(&[]).contains("no GPU adapter"));
     let (e, line) = open_with(Backend::Auto, None, Precision::F32, &forced()).unwrap();
+    eprintln!("{line}");
     assert_eq!(e.backend(), "cpu");
     assert!(
         line.contains("cpu") && line.contains("no GPU adapter"),
@@ -557,6 +625,7 @@ fn without_adapters_auto_runs_on_the_cpu_and_gpu_fails() {
 #[test]
 fn f64_precision_is_cpu_only() {
     let (e, line) = open_with(Backend::Auto, None, Precision::F64, &Options::default()).unwrap();
+    eprintln!("{line}");
     assert_eq!(e.backend(), "cpu");
     assert!(line.contains("f32 only"), "{line}");
     assert!(matches!(
@@ -586,6 +655,7 @@ fn auto_takes_the_gpu_when_there_is_one() {
     assert!(!adapters.is_empty());
     eprint!("{}", adapter_table(&adapters));
     let (e, line) = open_with(Backend::Auto, None, Precision::F32, &Options::default()).unwrap();
+    eprintln!("{line}");
     assert_eq!(e.backend(), "gpu", "{line}");
     assert!(line.contains(&adapters[0].name), "{line}");
     // The filter is a case-insensitive substring.
@@ -625,4 +695,22 @@ fn a_gpu_failure_reruns_the_batch_on_the_cpu() {
         speed: 9,
     }];
     assert!(matches!(fb.evaluate(&p, &bad), Err(Error::Invalid { .. })));
+}
+
+#[test]
+fn a_broken_shader_reports_the_wgsl_error() {
+    let Some((device, _, _)) = device() else {
+        return;
+    };
+    let broken = "@compute @workgroup_size(1) fn main() { let x: f32 = undefined_name; }";
+    match suspgpu::eval::gpu::compile(device, "broken.wgsl", broken) {
+        Err(Error::Gpu(msg)) => {
+            assert!(
+                msg.contains("undefined_name") && msg.contains("broken.wgsl:1"),
+                "{msg}"
+            )
+        }
+        Err(e) => panic!("expected Error::Gpu, got {e}"),
+        Ok(_) => panic!("a broken shader compiled"),
+    }
 }

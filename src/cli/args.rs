@@ -116,6 +116,16 @@ pub fn read_toml<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Resu
     })
 }
 
+/// The configuration file (or the defaults) with the flags applied, validated.
+pub fn load_config(args: &PhysicsArgs) -> Result<Config> {
+    let mut cfg: Config = match &args.config {
+        Some(path) => read_toml(path)?,
+        None => Default::default(),
+    };
+    args.apply(&mut cfg)?;
+    Ok(cfg)
+}
+
 impl PhysicsArgs {
     /// Applies the flags over `cfg`.
     pub fn apply(&self, cfg: &mut Config) -> Result<()> {
@@ -175,5 +185,24 @@ impl PhysicsArgs {
 fn set<T>(slot: &mut T, value: Option<T>) {
     if let Some(v) = value {
         *slot = v;
+    }
+}
+
+/// Which evaluator runs the time-domain batches.
+#[derive(Debug, Clone, Args)]
+pub struct BackendArgs {
+    /// auto: a hardware GPU, else a software one (lavapipe), else the CPU; also SUSPGPU_BACKEND.
+    #[arg(long, value_enum)]
+    pub backend: Option<crate::eval::select::Backend>,
+    /// Use the GPU adapter whose name contains this (case-insensitive).
+    #[arg(long, value_name = "SUBSTRING")]
+    pub adapter: Option<String>,
+}
+
+impl BackendArgs {
+    /// Opens the evaluator; the line says which backend runs and why.
+    pub fn open(&self, precision: Precision) -> Result<(Box<dyn crate::eval::Evaluator>, String)> {
+        let backend = crate::eval::select::Backend::resolve(self.backend)?;
+        crate::eval::select::open(backend, self.adapter.as_deref(), precision)
     }
 }

@@ -1,11 +1,9 @@
 //! `suspgpu eval`: one design at every speed.
 
-use super::args::{read_toml, PhysicsArgs};
+use super::args::{load_config, BackendArgs, PhysicsArgs};
 use crate::batch::Item;
 use crate::config::Config;
 use crate::error::{Error, Result};
-use crate::eval::cpu::CpuEvaluator;
-use crate::eval::Evaluator;
 use crate::model::frequency::FreqSum;
 use crate::model::{Design, Model};
 use crate::output::table::{eval_table, EvalReport};
@@ -26,6 +24,8 @@ pub enum Method {
 pub struct EvalArgs {
     #[command(flatten)]
     pub physics: PhysicsArgs,
+    #[command(flatten)]
+    pub backend: BackendArgs,
     /// Suspension model.
     #[arg(long, value_enum, default_value = "mr")]
     pub model: Model,
@@ -53,11 +53,7 @@ pub struct EvalArgs {
 }
 
 pub fn run(a: EvalArgs) -> Result<()> {
-    let mut cfg: Config = match &a.physics.config {
-        Some(path) => read_toml(path)?,
-        None => Config::default(),
-    };
-    a.physics.apply(&mut cfg)?;
+    let cfg: Config = load_config(&a.physics)?;
     let design = Design {
         ks: a.ks,
         damping: a.c,
@@ -105,14 +101,16 @@ pub fn run(a: EvalArgs) -> Result<()> {
             let roads = Arc::new(cfg.road.build()?);
             let scenario = cfg.scenario(a.model, roads)?;
             let prepared = scenario.clone().prepare()?;
-            let mut evaluator = CpuEvaluator::new(cfg.integration.precision);
-            let results = single::time_domain(&mut evaluator, &prepared, &design, &cfg.weights)?;
+            let (mut evaluator, line) = a.backend.open(cfg.integration.precision)?;
+            eprintln!("{line}");
+            let results =
+                single::time_domain(evaluator.as_mut(), &prepared, &design, &cfg.weights)?;
             let accuracy = if a.check_accuracy {
                 let items: Vec<Item> = (0..prepared.grids.len())
                     .map(|speed| Item { design, speed })
                     .collect();
                 Some(single::check_accuracy(
-                    &mut evaluator,
+                    evaluator.as_mut(),
                     &scenario,
                     &items,
                     16,

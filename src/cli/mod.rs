@@ -2,7 +2,9 @@
 //! the library. Thin by design.
 
 pub mod args;
+pub mod bench;
 pub mod eval;
+pub mod run;
 
 use crate::error::Result;
 use clap::{Parser, Subcommand};
@@ -21,12 +23,40 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Evaluate one design at every speed on given roads.
-    Eval(eval::EvalArgs),
+    Eval(Box<eval::EvalArgs>),
+    /// Optimise the suspension per speed (the study).
+    Run(Box<run::RunArgs>),
+    /// List the GPU adapters wgpu sees, with the limits that matter.
+    Adapters,
+    /// Print the configuration as TOML.
+    Config(ConfigArgs),
+    /// Measure throughput (trajectory-steps per second) on a standard workload.
+    Bench(bench::BenchArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ConfigArgs {
+    /// Print the defaults, commented (what `--config` accepts).
+    #[arg(long)]
+    pub default: bool,
 }
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Eval(a) => eval::run(a),
+        Command::Eval(a) => eval::run(*a),
+        Command::Run(a) => run::run(*a),
+        Command::Adapters => {
+            print!(
+                "{}",
+                crate::eval::select::adapter_table(&crate::eval::select::list_adapters())
+            );
+            Ok(())
+        }
+        Command::Config(a) => {
+            print!("{}", crate::output::commented_default_config(a.default));
+            Ok(())
+        }
+        Command::Bench(a) => bench::run(a),
     }
 }

@@ -12,8 +12,8 @@ use crate::sim::{Integrator, Precision, Real};
 use rayon::prelude::*;
 
 /// Trajectories per lane block: one AVX-512 register of f32 (two of AVX2), 8 f64.
-const LANES_F32: usize = 16;
-const LANES_F64: usize = 8;
+const LANES_F32: usize = 8;
+const LANES_F64: usize = 4;
 
 /// Runs batches on the CPU in the chosen precision.
 #[derive(Clone, Copy, Debug)]
@@ -39,52 +39,56 @@ impl Evaluator for CpuEvaluator {
     fn evaluate(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>> {
         prepared.check_items(items)?;
         let sc = &prepared.scenario;
-        Ok(match (self.precision, sc.model, sc.integrator) {
-            (Precision::F32, Model::Linear, _) => {
-                run::<f32, _, LANES_F32>(LinearRk4, prepared, items)
+        let back_tanh = sc.damper.beta > sc.damper.gamma;
+        let p = self.precision;
+        Ok(match (sc.model, sc.integrator, back_tanh) {
+            (Model::Linear, _, _) => by_precision(p, LinearRk4, prepared, items),
+            (Model::Mr, Integrator::Rk4, _) => by_precision(p, MrRk4, prepared, items),
+            (Model::Mr, Integrator::ExactW, true) => {
+                by_precision(p, MrExactW::<true>, prepared, items)
             }
-            (Precision::F32, Model::Mr, Integrator::Rk4) => {
-                run::<f32, _, LANES_F32>(MrRk4, prepared, items)
-            }
-            (Precision::F32, Model::Mr, Integrator::ExactW) => {
-                run::<f32, _, LANES_F32>(MrExactW, prepared, items)
-            }
-            (Precision::F64, Model::Linear, _) => {
-                run::<f64, _, LANES_F64>(LinearRk4, prepared, items)
-            }
-            (Precision::F64, Model::Mr, Integrator::Rk4) => {
-                run::<f64, _, LANES_F64>(MrRk4, prepared, items)
-            }
-            (Precision::F64, Model::Mr, Integrator::ExactW) => {
-                run::<f64, _, LANES_F64>(MrExactW, prepared, items)
+            (Model::Mr, Integrator::ExactW, false) => {
+                by_precision(p, MrExactW::<false>, prepared, items)
             }
         })
     }
 }
 
-/// One block of work: up to `L` items at one speed, on one road.
-struct Task {
-    speed: usize,
-    road: usize,
-    items: Vec<usize>,
+fn by_precision<S: Stepper<f32> + Stepper<f64>>(
+    precision: Precision,
+    stepper: S,
+    prepared: &Prepared,
+    items: &[Item],
+) -> Vec<Metrics> {
+    match precision {
+        Precision::F32 => run::<f32, _, LANES_F32>(stepper, prepared, items),
+        Precision::F64 => run::<f64, _, LANES_F64>(stepper, prepared, items),
+    }
 }
 
-/// Groups the items by speed into lane blocks, for every road; longest runs first so the
-/// threads finish together.
+/// One block of work: up to `L` (item, road) trajectories at one speed.
+struct Task {
+    speed: usize,
+    trajectories: Vec<(usize, usize)>,
+}
+
+/// Groups the trajectories by speed (one grid per block) into lane blocks, road-major so that
+/// lanes mostly share a road; longest runs first so the threads finish together.
 fn tasks(prepared: &Prepared, items: &[Item], lanes: usize) -> Vec<Task> {
     let mut out = Vec::new();
     for speed in 0..prepared.grids.len() {
-        let at_speed: Vec<usize> = (0..items.len())
-            .filter(|&i| items[i].speed == speed)
+        let at_speed: Vec<(usize, usize)> = (0..prepared.realisations())
+            .flat_map(|road| {
+                (0..items.len())
+                    .filter(move |&i| items[i].speed == speed)
+                    .map(move |i| (i, road))
+            })
             .collect();
         for chunk in at_speed.chunks(lanes) {
-            for road in 0..prepared.realisations() {
-                out.push(Task {
-                    speed,
-                    road,
-                    items: chunk.to_vec(),
-                });
-            }
+            out.push(Task {
+                speed,
+                trajectories: chunk.to_vec(),
+            });
         }
     }
     out.sort_by_key(|t| std::cmp::Reverse(prepared.grids[t.speed].total_steps()));
@@ -102,26 +106,21 @@ fn run<T: Real, S: Stepper<T>, const L: usize>(
     let results: Vec<(Task, [Metrics; L])> = tasks(prepared, items, L)
         .into_par_iter()
         .map(|task| {
-            // A partial block repeats its last item; the copies are discarded.
-            let lanes: [Lane<T>; L] = std::array::from_fn(|l| {
-                let i = task.items[l.min(task.items.len() - 1)];
-                Lane::new(sc.model, &sc.damper, &items[i].design)
-            });
+            // A partial block repeats its last trajectory; the copies are discarded.
+            let pick = |l: usize| task.trajectories[l.min(task.trajectories.len() - 1)];
+            let lanes: [Lane<T>; L] =
+                std::array::from_fn(|l| Lane::new(sc.model, &sc.damper, &items[pick(l).0].design));
+            let samples = &prepared.samples[task.speed];
+            let lane_roads: [&[f64]; L] = std::array::from_fn(|l| samples[pick(l).1].as_slice());
             let grid = &prepared.grids[task.speed];
-            let m = integrate_block(
-                stepper,
-                &shared,
-                &lanes,
-                &prepared.samples[task.speed][task.road],
-                grid,
-            );
+            let m = integrate_block(stepper, &shared, &lanes, &lane_roads, grid);
             (task, m)
         })
         .collect();
     let mut out = vec![Metrics::default(); items.len() * roads];
     for (task, m) in results {
-        for (l, &i) in task.items.iter().enumerate() {
-            out[i * roads + task.road] = m[l];
+        for (l, &(i, road)) in task.trajectories.iter().enumerate() {
+            out[i * roads + road] = m[l];
         }
     }
     out

@@ -3,7 +3,7 @@
 
 use super::road::{Harmonics, RoadPsd};
 use super::{Design, QuarterCar};
-use nalgebra::{Complex, Matrix4, Vector4};
+use nalgebra::Complex;
 use serde::{Deserialize, Serialize};
 
 /// Which frequency-domain form to evaluate.
@@ -19,8 +19,8 @@ pub enum FreqSum {
 /// Frequency responses of the linear quarter car to the road height z_r.
 #[derive(Clone, Copy, Debug)]
 pub struct LinearResponse {
-    a: Matrix4<f64>,
-    b: Vector4<f64>,
+    ms: f64,
+    mu: f64,
     ks: f64,
     c: f64,
     kt: f64,
@@ -55,43 +55,33 @@ impl Gains {
 }
 
 impl LinearResponse {
-    /// State r = (x, z_u - z_r, ẋ, ż_u) driven by the road velocity ż_r: ṙ = A r + B ż_r.
-    /// Relative coordinates keep the small outputs at low frequency free of cancellation.
     pub fn new(car: &QuarterCar, design: &Design) -> Self {
-        let (ms, mu, kt) = (car.sprung_mass, car.unsprung_mass, car.tyre_stiffness);
-        let (ks, c) = (design.ks, design.damping);
-        let (ks_m, c_m) = (ks * (1.0 / ms + 1.0 / mu), c * (1.0 / ms + 1.0 / mu));
-        #[rustfmt::skip]
-        let a = Matrix4::new(
-            0.0, 0.0, 1.0, 0.0,
-            0.0, 0.0, 0.0, 1.0,
-            -ks_m, kt / mu, -c_m, 0.0,
-            ks / mu, -kt / mu, c / mu, 0.0,
-        );
         LinearResponse {
-            a,
-            b: Vector4::new(0.0, -1.0, 0.0, 0.0),
-            ks,
-            c,
-            kt,
+            ms: car.sprung_mass,
+            mu: car.unsprung_mass,
+            ks: design.ks,
+            c: design.damping,
+            kt: car.tyre_stiffness,
         }
     }
 
-    /// |H(ω)|² of each output per road height, ω in rad/s.
+    /// |H(ω)|² of each output per road height, ω in rad/s, from the harmonic balance of eq. 1-2
+    /// with K = k_s + iωc:  (K - m_s ω²) Z_s = K Z_u  and
+    /// (K + k_t - m_u ω²) Z_u - K Z_s = k_t Z_r. Travel X = Z_s - Z_u = m_s ω² Z_u / (K - m_s ω²)
+    /// is formed directly, free of the cancellation of Z_s - Z_u at low frequency.
     pub fn gains(&self, omega: f64) -> Gains {
-        let m: Matrix4<Complex<f64>> = self.a.map(|v| Complex::new(-v, 0.0))
-            + Matrix4::from_diagonal_element(Complex::new(0.0, omega));
-        // Road height 1 is road velocity iω.
-        let b = self.b.map(|v| Complex::new(0.0, v * omega));
-        let r = m
-            .lu()
-            .solve(&b)
-            .unwrap_or_else(|| Vector4::repeat(Complex::new(f64::NAN, 0.0)));
-        let sprung = -(r[0] * self.ks + r[2] * self.c);
+        let w2 = omega * omega;
+        let k = Complex::new(self.ks, omega * self.c);
+        let body = k - self.ms * w2; // K - m_s ω²
+        let zu = self.kt / (k + self.kt - self.mu * w2 - k * k / body);
+        let x = zu * (self.ms * w2) / body;
+        // m_s z̈_s = -(k_s x + c ẋ) = -K X.
+        let sprung = k * x;
+        let tyre = (zu - 1.0) * self.kt;
         Gains {
             sprung: sprung.norm_sqr(),
-            tyre: (r[1] * self.kt).norm_sqr(),
-            travel: r[0].norm_sqr(),
+            tyre: tyre.norm_sqr(),
+            travel: x.norm_sqr(),
         }
     }
 }

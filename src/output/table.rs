@@ -62,3 +62,73 @@ pub fn eval_table(r: &EvalReport) -> String {
     }
     s
 }
+
+/// The study's summary: one block per model and objective.
+pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{} realisations, backend {} ({}), {:.1} s",
+        out.realisations, out.backend, out.adapter, out.wall_s
+    );
+    for run in &out.runs {
+        let _ = writeln!(
+            s,
+            "\n{} model, {} objective (w1 {}, w2 {}), {} domain, {:.1} s",
+            run.model.name(),
+            run.objective,
+            run.weights.comfort,
+            run.weights.road_holding,
+            run.method,
+            run.wall_s
+        );
+        let extra = run.genes.get(1).map(|g| g.name.clone());
+        let _ = writeln!(
+            s,
+            "{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8}{}",
+            "v [m/s]",
+            "ks* [N/m]",
+            "95% CI ks* [N/m]",
+            "resolved",
+            "J* [N]",
+            "SE J [N]",
+            "J cl. [N]",
+            "ks cl.",
+            "gain [%]",
+            "evals",
+            extra
+                .as_ref()
+                .map_or(String::new(), |e| format!(" {e:>12}"))
+        );
+        for p in &run.speeds {
+            let ci = p
+                .ks_ci
+                .map_or("-".to_string(), |c| format!("{:.0}..{:.0}", c[0], c[1]));
+            let resolved = p.resolved.map_or("-", |r| if r { "yes" } else { "no" });
+            let extra_v = match extra.as_deref() {
+                Some("c") => format!(" {:>12.1}", p.optimum.damping),
+                Some(_) => format!(" {:>12.4}", p.optimum.damper_scale),
+                None => String::new(),
+            };
+            let _ = writeln!(
+                s,
+                "{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8}{}",
+                p.speed,
+                p.optimum.ks,
+                ci,
+                resolved,
+                p.opt.j,
+                p.opt.j_stderr,
+                p.classic.j,
+                p.ks_classic,
+                p.improvement_pct,
+                p.evaluations,
+                extra_v
+            );
+        }
+    }
+    for n in &out.notes {
+        let _ = writeln!(s, "note: {n}");
+    }
+    s
+}

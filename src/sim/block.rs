@@ -153,53 +153,58 @@ pub fn at_rest<T: Real>(zr0: T) -> State<T> {
     }
 }
 
-/// Integrates `L` trajectories over `grid`; `road` holds z_r at every half step
-/// (2 · total steps + 1 samples, m).
+/// Integrates `L` trajectories over `grid`; lane l reads its road `roads[l]`, which holds z_r
+/// at every half step (2 · total steps + 1 samples, m). Lanes that share a road read the same
+/// cache lines.
 // The indexed lane loops are what the compiler vectorises across trajectories.
 #[allow(clippy::needless_range_loop)]
 pub fn integrate_block<T: Real, S: Stepper<T>, const L: usize>(
     stepper: S,
     sh: &Shared<T>,
     lanes: &[Lane<T>; L],
-    road: &[f64],
+    roads: &[&[f64]; L],
     grid: &Grid,
 ) -> [Metrics; L] {
     let total = grid.total_steps() as usize;
-    assert_eq!(
-        road.len(),
-        2 * total + 1,
-        "road samples do not match the grid"
-    );
+    for road in roads {
+        assert_eq!(
+            road.len(),
+            2 * total + 1,
+            "road samples do not match the grid"
+        );
+    }
     let h = T::of(grid.dt);
-    let mut st = Lanes::<T, L>::splat(at_rest(T::of(road[0])));
+    let mut st = Lanes::<T, L>::splat(State::default());
+    for l in 0..L {
+        st.set(l, &at_rest(T::of(roads[l][0])));
+    }
     let mut acc = [Accumulator::<T>::default(); L];
     for n in 0..total {
-        let zr = [
-            T::of(road[2 * n]),
-            T::of(road[2 * n + 1]),
-            T::of(road[2 * n + 2]),
-        ];
+        // Road reads first (bounds-checked), so the compute loop below has no branches.
+        let zr: [[T; 3]; L] = std::array::from_fn(|l| {
+            let road = &roads[l][2 * n..2 * n + 3];
+            [T::of(road[0]), T::of(road[1]), T::of(road[2])]
+        });
         let wgt = grid.weight(n as u64);
         if wgt > 0.0 {
             let wgt = T::of(wgt);
             for l in 0..L {
                 let s = st.get(l);
-                let (next, r) = stepper.step(sh, &lanes[l], &s, zr, h);
+                let (next, r) = stepper.step(sh, &lanes[l], &s, zr[l], h);
                 acc[l].add(sh, &r, s.zs - s.zu, wgt);
                 st.set(l, &next);
             }
         } else {
             for l in 0..L {
-                let (next, _) = stepper.step(sh, &lanes[l], &st.get(l), zr, h);
+                let (next, _) = stepper.step(sh, &lanes[l], &st.get(l), zr[l], h);
                 st.set(l, &next);
             }
         }
     }
-    let zr_end = T::of(road[2 * total]);
     let half = T::of(0.5);
     std::array::from_fn(|l| {
         let s = st.get(l);
-        let r = stepper.rates(sh, &lanes[l], &s, zr_end);
+        let r = stepper.rates(sh, &lanes[l], &s, T::of(roads[l][2 * total]));
         acc[l].add(sh, &r, s.zs - s.zu, half);
         acc[l].metrics(grid, &s)
     })

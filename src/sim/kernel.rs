@@ -25,12 +25,15 @@ pub struct Shared<T> {
     pub gamma: T,
     pub beta: T,
     pub a: T,
+    /// 1 / A.
+    pub inv_a: T,
     /// α / (c0 + c1), 1/s... (N/m per N s/m): the w term of ẏ; independent of the force scale.
     pub y_alpha: T,
     /// c0 / (c0 + c1): the ẋ term of ẏ; independent of the force scale.
     pub y_c0: T,
     /// Exact-w flow where u and w agree: bound sqrt(A/(β+γ)) (m) and rate sqrt(A(β+γ)) (1/m).
     pub w_limit: T,
+    pub inv_w_limit: T,
     pub w_rate: T,
     /// Where they disagree: bound sqrt(A/(β-γ)) and rate sqrt(A(β-γ)); rate 0 means β = γ,
     /// where w grows linearly in the slip.
@@ -88,9 +91,11 @@ impl<T: Real> Shared<T> {
             gamma: c(damper.gamma),
             beta: c(damper.beta),
             a: c(damper.a),
+            inv_a: c(1.0 / damper.a),
             y_alpha: c(damper.alpha / sum),
             y_c0: c(damper.c0 / sum),
             w_limit: c((damper.a / bp).sqrt()),
+            inv_w_limit: c((bp / damper.a).sqrt()),
             w_rate: c((damper.a * bp).sqrt()),
             w_back_limit: c(if back > 0.0 {
                 (damper.a / back).sqrt()
@@ -184,30 +189,34 @@ pub fn rates_mr<T: Real>(sh: &Shared<T>, ln: &Lane<T>, s: &State<T>, zr: T) -> R
 
 /// Exact w after a slip ds (m) from w0: in the slip, dw/ds = A - (β + γ sgn(u w)) w² is a
 /// Riccati equation. With v = sgn(ds) w and σ = |ds|, dv/dσ = A - (β ± γ) v²: first, while v < 0,
-/// the "back" branch (β - γ) brings v up to 0; then the tanh branch (β + γ) from there.
+/// the "back" branch (β - γ) brings v up to 0; then the tanh branch (β + γ) from there:
+/// v = a tanh(kσ + atanh(v0/a)) = a (t0 (1 + e) + 1 - e) / (1 + e + t0 (1 - e)), e = e^{-2kσ}.
+///
+/// `BACK_TANH` is whether β > γ (a tanh back branch, with an atanh) or β = γ (linear): a
+/// compile-time choice, so the lane loop has no call and no uniform branch and vectorises.
 #[inline(always)]
-pub fn advance_w<T: Real>(sh: &Shared<T>, w0: T, ds: T) -> T {
+pub fn advance_w<T: Real, const BACK_TANH: bool>(sh: &Shared<T>, w0: T, ds: T) -> T {
     let zero = T::zero();
     let one = T::one();
     let dir = if ds < zero { -one } else { one };
     let sigma = ds.abs();
     let v0 = dir * w0;
     // Back branch: slip σ0 needed to bring v from v0 < 0 to 0, and v after min(σ, σ0).
-    let (sigma0, v_back) = if sh.w_back_rate > zero {
+    let (sigma0, v_back) = if BACK_TANH {
         let t0 = (v0 / sh.w_back_limit).min(zero);
         let s0 = (-t0).atanh() / sh.w_back_rate;
         let tb = (sh.w_back_rate * sigma.min(s0)).tanh();
         (s0, sh.w_back_limit * (t0 + tb) / (one + t0 * tb))
     } else {
-        let s0 = (-v0).max(zero) / sh.a;
+        let s0 = (-v0).max(zero) * sh.inv_a;
         (s0, v0.min(zero) + sh.a * sigma.min(s0))
     };
     // v_back is v0 itself when v0 >= 0 (σ0 = 0); otherwise the branch's end point.
     let v_start = if v0 < zero { v_back } else { v0 };
     let rest = (sigma - sigma0).max(zero);
-    let t0 = v_start / sh.w_limit;
-    let tp = (sh.w_rate * rest).tanh();
-    dir * sh.w_limit * (t0 + tp) / (one + t0 * tp)
+    let t0 = v_start * sh.inv_w_limit;
+    let e = (T::of(-2.0) * sh.w_rate * rest).exp_nonpos();
+    dir * sh.w_limit * (t0 * (one + e) + one - e) / (one + e + t0 * (one - e))
 }
 
 /// Exact w over a step of slip `slip` (m) whose slip rate goes from `u_start` to `u_end`: if the
@@ -215,7 +224,7 @@ pub fn advance_w<T: Real>(sh: &Shared<T>, w0: T, ds: T) -> T {
 /// by linear interpolation of u, and back from there. Without this the hysteresis at each
 /// reversal costs O(dt²) per reversal and the scheme is only second order.
 #[inline(always)]
-pub fn advance_w_reversing<T: Real>(
+pub fn advance_w_reversing<T: Real, const BACK_TANH: bool>(
     sh: &Shared<T>,
     w0: T,
     slip: T,
@@ -230,7 +239,8 @@ pub fn advance_w_reversing<T: Real>(
     } else {
         zero
     };
-    advance_w(sh, advance_w(sh, w0, first), slip - first)
+    let mid = advance_w::<T, BACK_TANH>(sh, w0, first);
+    advance_w::<T, BACK_TANH>(sh, mid, slip - first)
 }
 
 /// A state advanced by `h` times the rates.
@@ -285,9 +295,10 @@ pub struct LinearRk4;
 #[derive(Clone, Copy, Debug)]
 pub struct MrRk4;
 
-/// RK4 of the MR model in the mechanical states and the slip, w exact (see [`advance_w`]).
+/// RK4 of the MR model in the mechanical states and the slip, w exact (see [`advance_w`]);
+/// `BACK_TANH` = β > γ.
 #[derive(Clone, Copy, Debug)]
-pub struct MrExactW;
+pub struct MrExactW<const BACK_TANH: bool>;
 
 /// Classic RK4 over any rate function.
 #[inline(always)]
@@ -341,7 +352,7 @@ impl<T: Real> Stepper<T> for MrRk4 {
     }
 }
 
-impl<T: Real> Stepper<T> for MrExactW {
+impl<T: Real, const BACK_TANH: bool> Stepper<T> for MrExactW<BACK_TANH> {
     #[inline(always)]
     fn rates(&self, sh: &Shared<T>, ln: &Lane<T>, s: &State<T>, zr: T) -> Rates<T> {
         rates_mr(sh, ln, s, zr)
@@ -359,7 +370,7 @@ impl<T: Real> Stepper<T> for MrExactW {
         // Stage i sees w exact for the slip its RK4 predictor reaches: w_i = Φ(w_n, s_i).
         let at = |d: &State<T>, slip: T, dt: T| {
             let mut p = euler(s, d, dt);
-            p.w = advance_w(sh, s.w, slip * dt);
+            p.w = advance_w::<T, BACK_TANH>(sh, s.w, slip * dt);
             p
         };
         let r1 = rates_mr(sh, ln, s, zr[0]);
@@ -370,7 +381,7 @@ impl<T: Real> Stepper<T> for MrExactW {
         let two = T::of(2.0);
         let slip = (r1.slip + two * (r2.slip + r3.slip) + r4.slip) * T::of(1.0 / 6.0) * h;
         let mut next = euler(s, &mean, h);
-        next.w = advance_w_reversing(sh, s.w, slip, r1.slip, r4.slip, h);
+        next.w = advance_w_reversing::<T, BACK_TANH>(sh, s.w, slip, r1.slip, r4.slip, h);
         (next, r1)
     }
 }

@@ -7,7 +7,7 @@ use crate::sim::kernel;
 use bytemuck::{Pod, Zeroable};
 use std::mem::{offset_of, size_of};
 
-/// WGSL `Shared` (uniform): [`kernel::Shared<f32>`] plus padding to 16 bytes.
+/// WGSL `Shared` (uniform): [`kernel::Shared<f32>`] plus padding to a multiple of 16 bytes.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct Shared {
@@ -20,34 +20,63 @@ pub struct Shared {
     pub gamma: f32,
     pub beta: f32,
     pub a: f32,
+    pub inv_a: f32,
     pub y_alpha: f32,
     pub y_c0: f32,
     pub w_limit: f32,
+    pub inv_w_limit: f32,
     pub w_rate: f32,
     pub w_back_limit: f32,
     pub w_back_rate: f32,
-    pub _pad: f32,
+    pub _pad0: f32,
+    pub _pad1: f32,
+    pub _pad2: f32,
 }
 
+// Exhaustive destructuring: a field added to the kernel's struct fails to compile here until
+// it is mirrored (and then the layout test asks for it in the WGSL).
 impl From<&kernel::Shared<f32>> for Shared {
     fn from(s: &kernel::Shared<f32>) -> Self {
+        let kernel::Shared {
+            inv_sprung_mass,
+            inv_unsprung_mass,
+            sprung_mass,
+            tyre_stiffness,
+            lift_load,
+            k1,
+            gamma,
+            beta,
+            a,
+            inv_a,
+            y_alpha,
+            y_c0,
+            w_limit,
+            inv_w_limit,
+            w_rate,
+            w_back_limit,
+            w_back_rate,
+        } = *s;
         Shared {
-            inv_sprung_mass: s.inv_sprung_mass,
-            inv_unsprung_mass: s.inv_unsprung_mass,
-            sprung_mass: s.sprung_mass,
-            tyre_stiffness: s.tyre_stiffness,
-            lift_load: s.lift_load,
-            k1: s.k1,
-            gamma: s.gamma,
-            beta: s.beta,
-            a: s.a,
-            y_alpha: s.y_alpha,
-            y_c0: s.y_c0,
-            w_limit: s.w_limit,
-            w_rate: s.w_rate,
-            w_back_limit: s.w_back_limit,
-            w_back_rate: s.w_back_rate,
-            _pad: 0.0,
+            inv_sprung_mass,
+            inv_unsprung_mass,
+            sprung_mass,
+            tyre_stiffness,
+            lift_load,
+            k1,
+            gamma,
+            beta,
+            a,
+            inv_a,
+            y_alpha,
+            y_c0,
+            w_limit,
+            inv_w_limit,
+            w_rate,
+            w_back_limit,
+            w_back_rate,
+            _pad0: 0.0,
+            _pad1: 0.0,
+            _pad2: 0.0,
         }
     }
 }
@@ -76,11 +105,8 @@ pub struct Lane {
 
 impl From<&kernel::Lane<f32>> for Lane {
     fn from(l: &kernel::Lane<f32>) -> Self {
-        Lane {
-            ks: l.ks,
-            damping: l.damping,
-            y_k0: l.y_k0,
-        }
+        let kernel::Lane { ks, damping, y_k0 } = *l;
+        Lane { ks, damping, y_k0 }
     }
 }
 
@@ -167,14 +193,17 @@ pub struct StructLayout {
     pub members: Vec<(&'static str, usize, usize)>,
 }
 
+/// The layout of a struct whose every field is listed with its type: a field listed with the
+/// wrong type does not compile, a field left out makes the member lists differ in the test.
 macro_rules! layout {
-    ($ty:ident { $($field:ident : $fty:ty),* $(,)? }) => {
+    ($ty:ident { $($field:ident : $fty:ty),* $(,)? }) => {{
+        $(let _: fn(&$ty) -> &$fty = |s| &s.$field;)*
         StructLayout {
             name: stringify!($ty),
             size: size_of::<$ty>(),
             members: vec![$((stringify!($field), offset_of!($ty, $field), size_of::<$fty>())),*],
         }
-    };
+    }};
 }
 
 /// The layouts of every struct shared with the shader.
@@ -190,13 +219,17 @@ pub fn table() -> Vec<StructLayout> {
             gamma: f32,
             beta: f32,
             a: f32,
+            inv_a: f32,
             y_alpha: f32,
             y_c0: f32,
             w_limit: f32,
+            inv_w_limit: f32,
             w_rate: f32,
             w_back_limit: f32,
             w_back_rate: f32,
-            _pad: f32,
+            _pad0: f32,
+            _pad1: f32,
+            _pad2: f32,
         }),
         layout!(Control {
             count: u32,

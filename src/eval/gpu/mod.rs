@@ -10,7 +10,8 @@
 //!   llvmpipe's silent loop cut at 65 535), many dispatches per submit, one wait per batch. A
 //!   per-trajectory step counter is checked on the host: a short count is an [`Error::Gpu`].
 //! - The road tables (f32) are uploaded once per [`Prepared`] and cached, keyed by the
-//!   Prepared's address, its table lengths and a hash of every sample.
+//!   Prepared's address, its scenario's grid, its table lengths and a fingerprint of the
+//!   samples (`plan::RoadKey`): the GA's repeated batches upload only the per-item parameters.
 //! - A batch larger than one binding or one dispatch is split into sub-batches; road tables are
 //!   packed into pages of at most one binding each, and a sub-batch reads one page.
 //! - Validation errors, out-of-memory and device loss become [`Error::Gpu`], never numbers.
@@ -41,13 +42,18 @@ const TRACK_BYTES: u64 = std::mem::size_of::<layout::Track>() as u64;
 /// Bytes per trajectory in the `Trajectory` buffer.
 const TRAJECTORY_BYTES: u64 = std::mem::size_of::<layout::Trajectory>() as u64;
 
-/// How the GPU path runs. The defaults were measured best on lavapipe (module docs of
-/// `examples/gpu_w1.rs`); every field is also a test knob.
+/// How the GPU path runs; every field is also a test knob. Results do not depend on any of
+/// them (tested bit for bit).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct GpuConfig {
-    /// Invocations per workgroup (the shader's `override WG`).
+    /// Invocations per workgroup (the shader's `override WG`). Default 64: on lavapipe (W1,
+    /// `examples/gpu_w1.rs`) 32, 64 and 128 are within noise and 256 is about 20 % slower;
+    /// 64 is two NVIDIA warps and one AMD wave.
     pub workgroup_size: u32,
-    /// Steps per dispatch K, 1..=[`MAX_STEPS_PER_DISPATCH`].
+    /// Steps per dispatch K, 1..=[`MAX_STEPS_PER_DISPATCH`]. Default 10 000: on lavapipe
+    /// every K from 1 000 to 65 000 is within noise (W1 needs 10 dispatches at 10 000); it
+    /// keeps one dispatch of 100 000 trajectories to tens of ms on a large GPU and stays far
+    /// below llvmpipe's loop cut.
     pub steps_per_dispatch: u32,
     /// Most trajectories per sub-batch (None: what one binding and one dispatch allow).
     pub max_sub_batch: Option<usize>,
@@ -102,6 +108,8 @@ pub enum Fault {
     SkipLastDispatch,
     /// The host expects one step more than the grid has.
     ExpectExtraStep,
+    /// The host dispatches one workgroup more than the device allows (a validation error).
+    OversizedDispatch,
 }
 
 /// What the last batch did (for tests and benchmarks).
@@ -167,7 +175,7 @@ pub struct GpuEvaluator {
     module: wgpu::ShaderModule,
     bind_layout: wgpu::BindGroupLayout,
     pipeline_layout: wgpu::PipelineLayout,
-    pipelines: [Option<wgpu::ComputePipeline>; 3],
+    pipelines: [Option<wgpu::ComputePipeline>; 6],
     shared: wgpu::Buffer,
     slots: Vec<Slot>,
     roads: Option<RoadCache>,
@@ -213,7 +221,7 @@ impl Scopes {
         let mut errors = Vec::new();
         while let Some(scope) = self.0.pop() {
             if let Some(e) = pollster::block_on(scope.pop()) {
-                errors.push(e.to_string());
+                errors.push(one_line(&e.to_string()));
             }
         }
         (!errors.is_empty()).then(|| errors.join("; "))
@@ -246,27 +254,11 @@ impl GpuEvaluator {
             });
             let h = health.clone();
             device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
-                h.uncaptured.lock().unwrap().push(e.to_string());
+                h.uncaptured.lock().unwrap().push(one_line(&e.to_string()));
             }));
         }
+        let module = compile(&device, "quarter_car.wgsl", SHADER)?;
         let scopes = Scopes::push(&device);
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("quarter_car.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(SHADER.into()),
-        });
-        let info_msgs = pollster::block_on(module.get_compilation_info());
-        let compile_errors: Vec<String> = info_msgs
-            .messages
-            .iter()
-            .filter(|m| m.message_type == wgpu::CompilationMessageType::Error)
-            .map(|m| match &m.location {
-                Some(l) => format!(
-                    "quarter_car.wgsl:{}:{}: {}",
-                    l.line_number, l.line_position, m.message
-                ),
-                None => format!("quarter_car.wgsl: {}", m.message),
-            })
-            .collect();
         let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,
@@ -309,12 +301,6 @@ impl GpuEvaluator {
             mapped_at_creation: false,
         });
         let scope_errors = scopes.pop();
-        if !compile_errors.is_empty() {
-            return Err(Error::Gpu(format!(
-                "the shader did not compile: {}",
-                compile_errors.join("; ")
-            )));
-        }
         if let Some(e) = scope_errors {
             return Err(Error::Gpu(format!("setting up the GPU evaluator: {e}")));
         }
@@ -326,7 +312,7 @@ impl GpuEvaluator {
             module,
             bind_layout,
             pipeline_layout,
-            pipelines: [None, None, None],
+            pipelines: Default::default(),
             shared,
             slots: Vec::new(),
             roads: None,
@@ -345,7 +331,7 @@ impl GpuEvaluator {
         config.validate()?;
         check_workgroup(&self.device.limits(), config.workgroup_size)?;
         if config.workgroup_size != self.config.workgroup_size {
-            self.pipelines = [None, None, None];
+            self.pipelines = Default::default();
         }
         self.config = config;
         Ok(())
@@ -400,12 +386,15 @@ impl GpuEvaluator {
         Ok(())
     }
 
-    fn pipeline(&mut self, stepper: Stepper) -> &wgpu::ComputePipeline {
-        let k = stepper as usize;
+    /// The pipeline of `stepper` (`back_tanh`: the shader's `BACK_TANH`), built on first use;
+    /// returns its index in `pipelines`.
+    fn pipeline(&mut self, stepper: Stepper, back_tanh: bool) -> usize {
+        let k = 2 * stepper as usize + back_tanh as usize;
         if self.pipelines[k].is_none() {
             let constants = [
                 ("WG", self.config.workgroup_size as f64),
                 ("STEPPER", stepper as u32 as f64),
+                ("BACK_TANH", if back_tanh { 1.0 } else { 0.0 }),
             ];
             let p = self
                 .device
@@ -422,7 +411,7 @@ impl GpuEvaluator {
                 });
             self.pipelines[k] = Some(p);
         }
-        self.pipelines[k].as_ref().unwrap()
+        k
     }
 
     /// Makes sure the Prepared's roads are on the GPU; returns whether they were uploaded.
@@ -503,10 +492,11 @@ impl GpuEvaluator {
         let sc = &prepared.scenario;
         let roads_n = prepared.realisations();
         self.stats = RunStats::default();
-        let stepper = Stepper::of(sc.model, sc.integrator);
-        self.pipeline(stepper);
-        self.stats.road_uploaded = self.ensure_roads(prepared)?;
         let shared = layout::Shared::from(&kernel::Shared::<f32>::new(&sc.car, &sc.damper));
+        // The same test as kernel.rs `advance_w` makes at every call.
+        let back_tanh = shared.w_back_rate > 0.0;
+        let pipeline = self.pipeline(Stepper::of(sc.model, sc.integrator), back_tanh);
+        self.stats.road_uploaded = self.ensure_roads(prepared)?;
         self.queue
             .write_buffer(&self.shared, 0, bytemuck::bytes_of(&shared));
 
@@ -518,7 +508,7 @@ impl GpuEvaluator {
             self.ensure_slot(i, sb.trajectories.len() as u64, max as u64);
         }
         let cache = self.roads.as_ref().expect("roads were just ensured");
-        let pipeline = self.pipelines[stepper as usize].as_ref().unwrap();
+        let pipeline = self.pipelines[pipeline].as_ref().unwrap();
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -559,7 +549,10 @@ impl GpuEvaluator {
             if self.config.fault == Some(Fault::SkipLastDispatch) {
                 chunks -= 1;
             }
-            let groups = count.div_ceil(self.config.workgroup_size);
+            let mut groups = count.div_ceil(self.config.workgroup_size);
+            if self.config.fault == Some(Fault::OversizedDispatch) {
+                groups = self.device.limits().max_compute_workgroups_per_dimension + 1;
+            }
             {
                 let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some("integrate"),
@@ -680,6 +673,49 @@ impl GpuEvaluator {
         }
         Ok(out)
     }
+}
+
+/// Compiles a WGSL module on `device`; a compile error comes back with the real WGSL error
+/// text (from `get_compilation_info`, as the error scope only says that parsing failed).
+pub fn compile(device: &wgpu::Device, name: &str, source: &str) -> Result<wgpu::ShaderModule> {
+    let scopes = Scopes::push(device);
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(name),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    let info = pollster::block_on(module.get_compilation_info());
+    let caught = scopes.pop();
+    let errors: Vec<String> = info
+        .messages
+        .iter()
+        .filter(|m| m.message_type == wgpu::CompilationMessageType::Error)
+        .map(|m| match &m.location {
+            Some(l) => format!(
+                "{name}:{}:{}: {}",
+                l.line_number, l.line_position, m.message
+            ),
+            None => format!("{name}: {}", m.message),
+        })
+        .collect();
+    if !errors.is_empty() {
+        return Err(Error::Gpu(format!(
+            "the shader did not compile: {}",
+            errors.join("; ")
+        )));
+    }
+    if let Some(e) = caught {
+        return Err(Error::Gpu(format!("compiling {name}: {e}")));
+    }
+    Ok(module)
+}
+
+/// wgpu's multi-line error chains ("Validation Error\n\nCaused by:\n  In ...") on one line.
+fn one_line(text: &str) -> String {
+    text.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && *l != "Caused by:")
+        .collect::<Vec<_>>()
+        .join(": ")
 }
 
 fn entry(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {

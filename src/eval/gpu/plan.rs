@@ -7,49 +7,60 @@ use crate::batch::{Item, Prepared};
 use crate::error::{Error, Result};
 use crate::sim::kernel;
 
-/// Identifies the road tables of a Prepared: its address, every table's length, a hash of
-/// every sample and the page limit they were packed for. The hash makes a new Prepared at a
-/// recycled address (or samples changed in place) a miss, never stale roads.
+/// Identifies the road tables of a Prepared: its address, the scenario's speeds and step, every
+/// table's length, a fingerprint of its samples and the page limit they were packed for.
+///
+/// The fingerprint hashes [`FINGERPRINT_SAMPLES`] evenly spaced samples of every table (the first
+/// and the last among them), not all of them: hashing W1's 5.5 M samples would cost several ms
+/// per batch, as much as the whole batch on a large GPU. A new Prepared at a recycled address
+/// is a miss (other roads differ in every sample); only an in-place edit that spares every
+/// fingerprinted sample would go unseen.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RoadKey {
     addr: usize,
+    scenario: Vec<u64>,
     lens: Vec<usize>,
     hash: u64,
     limit: u64,
 }
 
+/// Samples per road table that [`RoadKey`] hashes.
+pub const FINGERPRINT_SAMPLES: usize = 257;
+
 impl RoadKey {
     pub fn of(prepared: &Prepared, limit: u64) -> Self {
+        let sc = &prepared.scenario;
+        let mut scenario: Vec<u64> = sc.speeds.iter().map(|v| v.to_bits()).collect();
+        scenario.extend([sc.dt_max, sc.length, sc.warmup].map(f64::to_bits));
         let mut lens = Vec::new();
-        let mut h = [
-            0x9e37_79b9_7f4a_7c15u64,
-            0xc2b2_ae3d_27d4_eb4f,
-            0x1656_67b1_9e37_79f9,
-            0x27d4_eb2f_1656_67c5,
-        ];
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let mut mix = |x: u64| {
+            h = (h ^ x).wrapping_mul(0x0000_0100_0000_01b3).rotate_left(31);
+        };
         for speed in &prepared.samples {
             for table in speed {
                 lens.push(table.len());
-                let mut chunks = table.chunks_exact(4);
-                for c in &mut chunks {
-                    for l in 0..4 {
-                        h[l] = (h[l] ^ c[l].to_bits())
-                            .wrapping_mul(0x0000_0100_0000_01b3)
-                            .rotate_left(29);
-                    }
+                let n = table.len();
+                if n == 0 {
+                    continue;
                 }
-                for (l, v) in chunks.remainder().iter().enumerate() {
-                    h[l] = (h[l] ^ v.to_bits()).wrapping_mul(0x0000_0100_0000_01b3);
+                let picks = FINGERPRINT_SAMPLES.min(n);
+                for j in 0..picks {
+                    // j = 0 .. picks-1 spread over 0 ..= n-1.
+                    let k = if picks == 1 {
+                        0
+                    } else {
+                        j * (n - 1) / (picks - 1)
+                    };
+                    mix(table[k].to_bits());
                 }
             }
         }
-        let hash = h
-            .iter()
-            .fold(0u64, |a, &x| (a ^ x).wrapping_mul(0x9e37_79b9_7f4a_7c15));
         RoadKey {
             addr: prepared as *const Prepared as usize,
+            scenario,
             lens,
-            hash,
+            hash: h,
             limit,
         }
     }

@@ -1,0 +1,51 @@
+//! Throughput workloads: the batches `suspgpu bench` and `cargo bench` time.
+
+use crate::batch::{Item, Prepared, Scenario};
+use crate::error::{Error, Result};
+use crate::model::road::{Harmonics, PsdConvention};
+use crate::model::{BoucWen, Design, Model, QuarterCar, RoadClass, RoadPsd, RoadSet};
+use crate::sim::Integrator;
+use std::sync::Arc;
+
+/// Floating-point operations of one MR right-hand-side evaluation (PERF_NOTES: 28) and of one
+/// classic RK4 step (4 evaluations + stage combinations: about 194). The exact-w step adds five
+/// w updates of about 30 operations each (a tanh counted as 15) and drops the four ẇ rates.
+pub const FLOPS_PER_STEP_RK4: f64 = 194.0;
+pub const FLOPS_PER_STEP_EXACT_W: f64 = 194.0 - 4.0 * 8.0 + 5.0 * 30.0;
+
+/// W1, the benchmark workload: MR model, 50 values of k_s linearly spaced 5 000 to 40 000 N/m,
+/// speeds 10, 15, ..., 40 m/s, 8 × `scale` realisations (seed 1) of the paper's class A road,
+/// 100 m. With classic RK4 at dt = 1e-4 s and scale 1: 2 800 trajectories, 137.4 M steps.
+pub fn w1(scale: usize, integrator: Integrator, dt: f64) -> Result<(Prepared, Vec<Item>)> {
+    if scale == 0 || scale > 100_000 {
+        return Err(Error::invalid(
+            "scale",
+            scale,
+            "must be between 1 and 100000",
+        ));
+    }
+    let psd = RoadPsd::new(PsdConvention::Paper, RoadClass::A);
+    let roads = Arc::new(RoadSet::random(&psd, &Harmonics::default(), 8 * scale, 1)?);
+    let speeds: Vec<f64> = (0..7).map(|i| 10.0 + 5.0 * i as f64).collect();
+    let prepared = Scenario {
+        model: Model::Mr,
+        car: QuarterCar::default(),
+        damper: BoucWen::default(),
+        speeds,
+        roads,
+        length: 100.0,
+        warmup: 0.0,
+        integrator,
+        dt_max: dt,
+    }
+    .prepare()?;
+    let items = (0..7)
+        .flat_map(|speed| {
+            (0..50).map(move |k| Item {
+                design: Design::default().with_ks(5_000.0 + 35_000.0 * k as f64 / 49.0),
+                speed,
+            })
+        })
+        .collect();
+    Ok((prepared, items))
+}

@@ -1,0 +1,170 @@
+//! `suspgpu run`: the study.
+
+use super::args::{load_config, BackendArgs, PhysicsArgs};
+use crate::config::{Config, Genome, LinearMethod, Models, Objective};
+use crate::error::{Error, Result};
+use crate::optim::OptimizerKind;
+use crate::output::files::{default_out_dir, write_study, StudyOutput};
+use crate::output::table::study_table;
+use crate::study::run::{run_study, Progress, Quiet, Terminal};
+use clap::Args;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+#[derive(Debug, Clone, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    #[command(flatten)]
+    pub backend: BackendArgs,
+    /// Models to optimise.
+    #[arg(long = "model", value_enum)]
+    pub models: Option<Models>,
+    /// Objective: the paper's mixed J, comfort (J1), tyre (J2), all three, or --weights.
+    #[arg(long, value_enum)]
+    pub objective: Option<Objective>,
+    /// Optimiser (brent: bracketing search, stiffness genome only).
+    #[arg(long, value_enum)]
+    pub optimizer: Option<OptimizerKind>,
+    /// Parameters optimised.
+    #[arg(long, value_enum)]
+    pub genome: Option<Genome>,
+    /// Bounds of k_s, N/m, as MIN:MAX.
+    #[arg(long, value_name = "MIN:MAX")]
+    pub ks_bounds: Option<String>,
+    /// GA population per speed.
+    #[arg(long)]
+    pub population: Option<usize>,
+    /// GA generations.
+    #[arg(long)]
+    pub generations: Option<usize>,
+    /// GA crossover fraction.
+    #[arg(long)]
+    pub crossover_fraction: Option<f64>,
+    /// GA elite count (default ceil(0.05 population)).
+    #[arg(long)]
+    pub elite_count: Option<usize>,
+    /// GA islands per speed.
+    #[arg(long)]
+    pub islands: Option<usize>,
+    /// GA migration fraction.
+    #[arg(long)]
+    pub migration_fraction: Option<f64>,
+    /// GA migration interval, generations.
+    #[arg(long)]
+    pub migration_interval: Option<usize>,
+    /// Stop after this many generations without improvement.
+    #[arg(long)]
+    pub stall_generations: Option<usize>,
+    /// The linear model's evaluation.
+    #[arg(long, value_enum)]
+    pub linear_method: Option<LinearMethod>,
+    /// Bootstrap resamples for the confidence interval of the optimum (0: none).
+    #[arg(long)]
+    pub bootstrap: Option<usize>,
+    /// Output folder (default: a new folder under ./suspgpu-out/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// No progress on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+fn set<T>(slot: &mut T, v: Option<T>) {
+    if let Some(v) = v {
+        *slot = v;
+    }
+}
+
+/// Parses MIN:MAX.
+fn parse_bounds(name: &str, text: &str) -> Result<[f64; 2]> {
+    let bad = || Error::invalid(name, text, "use MIN:MAX with finite numbers, MIN < MAX");
+    let (a, b) = text.split_once(':').ok_or_else(bad)?;
+    let a: f64 = a.trim().parse().map_err(|_| bad())?;
+    let b: f64 = b.trim().parse().map_err(|_| bad())?;
+    crate::model::vehicle::check_bounds(name, a, b)?;
+    Ok([a, b])
+}
+
+impl RunArgs {
+    /// The study's configuration: file, then flags.
+    pub fn config(&self) -> Result<Config> {
+        let mut cfg = load_config(&self.physics)?;
+        if self.physics.weights.is_some() {
+            cfg.study.objective = Objective::Custom;
+        }
+        if self.physics.seed.is_some() {
+            set(&mut cfg.search.seed, self.physics.seed);
+        }
+        set(&mut cfg.study.models, self.models);
+        set(&mut cfg.study.objective, self.objective);
+        set(&mut cfg.search.optimizer, self.optimizer);
+        set(&mut cfg.search.genome, self.genome);
+        if let Some(b) = &self.ks_bounds {
+            cfg.search.ks_bounds = parse_bounds("ks bounds", b)?;
+        }
+        let ga = &mut cfg.search.ga;
+        set(&mut ga.population, self.population);
+        set(&mut ga.generations, self.generations);
+        set(&mut ga.crossover_fraction, self.crossover_fraction);
+        if self.elite_count.is_some() {
+            ga.elite_count = self.elite_count;
+        }
+        set(&mut ga.islands, self.islands);
+        set(&mut ga.migration_fraction, self.migration_fraction);
+        set(&mut ga.migration_interval, self.migration_interval);
+        set(&mut ga.stall_generations, self.stall_generations);
+        set(&mut cfg.study.linear_method, self.linear_method);
+        set(&mut cfg.search.bootstrap, self.bootstrap);
+        if self.out.is_some() {
+            cfg.study.out = self.out.clone();
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+}
+
+pub fn run(a: RunArgs) -> Result<()> {
+    let start = Instant::now();
+    let cfg = a.config()?;
+    let roads = Arc::new(cfg.road.build()?);
+    let (mut evaluator, reason) = a.backend.open(cfg.integration.precision)?;
+    let show = !a.quiet && std::io::stderr().is_terminal();
+    if !a.quiet {
+        eprintln!("{reason}");
+    }
+    let mut progress: Box<dyn Progress> = if show {
+        Box::new(Terminal::new())
+    } else {
+        Box::new(Quiet)
+    };
+    let runs = run_study(&cfg, roads.clone(), evaluator.as_mut(), progress.as_mut())?;
+    let mut out = StudyOutput {
+        tool: "suspgpu",
+        version: env!("CARGO_PKG_VERSION"),
+        backend: evaluator.backend().into(),
+        adapter: evaluator.device(),
+        backend_reason: reason,
+        realisations: roads.len(),
+        config: cfg.clone(),
+        wall_s: 0.0,
+        runs,
+        notes: Vec::new(),
+    };
+    out.notes = crate::study::notes(&out.runs, roads.len());
+    out.wall_s = start.elapsed().as_secs_f64();
+    let dir = cfg.study.out.clone().unwrap_or_else(default_out_dir);
+    let files = write_study(&dir, &out)?;
+    print!("{}", study_table(&out));
+    println!(
+        "wrote {}",
+        files
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    Ok(())
+}
