@@ -15,9 +15,8 @@ override WG: u32 = 64u;
 // Which `Stepper` of kernel.rs: 0 = LinearRk4, 1 = MrRk4, 2 = MrExactW. A pipeline constant,
 // so the branches on it fold away when the pipeline is built: nothing branches per step.
 override STEPPER: u32 = 1u;
-// Whether the "back" branch of the exact w flow is a tanh (β > γ, `w_back_rate > 0`) rather
-// than linear (β = γ). kernel.rs branches on `sh.w_back_rate > 0` at every call; here the host
-// sets it per pipeline from the same test, so nothing branches on a uniform per step.
+// kernel.rs `BACK_TANH`: whether the "back" branch of the exact w flow is a tanh (β > γ,
+// `w_back_rate > 0`) rather than linear (β = γ). The host sets it per pipeline.
 override BACK_TANH: bool = false;
 
 // kernel.rs `Shared<f32>`: parameters every trajectory of a batch shares.

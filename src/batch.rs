@@ -104,6 +104,20 @@ impl Scenario {
     pub fn prepare(self) -> Result<Prepared> {
         self.validate()?;
         let grids: Vec<Grid> = self.speeds.iter().map(|&v| self.grid(v)).collect();
+        // The warm-up is rounded up to whole steps: the run reads the road that far.
+        let reach = self
+            .speeds
+            .iter()
+            .zip(&grids)
+            .map(|(&v, g)| v * g.dt * g.total_steps() as f64)
+            .fold(0.0, f64::max);
+        if let Some(p) = self.roads.profiles.iter().find(|p| p.length() < reach) {
+            return Err(Error::invalid(
+                "road length",
+                format!("{reach:.3} m (warm-up, rounded to whole steps, plus measured length)"),
+                &format!("the road profile is only {:.3} m long", p.length()),
+            ));
+        }
         let count: f64 = grids
             .iter()
             .map(|g| (2 * g.total_steps() + 1) as f64 * self.roads.len() as f64)

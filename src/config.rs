@@ -45,10 +45,11 @@ impl Speeds {
             if end < start {
                 return Err(bad("end must not be below start"));
             }
-            let count = ((end - start) / step + 1e-9).floor() as usize + 1;
-            if count > 10_000 {
+            let count = ((end - start) / step + 1e-9).floor() + 1.0;
+            if count > 10_000.0 {
                 return Err(bad("more than 10000 speeds"));
             }
+            let count = count as usize;
             (0..count).map(|i| start + i as f64 * step).collect()
         } else {
             text.split(',').map(num).collect::<Result<Vec<_>>>()?

@@ -66,7 +66,7 @@ pub fn positive(name: &str, value: f64, unit: &str) -> Result<()> {
         Err(Error::invalid(
             name,
             value,
-            &format!("must be a finite number > 0 {unit}"),
+            format!("must be a finite number > 0 {unit}").trim_end(),
         ))
     }
 }
@@ -79,7 +79,7 @@ pub fn non_negative(name: &str, value: f64, unit: &str) -> Result<()> {
         Err(Error::invalid(
             name,
             value,
-            &format!("must be a finite number >= 0 {unit}"),
+            format!("must be a finite number >= 0 {unit}").trim_end(),
         ))
     }
 }

@@ -14,7 +14,7 @@ pub struct PhysicsArgs {
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Speeds, m/s: start:end[:step] (step 5 by default) or a comma list.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub speeds: Option<String>,
     /// Road class (ISO 8608 ladder A..H: S(Ω0) = 16e-6 m³ × 4^k).
     #[arg(long, value_parser = parse_class)]
@@ -23,19 +23,19 @@ pub struct PhysicsArgs {
     #[arg(long, value_enum)]
     pub psd: Option<PsdConvention>,
     /// Custom PSD: S(Ω0) in m³ (with --psd-omega0, --psd-n1, --psd-n2; unset ones from --psd).
-    #[arg(long, value_name = "M3")]
+    #[arg(long, value_name = "M3", allow_hyphen_values = true)]
     pub psd_s0: Option<f64>,
     /// Custom PSD: reference spatial frequency Ω0, cycles/m.
-    #[arg(long, value_name = "CYCLES_PER_M")]
+    #[arg(long, value_name = "CYCLES_PER_M", allow_hyphen_values = true)]
     pub psd_omega0: Option<f64>,
     /// Custom PSD: exponent below Ω0.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub psd_n1: Option<f64>,
     /// Custom PSD: exponent above Ω0.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub psd_n2: Option<f64>,
     /// Harmonic spacing ΔΩ, cycles/m.
-    #[arg(long, value_name = "CYCLES_PER_M")]
+    #[arg(long, value_name = "CYCLES_PER_M", allow_hyphen_values = true)]
     pub d_omega: Option<f64>,
     /// Number of road harmonics N.
     #[arg(long)]
@@ -53,13 +53,13 @@ pub struct PhysicsArgs {
     #[arg(long, value_name = "FILE")]
     pub road_profile: Option<PathBuf>,
     /// Measured road length, m.
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
     pub length: Option<f64>,
     /// Road driven before measuring starts, m.
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
     pub warmup: Option<f64>,
     /// Largest time step, s (default: 1e-3 for exact-w, 2.5e-5 for rk4).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
     pub dt: Option<f64>,
     /// Time integrator.
     #[arg(long, value_enum)]
@@ -68,16 +68,16 @@ pub struct PhysicsArgs {
     #[arg(long, value_enum)]
     pub precision: Option<Precision>,
     /// Sprung mass m_s, kg.
-    #[arg(long, value_name = "KG")]
+    #[arg(long, value_name = "KG", allow_hyphen_values = true)]
     pub sprung_mass: Option<f64>,
     /// Unsprung mass m_u, kg.
-    #[arg(long, value_name = "KG")]
+    #[arg(long, value_name = "KG", allow_hyphen_values = true)]
     pub unsprung_mass: Option<f64>,
     /// Tyre stiffness k_t, N/m.
-    #[arg(long, value_name = "N_PER_M")]
+    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
     pub tyre_stiffness: Option<f64>,
     /// Weights w1,w2 of J = w1 J1 + w2 J2.
-    #[arg(long, value_name = "W1,W2")]
+    #[arg(long, value_name = "W1,W2", allow_hyphen_values = true)]
     pub weights: Option<String>,
 }
 

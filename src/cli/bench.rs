@@ -1,9 +1,8 @@
 //! `suspgpu bench`: trajectory-steps per second on a standard workload.
 
+use super::args::BackendArgs;
 use crate::bench::{w1, FLOPS_PER_STEP_EXACT_W, FLOPS_PER_STEP_RK4};
 use crate::error::Result;
-use crate::eval::cpu::CpuEvaluator;
-use crate::eval::Evaluator;
 use crate::sim::{Integrator, Precision};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
@@ -17,6 +16,8 @@ pub enum Workload {
 
 #[derive(Debug, Clone, Args)]
 pub struct BenchArgs {
+    #[command(flatten)]
+    pub backend: BackendArgs,
     #[arg(long, value_enum, default_value = "w1")]
     pub workload: Workload,
     /// Multiplies the realisations (batch size grows linearly).
@@ -26,7 +27,7 @@ pub struct BenchArgs {
     #[arg(long, value_enum, default_value = "exact-w")]
     pub integrator: Integrator,
     /// Step, s (default: the integrator's default).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub dt: Option<f64>,
     #[arg(long, value_enum, default_value = "f32")]
     pub precision: Precision,
@@ -58,7 +59,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let start = Instant::now();
     let (prepared, items) = w1(a.scale, a.integrator, dt)?;
     let prepare_s = start.elapsed().as_secs_f64();
-    let mut evaluator = CpuEvaluator::new(a.precision);
+    let (mut evaluator, line) = a.backend.open(a.precision)?;
+    eprintln!("{line}");
+    // One untimed run: shader compilation and buffer set-up happen once per context.
+    evaluator.evaluate(&prepared, &items)?;
     let mut wall_s = f64::INFINITY;
     for _ in 0..a.repeat.max(1) {
         let t = Instant::now();
@@ -86,15 +90,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
         gflops: rate * flops / 1e9,
     };
     if a.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&r).expect("report serialises")
-        );
+        super::emit(&(serde_json::to_string_pretty(&r).expect("report serialises") + "\n"))?;
     } else {
-        println!(
-            "W1 x{} on {} ({}): {} trajectories, {:.4e} trajectory-steps, {} dt {:.1e} {:?}\n  batch wall time {:.3} s (road preparation {:.3} s)\n  {:.3e} trajectory-steps/s, {:.1} GFLOP/s",
+        super::emit(&format!(
+            "W1 x{} on {} ({}): {} trajectories, {:.4e} trajectory-steps, {} dt {:.1e} {:?}\n  batch wall time {:.3} s (road preparation {:.3} s)\n  {:.3e} trajectory-steps/s, {:.1} GFLOP/s\n",
             a.scale, r.backend, r.adapter, r.trajectories, steps as f64, r.integrator, dt, a.precision, wall_s, prepare_s, rate, r.gflops
-        );
+        ))?;
     }
     Ok(())
 }

@@ -30,13 +30,23 @@ pub struct EvalArgs {
     #[arg(long, value_enum, default_value = "mr")]
     pub model: Model,
     /// Suspension stiffness k_s, N/m.
-    #[arg(long, default_value_t = 16_000.0, value_name = "N_PER_M")]
+    #[arg(
+        long,
+        default_value_t = 16_000.0,
+        value_name = "N_PER_M",
+        allow_hyphen_values = true
+    )]
     pub ks: f64,
     /// Linear damping c, N s/m (linear model).
-    #[arg(long, default_value_t = 1_425.0, value_name = "NS_PER_M")]
+    #[arg(
+        long,
+        default_value_t = 1_425.0,
+        value_name = "NS_PER_M",
+        allow_hyphen_values = true
+    )]
     pub c: f64,
     /// Factor on the MR damper's α, c0 and c1 (MR model).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub damper_scale: f64,
     /// Time or frequency domain (frequency: linear model only; default for it).
     #[arg(long, value_enum)]
@@ -128,12 +138,13 @@ pub fn run(a: EvalArgs) -> Result<()> {
         }
     };
     if a.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&report).expect("report serialises")
-        );
+        super::emit(
+            &(serde_json::to_string_pretty(&report).expect("report serialises")
+                + "
+"),
+        )?;
     } else {
-        print!("{}", eval_table(&report));
+        super::emit(&eval_table(&report))?;
     }
     Ok(())
 }

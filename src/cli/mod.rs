@@ -23,14 +23,17 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Evaluate one design at every speed on given roads.
+    #[command(allow_negative_numbers = true)]
     Eval(Box<eval::EvalArgs>),
     /// Optimise the suspension per speed (the study).
+    #[command(allow_negative_numbers = true)]
     Run(Box<run::RunArgs>),
     /// List the GPU adapters wgpu sees, with the limits that matter.
     Adapters,
     /// Print the configuration as TOML.
     Config(ConfigArgs),
     /// Measure throughput (trajectory-steps per second) on a standard workload.
+    #[command(allow_negative_numbers = true)]
     Bench(bench::BenchArgs),
 }
 
@@ -41,22 +44,27 @@ pub struct ConfigArgs {
     pub default: bool,
 }
 
+/// Writes `text` to stdout; a closed pipe (`suspgpu ... | head`) ends the output quietly.
+pub fn emit(text: &str) -> Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(crate::Error::Io {
+            path: "<stdout>".into(),
+            source: e,
+        }),
+        _ => Ok(()),
+    }
+}
+
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Eval(a) => eval::run(*a),
         Command::Run(a) => run::run(*a),
-        Command::Adapters => {
-            print!(
-                "{}",
-                crate::eval::select::adapter_table(&crate::eval::select::list_adapters())
-            );
-            Ok(())
-        }
-        Command::Config(a) => {
-            print!("{}", crate::output::commented_default_config(a.default));
-            Ok(())
-        }
+        Command::Adapters => emit(&crate::eval::select::adapter_table(
+            &crate::eval::select::list_adapters(),
+        )),
+        Command::Config(a) => emit(&crate::output::commented_default_config(a.default)),
         Command::Bench(a) => bench::run(a),
     }
 }

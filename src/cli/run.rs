@@ -32,7 +32,7 @@ pub struct RunArgs {
     #[arg(long, value_enum)]
     pub genome: Option<Genome>,
     /// Bounds of k_s, N/m, as MIN:MAX.
-    #[arg(long, value_name = "MIN:MAX")]
+    #[arg(long, value_name = "MIN:MAX", allow_hyphen_values = true)]
     pub ks_bounds: Option<String>,
     /// GA population per speed.
     #[arg(long)]
@@ -41,7 +41,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub generations: Option<usize>,
     /// GA crossover fraction.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub crossover_fraction: Option<f64>,
     /// GA elite count (default ceil(0.05 population)).
     #[arg(long)]
@@ -50,7 +50,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub islands: Option<usize>,
     /// GA migration fraction.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub migration_fraction: Option<f64>,
     /// GA migration interval, generations.
     #[arg(long)]
@@ -142,8 +142,8 @@ pub fn run(a: RunArgs) -> Result<()> {
     };
     let runs = run_study(&cfg, roads.clone(), evaluator.as_mut(), progress.as_mut())?;
     let mut out = StudyOutput {
-        tool: "suspgpu",
-        version: env!("CARGO_PKG_VERSION"),
+        tool: "suspgpu".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
         backend: evaluator.backend().into(),
         adapter: evaluator.device(),
         backend_reason: reason,
@@ -157,14 +157,14 @@ pub fn run(a: RunArgs) -> Result<()> {
     out.wall_s = start.elapsed().as_secs_f64();
     let dir = cfg.study.out.clone().unwrap_or_else(default_out_dir);
     let files = write_study(&dir, &out)?;
-    print!("{}", study_table(&out));
-    println!(
-        "wrote {}",
+    super::emit(&study_table(&out))?;
+    super::emit(&format!(
+        "wrote {}\n",
         files
             .iter()
             .map(|p| p.display().to_string())
             .collect::<Vec<_>>()
             .join(", ")
-    );
+    ))?;
     Ok(())
 }

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// Weights of J = w1 J1 + w2 J2.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Weights {
     /// w1, on ride comfort J1 (RMS sprung-mass force).
     pub comfort: f64,

@@ -106,7 +106,7 @@ impl RoadPsd {
 
 /// The harmonic grid of a realisation: Ω_i = i ΔΩ, i = 1..=count.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Harmonics {
     /// ΔΩ, cycles/m.
     pub d_omega: f64,
@@ -350,7 +350,8 @@ fn number(path: &Path, line: usize, field: &str, what: &str) -> Result<f64> {
 }
 
 /// Data lines of a CSV file (1-based line number, fields); blank lines and lines starting with
-/// '#' are skipped, and a first line that is not numeric is taken as a header.
+/// '#' are skipped, and a first line with no number in it is taken as a header (a first row
+/// with a typo among numbers is data, and is reported).
 fn csv_rows(text: &str) -> Vec<(usize, Vec<&str>)> {
     let mut rows: Vec<(usize, Vec<&str>)> = text
         .lines()
@@ -360,7 +361,7 @@ fn csv_rows(text: &str) -> Vec<(usize, Vec<&str>)> {
         .collect();
     let header = rows
         .first()
-        .is_some_and(|(_, f)| f.iter().any(|v| v.trim().parse::<f64>().is_err()));
+        .is_some_and(|(_, f)| f.iter().all(|v| v.trim().parse::<f64>().is_err()));
     if header {
         rows.remove(0);
     }

@@ -5,15 +5,15 @@
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::study::run::ModelRun;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Everything a study produced; results.json is this, serialised.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct StudyOutput {
-    pub tool: &'static str,
-    pub version: &'static str,
+    pub tool: String,
+    pub version: String,
     pub backend: String,
     pub adapter: String,
     /// Why this backend (the selection line).

@@ -16,12 +16,12 @@ use crate::model::{Design, Metrics, Model, RoadPsd, RoadSet, Weights};
 use crate::optim::{AskTell, Brent, Ga, Gene, GenerationRecord, OptimizerKind};
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::Instant;
 
 /// The optimum at one speed.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SpeedOptimum {
     /// m/s.
     pub speed: f64,
@@ -48,13 +48,13 @@ pub struct SpeedOptimum {
 }
 
 /// One model under one objective.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ModelRun {
     pub model: Model,
     pub objective: String,
     pub weights: Weights,
     /// "time" or "freq".
-    pub method: &'static str,
+    pub method: String,
     pub genes: Vec<Gene>,
     pub speeds: Vec<SpeedOptimum>,
     /// Trajectories integrated (time domain), including the bootstrap scan.
@@ -376,7 +376,7 @@ fn optimise(
         model,
         objective: objective.to_string(),
         weights,
-        method: domain.name(),
+        method: domain.name().to_string(),
         genes,
         speeds: out,
         trajectories,

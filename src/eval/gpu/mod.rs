@@ -493,8 +493,8 @@ impl GpuEvaluator {
         let roads_n = prepared.realisations();
         self.stats = RunStats::default();
         let shared = layout::Shared::from(&kernel::Shared::<f32>::new(&sc.car, &sc.damper));
-        // The same test as kernel.rs `advance_w` makes at every call.
-        let back_tanh = shared.w_back_rate > 0.0;
+        // The same choice of `BACK_TANH` as the CPU evaluator's.
+        let back_tanh = sc.damper.beta > sc.damper.gamma;
         let pipeline = self.pipeline(Stepper::of(sc.model, sc.integrator), back_tanh);
         self.stats.road_uploaded = self.ensure_roads(prepared)?;
         self.queue

@@ -1,0 +1,218 @@
+//! The study against independent computations: a dense scan of J(k_s), the other optimiser,
+//! and its own files.
+
+mod common;
+
+use std::sync::Arc;
+use suspgpu::config::{Config, Models, Speeds};
+use suspgpu::eval::cpu::CpuEvaluator;
+use suspgpu::model::frequency::FreqSum;
+use suspgpu::model::{Design, QuarterCar};
+use suspgpu::optim::OptimizerKind;
+use suspgpu::sim::Precision;
+use suspgpu::study::run::{curve_minimum, run_study, ModelRun, Quiet};
+use suspgpu::study::single::frequency_domain_summary;
+
+fn linear_config(optimizer: OptimizerKind) -> Config {
+    let mut cfg = Config {
+        speeds: Speeds::parse("10:40:10").unwrap(),
+        ..Config::default()
+    };
+    cfg.study.models = Models::Linear;
+    cfg.search.optimizer = optimizer;
+    cfg
+}
+
+fn run(cfg: &Config) -> Vec<ModelRun> {
+    let roads = Arc::new(cfg.road.build().unwrap());
+    run_study(
+        cfg,
+        roads,
+        &mut CpuEvaluator::new(Precision::F32),
+        &mut Quiet,
+    )
+    .unwrap()
+}
+
+/// J of the linear model at k_s, frequency domain, mixed weights.
+fn j_linear(cfg: &Config, speed: f64, ks: f64) -> f64 {
+    frequency_domain_summary(
+        &QuarterCar::default(),
+        &Design::default().with_ks(ks),
+        &cfg.road.spectrum(),
+        &cfg.road.harmonics,
+        speed,
+        FreqSum::Continuous,
+        &cfg.weights,
+    )
+    .j
+}
+
+/// The GA's optimum per speed matches a dense scan of the frequency-domain J(k_s): 1 % in k_s
+/// and 1e-4 in J (the scan: 4 001 log-spaced points over the bounds, refined by a parabola).
+#[test]
+fn linear_ga_optimum_matches_a_dense_scan() {
+    let cfg = linear_config(OptimizerKind::Ga);
+    let runs = run(&cfg);
+    assert_eq!(runs.len(), 1);
+    for p in &runs[0].speeds {
+        let ks: Vec<f64> = (0..4001)
+            .map(|i| 4_000.0 * 15f64.powf(i as f64 / 4000.0))
+            .collect();
+        let j: Vec<f64> = ks.iter().map(|&k| j_linear(&cfg, p.speed, k)).collect();
+        let best = curve_minimum(&ks, &j);
+        let j_best = j_linear(&cfg, p.speed, best);
+        assert!(
+            (p.optimum.ks / best - 1.0).abs() < 0.01,
+            "v {}: GA {} vs scan {best}",
+            p.speed,
+            p.optimum.ks
+        );
+        assert!(
+            (p.opt.j / j_best - 1.0).abs() < 1e-4,
+            "v {}: J {} vs {j_best}",
+            p.speed,
+            p.opt.j
+        );
+        // The paper's finding: the optimum beats the classic value.
+        assert!(p.improvement_pct > 0.0);
+    }
+    // ...and the optimum's change shrinks as speed grows.
+    let ks: Vec<f64> = runs[0].speeds.iter().map(|p| p.optimum.ks).collect();
+    let steps: Vec<f64> = ks.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    assert!(
+        steps.windows(2).all(|s| s[1] < s[0]),
+        "changes of ks* {steps:?} must shrink"
+    );
+}
+
+/// J(k_s) is unimodal here: the bracketing search and the GA agree.
+#[test]
+fn brent_and_ga_agree_on_the_linear_model() {
+    let ga = run(&linear_config(OptimizerKind::Ga));
+    let brent = run(&linear_config(OptimizerKind::Brent));
+    for (a, b) in ga[0].speeds.iter().zip(&brent[0].speeds) {
+        assert!(
+            (a.optimum.ks / b.optimum.ks - 1.0).abs() < 0.01,
+            "v {}: GA {} vs Brent {}",
+            a.speed,
+            a.optimum.ks,
+            b.optimum.ks
+        );
+        assert!((a.opt.j / b.opt.j - 1.0).abs() < 1e-6);
+        assert!(
+            b.evaluations < a.evaluations / 10,
+            "Brent should need far fewer evaluations"
+        );
+    }
+}
+
+/// The same seed on the CPU backend gives the same result bit for bit, MR model.
+#[test]
+fn mr_study_is_reproducible_and_brackets_its_optimum() {
+    let mut cfg = Config {
+        speeds: Speeds::parse("20,30").unwrap(),
+        ..Config::default()
+    };
+    cfg.study.models = Models::Mr;
+    cfg.road.realisations = 3;
+    cfg.road.length = 30.0;
+    cfg.search.ga.population = 8;
+    cfg.search.ga.generations = 4;
+    cfg.search.bootstrap = 50;
+    cfg.search.scan_points = 9;
+    let a = run(&cfg);
+    let b = run(&cfg);
+    for (x, y) in a[0].speeds.iter().zip(&b[0].speeds) {
+        assert_eq!(x.optimum.ks.to_bits(), y.optimum.ks.to_bits());
+        assert_eq!(x.opt.j.to_bits(), y.opt.j.to_bits());
+        let ci = x.ks_ci.expect("time domain has an interval");
+        assert!(ci[0] <= ci[1] && ci[0] >= 4_000.0 && ci[1] <= 60_000.0);
+        assert!(x.opt.j_stderr > 0.0);
+        assert_eq!(x.opt.failed, 0);
+        // J at the optimum is the one reported for it: same roads, same model.
+        assert!(x.opt.j <= x.classic.j || x.improvement_pct < 0.0);
+    }
+}
+
+#[test]
+fn curve_minimum_finds_a_parabola_vertex_between_samples() {
+    let ks: Vec<f64> = (0..11)
+        .map(|i| 1_000.0 * 2f64.powf(i as f64 / 2.0))
+        .collect();
+    let target: f64 = 7_777.0;
+    let j: Vec<f64> = ks.iter().map(|k| (k.ln() - target.ln()).powi(2)).collect();
+    assert!((curve_minimum(&ks, &j) / target - 1.0).abs() < 1e-9);
+    // On a bound, the bound.
+    let j_edge: Vec<f64> = ks.to_vec();
+    assert_eq!(curve_minimum(&ks, &j_edge), ks[0]);
+}
+
+/// End to end on a small configuration: the files exist, parse, and agree with stdout.
+#[test]
+fn run_writes_files_that_agree_with_stdout() {
+    let dir = std::env::temp_dir().join(format!("suspgpu-study-e2e-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args([
+            "run",
+            "--speeds",
+            "10,30",
+            "--roads",
+            "2",
+            "--length",
+            "20",
+            "--population",
+            "6",
+        ])
+        .args([
+            "--generations",
+            "3",
+            "--bootstrap",
+            "20",
+            "--quiet",
+            "--backend",
+            "cpu",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
+    assert_eq!(json["runs"].as_array().unwrap().len(), 2, "linear and MR");
+    assert_eq!(json["config"]["road"]["realisations"], 2);
+    let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert!(rows[0]
+        .starts_with("model,objective,speed,ks_opt,J_opt,J1_opt,J2_opt,ks_classic,J_classic"));
+    assert_eq!(rows.len(), 1 + 2 * 2);
+    for run in json["runs"].as_array().unwrap() {
+        for p in run["speeds"].as_array().unwrap() {
+            let ks = p["optimum"]["ks"].as_f64().unwrap();
+            // stdout prints k_s* with one decimal; the CSV holds the full value.
+            assert!(
+                stdout.contains(&format!("{ks:.1}")),
+                "stdout lacks ks* {ks:.1}"
+            );
+            assert!(csv.contains(&format!("{ks}")));
+        }
+    }
+    let schedule = std::fs::read_to_string(dir.join("schedule.csv")).unwrap();
+    assert!(schedule.starts_with("model,objective,speed_m_s,ks_n_per_m"));
+    let history = std::fs::read_to_string(dir.join("history.csv")).unwrap();
+    assert!(history.lines().count() > 4);
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left behind");
+    let _ = std::fs::remove_dir_all(&dir);
+}
