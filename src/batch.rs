@@ -39,14 +39,17 @@ pub struct Item {
 }
 
 /// A scenario with its time grids and its roads sampled at every half step, per speed and
-/// realisation: built once, read by every item of every batch.
+/// realisation: built once, read by every item of every batch, never changed.
 #[derive(Debug)]
 pub struct Prepared {
+    /// Unique per `prepare` call: evaluators key their caches (uploaded road tables) on it.
+    pub id: u64,
     pub scenario: Scenario,
     /// Time grid per speed.
     pub grids: Vec<Grid>,
-    /// z_r (m) at t = k dt / 2, k = 0..=2·total steps, as `[speed][road]`.
-    pub samples: Vec<Vec<Vec<f64>>>,
+    /// z_r (m) at t = k dt / 2, k = 0..=2·total steps, as `[speed][road]`; private so that
+    /// nothing changes them behind the `id` caches are keyed on.
+    samples: Vec<Vec<Vec<f64>>>,
 }
 
 impl Scenario {
@@ -148,7 +151,9 @@ impl Scenario {
                     .collect()
             })
             .collect();
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         Ok(Prepared {
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             scenario: self,
             grids,
             samples,
@@ -157,6 +162,11 @@ impl Scenario {
 }
 
 impl Prepared {
+    /// Road samples as `[speed][road]`: z_r (m) at every half step of the speed's grid.
+    pub fn samples(&self) -> &[Vec<Vec<f64>>] {
+        &self.samples
+    }
+
     pub fn realisations(&self) -> usize {
         self.scenario.roads.len()
     }

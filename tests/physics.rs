@@ -431,9 +431,9 @@ fn arc_roads_are_shared_not_copied() {
         1e-3,
     ));
     assert!(Arc::ptr_eq(&r, &p.scenario.roads));
-    assert_eq!(p.samples.len(), 2);
+    assert_eq!(p.samples().len(), 2);
     assert_eq!(
-        p.samples[0][0].len() as u64,
+        p.samples()[0][0].len() as u64,
         2 * p.grids[0].total_steps() + 1
     );
 }

@@ -110,7 +110,7 @@ fn run<T: Real, S: Stepper<T>, const L: usize>(
             let pick = |l: usize| task.trajectories[l.min(task.trajectories.len() - 1)];
             let lanes: [Lane<T>; L] =
                 std::array::from_fn(|l| Lane::new(sc.model, &sc.damper, &items[pick(l).0].design));
-            let samples = &prepared.samples[task.speed];
+            let samples = &prepared.samples()[task.speed];
             let lane_roads: [&[f64]; L] = std::array::from_fn(|l| samples[pick(l).1].as_slice());
             let grid = &prepared.grids[task.speed];
             let m = integrate_block(stepper, &shared, &lanes, &lane_roads, grid);

@@ -7,60 +7,18 @@ use crate::batch::{Item, Prepared};
 use crate::error::{Error, Result};
 use crate::sim::kernel;
 
-/// Identifies the road tables of a Prepared: its address, the scenario's speeds and step, every
-/// table's length, a fingerprint of its samples and the page limit they were packed for.
-///
-/// The fingerprint hashes [`FINGERPRINT_SAMPLES`] evenly spaced samples of every table (the first
-/// and the last among them), not all of them: hashing W1's 5.5 M samples would cost several ms
-/// per batch, as much as the whole batch on a large GPU. A new Prepared at a recycled address
-/// is a miss (other roads differ in every sample); only an in-place edit that spares every
-/// fingerprinted sample would go unseen.
+/// Identifies the road tables uploaded: the Prepared's unique id (its tables never change after
+/// `prepare`) and the page limit they were packed for.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RoadKey {
-    addr: usize,
-    scenario: Vec<u64>,
-    lens: Vec<usize>,
-    hash: u64,
+    id: u64,
     limit: u64,
 }
 
-/// Samples per road table that [`RoadKey`] hashes.
-pub const FINGERPRINT_SAMPLES: usize = 257;
-
 impl RoadKey {
     pub fn of(prepared: &Prepared, limit: u64) -> Self {
-        let sc = &prepared.scenario;
-        let mut scenario: Vec<u64> = sc.speeds.iter().map(|v| v.to_bits()).collect();
-        scenario.extend([sc.dt_max, sc.length, sc.warmup].map(f64::to_bits));
-        let mut lens = Vec::new();
-        let mut h = 0xcbf2_9ce4_8422_2325u64;
-        let mut mix = |x: u64| {
-            h = (h ^ x).wrapping_mul(0x0000_0100_0000_01b3).rotate_left(31);
-        };
-        for speed in &prepared.samples {
-            for table in speed {
-                lens.push(table.len());
-                let n = table.len();
-                if n == 0 {
-                    continue;
-                }
-                let picks = FINGERPRINT_SAMPLES.min(n);
-                for j in 0..picks {
-                    // j = 0 .. picks-1 spread over 0 ..= n-1.
-                    let k = if picks == 1 {
-                        0
-                    } else {
-                        j * (n - 1) / (picks - 1)
-                    };
-                    mix(table[k].to_bits());
-                }
-            }
-        }
         RoadKey {
-            addr: prepared as *const Prepared as usize,
-            scenario,
-            lens,
-            hash: h,
+            id: prepared.id,
             limit,
         }
     }
@@ -90,7 +48,7 @@ impl RoadLayout {
         let mut used = 0usize;
         // The first table always starts page 0, so the first page is never empty.
         for speed in speed_order(prepared) {
-            for (road, table) in prepared.samples[speed].iter().enumerate() {
+            for (road, table) in prepared.samples()[speed].iter().enumerate() {
                 let len = table.len();
                 if len > cap {
                     return Err(Error::Gpu(format!(
@@ -116,11 +74,11 @@ impl RoadLayout {
     pub fn page_samples(&self, prepared: &Prepared, tables: &[(usize, usize)]) -> Vec<f32> {
         let len = tables
             .iter()
-            .map(|&(s, r)| prepared.samples[s][r].len())
+            .map(|&(s, r)| prepared.samples()[s][r].len())
             .sum();
         let mut out = Vec::with_capacity(len);
         for &(s, r) in tables {
-            out.extend(prepared.samples[s][r].iter().map(|&z| z as f32));
+            out.extend(prepared.samples()[s][r].iter().map(|&z| z as f32));
         }
         out
     }
