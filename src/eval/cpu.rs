@@ -6,12 +6,13 @@ use super::Evaluator;
 use crate::batch::{Item, Prepared};
 use crate::error::Result;
 use crate::model::{Metrics, Model};
-use crate::sim::block::integrate_block;
+use crate::sim::block::{integrate_block, Grid};
 use crate::sim::kernel::{Lane, LinearRk4, MrExactW, MrRk4, Shared, Stepper};
 use crate::sim::{Integrator, Precision, Real};
 use rayon::prelude::*;
 
-/// Trajectories per lane block: one AVX-512 register of f32 (two of AVX2), 8 f64.
+/// Trajectories per lane block: one AVX2 register (two SSE2) of f32, 4 f64. Measured on W1:
+/// wider blocks spill registers and run 2-4x slower; narrower ones leave units idle.
 const LANES_F32: usize = 8;
 const LANES_F64: usize = 4;
 
@@ -95,6 +96,35 @@ fn tasks(prepared: &Prepared, items: &[Item], lanes: usize) -> Vec<Task> {
     out
 }
 
+/// One lane block, on the widest vector units this CPU has: the same code compiled for AVX2
+/// when the processor has it (detected at run time), else for the x86-64 baseline (SSE2).
+fn block<T: Real, S: Stepper<T>, const L: usize>(
+    stepper: S,
+    sh: &Shared<T>,
+    lanes: &[Lane<T>; L],
+    roads: &[&[f64]; L],
+    grid: &Grid,
+) -> [Metrics; L] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2, checked just above.
+        return unsafe { block_avx2(stepper, sh, lanes, roads, grid) };
+    }
+    integrate_block(stepper, sh, lanes, roads, grid)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn block_avx2<T: Real, S: Stepper<T>, const L: usize>(
+    stepper: S,
+    sh: &Shared<T>,
+    lanes: &[Lane<T>; L],
+    roads: &[&[f64]; L],
+    grid: &Grid,
+) -> [Metrics; L] {
+    integrate_block(stepper, sh, lanes, roads, grid)
+}
+
 fn run<T: Real, S: Stepper<T>, const L: usize>(
     stepper: S,
     prepared: &Prepared,
@@ -113,7 +143,7 @@ fn run<T: Real, S: Stepper<T>, const L: usize>(
             let samples = &prepared.samples()[task.speed];
             let lane_roads: [&[f64]; L] = std::array::from_fn(|l| samples[pick(l).1].as_slice());
             let grid = &prepared.grids[task.speed];
-            let m = integrate_block(stepper, &shared, &lanes, &lane_roads, grid);
+            let m = block(stepper, &shared, &lanes, &lane_roads, grid);
             (task, m)
         })
         .collect();

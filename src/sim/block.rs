@@ -158,6 +158,7 @@ pub fn at_rest<T: Real>(zr0: T) -> State<T> {
 /// cache lines.
 // The indexed lane loops are what the compiler vectorises across trajectories.
 #[allow(clippy::needless_range_loop)]
+#[inline(always)]
 pub fn integrate_block<T: Real, S: Stepper<T>, const L: usize>(
     stepper: S,
     sh: &Shared<T>,
