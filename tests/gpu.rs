@@ -52,9 +52,35 @@ fn device() -> Option<&'static (wgpu::Device, wgpu::Queue, wgpu::AdapterInfo)> {
 }
 
 /// A GPU evaluator with `config` on the shared device, or None (skipped).
-fn gpu(config: GpuConfig) -> Option<GpuEvaluator> {
+/// An evaluator on the shared device, holding the lock that serialises the GPU tests: the
+/// device's error and loss callbacks are device-wide, so a deliberate fault in one test must not
+/// be seen by another running beside it.
+struct Serial {
+    _turn: std::sync::MutexGuard<'static, ()>,
+    gpu: GpuEvaluator,
+}
+
+impl std::ops::Deref for Serial {
+    type Target = GpuEvaluator;
+    fn deref(&self) -> &GpuEvaluator {
+        &self.gpu
+    }
+}
+
+impl std::ops::DerefMut for Serial {
+    fn deref_mut(&mut self) -> &mut GpuEvaluator {
+        &mut self.gpu
+    }
+}
+
+fn gpu(config: GpuConfig) -> Option<Serial> {
+    static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
     let (device, queue, info) = device()?;
-    Some(GpuEvaluator::new(device.clone(), queue.clone(), info.clone(), config).unwrap())
+    Some(Serial {
+        _turn: turn,
+        gpu: GpuEvaluator::new(device.clone(), queue.clone(), info.clone(), config).unwrap(),
+    })
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -667,6 +693,7 @@ fn a_gpu_failure_reruns_the_batch_on_the_cpu() {
         return;
     };
     let (p, its) = short_case();
+    let Serial { _turn, gpu: g } = g;
     let mut fb = Fallback::new(Box::new(g), CpuEvaluator::new(Precision::F32));
     assert_eq!(fb.backend(), "gpu");
     let got = fb.evaluate(&p, &its).unwrap();

@@ -4,6 +4,8 @@
 pub mod args;
 pub mod bench;
 pub mod eval;
+pub mod plot;
+pub mod road;
 pub mod run;
 
 use crate::error::Result;
@@ -35,6 +37,10 @@ pub enum Command {
     /// Measure throughput (trajectory-steps per second) on a standard workload.
     #[command(allow_negative_numbers = true)]
     Bench(bench::BenchArgs),
+    /// Redraw the figures and report.html of a study folder from its results.json.
+    Plot(plot::PlotArgs),
+    /// Export one road realisation at one speed as CSV (t_s,x_m,z_m), with its PSD figure.
+    Road(Box<road::RoadArgs>),
 }
 
 #[derive(Debug, clap::Args)]
@@ -66,5 +72,7 @@ pub fn run(cli: Cli) -> Result<()> {
         )),
         Command::Config(a) => emit(&crate::output::commented_default_config(a.default)),
         Command::Bench(a) => bench::run(a),
+        Command::Plot(a) => plot::run(a),
+        Command::Road(a) => road::run(*a),
     }
 }

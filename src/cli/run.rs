@@ -156,7 +156,8 @@ pub fn run(a: RunArgs) -> Result<()> {
     out.notes = crate::study::notes(&out.runs, roads.len());
     out.wall_s = start.elapsed().as_secs_f64();
     let dir = cfg.study.out.clone().unwrap_or_else(default_out_dir);
-    let files = write_study(&dir, &out)?;
+    let mut files = write_study(&dir, &out)?;
+    files.extend(crate::output::report::write_figures_and_report(&dir, &out)?.files);
     super::emit(&study_table(&out))?;
     super::emit(&format!(
         "wrote {}\n",

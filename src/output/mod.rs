@@ -1,6 +1,8 @@
 //! What the tool writes: tables on stdout, and (for studies) files.
 
+pub mod figures;
 pub mod files;
+pub mod report;
 pub mod table;
 
 use crate::config::Config;

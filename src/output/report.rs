@@ -1,0 +1,203 @@
+//! report.html: one self-contained page per study — the run, the notes, the summary table,
+//! every figure inlined as SVG text, and the configuration as TOML. No external resource (no
+//! stylesheet, script, font or image file, nothing from the network); void elements are
+//! self-closed, so the page is well-formed XML as well as HTML5.
+
+use crate::error::Result;
+use crate::output::figures::{self, Rendered};
+use crate::output::files::{write_atomic, StudyOutput};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// What [`write_figures_and_report`] wrote, and the figures it left out (with the reason).
+#[derive(Debug, Default)]
+pub struct Written {
+    pub files: Vec<PathBuf>,
+    pub skipped: Vec<String>,
+}
+
+/// Draws every figure of `out` into `dir` and writes report.html beside them.
+pub fn write_figures_and_report(dir: &Path, out: &StudyOutput) -> Result<Written> {
+    let (figs, skipped) = figures::study_figures(out);
+    let drawn = figures::write_figures(dir, &figs)?;
+    let rendered: Vec<Rendered> = drawn.iter().map(|(_, r)| r.clone()).collect();
+    let mut files: Vec<PathBuf> = drawn.into_iter().map(|(p, _)| p).collect();
+    let path = dir.join("report.html");
+    write_atomic(&path, report_html(out, &rendered, &skipped).as_bytes())?;
+    files.push(path);
+    Ok(Written { files, skipped })
+}
+
+/// Escapes text for HTML content and attribute values.
+pub fn escape(text: &str) -> String {
+    let mut s = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => s.push_str("&amp;"),
+            '<' => s.push_str("&lt;"),
+            '>' => s.push_str("&gt;"),
+            '"' => s.push_str("&quot;"),
+            '\'' => s.push_str("&#39;"),
+            c => s.push(c),
+        }
+    }
+    s
+}
+
+/// `v` with `digits` significant digits (integers in full), "inf"/"NaN" as such.
+fn sig(v: f64, digits: i32) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let decimals = (digits - 1 - v.abs().log10().floor() as i32).max(0) as usize;
+    format!("{v:.decimals$}")
+}
+
+/// The SVG element of a figure, without any XML declaration or doctype before it.
+fn inline_svg(svg: &str) -> &str {
+    svg.find("<svg").map_or(svg, |i| &svg[i..]).trim_end()
+}
+
+const STYLE: &str = "body{font-family:sans-serif;margin:2em auto;max-width:1600px;padding:0 1em;color:#222}\
+h1{font-size:1.6em}h2{margin-top:1.6em;border-bottom:1px solid #ccc}\
+table{border-collapse:collapse;font-size:0.9em}th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}\
+th{background:#f2f2f2}td.t{text-align:left}figure{margin:1.5em 0}figcaption{font-weight:bold;margin-bottom:0.4em}\
+svg{max-width:100%;height:auto}pre{background:#f7f7f7;padding:1em;overflow:auto}";
+
+/// The page.
+pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> String {
+    let mut h = String::new();
+    let title = format!(
+        "{} {}: suspension stiffness vs speed ({})",
+        out.tool,
+        out.version,
+        out.runs
+            .iter()
+            .map(|r| format!("{} {}", r.model.name(), r.objective))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    h.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\" />\n");
+    h.push_str("<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\" />\n");
+    let _ = writeln!(h, "<title>{}</title>", escape(&title));
+    let _ = writeln!(h, "<style>{STYLE}</style>\n</head>\n<body>");
+    let _ = writeln!(h, "<h1>{}</h1>", escape(&title));
+
+    // The run.
+    h.push_str("<table>\n");
+    let speeds = out.config.speeds.values.len();
+    for (k, v) in [
+        ("backend", format!("{} ({})", out.backend, out.adapter)),
+        ("backend choice", out.backend_reason.clone()),
+        ("road realisations", out.realisations.to_string()),
+        (
+            "speeds",
+            format!(
+                "{} ({} speed{})",
+                out.config.speeds.text,
+                speeds,
+                if speeds == 1 { "" } else { "s" }
+            ),
+        ),
+        ("wall time", format!("{} s", sig(out.wall_s, 3))),
+    ] {
+        let _ = writeln!(
+            h,
+            "<tr><th class=\"t\">{}</th><td class=\"t\">{}</td></tr>",
+            escape(k),
+            escape(&v)
+        );
+    }
+    h.push_str("</table>\n");
+
+    // Notes.
+    h.push_str("<h2>Notes</h2>\n");
+    if out.notes.is_empty() && skipped.is_empty() {
+        h.push_str("<p>No notes.</p>\n");
+    } else {
+        h.push_str("<ul>\n");
+        for n in out.notes.iter().chain(skipped) {
+            let _ = writeln!(h, "<li>{}</li>", escape(n));
+        }
+        h.push_str("</ul>\n");
+    }
+
+    // Summary.
+    h.push_str("<h2>Summary</h2>\n<table>\n<tr>");
+    for c in [
+        "model",
+        "objective",
+        "method",
+        "speed v [m/s]",
+        "k_s* [N/m]",
+        "95 % interval of k_s* [N/m]",
+        "J* [N]",
+        "s.e. of J* [N]",
+        "J1* [N]",
+        "J2* [N]",
+        "classic k_s [N/m]",
+        "J classic [N]",
+        "gain [%]",
+        "resolved",
+    ] {
+        let _ = write!(h, "<th>{}</th>", escape(c));
+    }
+    h.push_str("</tr>\n");
+    for r in &out.runs {
+        for s in &r.speeds {
+            let ci = s
+                .ks_ci
+                .map_or("–".to_string(), |c| format!("{:.0} – {:.0}", c[0], c[1]));
+            let resolved = s.resolved.map_or("–", |b| if b { "yes" } else { "no" });
+            let cells = [
+                r.model.name().to_string(),
+                r.objective.clone(),
+                r.method.clone(),
+                format!("{}", s.speed),
+                format!("{:.0}", s.optimum.ks),
+                ci,
+                sig(s.opt.j, 5),
+                sig(s.opt.j_stderr, 3),
+                sig(s.opt.j1, 5),
+                sig(s.opt.j2, 5),
+                format!("{}", s.ks_classic),
+                sig(s.classic.j, 5),
+                sig(s.improvement_pct, 3),
+                resolved.to_string(),
+            ];
+            h.push_str("<tr>");
+            for (i, c) in cells.iter().enumerate() {
+                let class = if i < 3 { " class=\"t\"" } else { "" };
+                let _ = write!(h, "<td{class}>{}</td>", escape(c));
+            }
+            h.push_str("</tr>\n");
+        }
+    }
+    h.push_str("</table>\n");
+
+    // Figures.
+    h.push_str("<h2>Figures</h2>\n");
+    for f in figs {
+        let _ = writeln!(
+            h,
+            "<figure id=\"{}\">\n<figcaption>{} ({})</figcaption>\n{}\n</figure>",
+            escape(f.file.trim_end_matches(".svg")),
+            escape(&f.title),
+            escape(&f.file),
+            inline_svg(&f.svg)
+        );
+    }
+
+    // Configuration.
+    let toml = toml::to_string_pretty(&out.config)
+        .unwrap_or_else(|e| format!("(the configuration does not serialise as TOML: {e})"));
+    let _ = writeln!(
+        h,
+        "<h2>Configuration</h2>\n<pre>{}</pre>\n</body>\n</html>",
+        escape(&toml)
+    );
+    h
+}
