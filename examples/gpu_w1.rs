@@ -14,15 +14,12 @@
 //!
 //! Run: `cargo run --release --example gpu_w1 [-- [--adapter NAME] [--wg N] [--k N] [--reps N] [--rk4-only | --exact-w-only] [--gpu-only]]`
 
-use std::sync::Arc;
 use std::time::Instant;
-use suspgpu::batch::{Item, Prepared, Scenario};
 use suspgpu::eval::cpu::CpuEvaluator;
 use suspgpu::eval::gpu::GpuConfig;
 use suspgpu::eval::select::{open_gpu, Options};
 use suspgpu::eval::Evaluator;
-use suspgpu::model::road::{Harmonics, PsdConvention};
-use suspgpu::model::{BoucWen, Design, Metrics, Model, QuarterCar, RoadClass, RoadPsd, RoadSet};
+use suspgpu::model::Metrics;
 use suspgpu::sim::{Integrator, Precision};
 
 fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
@@ -61,20 +58,6 @@ fn main() {
     );
     println!("CPU: {}", CpuEvaluator::new(Precision::F32).device());
 
-    let t = Instant::now();
-    let psd = RoadPsd::new(PsdConvention::Paper, RoadClass::A);
-    let roads = Arc::new(RoadSet::random(&psd, &Harmonics::default(), 8, 1).unwrap());
-    let speeds: Vec<f64> = (0..7).map(|i| 10.0 + 5.0 * i as f64).collect();
-    let items: Vec<Item> = (0..speeds.len())
-        .flat_map(|s| {
-            (0..50).map(move |i| Item {
-                design: Design::default().with_ks(5_000.0 + 35_000.0 * i as f64 / 49.0),
-                speed: s,
-            })
-        })
-        .collect();
-    println!("roads built in {:.2} s", t.elapsed().as_secs_f64());
-
     let cases: &[(Integrator, f64)] = if args.iter().any(|a| a == "--rk4-only") {
         &[(Integrator::Rk4, 1e-4)]
     } else if args.iter().any(|a| a == "--exact-w-only") {
@@ -84,19 +67,7 @@ fn main() {
     };
     for &(integrator, dt) in cases {
         let t = Instant::now();
-        let prepared: Prepared = Scenario {
-            model: Model::Mr,
-            car: QuarterCar::default(),
-            damper: BoucWen::default(),
-            speeds: speeds.clone(),
-            roads: roads.clone(),
-            length: 100.0,
-            warmup: 0.0,
-            integrator,
-            dt_max: dt,
-        }
-        .prepare()
-        .unwrap();
+        let (prepared, items) = suspgpu::bench::w1(1, integrator, dt).unwrap();
         let steps = prepared.trajectory_steps(&items) as f64;
         println!(
             "\n{} dt {dt:e}: {} trajectories, {:.1} M trajectory-steps (prepared in {:.2} s)",
