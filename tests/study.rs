@@ -76,6 +76,10 @@ fn linear_ga_optimum_matches_a_dense_scan() {
         );
         // The paper's finding: the optimum beats the classic value.
         assert!(p.improvement_pct > 0.0);
+        assert_eq!(
+            p.improvement_stderr_pct, None,
+            "exact in the frequency domain"
+        );
     }
     // ...and the optimum's change shrinks as speed grows.
     let ks: Vec<f64> = runs[0].speeds.iter().map(|p| p.optimum.ks).collect();
@@ -130,6 +134,9 @@ fn mr_study_is_reproducible_and_brackets_its_optimum() {
         assert!(ci[0] <= ci[1] && ci[0] >= 4_000.0 && ci[1] <= 60_000.0);
         assert!(x.opt.j_stderr > 0.0);
         assert_eq!(x.opt.failed, 0);
+        // The paired standard error of the gain is far below the unpaired one of J.
+        let paired = x.improvement_stderr_pct.expect("time domain, 3 roads");
+        assert!(paired > 0.0 && paired < x.opt.j_stderr / x.classic.j * 100.0);
         // J at the optimum is the one reported for it: same roads, same model.
         assert!(x.opt.j <= x.classic.j || x.improvement_pct < 0.0);
     }

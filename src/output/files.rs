@@ -66,13 +66,13 @@ fn opt(v: Option<f64>) -> String {
 /// One row per model × objective × speed.
 pub fn results_csv(out: &StudyOutput) -> String {
     let mut s = String::from(
-        "model,objective,speed,ks_opt,J_opt,J1_opt,J2_opt,ks_classic,J_classic,J1_classic,J2_classic,improvement_pct,ks_ci_low,ks_ci_high,J_stderr,c_opt,damper_scale_opt,travel_rms_opt,lift_off_fraction_opt,resolved,evaluations,method\n",
+        "model,objective,speed,ks_opt,J_opt,J1_opt,J2_opt,ks_classic,J_classic,J1_classic,J2_classic,improvement_pct,improvement_stderr_pct,ks_ci_low,ks_ci_high,J_stderr,c_opt,damper_scale_opt,travel_rms_opt,lift_off_fraction_opt,resolved,evaluations,method\n",
     );
     for run in &out.runs {
         for p in &run.speeds {
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 run.model.name(),
                 run.objective,
                 p.speed,
@@ -85,6 +85,7 @@ pub fn results_csv(out: &StudyOutput) -> String {
                 p.classic.j1,
                 p.classic.j2,
                 p.improvement_pct,
+                opt(p.improvement_stderr_pct),
                 opt(p.ks_ci.map(|c| c[0])),
                 opt(p.ks_ci.map(|c| c[1])),
                 p.opt.j_stderr,

@@ -85,7 +85,7 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
         let extra = run.genes.get(1).map(|g| g.name.clone());
         let _ = writeln!(
             s,
-            "{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8}{}",
+            "{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}{}",
             "v [m/s]",
             "ks* [N/m]",
             "95% CI ks* [N/m]",
@@ -95,6 +95,7 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
             "J cl. [N]",
             "ks cl.",
             "gain [%]",
+            "SE gain",
             "evals",
             extra
                 .as_ref()
@@ -112,7 +113,7 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
             };
             let _ = writeln!(
                 s,
-                "{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8}{}",
+                "{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8} {:>8}{}",
                 p.speed,
                 p.optimum.ks,
                 ci,
@@ -122,6 +123,8 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
                 p.classic.j,
                 p.ks_classic,
                 p.improvement_pct,
+                p.improvement_stderr_pct
+                    .map_or("-".to_string(), |e| format!("{e:.4}")),
                 p.evaluations,
                 extra_v
             );

@@ -33,6 +33,9 @@ pub struct SpeedOptimum {
     pub classic: Summary,
     /// (J_classic - J_opt) / J_classic, %.
     pub improvement_pct: f64,
+    /// Standard error of the improvement, %, from the paired per-road differences (both designs
+    /// drive the same roads, so this is far smaller than the standard errors of the two Js).
+    pub improvement_stderr_pct: Option<f64>,
     /// 95 % bootstrap interval of the optimal k_s over the realisations, N/m (time domain,
     /// stiffness genome).
     pub ks_ci: Option<[f64; 2]>,
@@ -99,16 +102,15 @@ impl Domain<'_> {
         items: &[Item],
         weights: &Weights,
         speeds: &[f64],
-    ) -> Result<(Vec<Summary>, u64)> {
+    ) -> Result<(Vec<Summary>, Option<Vec<Metrics>>)> {
         match self.metrics(items)? {
             Some(m) => {
                 let roads = m.len() / items.len().max(1);
-                Ok((
-                    m.chunks(roads.max(1))
-                        .map(|c| Summary::of(c, weights))
-                        .collect(),
-                    m.len() as u64,
-                ))
+                let summaries = m
+                    .chunks(roads.max(1))
+                    .map(|c| Summary::of(c, weights))
+                    .collect();
+                Ok((summaries, Some(m)))
             }
             None => {
                 let Domain::Freq {
@@ -135,7 +137,7 @@ impl Domain<'_> {
                             )
                         })
                         .collect(),
-                    0,
+                    None,
                 ))
             }
         }
@@ -304,12 +306,12 @@ fn optimise(
                 speed,
             })
             .collect();
-        let (summaries, n) = if items.is_empty() {
-            (Vec::new(), 0)
+        let (summaries, metrics) = if items.is_empty() {
+            (Vec::new(), None)
         } else {
             domain.summaries(&items, &weights, speeds)?
         };
-        trajectories += n;
+        trajectories += metrics.map_or(0, |m| m.len() as u64);
         let mut k = 0;
         for (o, a) in opts.iter_mut().zip(&asks) {
             if o.is_done() {
@@ -345,8 +347,9 @@ fn optimise(
             ]
         })
         .collect();
-    let (summaries, n) = domain.summaries(&items, &weights, speeds)?;
-    trajectories += n;
+    let (summaries, metrics) = domain.summaries(&items, &weights, speeds)?;
+    let gain_se = paired_gain_stderr(metrics.as_deref(), speeds.len(), &weights);
+    trajectories += metrics.map_or(0, |m| m.len() as u64);
     let ci = if config.search.genome == Genome::Stiffness {
         bootstrap(config, &genes[0], &weights, domain, &mut trajectories)?
     } else {
@@ -359,6 +362,7 @@ fn optimise(
                 speed: speeds[s],
                 optimum: optima[s],
                 improvement_pct: (cl.j - opt.j) / cl.j * 100.0,
+                improvement_stderr_pct: gain_se[s],
                 opt,
                 ks_classic,
                 classic: cl,
@@ -382,6 +386,32 @@ fn optimise(
         trajectories,
         wall_s: start.elapsed().as_secs_f64(),
     })
+}
+
+/// Per speed, the standard error (%) of the improvement from the paired per-road differences
+/// J_classic,r - J_opt,r, for `metrics` laid out [speed][opt, classic][road]; None in the
+/// frequency domain, with one road, or when a road failed.
+fn paired_gain_stderr(metrics: Option<&[Metrics]>, speeds: usize, w: &Weights) -> Vec<Option<f64>> {
+    let Some(m) = metrics else {
+        return vec![None; speeds];
+    };
+    let roads = m.len() / (2 * speeds).max(1);
+    (0..speeds)
+        .map(|s| {
+            let opt = &m[(2 * s) * roads..(2 * s + 1) * roads];
+            let classic = &m[(2 * s + 1) * roads..(2 * s + 2) * roads];
+            if roads < 2 || opt.iter().chain(classic).any(|x| x.failed) {
+                return None;
+            }
+            let j = |x: &Metrics| w.combine(x.j1, x.j2);
+            let d: Vec<f64> = opt.iter().zip(classic).map(|(o, c)| j(c) - j(o)).collect();
+            let n = roads as f64;
+            let mean = d.iter().sum::<f64>() / n;
+            let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+            let j_classic = classic.iter().map(j).sum::<f64>() / n;
+            Some((var / n).sqrt() / j_classic * 100.0)
+        })
+        .collect()
 }
 
 /// An interval resolves the schedule when it is narrower than the smallest change of the optimum
