@@ -247,7 +247,14 @@ fn advance_w_reversing(w0: f32, slip: f32, u_start: f32, u_end: f32, h: f32) -> 
         let frac = u_start / (u_start - u_end);
         first = 0.5 * u_start * frac * h;
     }
-    return advance_w(advance_w(w0, first), slip - first);
+    return advance_w(short_slip(w0, first), slip - first);
+}
+
+// w after a short slip ds from w0, to second order (the leg before a reversal).
+fn short_slip(w0: f32, ds: f32) -> f32 {
+    let b = select(sh.beta - sh.gamma, sh.beta + sh.gamma, (ds >= 0.0) == (w0 >= 0.0));
+    let g = sh.a - b * w0 * w0;
+    return w0 + g * ds * (1.0 - b * w0 * ds);
 }
 
 // A state advanced by `h` times the rates.

@@ -222,7 +222,9 @@ pub fn advance_w<T: Real, const BACK_TANH: bool>(sh: &Shared<T>, w0: T, ds: T) -
 /// Exact w over a step of slip `slip` (m) whose slip rate goes from `u_start` to `u_end`: if the
 /// slip reverses inside the step (rates of opposite sign), w goes forward to the reversal, found
 /// by linear interpolation of u, and back from there. Without this the hysteresis at each
-/// reversal costs O(dt²) per reversal and the scheme is only second order.
+/// reversal costs O(dt²) per reversal and the scheme is only second order. The slip before the
+/// reversal is O(u' dt²), so that leg takes the second-order Taylor step of [`short_slip`]
+/// (error O(dt⁶)) instead of a second exact update.
 #[inline(always)]
 pub fn advance_w_reversing<T: Real, const BACK_TANH: bool>(
     sh: &Shared<T>,
@@ -239,8 +241,21 @@ pub fn advance_w_reversing<T: Real, const BACK_TANH: bool>(
     } else {
         zero
     };
-    let mid = advance_w::<T, BACK_TANH>(sh, w0, first);
-    advance_w::<T, BACK_TANH>(sh, mid, slip - first)
+    advance_w::<T, BACK_TANH>(sh, short_slip(sh, w0, first), slip - first)
+}
+
+/// w after a short slip ds from w0, to second order: w0 + g ds + ½ g' g ds² with
+/// g(w) = dw/ds = A - b w², b = β ± γ (+ where ds and w agree), so ½ g' g ds² = -b w0 g ds².
+#[inline(always)]
+pub fn short_slip<T: Real>(sh: &Shared<T>, w0: T, ds: T) -> T {
+    let zero = T::zero();
+    let b = if (ds >= zero) == (w0 >= zero) {
+        sh.beta + sh.gamma
+    } else {
+        sh.beta - sh.gamma
+    };
+    let g = sh.a - b * w0 * w0;
+    w0 + g * ds * (T::one() - b * w0 * ds)
 }
 
 /// A state advanced by `h` times the rates.
