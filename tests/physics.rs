@@ -298,7 +298,7 @@ fn rk4_past_its_stability_limit_is_caught_by_the_half_step_check() {
     let items = items(&[16_000.0], 1);
     let check = suspgpu::study::single::check_accuracy(
         &mut CpuEvaluator::new(Precision::F64),
-        &sc,
+        &prepare(sc),
         &items,
         4,
     )

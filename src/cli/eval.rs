@@ -110,7 +110,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
         Method::Time => {
             let roads = Arc::new(cfg.road.build()?);
             let scenario = cfg.scenario(a.model, roads)?;
-            let prepared = scenario.clone().prepare()?;
+            let prepared = scenario.prepare()?;
             let (mut evaluator, line) = a.backend.open(cfg.integration.precision)?;
             eprintln!("{line}");
             let results =
@@ -121,7 +121,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
                     .collect();
                 Some(single::check_accuracy(
                     evaluator.as_mut(),
-                    &scenario,
+                    &prepared,
                     &items,
                     16,
                 )?)

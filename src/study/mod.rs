@@ -21,6 +21,17 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
                 format!("{label}: at {} of {} speeds the 95 % interval of ks* is wider than the change of ks* to the neighbouring speeds: the schedule is NOT resolved with {realisations} realisations; use more (--roads)", flags.len() - ok, flags.len())
             });
         }
+        if let Some(a) = &r.accuracy {
+            let worst = a.max_rel_change_j1.max(a.max_rel_change_j2);
+            notes.push(format!(
+                "{label}: the optima re-run at half the step change J1 by {:.1e} and J2 by {:.1e} at most ({} trajectories{}){}",
+                a.max_rel_change_j1,
+                a.max_rel_change_j2,
+                a.trajectories,
+                if a.failed > 0 { format!(", {} failed", a.failed) } else { String::new() },
+                if worst > 1e-4 { ": above 1e-4, use a smaller --dt" } else { "" }
+            ));
+        }
         let gene = &r.genes[0];
         let at_bound: Vec<String> = r
             .speeds

@@ -5,7 +5,7 @@
 //! batch for the evaluator (population × speeds × realisations). The same realisations serve
 //! every candidate for the whole run (common random numbers).
 
-use super::single::frequency_domain_summary;
+use super::single::{check_accuracy, frequency_domain_summary, AccuracyCheck};
 use crate::batch::{Item, Prepared};
 use crate::config::{Config, Genome, LinearMethod};
 use crate::error::Result;
@@ -60,8 +60,10 @@ pub struct ModelRun {
     pub method: String,
     pub genes: Vec<Gene>,
     pub speeds: Vec<SpeedOptimum>,
-    /// Trajectories integrated (time domain), including the bootstrap scan.
+    /// Trajectories integrated (time domain), including the bootstrap scan and the check.
     pub trajectories: u64,
+    /// The optima re-run at half the step (time domain): the estimated integration error.
+    pub accuracy: Option<AccuracyCheck>,
     pub wall_s: f64,
 }
 
@@ -79,6 +81,22 @@ enum Domain<'a> {
 }
 
 impl Domain<'_> {
+    /// The optima re-run at half the step (time domain only).
+    fn accuracy(&mut self, items: &[Item]) -> Result<Option<AccuracyCheck>> {
+        match self {
+            Domain::Time {
+                evaluator,
+                prepared,
+            } => Ok(Some(check_accuracy(
+                &mut **evaluator,
+                prepared,
+                items,
+                items.len(),
+            )?)),
+            Domain::Freq { .. } => Ok(None),
+        }
+    }
+
     fn name(&self) -> &'static str {
         match self {
             Domain::Time { .. } => "time",
@@ -376,6 +394,14 @@ fn optimise(
         })
         .collect();
     mark_resolved(&mut out);
+    let at_optima: Vec<Item> = (0..speeds.len())
+        .map(|speed| Item {
+            design: optima[speed],
+            speed,
+        })
+        .collect();
+    let accuracy = domain.accuracy(&at_optima)?;
+    trajectories += accuracy.as_ref().map_or(0, |a| 2 * a.trajectories as u64);
     Ok(ModelRun {
         model,
         objective: objective.to_string(),
@@ -384,6 +410,7 @@ fn optimise(
         genes,
         speeds: out,
         trajectories,
+        accuracy,
         wall_s: start.elapsed().as_secs_f64(),
     })
 }

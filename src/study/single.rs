@@ -157,7 +157,7 @@ pub fn frequency_domain(
 }
 
 /// The estimated integration error of a sample of items: each re-run at half the step.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize, PartialEq)]
 pub struct AccuracyCheck {
     /// Trajectories re-run.
     pub trajectories: usize,
@@ -172,19 +172,19 @@ pub struct AccuracyCheck {
 /// every road). A failed trajectory is counted, never compared.
 pub fn check_accuracy(
     evaluator: &mut dyn Evaluator,
-    scenario: &Scenario,
+    coarse: &Prepared,
     items: &[Item],
     sample: usize,
 ) -> Result<AccuracyCheck> {
+    let scenario = &coarse.scenario;
     let stride = items.len().div_ceil(sample.max(1)).max(1);
     let picked: Vec<Item> = items.iter().step_by(stride).copied().collect();
-    let coarse = scenario.clone().prepare()?;
     let fine = Scenario {
         dt_max: scenario.dt_max / 2.0,
         ..scenario.clone()
     }
     .prepare()?;
-    let a = evaluator.evaluate(&coarse, &picked)?;
+    let a = evaluator.evaluate(coarse, &picked)?;
     let b = evaluator.evaluate(&fine, &picked)?;
     let mut check = AccuracyCheck {
         trajectories: a.len(),
