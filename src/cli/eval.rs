@@ -105,6 +105,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
                     &cfg.weights,
                 ),
                 accuracy: None,
+                damper_static_preload: None,
             }
         }
         Method::Time => {
@@ -134,6 +135,9 @@ pub fn run(a: EvalArgs) -> Result<()> {
                 device: evaluator.device(),
                 results,
                 accuracy,
+                damper_static_preload: (a.model == Model::Mr)
+                    .then(|| cfg.damper().map(|d| d.static_preload()))
+                    .transpose()?,
             }
         }
     };

@@ -140,10 +140,4 @@ impl BoucWen {
     pub fn static_preload(&self) -> f64 {
         self.k1 * self.x0
     }
-
-    /// Stiffness of the w equation: its local eigenvalue is about -`w_stiffness()` |u|, 1/m
-    /// (MODEL.md §5), so classic RK4 needs dt below about 2.8 / (w_stiffness · max|u|).
-    pub fn w_stiffness(&self) -> f64 {
-        2.0 * (self.a * (self.gamma + self.beta)).sqrt()
-    }
 }

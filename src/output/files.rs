@@ -20,6 +20,10 @@ pub struct StudyOutput {
     pub backend_reason: String,
     /// Realisations every candidate drove on.
     pub realisations: usize,
+    /// The MR damper's static preload k1 x0, N: balanced at equilibrium, so it does not enter
+    /// the dynamics (MODEL.md §2); reported so that the damper can be checked.
+    #[serde(default)]
+    pub damper_static_preload: Option<f64>,
     pub config: Config,
     pub wall_s: f64,
     pub runs: Vec<ModelRun>,

@@ -14,6 +14,9 @@ pub struct EvalReport {
     pub results: Vec<SpeedResult>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub accuracy: Option<AccuracyCheck>,
+    /// MR model: the damper's static preload k1 x0, N (balanced at equilibrium).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub damper_static_preload: Option<f64>,
 }
 
 /// The eval report as an aligned table with units.
@@ -51,6 +54,12 @@ pub fn eval_table(r: &EvalReport) -> String {
             m.lift_off_fraction * 100.0,
             x.dt.map_or("-".into(), |d| format!("{d:.2e}")),
             m.failed
+        );
+    }
+    if let Some(p) = r.damper_static_preload {
+        let _ = writeln!(
+            s,
+            "MR damper static preload k1 x0 = {p:.2} N (balanced at equilibrium: no effect on the response)"
         );
     }
     if let Some(a) = &r.accuracy {

@@ -7,7 +7,7 @@ use crate::eval::Evaluator;
 use crate::model::frequency::{gaussian_exceedance, variances, FreqSum, LinearResponse};
 use crate::model::objective::Summary;
 use crate::model::road::Harmonics;
-use crate::model::{Design, Metrics, QuarterCar, RoadPsd, Weights};
+use crate::model::{Design, QuarterCar, RoadPsd, Weights};
 use serde::Serialize;
 
 /// J1 and J2 of one road realisation.
@@ -53,14 +53,6 @@ impl SpeedResult {
             realisations: Vec::new(),
         }
     }
-}
-
-/// Summaries of `metrics` (indexed `item * roads + road`) per item.
-pub fn summarise(metrics: &[Metrics], roads: usize, weights: &Weights) -> Vec<Summary> {
-    metrics
-        .chunks(roads)
-        .map(|m| Summary::of(m, weights))
-        .collect()
 }
 
 /// `design` at every speed of `prepared`, time domain.
