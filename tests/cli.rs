@@ -253,10 +253,15 @@ fn assert_table(stdout: &str, speeds: &[f64]) {
             "header lacks {unit:?}:\n{stdout}"
         );
     }
+    // Data rows start with the speed; footer lines (preload, accuracy) do not.
     let rows: Vec<&str> = lines[header + 1..]
         .iter()
         .copied()
-        .filter(|l| !l.trim().is_empty())
+        .filter(|l| {
+            l.split_whitespace()
+                .next()
+                .is_some_and(|t| t.parse::<f64>().is_ok())
+        })
         .collect();
     assert_eq!(rows.len(), speeds.len(), "one line per speed:\n{stdout}");
     for (row, v) in rows.iter().zip(speeds) {
@@ -305,7 +310,6 @@ bad_eval!(
     ["sprung_mass", "-5", "> 0 kg"]
 );
 bad_eval!(
-
     bad_sprung_mass_negative,
     ["--sprung-mass", "-5"],
     ["sprung_mass", "-5", "> 0"]
@@ -322,7 +326,6 @@ bad_eval!(
     ["speeds", "-10:40", "> 0"]
 );
 bad_eval!(
-
     bad_speeds_negative_range,
     ["--speeds", "-10:40"],
     ["speeds", "-10:40", "> 0"]
@@ -353,7 +356,6 @@ bad_eval!(
     ["speeds", "1:1e18", "10000"]
 );
 bad_eval!(
-
     bad_speeds_count_overflow,
     ["--speeds", "1:1e20"],
     ["speeds", "1:1e20", "10000"]
@@ -370,12 +372,7 @@ bad_eval!(
     ["--dt=-1e-3"],
     ["dt", "-0.001", "> 0 s"]
 );
-bad_eval!(
-
-    bad_dt_negative,
-    ["--dt", "-1e-3"],
-    ["dt", "> 0"]
-);
+bad_eval!(bad_dt_negative, ["--dt", "-1e-3"], ["dt", "> 0"]);
 bad_eval!(bad_length_zero, ["--length", "0"], ["length", "0", "> 0 m"]);
 bad_eval!(
     bad_length_nan,
@@ -404,12 +401,7 @@ bad_eval!(
     ["--weights=-1,1"],
     ["w1", "-1", ">= 0"]
 );
-bad_eval!(
-
-    bad_weights_negative,
-    ["--weights", "-1,1"],
-    ["-1", ">= 0"]
-);
+bad_eval!(bad_weights_negative, ["--weights", "-1,1"], ["-1", ">= 0"]);
 bad_eval!(
     bad_mr_with_freq,
     ["--model", "mr", "--method", "freq"],
