@@ -9,7 +9,10 @@ use suspgpu::eval::Evaluator;
 use suspgpu::sim::{Integrator, Precision};
 
 fn scale() -> usize {
-    std::env::var("SUSPGPU_BENCH_SCALE").ok().and_then(|s| s.parse().ok()).unwrap_or(1)
+    std::env::var("SUSPGPU_BENCH_SCALE")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1)
 }
 
 fn w1_throughput(c: &mut Criterion) {
@@ -19,8 +22,14 @@ fn w1_throughput(c: &mut Criterion) {
         let (prepared, items) = w1(scale(), integrator, dt).expect("W1 builds");
         group.throughput(Throughput::Elements(prepared.trajectory_steps(&items)));
         let mut evaluators: Vec<(String, Box<dyn Evaluator>)> = vec![
-            ("cpu-f32".into(), Box::new(CpuEvaluator::new(Precision::F32))),
-            ("cpu-f64".into(), Box::new(CpuEvaluator::new(Precision::F64))),
+            (
+                "cpu-f32".into(),
+                Box::new(CpuEvaluator::new(Precision::F32)),
+            ),
+            (
+                "cpu-f64".into(),
+                Box::new(CpuEvaluator::new(Precision::F64)),
+            ),
         ];
         if let Ok((gpu, _)) = open(Backend::Gpu, None, Precision::F32) {
             evaluators.push(("gpu".into(), gpu));

@@ -6,6 +6,8 @@
 //! Tests that need an adapter and find none print "SKIPPED: no GPU adapter" and pass, unless
 //! `SUSPGPU_REQUIRE_GPU=1` (CI sets it), where they fail.
 
+mod common;
+
 use std::sync::{Arc, OnceLock};
 use suspgpu::batch::{Item, Prepared, Scenario};
 use suspgpu::eval::cpu::CpuEvaluator;
@@ -95,21 +97,16 @@ fn prepare(
     length: f64,
     warmup: f64,
 ) -> Prepared {
-    let psd = RoadPsd::new(PsdConvention::Paper, class);
-    let roads = Arc::new(RoadSet::random(&psd, &Harmonics::default(), roads, seed).unwrap());
-    Scenario {
+    let mut sc = common::scenario(
         model,
-        car: QuarterCar::default(),
-        damper: BoucWen::default(),
-        speeds: speeds.to_vec(),
-        roads,
-        length,
-        warmup,
+        common::roads(class, roads, seed),
+        speeds,
         integrator,
-        dt_max: dt,
-    }
-    .prepare()
-    .unwrap()
+        dt,
+    );
+    sc.length = length;
+    sc.warmup = warmup;
+    sc.prepare().unwrap()
 }
 
 /// `n` stiffnesses linearly spaced over [lo, hi] at every speed.
