@@ -404,12 +404,15 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     var acc = track.acc;
     var n = start;
+    // Each step's end sample is the next step's start: read it once.
+    var zr_start = road[tr.road + 2u * n];
     loop {
         if (n >= end) {
             break;
         }
         let k = tr.road + 2u * n;
-        let zr = array<f32, 3>(road[k], road[k + 1u], road[k + 2u]);
+        let zr = array<f32, 3>(zr_start, road[k + 1u], road[k + 2u]);
+        zr_start = zr[2];
         let wgt = weight(tr, n);
         let s = st;
         let next = step(tr.lane, s, zr, h);
