@@ -133,11 +133,7 @@ pub fn schedule_csv(out: &StudyOutput) -> String {
         for p in &run.speeds {
             let _ = write!(s, "{},{},{}", run.model.name(), run.objective, p.speed);
             for g in &genes {
-                let v = match g.as_str() {
-                    "ks" => p.optimum.ks,
-                    "c" => p.optimum.damping,
-                    _ => p.optimum.damper_scale,
-                };
+                let v = crate::study::run::gene_value(&p.optimum, g);
                 let _ = write!(s, ",{v}");
             }
             s.push('\n');

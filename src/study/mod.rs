@@ -32,23 +32,26 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
                 if worst > 1e-4 { ": above 1e-4, use a smaller --dt" } else { "" }
             ));
         }
-        let gene = &r.genes[0];
-        let at_bound: Vec<String> = r
-            .speeds
-            .iter()
-            .filter(|s| {
-                (s.optimum.ks - gene.low).abs() < 1e-6 * gene.low
-                    || (s.optimum.ks - gene.high).abs() < 1e-6 * gene.high
-            })
-            .map(|s| format!("{}", s.speed))
-            .collect();
-        if !at_bound.is_empty() {
-            notes.push(format!(
-                "{label}: ks* is on a bound of [{}, {}] N/m at {} m/s: widen --ks-bounds",
-                gene.low,
-                gene.high,
-                at_bound.join(", ")
-            ));
+        for gene in &r.genes {
+            let at_bound: Vec<String> = r
+                .speeds
+                .iter()
+                .filter(|s| {
+                    let v = run::gene_value(&s.optimum, &gene.name);
+                    (v - gene.low).abs() < 1e-6 * gene.low
+                        || (v - gene.high).abs() < 1e-6 * gene.high
+                })
+                .map(|s| format!("{}", s.speed))
+                .collect();
+            if !at_bound.is_empty() {
+                notes.push(format!(
+                    "{label}: {}* is on a bound of [{}, {}] at {} m/s: the optimum may lie beyond it (widen the search bounds)",
+                    gene.name,
+                    gene.low,
+                    gene.high,
+                    at_bound.join(", ")
+                ));
+            }
         }
         let worse: Vec<String> = r
             .speeds

@@ -172,16 +172,27 @@ fn cost(s: &Summary) -> f64 {
     }
 }
 
+/// The slot of gene `name` in a design.
+fn gene_slot<'a>(d: &'a mut Design, name: &str) -> &'a mut f64 {
+    match name {
+        "ks" => &mut d.ks,
+        "c" => &mut d.damping,
+        "damper_scale" => &mut d.damper_scale,
+        other => unreachable!("unknown gene {other}"),
+    }
+}
+
+/// The value of gene `name` in a design.
+pub fn gene_value(d: &Design, name: &str) -> f64 {
+    let mut copy = *d;
+    *gene_slot(&mut copy, name)
+}
+
 /// The design of genome `x`.
 pub fn design_of(genes: &[Gene], x: &[f64]) -> Design {
     let mut d = Design::default();
     for (g, &v) in genes.iter().zip(x) {
-        match g.name.as_str() {
-            "ks" => d.ks = v,
-            "c" => d.damping = v,
-            "damper_scale" => d.damper_scale = v,
-            other => unreachable!("unknown gene {other}"),
-        }
+        *gene_slot(&mut d, &g.name) = v;
     }
     d
 }
