@@ -414,6 +414,11 @@ fn gpu_matches_cpu_exact_w_with_beta_above_gamma() {
 
 /// A short class C run with a warm-up, exact-w: 24 k_s x 2 speeds x 3 roads.
 fn short_case() -> (Prepared, Vec<Item>) {
+    short_case_on(5)
+}
+
+/// [`short_case`] on the roads of `seed`.
+fn short_case_on(seed: u64) -> (Prepared, Vec<Item>) {
     let p = prepare(
         Model::Mr,
         Integrator::ExactW,
@@ -421,7 +426,7 @@ fn short_case() -> (Prepared, Vec<Item>) {
         1e-3,
         &[10.0, 25.0],
         3,
-        5,
+        seed,
         20.0,
         5.0,
     );
@@ -532,20 +537,7 @@ fn roads_are_uploaded_once_per_prepared() {
     let roads = p.realisations();
     assert_eq!(again[..], first[..10 * roads]);
     // Another scenario: uploaded, different numbers.
-    let (q, _) = (
-        prepare(
-            Model::Mr,
-            Integrator::ExactW,
-            RoadClass::C,
-            1e-3,
-            &[10.0, 25.0],
-            3,
-            6,
-            20.0,
-            5.0,
-        ),
-        (),
-    );
+    let (q, _) = short_case_on(6);
     let other = g.evaluate(&q, &its).unwrap();
     assert!(g.last_run().road_uploaded);
     assert_ne!(other, first);
