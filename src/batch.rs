@@ -143,11 +143,7 @@ impl Scenario {
                 self.roads
                     .profiles
                     .par_iter()
-                    .map(|p| {
-                        (0..=2 * g.total_steps())
-                            .map(|k| p.at(k as f64 * half))
-                            .collect()
-                    })
+                    .map(|p| p.sample_uniform(half, 2 * g.total_steps() as usize + 1))
                     .collect()
             })
             .collect();

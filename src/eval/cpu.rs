@@ -4,27 +4,92 @@
 
 use super::Evaluator;
 use crate::batch::{Item, Prepared};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::model::{Metrics, Model};
 use crate::sim::block::{integrate_block, Grid};
 use crate::sim::kernel::{Lane, LinearRk4, MrExactW, MrRk4, Shared, Stepper};
+use crate::sim::simd::{Lanes, Pack, Two};
 use crate::sim::{Integrator, Precision, Real};
 use rayon::prelude::*;
 
-/// Trajectories per lane block: one AVX2 register (two SSE2) of f32, 4 f64. Measured on W1:
-/// wider blocks spill registers and run 2-4x slower; narrower ones leave units idle.
-const LANES_F32: usize = 8;
-const LANES_F64: usize = 4;
-
-/// Runs batches on the CPU in the chosen precision.
+/// Runs batches on the CPU in the chosen precision, on the widest vector units it has.
 #[derive(Clone, Copy, Debug)]
 pub struct CpuEvaluator {
-    pub precision: Precision,
+    precision: Precision,
+    units: VectorUnits,
 }
 
 impl CpuEvaluator {
     pub fn new(precision: Precision) -> Self {
-        CpuEvaluator { precision }
+        CpuEvaluator {
+            precision,
+            units: VectorUnits::detect(),
+        }
+    }
+
+    /// On chosen vector units (to compare them); an error if this CPU lacks them.
+    pub fn with_units(precision: Precision, units: VectorUnits) -> Result<Self> {
+        if !units.available() {
+            return Err(Error::invalid(
+                "vector units",
+                units.name(),
+                &format!("this CPU has at most {}", VectorUnits::detect().name()),
+            ));
+        }
+        Ok(CpuEvaluator { precision, units })
+    }
+
+    pub fn precision(&self) -> Precision {
+        self.precision
+    }
+}
+
+/// The vector units the CPU path runs on, widest first, detected at run time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VectorUnits {
+    /// 512-bit registers (x86-64 AVX-512F, with FMA).
+    Avx512,
+    /// 256-bit registers (x86-64 AVX2 + FMA).
+    Avx2,
+    /// Whatever the build target gives plain arrays (SSE2 on default x86-64, NEON on aarch64).
+    Portable,
+}
+
+impl VectorUnits {
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let fma = std::arch::is_x86_feature_detected!("fma");
+            if fma && std::arch::is_x86_feature_detected!("avx512f") {
+                return VectorUnits::Avx512;
+            }
+            if fma && std::arch::is_x86_feature_detected!("avx2") {
+                return VectorUnits::Avx2;
+            }
+        }
+        VectorUnits::Portable
+    }
+
+    /// Every kind, widest first.
+    pub const ALL: [VectorUnits; 3] = [
+        VectorUnits::Avx512,
+        VectorUnits::Avx2,
+        VectorUnits::Portable,
+    ];
+
+    /// Whether this CPU has them.
+    pub fn available(self) -> bool {
+        let widest = VectorUnits::detect();
+        let rank = |u: VectorUnits| VectorUnits::ALL.iter().position(|&a| a == u);
+        rank(self) >= rank(widest)
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            VectorUnits::Avx512 => "AVX-512",
+            VectorUnits::Avx2 => "AVX2",
+            VectorUnits::Portable => "portable",
+        }
     }
 }
 
@@ -34,58 +99,152 @@ impl Evaluator for CpuEvaluator {
     }
 
     fn device(&self) -> String {
-        format!("CPU, {} threads", rayon::current_num_threads())
+        format!(
+            "CPU, {} threads, {}",
+            rayon::current_num_threads(),
+            self.units.name()
+        )
     }
 
     fn evaluate(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>> {
         prepared.check_items(items)?;
         let sc = &prepared.scenario;
         let back_tanh = sc.damper.beta > sc.damper.gamma;
-        let p = self.precision;
         Ok(match (sc.model, sc.integrator, back_tanh) {
-            (Model::Linear, _, _) => by_precision(p, LinearRk4, prepared, items),
-            (Model::Mr, Integrator::Rk4, _) => by_precision(p, MrRk4, prepared, items),
+            (Model::Linear, _, _) => self.by_units(LinearRk4, prepared, items),
+            (Model::Mr, Integrator::Rk4, _) => self.by_units(MrRk4, prepared, items),
             (Model::Mr, Integrator::ExactW, true) => {
-                by_precision(p, MrExactW::<true>, prepared, items)
+                self.by_units(MrExactW::<true>, prepared, items)
             }
             (Model::Mr, Integrator::ExactW, false) => {
-                by_precision(p, MrExactW::<false>, prepared, items)
+                self.by_units(MrExactW::<false>, prepared, items)
             }
         })
     }
 }
 
-fn by_precision<S: Stepper<f32> + Stepper<f64>>(
-    precision: Precision,
-    stepper: S,
-    prepared: &Prepared,
-    items: &[Item],
-) -> Vec<Metrics> {
-    match precision {
-        Precision::F32 => run::<f32, _, LANES_F32>(stepper, prepared, items),
-        Precision::F64 => run::<f64, _, LANES_F64>(stepper, prepared, items),
+/// A block of one pack type: `integrate_block` compiled for the vector units it needs.
+type BlockFn<T> = fn(&Shared<T>, &[Lane<T>], &[&[f64]], &Grid) -> Vec<Metrics>;
+
+impl CpuEvaluator {
+    /// Picks the pack for the precision and the vector units: two registers' worth of lanes on
+    /// x86-64 (see `sim::simd`), 8 f32 / 4 f64 lanes in plain arrays elsewhere.
+    fn by_units<S: Stepper>(
+        &self,
+        stepper: S,
+        prepared: &Prepared,
+        items: &[Item],
+    ) -> Vec<Metrics> {
+        match self.precision {
+            Precision::F32 => {
+                let (lanes, block) = f32_block(self.units, stepper);
+                run(prepared, items, lanes, block)
+            }
+            Precision::F64 => {
+                let (lanes, block) = f64_block(self.units, stepper);
+                run(prepared, items, lanes, block)
+            }
+        }
     }
 }
 
-/// One block of work: up to `L` (item, road) trajectories at one speed.
+macro_rules! block_for_units {
+    ($name:ident, $t:ty, $avx512:ty, $avx2:ty, $portable:ty) => {
+        fn $name<S: Stepper>(units: VectorUnits, _stepper: S) -> (usize, BlockFn<$t>) {
+            match units {
+                #[cfg(target_arch = "x86_64")]
+                VectorUnits::Avx512 => (<$avx512>::LANES, |sh, lanes, roads, grid| {
+                    // SAFETY: `detect` found AVX-512F and FMA on this CPU.
+                    unsafe { x86::avx512::<$avx512, S>(sh, lanes, roads, grid) }
+                }),
+                #[cfg(target_arch = "x86_64")]
+                VectorUnits::Avx2 => (<$avx2>::LANES, |sh, lanes, roads, grid| {
+                    // SAFETY: `detect` found AVX2 and FMA on this CPU.
+                    unsafe { x86::avx2::<$avx2, S>(sh, lanes, roads, grid) }
+                }),
+                _ => (<$portable>::LANES, |sh, lanes, roads, grid| {
+                    integrate_block::<$portable, S>(S::default(), sh, lanes, roads, grid)
+                }),
+            }
+        }
+    };
+}
+
+#[cfg(target_arch = "x86_64")]
+use crate::sim::simd::{F32x16, F32x8, F64x4, F64x8};
+#[cfg(not(target_arch = "x86_64"))]
+type F32x16 = Lanes<f32, 8>;
+#[cfg(not(target_arch = "x86_64"))]
+type F32x8 = Lanes<f32, 8>;
+#[cfg(not(target_arch = "x86_64"))]
+type F64x8 = Lanes<f64, 4>;
+#[cfg(not(target_arch = "x86_64"))]
+type F64x4 = Lanes<f64, 4>;
+
+block_for_units!(f32_block, f32, Two<F32x16>, Two<F32x8>, Lanes<f32, 8>);
+block_for_units!(f64_block, f64, Two<F64x8>, Two<F64x4>, Lanes<f64, 4>);
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::{Grid, Metrics};
+    use crate::sim::block::integrate_block;
+    use crate::sim::kernel::{Lane, Shared, Stepper};
+    use crate::sim::simd::Pack;
+
+    /// # Safety
+    /// The CPU must have AVX-512F and FMA.
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    pub unsafe fn avx512<P: Pack, S: Stepper>(
+        sh: &Shared<P::Scalar>,
+        lanes: &[Lane<P::Scalar>],
+        roads: &[&[f64]],
+        grid: &Grid,
+    ) -> Vec<Metrics> {
+        integrate_block::<P, S>(S::default(), sh, lanes, roads, grid)
+    }
+
+    /// # Safety
+    /// The CPU must have AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn avx2<P: Pack, S: Stepper>(
+        sh: &Shared<P::Scalar>,
+        lanes: &[Lane<P::Scalar>],
+        roads: &[&[f64]],
+        grid: &Grid,
+    ) -> Vec<Metrics> {
+        integrate_block::<P, S>(S::default(), sh, lanes, roads, grid)
+    }
+}
+
+/// One block of work: up to one pack of (item, road) trajectories at one speed.
 struct Task {
     speed: usize,
     trajectories: Vec<(usize, usize)>,
 }
 
-/// Groups the trajectories by speed (one grid per block) into lane blocks, road-major so that
-/// lanes mostly share a road; longest runs first so the threads finish together.
+/// Groups the trajectories by speed (one grid per block) into blocks of `lanes`: first full
+/// blocks that share one road (one road read per step), then the remainders of all roads
+/// together, road-major; longest runs first so the threads finish together.
 fn tasks(prepared: &Prepared, items: &[Item], lanes: usize) -> Vec<Task> {
     let mut out = Vec::new();
     for speed in 0..prepared.grids.len() {
-        let at_speed: Vec<(usize, usize)> = (0..prepared.realisations())
-            .flat_map(|road| {
-                (0..items.len())
-                    .filter(move |&i| items[i].speed == speed)
-                    .map(move |i| (i, road))
-            })
+        let at_speed: Vec<usize> = (0..items.len())
+            .filter(|&i| items[i].speed == speed)
             .collect();
-        for chunk in at_speed.chunks(lanes) {
+        let full = at_speed.len() / lanes * lanes;
+        let roads = 0..prepared.realisations();
+        for road in roads.clone() {
+            for chunk in at_speed[..full].chunks(lanes) {
+                out.push(Task {
+                    speed,
+                    trajectories: chunk.iter().map(|&i| (i, road)).collect(),
+                });
+            }
+        }
+        let rest: Vec<(usize, usize)> = roads
+            .flat_map(|road| at_speed[full..].iter().map(move |&i| (i, road)))
+            .collect();
+        for chunk in rest.chunks(lanes) {
             out.push(Task {
                 speed,
                 trajectories: chunk.to_vec(),
@@ -96,54 +255,27 @@ fn tasks(prepared: &Prepared, items: &[Item], lanes: usize) -> Vec<Task> {
     out
 }
 
-/// One lane block, on the widest vector units this CPU has: the same code compiled for AVX2
-/// when the processor has it (detected at run time), else for the x86-64 baseline (SSE2).
-fn block<T: Real, S: Stepper<T>, const L: usize>(
-    stepper: S,
-    sh: &Shared<T>,
-    lanes: &[Lane<T>; L],
-    roads: &[&[f64]; L],
-    grid: &Grid,
-) -> [Metrics; L] {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor supports AVX2, checked just above.
-        return unsafe { block_avx2(stepper, sh, lanes, roads, grid) };
-    }
-    integrate_block(stepper, sh, lanes, roads, grid)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn block_avx2<T: Real, S: Stepper<T>, const L: usize>(
-    stepper: S,
-    sh: &Shared<T>,
-    lanes: &[Lane<T>; L],
-    roads: &[&[f64]; L],
-    grid: &Grid,
-) -> [Metrics; L] {
-    integrate_block(stepper, sh, lanes, roads, grid)
-}
-
-fn run<T: Real, S: Stepper<T>, const L: usize>(
-    stepper: S,
+fn run<T: Real>(
     prepared: &Prepared,
     items: &[Item],
+    lanes: usize,
+    block: BlockFn<T>,
 ) -> Vec<Metrics> {
     let sc = &prepared.scenario;
     let shared = Shared::<T>::new(&sc.car, &sc.damper);
     let roads = prepared.realisations();
-    let results: Vec<(Task, [Metrics; L])> = tasks(prepared, items, L)
+    let results: Vec<(Task, Vec<Metrics>)> = tasks(prepared, items, lanes)
         .into_par_iter()
         .map(|task| {
             // A partial block repeats its last trajectory; the copies are discarded.
             let pick = |l: usize| task.trajectories[l.min(task.trajectories.len() - 1)];
-            let lanes: [Lane<T>; L] =
-                std::array::from_fn(|l| Lane::new(sc.model, &sc.damper, &items[pick(l).0].design));
+            let designs: Vec<Lane<T>> = (0..lanes)
+                .map(|l| Lane::new(sc.model, &sc.damper, &items[pick(l).0].design))
+                .collect();
             let samples = &prepared.samples()[task.speed];
-            let lane_roads: [&[f64]; L] = std::array::from_fn(|l| samples[pick(l).1].as_slice());
-            let grid = &prepared.grids[task.speed];
-            let m = block(stepper, &shared, &lanes, &lane_roads, grid);
+            let lane_roads: Vec<&[f64]> =
+                (0..lanes).map(|l| samples[pick(l).1].as_slice()).collect();
+            let m = block(&shared, &designs, &lane_roads, &prepared.grids[task.speed]);
             (task, m)
         })
         .collect();

@@ -163,9 +163,20 @@ pub fn random_phases(seed: u64, index: u64, count: usize) -> Vec<f64> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct RoadProfile {
     spacing: f64,
-    height: Vec<f64>,
-    slope: Vec<f64>,
+    /// Per grid cell, the Hermite cubic as z = c0 + f (c1 + f (c2 + f c3)), f in [0, 1) the
+    /// position in the cell: the coefficients are built once, so a read is three FMAs.
+    cells: Vec<[f64; 4]>,
     periodic: bool,
+}
+
+/// The inverse FFT of size m, planned once per process (planning costs more than a transform).
+fn inverse_fft(m: usize) -> std::sync::Arc<dyn rustfft::Fft<f64>> {
+    static PLANNER: std::sync::OnceLock<std::sync::Mutex<rustfft::FftPlanner<f64>>> =
+        std::sync::OnceLock::new();
+    let planner = PLANNER.get_or_init(|| std::sync::Mutex::new(rustfft::FftPlanner::new()));
+    // A poisoned lock only means another thread panicked while planning: the cache is intact.
+    let mut planner = planner.lock().unwrap_or_else(|e| e.into_inner());
+    planner.plan_fft_inverse(m)
 }
 
 /// Grid points per period of a harmonic road (a power of two for the FFT).
@@ -179,25 +190,22 @@ impl RoadProfile {
     pub fn from_harmonics(psd: &RoadPsd, harmonics: &Harmonics, phases: &[f64]) -> Self {
         let m = grid_size(phases.len());
         let period = 1.0 / harmonics.d_omega;
-        // c_i = a_i e^{iφ_i}; z_j = Im Σ c_i e^{2πi·i·j/m}, slope_j = Re Σ 2π Ω_i c_i e^{...}.
-        let mut z = vec![Complex::new(0.0, 0.0); m];
-        let mut dz = vec![Complex::new(0.0, 0.0); m];
+        // c_i = a_i e^{iφ_i}; z_j = Im Σ c_i e^{2πi·i·j/m}, slope_j = Re Σ d_i e^{...} with
+        // d_i = 2π Ω_i c_i. Both are real signals, so one inverse FFT gives both:
+        // X_i = (d_i + c_i)/2 and X_{m-i} = conj(d_i - c_i)/2 transform to slope_j + i z_j
+        // (the harmonics stay below m/2, so the two halves do not overlap).
+        let mut x = vec![Complex::new(0.0, 0.0); m];
         for (k, &phi) in phases.iter().enumerate() {
             let i = k + 1;
             let c = Complex::from_polar(harmonics.amplitude(psd, i), phi);
-            z[i % m] += c;
-            dz[i % m] += c * (2.0 * PI * i as f64 * harmonics.d_omega);
+            let d = c * (2.0 * PI * i as f64 * harmonics.d_omega);
+            x[i] += (d + c) * 0.5;
+            x[m - i] += (d - c).conj() * 0.5;
         }
-        let mut planner = rustfft::FftPlanner::new();
-        let ifft = planner.plan_fft_inverse(m);
-        ifft.process(&mut z);
-        ifft.process(&mut dz);
-        RoadProfile {
-            spacing: period / m as f64,
-            height: z.iter().map(|c| c.im).collect(),
-            slope: dz.iter().map(|c| c.re).collect(),
-            periodic: true,
-        }
+        inverse_fft(m).process(&mut x);
+        let height: Vec<f64> = x.iter().map(|c| c.im).collect();
+        let slope: Vec<f64> = x.iter().map(|c| c.re).collect();
+        RoadProfile::hermite(period / m as f64, &height, &slope, true)
     }
 
     /// A measured profile (x_m, z_m) with spacing up to 5 cm, put on a uniform grid of the finest
@@ -223,18 +231,37 @@ impl RoadProfile {
                 za + (zb - za) * ((x - xa) / (xb - xa)).clamp(0.0, 1.0)
             })
             .collect();
-        let slope = (0..=n)
+        let slope: Vec<f64> = (0..=n)
             .map(|j| {
                 let (a, b) = (j.saturating_sub(1), (j + 1).min(n));
                 (height[b] - height[a]) / ((b - a) as f64 * spacing)
             })
             .collect();
-        Ok(RoadProfile {
+        Ok(RoadProfile::hermite(spacing, &height, &slope, false))
+    }
+
+    /// The cubic Hermite cells of heights and slopes on a grid of `spacing` (m); a periodic road
+    /// also has the cell from its last point back to its first.
+    fn hermite(spacing: f64, height: &[f64], slope: &[f64], periodic: bool) -> Self {
+        let m = height.len();
+        let cells = (0..if periodic { m } else { m - 1 })
+            .map(|i| {
+                let j = (i + 1) % m;
+                let (z0, z1) = (height[i], height[j]);
+                let (d0, d1) = (slope[i] * spacing, slope[j] * spacing);
+                [
+                    z0,
+                    d0,
+                    3.0 * (z1 - z0) - 2.0 * d0 - d1,
+                    2.0 * (z0 - z1) + d0 + d1,
+                ]
+            })
+            .collect();
+        RoadProfile {
             spacing,
-            height,
-            slope,
-            periodic: false,
-        })
+            cells,
+            periodic,
+        }
     }
 
     /// Length covered, m (infinite for a periodic road).
@@ -242,7 +269,7 @@ impl RoadProfile {
         if self.periodic {
             f64::INFINITY
         } else {
-            (self.height.len() - 1) as f64 * self.spacing
+            self.cells.len() as f64 * self.spacing
         }
     }
 
@@ -253,25 +280,34 @@ impl RoadProfile {
 
     /// Height z_r at distance x >= 0 (m), cubic Hermite between grid points.
     pub fn at(&self, x: f64) -> f64 {
-        let s = x / self.spacing;
-        let cell = s.floor();
-        let f = s - cell;
-        let m = self.height.len();
-        let (i, j) = if self.periodic {
-            let i = (cell as usize) % m;
-            (i, (i + 1) % m)
+        self.at_cell(x / self.spacing)
+    }
+
+    /// Heights at x = k · step (m) for k = 0..count: the sampling grid of a run, one multiply
+    /// per sample (the divide and floor of [`RoadProfile::at`] were most of its cost).
+    pub fn sample_uniform(&self, step: f64, count: usize) -> Vec<f64> {
+        let ratio = step / self.spacing;
+        (0..count).map(|k| self.at_cell(k as f64 * ratio)).collect()
+    }
+
+    /// Height at s >= 0 grid spacings from the start.
+    #[inline]
+    fn at_cell(&self, s: f64) -> f64 {
+        // s >= 0, so truncation is the floor.
+        let cell = s as usize;
+        let m = self.cells.len();
+        // The cell read, and the grid point its f is measured from.
+        let (i, start) = if self.periodic {
+            // Most reads are within the first period: no integer division.
+            (if cell >= m { cell % m } else { cell }, cell)
         } else {
-            let i = (cell as usize).min(m - 2);
-            (i, i + 1)
+            // Past the end of a measured profile: the last cubic, extrapolated.
+            let i = cell.min(m - 1);
+            (i, i)
         };
-        let (z0, z1) = (self.height[i], self.height[j]);
-        let (d0, d1) = (self.slope[i] * self.spacing, self.slope[j] * self.spacing);
-        let f2 = f * f;
-        let f3 = f2 * f;
-        (2.0 * f3 - 3.0 * f2 + 1.0) * z0
-            + (f3 - 2.0 * f2 + f) * d0
-            + (-2.0 * f3 + 3.0 * f2) * z1
-            + (f3 - f2) * d1
+        let [c0, c1, c2, c3] = self.cells[i];
+        let f = s - start as f64;
+        c0 + f * (c1 + f * (c2 + f * c3))
     }
 }
 

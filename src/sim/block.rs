@@ -1,10 +1,12 @@
-//! A block of `L` trajectories that share a speed and a road realisation, integrated together:
-//! struct of arrays, so the compiler maps the lane loop onto the vector units, and each road
-//! sample is read once per block.
+//! A block of trajectories that share a speed, integrated together as one [`Pack`]: each lane is
+//! one trajectory, and where the lanes share a road realisation each road sample is read once
+//! per block.
 
 use super::kernel::{Lane, Rates, Shared, State, Stepper};
+use super::simd::Pack;
 use super::Real;
 use crate::model::Metrics;
+use num_traits::Zero;
 
 /// Suspension travel beyond which a trajectory is reported as failed, m: no road vehicle's
 /// suspension strokes a metre, so such a result is a numerical failure, not physics.
@@ -39,38 +41,64 @@ impl Grid {
     }
 }
 
-/// Compensated (Kahan) sums of one lane's metrics, in the kernel's float type; the shader keeps
-/// the same sums in the same way.
+/// Compensated (Kahan) sums of one lane's (or a pack's) metrics, in the kernel's float type;
+/// the shader keeps the same sums in the same way.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Accumulator<T> {
-    pub sprung: [T; 2],
-    pub tyre: [T; 2],
-    pub travel: [T; 2],
-    pub peak: T,
-    pub lift: T,
+pub struct Accumulator<P> {
+    pub sprung: [P; 2],
+    pub tyre: [P; 2],
+    pub travel: [P; 2],
+    pub peak: P,
+    pub lift: P,
 }
 
 #[inline(always)]
-fn kahan<T: Real>(acc: &mut [T; 2], value: T) {
+fn kahan<P: Pack>(acc: &mut [P; 2], value: P) {
     let y = value - acc[1];
     let t = acc[0] + y;
     acc[1] = (t - acc[0]) - y;
     acc[0] = t;
 }
 
-impl<T: Real> Accumulator<T> {
-    /// Adds node rates `r` with trapezoid weight `wgt` > 0.
-    #[inline(always)]
-    pub fn add(&mut self, sh: &Shared<T>, r: &Rates<T>, travel: T, wgt: T) {
-        kahan(&mut self.sprung, wgt * r.sprung_force * r.sprung_force);
-        kahan(&mut self.tyre, wgt * r.tyre_load * r.tyre_load);
-        kahan(&mut self.travel, wgt * travel * travel);
-        self.peak = self.peak.max(travel.abs());
-        if r.tyre_load > sh.lift_load {
-            self.lift = self.lift + wgt;
+impl<P: Pack> Accumulator<P> {
+    fn zero() -> Self {
+        let z = P::splat(P::Scalar::zero());
+        Accumulator {
+            sprung: [z; 2],
+            tyre: [z; 2],
+            travel: [z; 2],
+            peak: z,
+            lift: z,
         }
     }
 
+    /// Adds node rates `r` with trapezoid weight `wgt` > 0. A NaN travel makes the peak NaN, so
+    /// the trajectory is reported as failed.
+    #[inline(always)]
+    pub fn add(&mut self, sh: &Shared<P::Scalar>, r: &Rates<P>, travel: P, wgt: P::Scalar) {
+        let w = P::splat(wgt);
+        kahan(&mut self.sprung, w * r.sprung_force * r.sprung_force);
+        kahan(&mut self.tyre, w * r.tyre_load * r.tyre_load);
+        kahan(&mut self.travel, w * travel * travel);
+        self.peak = self.peak.max(travel.abs());
+        let lifted = P::splat(sh.lift_load).lt(r.tyre_load);
+        self.lift = self.lift + P::select(lifted, w, P::splat(P::Scalar::zero()));
+    }
+
+    /// Lane l's sums.
+    pub fn lane(&self, l: usize) -> Accumulator<P::Scalar> {
+        let pair = |a: &[P; 2]| [a[0].lane(l), a[1].lane(l)];
+        Accumulator {
+            sprung: pair(&self.sprung),
+            tyre: pair(&self.tyre),
+            travel: pair(&self.travel),
+            peak: self.peak.lane(l),
+            lift: self.lift.lane(l),
+        }
+    }
+}
+
+impl<T: Real> Accumulator<T> {
     /// The metrics of a finished trajectory of `grid`.
     pub fn metrics(&self, grid: &Grid, end: &State<T>) -> Metrics {
         let n = grid.steps as f64;
@@ -98,74 +126,49 @@ impl<T: Real> Accumulator<T> {
     }
 }
 
-/// States of a lane block, struct of arrays.
-#[derive(Clone, Copy)]
-struct Lanes<T, const L: usize> {
-    zs: [T; L],
-    vs: [T; L],
-    zu: [T; L],
-    vu: [T; L],
-    y: [T; L],
-    w: [T; L],
-}
-
-impl<T: Real, const L: usize> Lanes<T, L> {
-    fn splat(s: State<T>) -> Self {
-        Lanes {
-            zs: [s.zs; L],
-            vs: [s.vs; L],
-            zu: [s.zu; L],
-            vu: [s.vu; L],
-            y: [s.y; L],
-            w: [s.w; L],
-        }
-    }
-
-    #[inline(always)]
-    fn get(&self, l: usize) -> State<T> {
-        State {
-            zs: self.zs[l],
-            vs: self.vs[l],
-            zu: self.zu[l],
-            vu: self.vu[l],
-            y: self.y[l],
-            w: self.w[l],
-        }
-    }
-
-    #[inline(always)]
-    fn set(&mut self, l: usize, s: &State<T>) {
-        self.zs[l] = s.zs;
-        self.vs[l] = s.vs;
-        self.zu[l] = s.zu;
-        self.vu[l] = s.vu;
-        self.y[l] = s.y;
-        self.w[l] = s.w;
-    }
-}
-
 /// The state at rest on the road: z_s = z_u = z_r(0), x = y = w = 0, velocities 0.
-pub fn at_rest<T: Real>(zr0: T) -> State<T> {
+pub fn at_rest<P: Pack>(zr0: P) -> State<P> {
+    let zero = P::splat(P::Scalar::zero());
     State {
         zs: zr0,
+        vs: zero,
         zu: zr0,
-        ..State::default()
+        vu: zero,
+        y: zero,
+        w: zero,
     }
 }
 
-/// Integrates `L` trajectories over `grid`; lane l reads its road `roads[l]`, which holds z_r
-/// at every half step (2 · total steps + 1 samples, m). Lanes that share a road read the same
-/// cache lines.
-// The indexed lane loops are what the compiler vectorises across trajectories.
-#[allow(clippy::needless_range_loop)]
+/// The road heights of a block's lanes at one sample index.
+struct BlockRoads<'a> {
+    roads: &'a [&'a [f64]],
+    /// Every lane reads the same realisation: one read, broadcast.
+    shared: bool,
+}
+
+impl BlockRoads<'_> {
+    #[inline(always)]
+    fn at<P: Pack>(&self, i: usize) -> P {
+        if self.shared {
+            P::splat(P::Scalar::of(self.roads[0][i]))
+        } else {
+            P::from_fn(|l| P::Scalar::of(self.roads[l][i]))
+        }
+    }
+}
+
+/// Integrates one pack of trajectories over `grid`: lane l has the design `lanes[l]` and reads
+/// its road `roads[l]`, which holds z_r at every half step (2 · total steps + 1 samples, m).
+/// Both slices hold exactly `P::LANES` entries.
 #[inline(always)]
-pub fn integrate_block<T: Real, S: Stepper<T>, const L: usize>(
+pub fn integrate_block<P: Pack, S: Stepper>(
     stepper: S,
-    sh: &Shared<T>,
-    lanes: &[Lane<T>; L],
-    roads: &[&[f64]; L],
+    sh: &Shared<P::Scalar>,
+    lanes: &[Lane<P::Scalar>],
+    roads: &[&[f64]],
     grid: &Grid,
-) -> [Metrics; L] {
+) -> Vec<Metrics> {
+    assert!(lanes.len() == P::LANES && roads.len() == P::LANES);
     let total = grid.total_steps() as usize;
     for road in roads {
         assert_eq!(
@@ -174,39 +177,31 @@ pub fn integrate_block<T: Real, S: Stepper<T>, const L: usize>(
             "road samples do not match the grid"
         );
     }
-    let h = T::of(grid.dt);
-    let mut st = Lanes::<T, L>::splat(State::default());
-    for l in 0..L {
-        st.set(l, &at_rest(T::of(roads[l][0])));
-    }
-    let mut acc = [Accumulator::<T>::default(); L];
+    let block_roads = BlockRoads {
+        roads,
+        shared: roads
+            .iter()
+            .all(|r| std::ptr::eq(r.as_ptr(), roads[0].as_ptr())),
+    };
+    let ln = Lane::<P>::pack(|l| lanes[l]);
+    let h = P::Scalar::of(grid.dt);
+    let mut z_start = block_roads.at::<P>(0);
+    let mut st = at_rest(z_start);
+    let mut acc = Accumulator::<P>::zero();
     for n in 0..total {
-        // Road reads first (bounds-checked), so the compute loop below has no branches.
-        let zr: [[T; 3]; L] = std::array::from_fn(|l| {
-            let road = &roads[l][2 * n..2 * n + 3];
-            [T::of(road[0]), T::of(road[1]), T::of(road[2])]
-        });
+        let z_mid = block_roads.at(2 * n + 1);
+        let z_end = block_roads.at(2 * n + 2);
+        let (next, r) = stepper.step(sh, &ln, &st, [z_start, z_mid, z_end], h);
         let wgt = grid.weight(n as u64);
         if wgt > 0.0 {
-            let wgt = T::of(wgt);
-            for l in 0..L {
-                let s = st.get(l);
-                let (next, r) = stepper.step(sh, &lanes[l], &s, zr[l], h);
-                acc[l].add(sh, &r, s.zs - s.zu, wgt);
-                st.set(l, &next);
-            }
-        } else {
-            for l in 0..L {
-                let (next, _) = stepper.step(sh, &lanes[l], &st.get(l), zr[l], h);
-                st.set(l, &next);
-            }
+            acc.add(sh, &r, st.zs - st.zu, P::Scalar::of(wgt));
         }
+        st = next;
+        z_start = z_end;
     }
-    let half = T::of(0.5);
-    std::array::from_fn(|l| {
-        let s = st.get(l);
-        let r = stepper.rates(sh, &lanes[l], &s, T::of(roads[l][2 * total]));
-        acc[l].add(sh, &r, s.zs - s.zu, half);
-        acc[l].metrics(grid, &s)
-    })
+    let r = stepper.rates(sh, &ln, &st, z_start);
+    acc.add(sh, &r, st.zs - st.zu, P::Scalar::of(0.5));
+    (0..P::LANES)
+        .map(|l| acc.lane(l).metrics(grid, &st.lane(l)))
+        .collect()
 }

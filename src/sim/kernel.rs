@@ -1,10 +1,14 @@
 //! One step of one trajectory: the CPU twin of `shaders/quarter_car.wgsl`.
 //!
 //! Names, loop shape and operation order follow the shader, so a difference is easy to spot.
-//! States are measured from static equilibrium (MODEL.md §1); x = z_s - z_u.
+//! States are measured from static equilibrium (MODEL.md §1); x = z_s - z_u. Every function is
+//! over a [`Pack`] of trajectories (one trajectory is the pack `f32` or `f64`); parameters the
+//! batch shares stay scalars in [`Shared`].
 
+use super::simd::{exp_nonpos, Pack};
 use super::Real;
 use crate::model::{BoucWen, Design, Model, QuarterCar};
+use num_traits::{Float, One, Zero};
 
 /// Parameters every trajectory of a batch shares, in the kernel's float type.
 #[derive(Clone, Copy, Debug)]
@@ -41,38 +45,38 @@ pub struct Shared<T> {
     pub w_back_rate: T,
 }
 
-/// Parameters of one trajectory's design.
+/// Parameters of one trajectory's design (or of a pack of them).
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Lane<T> {
+pub struct Lane<P> {
     /// k_s, N/m.
-    pub ks: T,
+    pub ks: P,
     /// Linear model: c (N s/m). MR model: the scaled c1 (N s/m).
-    pub damping: T,
+    pub damping: P,
     /// MR model: k0 / (c0 + c1) with the scaled c0, c1, 1/s.
-    pub y_k0: T,
+    pub y_k0: P,
 }
 
 /// State of one trajectory: positions m, velocities m/s; y (m) and w (m) are the damper's.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct State<T> {
-    pub zs: T,
-    pub vs: T,
-    pub zu: T,
-    pub vu: T,
-    pub y: T,
-    pub w: T,
+pub struct State<P> {
+    pub zs: P,
+    pub vs: P,
+    pub zu: P,
+    pub vu: P,
+    pub y: P,
+    pub w: P,
 }
 
 /// Time derivatives of the state, plus what the metrics read at a node.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Rates<T> {
-    pub d: State<T>,
+pub struct Rates<P> {
+    pub d: State<P>,
     /// Damper slip rate u = ẋ - ẏ, m/s (MR model).
-    pub slip: T,
+    pub slip: P,
     /// m_s z̈_s, N.
-    pub sprung_force: T,
+    pub sprung_force: P,
     /// k_t (z_u - z_r), N.
-    pub tyre_load: T,
+    pub tyre_load: P,
 }
 
 impl<T: Real> Shared<T> {
@@ -127,23 +131,60 @@ impl<T: Real> Lane<T> {
     }
 }
 
+impl<P: Pack> Lane<P> {
+    /// The pack whose lane l is `lane(l)`.
+    pub fn pack(lane: impl Fn(usize) -> Lane<P::Scalar>) -> Self {
+        Lane {
+            ks: P::from_fn(|l| lane(l).ks),
+            damping: P::from_fn(|l| lane(l).damping),
+            y_k0: P::from_fn(|l| lane(l).y_k0),
+        }
+    }
+}
+
+impl<P: Pack> State<P> {
+    /// Lane l of a pack of states.
+    pub fn lane(&self, l: usize) -> State<P::Scalar> {
+        State {
+            zs: self.zs.lane(l),
+            vs: self.vs.lane(l),
+            zu: self.zu.lane(l),
+            vu: self.vu.lane(l),
+            y: self.y.lane(l),
+            w: self.w.lane(l),
+        }
+    }
+}
+
+/// A shared parameter in every lane.
+#[inline(always)]
+fn all<P: Pack>(x: P::Scalar) -> P {
+    P::splat(x)
+}
+
 /// Linear model (paper eq. 1-2).
 #[inline(always)]
-pub fn rates_linear<T: Real>(sh: &Shared<T>, ln: &Lane<T>, s: &State<T>, zr: T) -> Rates<T> {
+pub fn rates_linear<P: Pack>(
+    sh: &Shared<P::Scalar>,
+    ln: &Lane<P>,
+    s: &State<P>,
+    zr: P,
+) -> Rates<P> {
     let x = s.zs - s.zu;
     let xd = s.vs - s.vu;
-    let spring_damper = ln.ks * x + ln.damping * xd;
-    let tyre = sh.tyre_stiffness * (s.zu - zr);
+    let spring_damper = ln.ks.mul_add(x, ln.damping * xd);
+    let tyre = all::<P>(sh.tyre_stiffness) * (s.zu - zr);
+    let zero = all::<P>(P::Scalar::zero());
     Rates {
         d: State {
             zs: s.vs,
-            vs: -spring_damper * sh.inv_sprung_mass,
+            vs: -spring_damper * all(sh.inv_sprung_mass),
             zu: s.vu,
-            vu: (spring_damper - tyre) * sh.inv_unsprung_mass,
-            y: T::zero(),
-            w: T::zero(),
+            vu: (spring_damper - tyre) * all(sh.inv_unsprung_mass),
+            y: zero,
+            w: zero,
         },
-        slip: T::zero(),
+        slip: zero,
         sprung_force: -spring_damper,
         tyre_load: tyre,
     }
@@ -152,32 +193,40 @@ pub fn rates_linear<T: Real>(sh: &Shared<T>, ln: &Lane<T>, s: &State<T>, zr: T) 
 /// The MR damper's internal rates for stroke x, ẋ: returns (ẏ, u = ẋ - ẏ, F) with the
 /// dynamic force F = c1 ẏ + k1 x (the preload k1 x0 is balanced at equilibrium).
 #[inline(always)]
-pub fn damper_rates<T: Real>(sh: &Shared<T>, ln: &Lane<T>, x: T, xd: T, y: T, w: T) -> (T, T, T) {
-    let yd = sh.y_alpha * w + sh.y_c0 * xd + ln.y_k0 * (x - y);
+pub fn damper_rates<P: Pack>(
+    sh: &Shared<P::Scalar>,
+    ln: &Lane<P>,
+    x: P,
+    xd: P,
+    y: P,
+    w: P,
+) -> (P, P, P) {
+    let yd = all::<P>(sh.y_alpha).mul_add(w, all::<P>(sh.y_c0).mul_add(xd, ln.y_k0 * (x - y)));
     let u = xd - yd;
-    (yd, u, ln.damping * yd + sh.k1 * x)
+    (yd, u, ln.damping.mul_add(yd, all::<P>(sh.k1) * x))
 }
 
 /// ẇ = -γ|u| w|w| - β u w² + A u (n = 2).
 #[inline(always)]
-pub fn w_rate<T: Real>(sh: &Shared<T>, u: T, w: T) -> T {
-    -sh.gamma * u.abs() * w * w.abs() - sh.beta * u * w * w + sh.a * u
+pub fn w_rate<P: Pack>(sh: &Shared<P::Scalar>, u: P, w: P) -> P {
+    let hysteresis = all::<P>(sh.gamma) * u.abs() * w * w.abs() + all::<P>(sh.beta) * u * w * w;
+    all::<P>(sh.a).mul_add(u, -hysteresis)
 }
 
 /// MR model: spring k_s in parallel with the modified Bouc-Wen damper.
 #[inline(always)]
-pub fn rates_mr<T: Real>(sh: &Shared<T>, ln: &Lane<T>, s: &State<T>, zr: T) -> Rates<T> {
+pub fn rates_mr<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>, zr: P) -> Rates<P> {
     let x = s.zs - s.zu;
     let xd = s.vs - s.vu;
     let (yd, u, force) = damper_rates(sh, ln, x, xd, s.y, s.w);
-    let suspension = ln.ks * x + force;
-    let tyre = sh.tyre_stiffness * (s.zu - zr);
+    let suspension = ln.ks.mul_add(x, force);
+    let tyre = all::<P>(sh.tyre_stiffness) * (s.zu - zr);
     Rates {
         d: State {
             zs: s.vs,
-            vs: -suspension * sh.inv_sprung_mass,
+            vs: -suspension * all(sh.inv_sprung_mass),
             zu: s.vu,
-            vu: (suspension - tyre) * sh.inv_unsprung_mass,
+            vu: (suspension - tyre) * all(sh.inv_unsprung_mass),
             y: yd,
             w: w_rate(sh, u, s.w),
         },
@@ -193,30 +242,34 @@ pub fn rates_mr<T: Real>(sh: &Shared<T>, ln: &Lane<T>, s: &State<T>, zr: T) -> R
 /// v = a tanh(kσ + atanh(v0/a)) = a (t0 (1 + e) + 1 - e) / (1 + e + t0 (1 - e)), e = e^{-2kσ}.
 ///
 /// `BACK_TANH` is whether β > γ (a tanh back branch, with an atanh) or β = γ (linear): a
-/// compile-time choice, so the lane loop has no call and no uniform branch and vectorises.
+/// compile-time choice, so the default damper's step has no call and no uniform branch.
 #[inline(always)]
-pub fn advance_w<T: Real, const BACK_TANH: bool>(sh: &Shared<T>, w0: T, ds: T) -> T {
-    let zero = T::zero();
-    let one = T::one();
-    let dir = if ds < zero { -one } else { one };
+pub fn advance_w<P: Pack, const BACK_TANH: bool>(sh: &Shared<P::Scalar>, w0: P, ds: P) -> P {
+    let zero = all::<P>(P::Scalar::zero());
+    let one = all::<P>(P::Scalar::one());
+    let dir = P::select(ds.lt(zero), -one, one);
     let sigma = ds.abs();
     let v0 = dir * w0;
     // Back branch: slip σ0 needed to bring v from v0 < 0 to 0, and v after min(σ, σ0).
     let (sigma0, v_back) = if BACK_TANH {
-        let t0 = (v0 / sh.w_back_limit).min(zero);
-        let s0 = (-t0).atanh() / sh.w_back_rate;
-        let tb = (sh.w_back_rate * sigma.min(s0)).tanh();
-        (s0, sh.w_back_limit * (t0 + tb) / (one + t0 * tb))
+        let t0 = (v0 / all(sh.w_back_limit)).min(zero);
+        let s0 = (-t0).map(|t| t.atanh()) / all(sh.w_back_rate);
+        let tb = (all::<P>(sh.w_back_rate) * sigma.min(s0)).map(|x| x.tanh());
+        (
+            s0,
+            all::<P>(sh.w_back_limit) * (t0 + tb) / t0.mul_add(tb, one),
+        )
     } else {
-        let s0 = (-v0).max(zero) * sh.inv_a;
-        (s0, v0.min(zero) + sh.a * sigma.min(s0))
+        let s0 = (-v0).max(zero) * all(sh.inv_a);
+        (s0, all::<P>(sh.a).mul_add(sigma.min(s0), v0.min(zero)))
     };
     // v_back is v0 itself when v0 >= 0 (σ0 = 0); otherwise the branch's end point.
-    let v_start = if v0 < zero { v_back } else { v0 };
+    let v_start = P::select(v0.lt(zero), v_back, v0);
     let rest = (sigma - sigma0).max(zero);
-    let t0 = v_start * sh.inv_w_limit;
-    let e = (T::of(-2.0) * sh.w_rate * rest).exp_nonpos();
-    dir * sh.w_limit * (t0 * (one + e) + one - e) / (one + e + t0 * (one - e))
+    let t0 = v_start * all(sh.inv_w_limit);
+    let e = exp_nonpos(all::<P>(P::Scalar::of(-2.0) * sh.w_rate) * rest);
+    let (one_plus, one_minus) = (one + e, one - e);
+    dir * all(sh.w_limit) * t0.mul_add(one_plus, one_minus) / t0.mul_add(one_minus, one_plus)
 }
 
 /// Exact w over a step of slip `slip` (m) whose slip rate goes from `u_start` to `u_end`: if the
@@ -226,177 +279,223 @@ pub fn advance_w<T: Real, const BACK_TANH: bool>(sh: &Shared<T>, w0: T, ds: T) -
 /// reversal is O(u' dt²), so that leg takes the second-order Taylor step of [`short_slip`]
 /// (error O(dt⁶)) instead of a second exact update.
 #[inline(always)]
-pub fn advance_w_reversing<T: Real, const BACK_TANH: bool>(
-    sh: &Shared<T>,
-    w0: T,
-    slip: T,
-    u_start: T,
-    u_end: T,
-    h: T,
-) -> T {
-    let zero = T::zero();
-    let first = if u_start * u_end < zero {
-        let frac = u_start / (u_start - u_end);
-        T::of(0.5) * u_start * frac * h
-    } else {
-        zero
-    };
-    advance_w::<T, BACK_TANH>(sh, short_slip(sh, w0, first), slip - first)
+pub fn advance_w_reversing<P: Pack, const BACK_TANH: bool>(
+    sh: &Shared<P::Scalar>,
+    w0: P,
+    slip: P,
+    u_start: P,
+    u_end: P,
+    h: P::Scalar,
+) -> P {
+    let zero = all::<P>(P::Scalar::zero());
+    // Where the rates do not change sign the quotient may be 0/0: it is not selected.
+    let frac = u_start / (u_start - u_end);
+    let first = P::select(
+        (u_start * u_end).lt(zero),
+        all::<P>(P::Scalar::of(0.5) * h) * u_start * frac,
+        zero,
+    );
+    advance_w::<P, BACK_TANH>(sh, short_slip(sh, w0, first), slip - first)
 }
 
 /// w after a short slip ds from w0, to second order: w0 + g ds + ½ g' g ds² with
 /// g(w) = dw/ds = A - b w², b = β ± γ (+ where ds and w agree), so ½ g' g ds² = -b w0 g ds².
+/// Where ds or w0 is 0, b does not enter, so "agree" is tested as ds · w0 >= 0.
 #[inline(always)]
-pub fn short_slip<T: Real>(sh: &Shared<T>, w0: T, ds: T) -> T {
-    let zero = T::zero();
-    let b = if (ds >= zero) == (w0 >= zero) {
-        sh.beta + sh.gamma
-    } else {
-        sh.beta - sh.gamma
-    };
-    let g = sh.a - b * w0 * w0;
-    w0 + g * ds * (T::one() - b * w0 * ds)
+pub fn short_slip<P: Pack>(sh: &Shared<P::Scalar>, w0: P, ds: P) -> P {
+    let zero = all::<P>(P::Scalar::zero());
+    let b = P::select(
+        (ds * w0).lt(zero),
+        all(sh.beta - sh.gamma),
+        all(sh.beta + sh.gamma),
+    );
+    let g = all::<P>(sh.a) - b * w0 * w0;
+    (g * ds).mul_add(all::<P>(P::Scalar::one()) - b * w0 * ds, w0)
 }
 
 /// A state advanced by `h` times the rates.
 #[inline(always)]
-fn euler<T: Real>(s: &State<T>, d: &State<T>, h: T) -> State<T> {
+fn euler<P: Pack>(s: &State<P>, d: &State<P>, h: P::Scalar) -> State<P> {
+    let h = all::<P>(h);
     State {
-        zs: s.zs + h * d.zs,
-        vs: s.vs + h * d.vs,
-        zu: s.zu + h * d.zu,
-        vu: s.vu + h * d.vu,
-        y: s.y + h * d.y,
-        w: s.w + h * d.w,
+        zs: d.zs.mul_add(h, s.zs),
+        vs: d.vs.mul_add(h, s.vs),
+        zu: d.zu.mul_add(h, s.zu),
+        vu: d.vu.mul_add(h, s.vu),
+        y: d.y.mul_add(h, s.y),
+        w: d.w.mul_add(h, s.w),
     }
 }
 
-/// The RK4 combination (k1 + 2 k2 + 2 k3 + k4) / 6 of the stage rates.
+/// k1 + 2 (k2 + k3) + k4 of one rate: six times the RK4 mean.
 #[inline(always)]
-fn combine<T: Real>(k1: &State<T>, k2: &State<T>, k3: &State<T>, k4: &State<T>) -> State<T> {
-    let two = T::of(2.0);
-    let sixth = T::of(1.0 / 6.0);
-    let f = |a: T, b: T, c: T, d: T| (a + two * (b + c) + d) * sixth;
+fn rk4_sum<P: Pack>(k1: P, k2: P, k3: P, k4: P) -> P {
+    (k2 + k3).mul_add(all(P::Scalar::of(2.0)), k1 + k4)
+}
+
+/// Six times the RK4 mean of the stage rates.
+#[inline(always)]
+fn combine<P: Pack>(k1: &State<P>, k2: &State<P>, k3: &State<P>, k4: &State<P>) -> State<P> {
     State {
-        zs: f(k1.zs, k2.zs, k3.zs, k4.zs),
-        vs: f(k1.vs, k2.vs, k3.vs, k4.vs),
-        zu: f(k1.zu, k2.zu, k3.zu, k4.zu),
-        vu: f(k1.vu, k2.vu, k3.vu, k4.vu),
-        y: f(k1.y, k2.y, k3.y, k4.y),
-        w: f(k1.w, k2.w, k3.w, k4.w),
+        zs: rk4_sum(k1.zs, k2.zs, k3.zs, k4.zs),
+        vs: rk4_sum(k1.vs, k2.vs, k3.vs, k4.vs),
+        zu: rk4_sum(k1.zu, k2.zu, k3.zu, k4.zu),
+        vu: rk4_sum(k1.vu, k2.vu, k3.vu, k4.vu),
+        y: rk4_sum(k1.y, k2.y, k3.y, k4.y),
+        w: rk4_sum(k1.w, k2.w, k3.w, k4.w),
     }
 }
 
-/// One integrator step of one model; returns the new state and the rates at the step's start
-/// node (which the metrics read, so no extra evaluation is needed).
-pub trait Stepper<T: Real>: Copy + Send + Sync {
-    fn rates(&self, sh: &Shared<T>, ln: &Lane<T>, s: &State<T>, zr: T) -> Rates<T>;
+/// One integrator step of one model on a pack of trajectories; returns the new state and the
+/// rates at the step's start node (which the metrics read, so no extra evaluation is needed).
+pub trait Stepper: Copy + Default + Send + Sync + 'static {
+    fn rates<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>, zr: P)
+        -> Rates<P>;
     /// Road heights at the step's start, middle and end; step h (s).
-    fn step(
+    fn step<P: Pack>(
         &self,
-        sh: &Shared<T>,
-        ln: &Lane<T>,
-        s: &State<T>,
-        zr: [T; 3],
-        h: T,
-    ) -> (State<T>, Rates<T>);
+        sh: &Shared<P::Scalar>,
+        ln: &Lane<P>,
+        s: &State<P>,
+        zr: [P; 3],
+        h: P::Scalar,
+    ) -> (State<P>, Rates<P>);
 }
 
 /// Classic RK4 of the linear model.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct LinearRk4;
 
 /// Classic RK4 of the MR model (w integrated like the other states).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct MrRk4;
 
 /// RK4 of the MR model in the mechanical states and the slip, w exact (see [`advance_w`]);
 /// `BACK_TANH` = β > γ.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct MrExactW<const BACK_TANH: bool>;
 
-/// Classic RK4 over any rate function.
+/// Classic RK4 of a stepper's rates. (Rates come through the trait, not a closure: closures are
+/// not inlined into the vector code.)
 #[inline(always)]
-fn rk4<T: Real>(
-    rates: impl Fn(&State<T>, T) -> Rates<T>,
-    s: &State<T>,
-    zr: [T; 3],
-    h: T,
-) -> (State<T>, Rates<T>) {
-    let half = h * T::of(0.5);
-    let r1 = rates(s, zr[0]);
-    let r2 = rates(&euler(s, &r1.d, half), zr[1]);
-    let r3 = rates(&euler(s, &r2.d, half), zr[1]);
-    let r4 = rates(&euler(s, &r3.d, h), zr[2]);
-    (euler(s, &combine(&r1.d, &r2.d, &r3.d, &r4.d), h), r1)
+fn rk4<P: Pack, S: Stepper>(
+    stepper: S,
+    sh: &Shared<P::Scalar>,
+    ln: &Lane<P>,
+    s: &State<P>,
+    zr: [P; 3],
+    h: P::Scalar,
+) -> (State<P>, Rates<P>) {
+    let half = h * P::Scalar::of(0.5);
+    let r1 = stepper.rates(sh, ln, s, zr[0]);
+    let r2 = stepper.rates(sh, ln, &euler(s, &r1.d, half), zr[1]);
+    let r3 = stepper.rates(sh, ln, &euler(s, &r2.d, half), zr[1]);
+    let r4 = stepper.rates(sh, ln, &euler(s, &r3.d, h), zr[2]);
+    let sixth = h * P::Scalar::of(1.0 / 6.0);
+    (euler(s, &combine(&r1.d, &r2.d, &r3.d, &r4.d), sixth), r1)
 }
 
-impl<T: Real> Stepper<T> for LinearRk4 {
+/// The predictor of an exact-w stage: the RK4 Euler predictor, with w exact for the slip the
+/// predictor reaches, w = Φ(w_n, u dt).
+#[inline(always)]
+fn exact_w_stage<P: Pack, const BACK_TANH: bool>(
+    sh: &Shared<P::Scalar>,
+    s: &State<P>,
+    r: &Rates<P>,
+    dt: P::Scalar,
+) -> State<P> {
+    let mut p = euler(s, &r.d, dt);
+    p.w = advance_w::<P, BACK_TANH>(sh, s.w, r.slip * all(dt));
+    p
+}
+
+impl Stepper for LinearRk4 {
     #[inline(always)]
-    fn rates(&self, sh: &Shared<T>, ln: &Lane<T>, s: &State<T>, zr: T) -> Rates<T> {
+    fn rates<P: Pack>(
+        &self,
+        sh: &Shared<P::Scalar>,
+        ln: &Lane<P>,
+        s: &State<P>,
+        zr: P,
+    ) -> Rates<P> {
         rates_linear(sh, ln, s, zr)
     }
     #[inline(always)]
-    fn step(
+    fn step<P: Pack>(
         &self,
-        sh: &Shared<T>,
-        ln: &Lane<T>,
-        s: &State<T>,
-        zr: [T; 3],
-        h: T,
-    ) -> (State<T>, Rates<T>) {
-        rk4(|s, z| rates_linear(sh, ln, s, z), s, zr, h)
+        sh: &Shared<P::Scalar>,
+        ln: &Lane<P>,
+        s: &State<P>,
+        zr: [P; 3],
+        h: P::Scalar,
+    ) -> (State<P>, Rates<P>) {
+        rk4(*self, sh, ln, s, zr, h)
     }
 }
 
-impl<T: Real> Stepper<T> for MrRk4 {
+impl Stepper for MrRk4 {
     #[inline(always)]
-    fn rates(&self, sh: &Shared<T>, ln: &Lane<T>, s: &State<T>, zr: T) -> Rates<T> {
+    fn rates<P: Pack>(
+        &self,
+        sh: &Shared<P::Scalar>,
+        ln: &Lane<P>,
+        s: &State<P>,
+        zr: P,
+    ) -> Rates<P> {
         rates_mr(sh, ln, s, zr)
     }
     #[inline(always)]
-    fn step(
+    fn step<P: Pack>(
         &self,
-        sh: &Shared<T>,
-        ln: &Lane<T>,
-        s: &State<T>,
-        zr: [T; 3],
-        h: T,
-    ) -> (State<T>, Rates<T>) {
-        rk4(|s, z| rates_mr(sh, ln, s, z), s, zr, h)
+        sh: &Shared<P::Scalar>,
+        ln: &Lane<P>,
+        s: &State<P>,
+        zr: [P; 3],
+        h: P::Scalar,
+    ) -> (State<P>, Rates<P>) {
+        rk4(*self, sh, ln, s, zr, h)
     }
 }
 
-impl<T: Real, const BACK_TANH: bool> Stepper<T> for MrExactW<BACK_TANH> {
+impl<const BACK_TANH: bool> Stepper for MrExactW<BACK_TANH> {
     #[inline(always)]
-    fn rates(&self, sh: &Shared<T>, ln: &Lane<T>, s: &State<T>, zr: T) -> Rates<T> {
+    fn rates<P: Pack>(
+        &self,
+        sh: &Shared<P::Scalar>,
+        ln: &Lane<P>,
+        s: &State<P>,
+        zr: P,
+    ) -> Rates<P> {
         rates_mr(sh, ln, s, zr)
     }
     #[inline(always)]
-    fn step(
+    fn step<P: Pack>(
         &self,
-        sh: &Shared<T>,
-        ln: &Lane<T>,
-        s: &State<T>,
-        zr: [T; 3],
-        h: T,
-    ) -> (State<T>, Rates<T>) {
-        let half = h * T::of(0.5);
-        // Stage i sees w exact for the slip its RK4 predictor reaches: w_i = Φ(w_n, s_i).
-        let at = |d: &State<T>, slip: T, dt: T| {
-            let mut p = euler(s, d, dt);
-            p.w = advance_w::<T, BACK_TANH>(sh, s.w, slip * dt);
-            p
-        };
+        sh: &Shared<P::Scalar>,
+        ln: &Lane<P>,
+        s: &State<P>,
+        zr: [P; 3],
+        h: P::Scalar,
+    ) -> (State<P>, Rates<P>) {
+        let half = h * P::Scalar::of(0.5);
         let r1 = rates_mr(sh, ln, s, zr[0]);
-        let r2 = rates_mr(sh, ln, &at(&r1.d, r1.slip, half), zr[1]);
-        let r3 = rates_mr(sh, ln, &at(&r2.d, r2.slip, half), zr[1]);
-        let r4 = rates_mr(sh, ln, &at(&r3.d, r3.slip, h), zr[2]);
-        let mean = combine(&r1.d, &r2.d, &r3.d, &r4.d);
-        let two = T::of(2.0);
-        let slip = (r1.slip + two * (r2.slip + r3.slip) + r4.slip) * T::of(1.0 / 6.0) * h;
-        let mut next = euler(s, &mean, h);
-        next.w = advance_w_reversing::<T, BACK_TANH>(sh, s.w, slip, r1.slip, r4.slip, h);
+        let r2 = rates_mr(
+            sh,
+            ln,
+            &exact_w_stage::<P, BACK_TANH>(sh, s, &r1, half),
+            zr[1],
+        );
+        let r3 = rates_mr(
+            sh,
+            ln,
+            &exact_w_stage::<P, BACK_TANH>(sh, s, &r2, half),
+            zr[1],
+        );
+        let r4 = rates_mr(sh, ln, &exact_w_stage::<P, BACK_TANH>(sh, s, &r3, h), zr[2]);
+        let sixth = h * P::Scalar::of(1.0 / 6.0);
+        let slip = rk4_sum(r1.slip, r2.slip, r3.slip, r4.slip) * all(sixth);
+        let mut next = euler(s, &combine(&r1.d, &r2.d, &r3.d, &r4.d), sixth);
+        next.w = advance_w_reversing::<P, BACK_TANH>(sh, s.w, slip, r1.slip, r4.slip, h);
         (next, r1)
     }
 }

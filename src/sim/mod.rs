@@ -3,6 +3,7 @@
 
 pub mod block;
 pub mod kernel;
+pub mod simd;
 pub mod stroke;
 
 use serde::{Deserialize, Serialize};
@@ -13,18 +14,14 @@ pub trait Real:
 {
     fn of(x: f64) -> Self;
     fn to_f64(self) -> f64;
-    /// e^x for x <= 0, free of branches and calls so that lane loops vectorise (libm's exp is a
-    /// call): Cody-Waite reduction x = n ln2 + r, a Taylor polynomial in r, and 2^n built from
-    /// the bits of the magic-number rounding (no float-to-int conversion). Relative error about
-    /// one unit in the last place; arguments below the normal range give a tiny normal, which
-    /// every use here treats as 0.
-    fn exp_nonpos(self) -> Self;
-}
-
-/// Horner evaluation of Σ c_k r^k.
-#[inline(always)]
-fn horner<T: num_traits::Float>(r: T, c: &[T]) -> T {
-    c.iter().rev().fold(T::zero(), |p, &ck| p * r + ck)
+    /// Constants of [`simd::exp_nonpos`]: the argument floor (about the smallest normal's log),
+    /// 1.5 · 2^mantissa-bits (adding it rounds to an integer), ln 2 split for Cody-Waite, and the
+    /// Taylor coefficients 1/k! to the type's precision.
+    const EXP_FLOOR: Self;
+    const EXP_MAGIC: Self;
+    const LN2_HI: Self;
+    const LN2_LO: Self;
+    const EXP_POLY: &'static [Self];
 }
 
 /// 1/k! for k = 0..12.
@@ -53,27 +50,20 @@ impl Real for f32 {
     fn to_f64(self) -> f64 {
         self as f64
     }
-    #[inline(always)]
-    fn exp_nonpos(self) -> Self {
-        const C: [f32; 8] = [
-            1.0,
-            1.0,
-            0.5,
-            1.0 / 6.0,
-            1.0 / 24.0,
-            1.0 / 120.0,
-            1.0 / 720.0,
-            1.0 / 5040.0,
-        ];
-        const MAGIC: f32 = 12_582_912.0; // 1.5 · 2^23: adding it rounds to an integer
-        let x = self.max(-87.0);
-        let shifted = x * std::f32::consts::LOG2_E + MAGIC;
-        let n = shifted - MAGIC;
-        let r = x - n * 0.693_145_75 - n * 1.428_606_8e-6;
-        // The low bits of `shifted` hold n; << 23 drops the magic's own bits.
-        let scale = f32::from_bits(shifted.to_bits().wrapping_add(127) << 23);
-        horner(r, &C) * scale
-    }
+    const EXP_FLOOR: f32 = -87.0;
+    const EXP_MAGIC: f32 = 12_582_912.0;
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    const EXP_POLY: &'static [f32] = &[
+        1.0,
+        1.0,
+        0.5,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5040.0,
+    ];
 }
 
 impl Real for f64 {
@@ -85,34 +75,29 @@ impl Real for f64 {
     fn to_f64(self) -> f64 {
         self
     }
-    #[inline(always)]
-    fn exp_nonpos(self) -> Self {
-        const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52
-        let x = self.max(-708.0);
-        let shifted = x * std::f64::consts::LOG2_E + MAGIC;
-        let n = shifted - MAGIC;
-        let r = x - n * 0.693_147_180_369_123_8 - n * 1.908_214_929_270_587_7e-10;
-        let scale = f64::from_bits(shifted.to_bits().wrapping_add(1023) << 52);
-        horner(r, &INV_FACTORIAL) * scale
-    }
+    const EXP_FLOOR: f64 = -708.0;
+    const EXP_MAGIC: f64 = 6_755_399_441_055_744.0;
+    const LN2_HI: f64 = 0.693_147_180_369_123_8;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    const EXP_POLY: &'static [f64] = &INV_FACTORIAL;
 }
 
 #[cfg(test)]
 mod tests {
-    use super::Real;
+    use super::simd::exp_nonpos;
 
     #[test]
     fn exp_nonpos_matches_libm() {
         for i in 0..40_000 {
             let x = -(i as f64) * 2e-3;
-            let e64 = (x.exp_nonpos() / x.exp() - 1.0).abs();
+            let e64 = (exp_nonpos(x) / x.exp() - 1.0).abs();
             assert!(e64 < 5e-16, "f64 exp({x}) off by {e64:e}");
             let xf = x as f32;
-            let e32 = (xf.exp_nonpos() as f64 / (xf as f64).exp() - 1.0).abs();
+            let e32 = (exp_nonpos(xf) as f64 / (xf as f64).exp() - 1.0).abs();
             assert!(e32 < 4e-7, "f32 exp({x}) off by {e32:e}");
         }
-        assert_eq!(0.0f32.exp_nonpos(), 1.0);
-        assert!((-1e6f32).exp_nonpos() < 1e-37 && (-1e6f64).exp_nonpos() < 1e-300);
+        assert_eq!(exp_nonpos(0.0f32), 1.0);
+        assert!(exp_nonpos(-1e6f32) < 1e-37 && exp_nonpos(-1e6f64) < 1e-300);
     }
 }
 
