@@ -2,6 +2,9 @@
 // `src/sim/block.rs` (`integrate_block`, `Accumulator`), in f32.
 //
 // Names, loop shape and operation order follow the CPU code, so a difference is easy to spot.
+// Where kernel.rs fuses a multiply-add (`mul_add`), this writes a * b + c and leaves contraction
+// to the driver: GPU compilers fuse it anyway, and WGSL's explicit `fma` ran 10-20 % slower on
+// lavapipe (measured on W1).
 // One invocation integrates one trajectory: each dispatch advances it by up to `ctl.chunk`
 // steps from where its `Track` (state, compensated sums, step counter) stands, so a run is
 // many dispatches of the same pipeline and no shader loop comes near llvmpipe's silent cut at
@@ -178,14 +181,15 @@ struct Damper {
 
 // The MR damper's internal rates for stroke x, ẋ; F = c1 ẏ + k1 x.
 fn damper_rates(ln: Lane, x: f32, xd: f32, y: f32, w: f32) -> Damper {
-    let yd = sh.y_alpha * w + sh.y_c0 * xd + ln.y_k0 * (x - y);
+    let yd = sh.y_alpha * w + (sh.y_c0 * xd + ln.y_k0 * (x - y));
     let u = xd - yd;
     return Damper(yd, u, ln.damping * yd + sh.k1 * x);
 }
 
 // ẇ = -γ|u| w|w| - β u w² + A u (n = 2).
 fn w_rate(u: f32, w: f32) -> f32 {
-    return -sh.gamma * abs(u) * w * abs(w) - sh.beta * u * w * w + sh.a * u;
+    let hysteresis = sh.gamma * abs(u) * w * abs(w) + sh.beta * u * w * w;
+    return sh.a * u - hysteresis;
 }
 
 // MR model: spring k_s in parallel with the modified Bouc-Wen damper.
@@ -225,18 +229,20 @@ fn advance_w(w0: f32, ds: f32) -> f32 {
         let s0 = atanh_pos(-t0) / sh.w_back_rate;
         let tb = tanh_pos(sh.w_back_rate * min(sigma, s0));
         sigma0 = s0;
-        v_back = sh.w_back_limit * (t0 + tb) / (1.0 + t0 * tb);
+        v_back = sh.w_back_limit * (t0 + tb) / (t0 * tb + 1.0);
     } else {
         let s0 = max(-v0, 0.0) * sh.inv_a;
         sigma0 = s0;
-        v_back = min(v0, 0.0) + sh.a * min(sigma, s0);
+        v_back = sh.a * min(sigma, s0) + min(v0, 0.0);
     }
     // v_back is v0 itself when v0 >= 0 (σ0 = 0); otherwise the branch's end point.
     let v_start = select(v0, v_back, v0 < 0.0);
     let rest = max(sigma - sigma0, 0.0);
     let t0 = v_start * sh.inv_w_limit;
     let e = exp(-2.0 * sh.w_rate * rest);
-    return dir * sh.w_limit * (t0 * (1.0 + e) + 1.0 - e) / (1.0 + e + t0 * (1.0 - e));
+    let one_plus = 1.0 + e;
+    let one_minus = 1.0 - e;
+    return dir * sh.w_limit * (t0 * one_plus + one_minus) / (t0 * one_minus + one_plus);
 }
 
 // Exact w over a step of slip `slip` whose slip rate goes from u_start to u_end, through the
@@ -245,43 +251,45 @@ fn advance_w_reversing(w0: f32, slip: f32, u_start: f32, u_end: f32, h: f32) -> 
     var first = 0.0;
     if (u_start * u_end < 0.0) {
         let frac = u_start / (u_start - u_end);
-        first = 0.5 * u_start * frac * h;
+        first = (0.5 * h) * u_start * frac;
     }
     return advance_w(short_slip(w0, first), slip - first);
 }
 
-// w after a short slip ds from w0, to second order (the leg before a reversal).
+// w after a short slip ds from w0, to second order (the leg before a reversal); b does not
+// enter where ds or w0 is 0, so "agree" is ds w0 >= 0.
 fn short_slip(w0: f32, ds: f32) -> f32 {
-    let b = select(sh.beta - sh.gamma, sh.beta + sh.gamma, (ds >= 0.0) == (w0 >= 0.0));
+    let b = select(sh.beta + sh.gamma, sh.beta - sh.gamma, ds * w0 < 0.0);
     let g = sh.a - b * w0 * w0;
-    return w0 + g * ds * (1.0 - b * w0 * ds);
+    return (g * ds) * (1.0 - b * w0 * ds) + w0;
 }
 
 // A state advanced by `h` times the rates.
 fn euler(s: State, d: State, h: f32) -> State {
     return State(
-        s.zs + h * d.zs,
-        s.vs + h * d.vs,
-        s.zu + h * d.zu,
-        s.vu + h * d.vu,
-        s.y + h * d.y,
-        s.w + h * d.w,
+        d.zs * h + s.zs,
+        d.vs * h + s.vs,
+        d.zu * h + s.zu,
+        d.vu * h + s.vu,
+        d.y * h + s.y,
+        d.w * h + s.w,
     );
 }
 
-fn combine1(a: f32, b: f32, c: f32, d: f32) -> f32 {
-    return (a + 2.0 * (b + c) + d) * SIXTH;
+// k1 + 2 (k2 + k3) + k4 of one rate: six times the RK4 mean.
+fn rk4_sum(k1: f32, k2: f32, k3: f32, k4: f32) -> f32 {
+    return (k2 + k3) * 2.0 + (k1 + k4);
 }
 
-// The RK4 combination (k1 + 2 k2 + 2 k3 + k4) / 6 of the stage rates.
+// Six times the RK4 mean of the stage rates.
 fn combine(k1: State, k2: State, k3: State, k4: State) -> State {
     return State(
-        combine1(k1.zs, k2.zs, k3.zs, k4.zs),
-        combine1(k1.vs, k2.vs, k3.vs, k4.vs),
-        combine1(k1.zu, k2.zu, k3.zu, k4.zu),
-        combine1(k1.vu, k2.vu, k3.vu, k4.vu),
-        combine1(k1.y, k2.y, k3.y, k4.y),
-        combine1(k1.w, k2.w, k3.w, k4.w),
+        rk4_sum(k1.zs, k2.zs, k3.zs, k4.zs),
+        rk4_sum(k1.vs, k2.vs, k3.vs, k4.vs),
+        rk4_sum(k1.zu, k2.zu, k3.zu, k4.zu),
+        rk4_sum(k1.vu, k2.vu, k3.vu, k4.vu),
+        rk4_sum(k1.y, k2.y, k3.y, k4.y),
+        rk4_sum(k1.w, k2.w, k3.w, k4.w),
     );
 }
 
@@ -306,13 +314,13 @@ fn rk4(ln: Lane, s: State, zr: array<f32, 3>, h: f32) -> Step {
     let r2 = rates(ln, euler(s, r1.d, half), zr[1]);
     let r3 = rates(ln, euler(s, r2.d, half), zr[1]);
     let r4 = rates(ln, euler(s, r3.d, h), zr[2]);
-    return Step(euler(s, combine(r1.d, r2.d, r3.d, r4.d), h), r1);
+    return Step(euler(s, combine(r1.d, r2.d, r3.d, r4.d), h * SIXTH), r1);
 }
 
-// Stage i of MrExactW sees w exact for the slip its RK4 predictor reaches: w_i = Φ(w_n, s_i).
-fn at(s: State, d: State, slip: f32, dt: f32) -> State {
-    var p = euler(s, d, dt);
-    p.w = advance_w(s.w, slip * dt);
+// kernel.rs `exact_w_stage`: the RK4 predictor, with w exact for the slip it reaches.
+fn exact_w_stage(s: State, r: Rates, dt: f32) -> State {
+    var p = euler(s, r.d, dt);
+    p.w = advance_w(s.w, r.slip * dt);
     return p;
 }
 
@@ -320,12 +328,12 @@ fn at(s: State, d: State, slip: f32, dt: f32) -> State {
 fn exact_w(ln: Lane, s: State, zr: array<f32, 3>, h: f32) -> Step {
     let half = h * 0.5;
     let r1 = rates_mr(ln, s, zr[0]);
-    let r2 = rates_mr(ln, at(s, r1.d, r1.slip, half), zr[1]);
-    let r3 = rates_mr(ln, at(s, r2.d, r2.slip, half), zr[1]);
-    let r4 = rates_mr(ln, at(s, r3.d, r3.slip, h), zr[2]);
-    let mean = combine(r1.d, r2.d, r3.d, r4.d);
-    let slip = (r1.slip + 2.0 * (r2.slip + r3.slip) + r4.slip) * SIXTH * h;
-    var next = euler(s, mean, h);
+    let r2 = rates_mr(ln, exact_w_stage(s, r1, half), zr[1]);
+    let r3 = rates_mr(ln, exact_w_stage(s, r2, half), zr[1]);
+    let r4 = rates_mr(ln, exact_w_stage(s, r3, h), zr[2]);
+    let sixth = h * SIXTH;
+    let slip = rk4_sum(r1.slip, r2.slip, r3.slip, r4.slip) * sixth;
+    var next = euler(s, combine(r1.d, r2.d, r3.d, r4.d), sixth);
     next.w = advance_w_reversing(s.w, slip, r1.slip, r4.slip, h);
     return Step(next, r1);
 }
