@@ -139,21 +139,37 @@ pub fn at_rest<P: Pack>(zr0: P) -> State<P> {
     }
 }
 
-/// The road heights of a block's lanes at one sample index.
-struct BlockRoads<'a> {
-    roads: &'a [&'a [f64]],
-    /// Every lane reads the same realisation: one read, broadcast.
-    shared: bool,
+/// The road heights of a block's lanes: the lanes form runs that share a realisation (one run
+/// when the whole block does), and each run's sample is read once and broadcast into its lanes.
+/// Measured on W1: a lane-by-lane gather made blocks that mix roads 15 % slower.
+struct BlockRoads<'a, P: Pack> {
+    /// The first run's road.
+    first: &'a [f64],
+    /// Every further run: the lanes it starts at and above (a mask of the lanes below) and its
+    /// road.
+    rest: Vec<(P::Mask, &'a [f64])>,
 }
 
-impl BlockRoads<'_> {
-    #[inline(always)]
-    fn at<P: Pack>(&self, i: usize) -> P {
-        if self.shared {
-            P::splat(P::Scalar::of(self.roads[0][i]))
-        } else {
-            P::from_fn(|l| P::Scalar::of(self.roads[l][i]))
+impl<'a, P: Pack> BlockRoads<'a, P> {
+    fn new(roads: &[&'a [f64]]) -> Self {
+        let lane = P::from_fn(|l| P::Scalar::of(l as f64));
+        let rest = (1..roads.len())
+            .filter(|&l| !std::ptr::eq(roads[l].as_ptr(), roads[l - 1].as_ptr()))
+            .map(|l| (lane.lt(P::splat(P::Scalar::of(l as f64))), roads[l]))
+            .collect();
+        BlockRoads {
+            first: roads[0],
+            rest,
         }
+    }
+
+    #[inline(always)]
+    fn at(&self, i: usize) -> P {
+        let mut z = P::splat(P::Scalar::of(self.first[i]));
+        for (below, road) in &self.rest {
+            z = P::select(*below, z, P::splat(P::Scalar::of(road[i])));
+        }
+        z
     }
 }
 
@@ -177,15 +193,10 @@ pub fn integrate_block<P: Pack, S: Stepper>(
             "road samples do not match the grid"
         );
     }
-    let block_roads = BlockRoads {
-        roads,
-        shared: roads
-            .iter()
-            .all(|r| std::ptr::eq(r.as_ptr(), roads[0].as_ptr())),
-    };
+    let block_roads = BlockRoads::<P>::new(roads);
     let ln = Lane::<P>::pack(|l| lanes[l]);
     let h = P::Scalar::of(grid.dt);
-    let mut z_start = block_roads.at::<P>(0);
+    let mut z_start = block_roads.at(0);
     let mut st = at_rest(z_start);
     let mut acc = Accumulator::<P>::zero();
     for n in 0..total {
