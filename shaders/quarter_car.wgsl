@@ -221,23 +221,23 @@ fn advance_w(w0: f32, ds: f32) -> f32 {
     let dir = select(1.0, -1.0, ds < 0.0);
     let sigma = abs(ds);
     let v0 = dir * w0;
-    // Back branch: slip sigma0 needed to bring v from v0 < 0 to 0, and v after min(σ, σ0).
-    var sigma0: f32;
-    var v_back: f32;
+    // While v < 0 (w against the slip) the back branch runs first: v_start is v where it hands
+    // over to the tanh branch, `rest` the slip left for that.
+    let back = v0 < 0.0;
+    var v_start: f32;
+    var rest: f32;
     if (BACK_TANH) {
         let t0 = min(v0 / sh.w_back_limit, 0.0);
-        let s0 = atanh_pos(-t0) / sh.w_back_rate;
-        let tb = tanh_pos(sh.w_back_rate * min(sigma, s0));
-        sigma0 = s0;
-        v_back = sh.w_back_limit * (t0 + tb) / (t0 * tb + 1.0);
+        let sigma0 = atanh_pos(-t0) / sh.w_back_rate;
+        let tb = tanh_pos(sh.w_back_rate * min(sigma, sigma0));
+        let v_back = sh.w_back_limit * (t0 + tb) / (t0 * tb + 1.0);
+        v_start = select(v0, v_back, back);
+        rest = max(sigma - sigma0, 0.0);
     } else {
-        let s0 = max(-v0, 0.0) * sh.inv_a;
-        sigma0 = s0;
-        v_back = sh.a * min(sigma, s0) + min(v0, 0.0);
+        // Linear: v rises at rate A and reaches 0 after a slip -v0 / A.
+        v_start = select(v0, min(sh.a * sigma + v0, 0.0), back);
+        rest = select(sigma, max(v0 * sh.inv_a + sigma, 0.0), back);
     }
-    // v_back is v0 itself when v0 >= 0 (σ0 = 0); otherwise the branch's end point.
-    let v_start = select(v0, v_back, v0 < 0.0);
-    let rest = max(sigma - sigma0, 0.0);
     let t0 = v_start * sh.inv_w_limit;
     let e = exp(-2.0 * sh.w_rate * rest);
     let one_plus = 1.0 + e;

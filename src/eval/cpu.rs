@@ -128,7 +128,8 @@ type BlockFn<T> = fn(&Shared<T>, &[Lane<T>], &[&[f64]], &Grid) -> Vec<Metrics>;
 
 impl CpuEvaluator {
     /// Picks the pack for the precision and the vector units: two registers' worth of lanes on
-    /// x86-64 (see `sim::simd`), 8 f32 / 4 f64 lanes in plain arrays elsewhere.
+    /// x86-64 (see `sim::simd`; four on AVX-512 for steppers with long dependency chains),
+    /// 8 f32 / 4 f64 lanes in plain arrays elsewhere.
     fn by_units<S: Stepper>(
         &self,
         stepper: S,
@@ -152,15 +153,23 @@ macro_rules! block_for_units {
     ($name:ident, $t:ty, $avx512:ty, $avx2:ty, $portable:ty) => {
         fn $name<S: Stepper>(units: VectorUnits, _stepper: S) -> (usize, BlockFn<$t>) {
             match units {
+                // 32 registers: room for four interleaved sets where the chains are long.
                 #[cfg(target_arch = "x86_64")]
-                VectorUnits::Avx512 => (<$avx512>::LANES, |sh, lanes, roads, grid| {
-                    // SAFETY: `detect` found AVX-512F and FMA on this CPU.
-                    unsafe { x86::avx512::<$avx512, S>(sh, lanes, roads, grid) }
+                VectorUnits::Avx512 if S::LONG_CHAINS => {
+                    (<Two<Two<$avx512>>>::LANES, |sh, lanes, roads, grid| {
+                        // SAFETY: `detect` found AVX-512F and FMA on this CPU.
+                        unsafe { x86::avx512::<Two<Two<$avx512>>, S>(sh, lanes, roads, grid) }
+                    })
+                }
+                #[cfg(target_arch = "x86_64")]
+                VectorUnits::Avx512 => (<Two<$avx512>>::LANES, |sh, lanes, roads, grid| {
+                    // SAFETY: as above.
+                    unsafe { x86::avx512::<Two<$avx512>, S>(sh, lanes, roads, grid) }
                 }),
                 #[cfg(target_arch = "x86_64")]
-                VectorUnits::Avx2 => (<$avx2>::LANES, |sh, lanes, roads, grid| {
+                VectorUnits::Avx2 => (<Two<$avx2>>::LANES, |sh, lanes, roads, grid| {
                     // SAFETY: `detect` found AVX2 and FMA on this CPU.
-                    unsafe { x86::avx2::<$avx2, S>(sh, lanes, roads, grid) }
+                    unsafe { x86::avx2::<Two<$avx2>, S>(sh, lanes, roads, grid) }
                 }),
                 _ => (<$portable>::LANES, |sh, lanes, roads, grid| {
                     integrate_block::<$portable, S>(S::default(), sh, lanes, roads, grid)
@@ -181,8 +190,8 @@ type F64x8 = Lanes<f64, 4>;
 #[cfg(not(target_arch = "x86_64"))]
 type F64x4 = Lanes<f64, 4>;
 
-block_for_units!(f32_block, f32, Two<F32x16>, Two<F32x8>, Lanes<f32, 8>);
-block_for_units!(f64_block, f64, Two<F64x8>, Two<F64x4>, Lanes<f64, 4>);
+block_for_units!(f32_block, f32, F32x16, F32x8, Lanes<f32, 8>);
+block_for_units!(f64_block, f64, F64x8, F64x4, Lanes<f64, 4>);
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {

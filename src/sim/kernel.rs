@@ -250,22 +250,24 @@ pub fn advance_w<P: Pack, const BACK_TANH: bool>(sh: &Shared<P::Scalar>, w0: P, 
     let dir = P::select(ds.lt(zero), -one, one);
     let sigma = ds.abs();
     let v0 = dir * w0;
-    // Back branch: slip σ0 needed to bring v from v0 < 0 to 0, and v after min(σ, σ0).
-    let (sigma0, v_back) = if BACK_TANH {
+    // While v < 0 (w against the slip) the back branch runs first: v_start is v where it hands
+    // over to the tanh branch, `rest` the slip left for that.
+    let back = v0.lt(zero);
+    let (v_start, rest) = if BACK_TANH {
+        // σ0 = atanh(-v0 / b) / k_b is the slip the back branch needs (0 when v0 >= 0).
         let t0 = (v0 / all(sh.w_back_limit)).min(zero);
-        let s0 = (-t0).map(|t| t.atanh()) / all(sh.w_back_rate);
-        let tb = (all::<P>(sh.w_back_rate) * sigma.min(s0)).map(|x| x.tanh());
-        (
-            s0,
-            all::<P>(sh.w_back_limit) * (t0 + tb) / t0.mul_add(tb, one),
-        )
+        let sigma0 = (-t0).map(|t| t.atanh()) / all(sh.w_back_rate);
+        let tb = (all::<P>(sh.w_back_rate) * sigma.min(sigma0)).map(|x| x.tanh());
+        let v_back = all::<P>(sh.w_back_limit) * (t0 + tb) / t0.mul_add(tb, one);
+        (P::select(back, v_back, v0), (sigma - sigma0).max(zero))
     } else {
-        let s0 = (-v0).max(zero) * all(sh.inv_a);
-        (s0, all::<P>(sh.a).mul_add(sigma.min(s0), v0.min(zero)))
+        // Linear: v rises at rate A and reaches 0 after a slip -v0 / A.
+        let a = all::<P>(sh.a);
+        (
+            P::select(back, a.mul_add(sigma, v0).min(zero), v0),
+            P::select(back, v0.mul_add(all(sh.inv_a), sigma).max(zero), sigma),
+        )
     };
-    // v_back is v0 itself when v0 >= 0 (σ0 = 0); otherwise the branch's end point.
-    let v_start = P::select(v0.lt(zero), v_back, v0);
-    let rest = (sigma - sigma0).max(zero);
     let t0 = v_start * all(sh.inv_w_limit);
     let e = exp_nonpos(all::<P>(P::Scalar::of(-2.0) * sh.w_rate) * rest);
     let (one_plus, one_minus) = (one + e, one - e);
@@ -349,6 +351,10 @@ fn combine<P: Pack>(k1: &State<P>, k2: &State<P>, k3: &State<P>, k4: &State<P>) 
 /// One integrator step of one model on a pack of trajectories; returns the new state and the
 /// rates at the step's start node (which the metrics read, so no extra evaluation is needed).
 pub trait Stepper: Copy + Default + Send + Sync + 'static {
+    /// Whether a step's dependency chains are long (exp, divisions in series), so that the CPU
+    /// interleaves more independent packs to hide their latency. Measured on W1 with AVX-512:
+    /// exact-w +13 % with four register sets instead of two, classic RK4 -15 %.
+    const LONG_CHAINS: bool = false;
     fn rates<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>, zr: P)
         -> Rates<P>;
     /// Road heights at the step's start, middle and end; step h (s).
@@ -458,6 +464,7 @@ impl Stepper for MrRk4 {
 }
 
 impl<const BACK_TANH: bool> Stepper for MrExactW<BACK_TANH> {
+    const LONG_CHAINS: bool = true;
     #[inline(always)]
     fn rates<P: Pack>(
         &self,
