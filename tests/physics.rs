@@ -375,6 +375,47 @@ fn road_profile_matches_the_sum_of_harmonics() {
     );
 }
 
+/// The uniform sampling every run reads (one multiply per sample, no divide) gives the heights
+/// of the sum of sines too, past the end of the stored period, and matches `at` on a measured
+/// (non-periodic) profile.
+#[test]
+fn uniform_road_samples_match_the_profile() {
+    let psd = RoadPsd::new(PsdConvention::Paper, RoadClass::A);
+    let h = Harmonics::default();
+    let phases = random_phases(3, 0, h.count);
+    let road = RoadProfile::from_harmonics(&psd, &h, &phases);
+    let direct = |x: f64| {
+        (1..=h.count)
+            .map(|i| {
+                h.amplitude(&psd, i)
+                    * (2.0 * std::f64::consts::PI * i as f64 * h.d_omega * x + phases[i - 1]).sin()
+            })
+            .sum::<f64>()
+    };
+    let step = 0.0523;
+    let samples = road.sample_uniform(step, 4000);
+    assert!(
+        4000.0 * step > 2.0 / h.d_omega,
+        "the samples wrap the period"
+    );
+    let worst = samples
+        .iter()
+        .enumerate()
+        .map(|(k, z)| (z - direct(k as f64 * step)).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-9, "worst {worst:e} m");
+
+    let points: Vec<(f64, f64)> = (0..=400)
+        .map(|i| (i as f64 * 0.05, 0.01 * (i as f64 * 0.37).sin()))
+        .collect();
+    let measured = RoadProfile::from_measured(&points).unwrap();
+    let samples = measured.sample_uniform(0.0071, 2500);
+    for (k, z) in samples.iter().enumerate() {
+        let at = measured.at(k as f64 * 0.0071);
+        assert!((z - at).abs() < 1e-12, "sample {k}: {z} vs {at}");
+    }
+}
+
 /// Realisations are portable: ChaCha8 phases are fixed numbers for a seed, on every machine.
 #[test]
 fn road_phases_are_portable() {

@@ -203,9 +203,7 @@ impl RoadProfile {
             x[m - i] += (d - c).conj() * 0.5;
         }
         inverse_fft(m).process(&mut x);
-        let height: Vec<f64> = x.iter().map(|c| c.im).collect();
-        let slope: Vec<f64> = x.iter().map(|c| c.re).collect();
-        RoadProfile::hermite(period / m as f64, &height, &slope, true)
+        RoadProfile::hermite(period / m as f64, m, |j| (x[j].im, x[j].re), true)
     }
 
     /// A measured profile (x_m, z_m) with spacing up to 5 cm, put on a uniform grid of the finest
@@ -237,18 +235,26 @@ impl RoadProfile {
                 (height[b] - height[a]) / ((b - a) as f64 * spacing)
             })
             .collect();
-        Ok(RoadProfile::hermite(spacing, &height, &slope, false))
+        Ok(RoadProfile::hermite(
+            spacing,
+            n + 1,
+            |j| (height[j], slope[j]),
+            false,
+        ))
     }
 
-    /// The cubic Hermite cells of heights and slopes on a grid of `spacing` (m); a periodic road
-    /// also has the cell from its last point back to its first.
-    fn hermite(spacing: f64, height: &[f64], slope: &[f64], periodic: bool) -> Self {
-        let m = height.len();
+    /// The cubic Hermite cells of `m` grid points (height m, slope) of `spacing` (m); a periodic
+    /// road also has the cell from its last point back to its first.
+    fn hermite(
+        spacing: f64,
+        m: usize,
+        point: impl Fn(usize) -> (f64, f64),
+        periodic: bool,
+    ) -> Self {
         let cells = (0..if periodic { m } else { m - 1 })
             .map(|i| {
-                let j = (i + 1) % m;
-                let (z0, z1) = (height[i], height[j]);
-                let (d0, d1) = (slope[i] * spacing, slope[j] * spacing);
+                let ((z0, s0), (z1, s1)) = (point(i), point((i + 1) % m));
+                let (d0, d1) = (s0 * spacing, s1 * spacing);
                 [
                     z0,
                     d0,

@@ -13,7 +13,6 @@
 //! registers: LLVM's vectoriser turned the lane-loop kernel into shuffles and spills (PERF_NOTES).
 
 use super::Real;
-use num_traits::Zero;
 use std::fmt::Debug;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -73,8 +72,9 @@ pub fn exp_nonpos<P: Pack>(x: P) -> P {
     let r = n.mul_add(s(-P::Scalar::LN2_HI), x);
     let r = n.mul_add(s(-P::Scalar::LN2_LO), r);
     // Horner, as a plain loop: a closure here would not be inlined into the vector code.
-    let mut poly = s(P::Scalar::zero());
-    for &c in P::Scalar::EXP_POLY.iter().rev() {
+    let (&last, rest) = P::Scalar::EXP_POLY.split_last().expect("a polynomial");
+    let mut poly = s(last);
+    for &c in rest.iter().rev() {
         poly = poly.mul_add(r, s(c));
     }
     poly * shifted.pow2_of_rounded()
