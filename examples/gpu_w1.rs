@@ -42,7 +42,7 @@ fn main() {
     let reps: usize = arg(&args, "--reps").unwrap_or(3);
     let mut config = GpuConfig::default();
     if let Some(wg) = arg(&args, "--wg") {
-        config.workgroup_size = wg;
+        config.workgroup_size = Some(wg);
     }
     if let Some(k) = arg(&args, "--k") {
         config.steps_per_dispatch = k;
@@ -54,7 +54,8 @@ fn main() {
     let (mut gpu, name) = open_gpu(filter.as_deref(), &opts).expect("no GPU adapter");
     println!(
         "GPU: {name}; workgroup {}, K {}",
-        config.workgroup_size, config.steps_per_dispatch
+        gpu.workgroup(),
+        config.steps_per_dispatch
     );
     println!("CPU: {}", CpuEvaluator::new(Precision::F32).device());
 

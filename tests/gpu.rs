@@ -261,7 +261,7 @@ fn config_is_validated() {
         ..GpuConfig::default()
     }));
     assert!(bad(GpuConfig {
-        workgroup_size: 0,
+        workgroup_size: Some(0),
         ..GpuConfig::default()
     }));
 }
@@ -480,7 +480,7 @@ fn results_do_not_depend_on_steps_per_dispatch_or_splitting() {
     }
     // Another workgroup size.
     g.set_config(GpuConfig {
-        workgroup_size: 32,
+        workgroup_size: Some(32),
         ..GpuConfig::default()
     })
     .unwrap();

@@ -46,10 +46,11 @@ const TRAJECTORY_BYTES: u64 = std::mem::size_of::<layout::Trajectory>() as u64;
 /// them (tested bit for bit).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct GpuConfig {
-    /// Invocations per workgroup (the shader's `override WG`). Default 64: on lavapipe (W1,
-    /// `examples/gpu_w1.rs`) 32, 64 and 128 are within noise and 256 is about 20 % slower;
-    /// 64 is two NVIDIA warps and one AMD wave.
-    pub workgroup_size: u32,
+    /// Invocations per workgroup (the shader's `override WG`). None: 64 on a GPU (two NVIDIA
+    /// warps, one AMD wave), 32 on a CPU adapter: lavapipe gives each thread one contiguous
+    /// range of a dispatch's workgroups, and smaller groups split the work more evenly (W1,
+    /// `examples/gpu_w1.rs`: 32 about 5 % ahead of 64, 128 20 % behind).
+    pub workgroup_size: Option<u32>,
     /// Steps per dispatch K, 1..=[`MAX_STEPS_PER_DISPATCH`]. Default 10 000: on lavapipe
     /// every K from 1 000 to 65 000 is within noise (W1 needs 10 dispatches at 10 000); it
     /// keeps one dispatch of 100 000 trajectories to tens of ms on a large GPU and stays far
@@ -68,7 +69,7 @@ pub struct GpuConfig {
 impl Default for GpuConfig {
     fn default() -> Self {
         GpuConfig {
-            workgroup_size: 64,
+            workgroup_size: None,
             steps_per_dispatch: 10_000,
             max_sub_batch: None,
             max_binding_bytes: None,
@@ -79,12 +80,8 @@ impl Default for GpuConfig {
 
 impl GpuConfig {
     pub fn validate(&self) -> Result<()> {
-        if self.workgroup_size == 0 {
-            return Err(Error::invalid(
-                "workgroup size",
-                self.workgroup_size,
-                "must be at least 1",
-            ));
+        if self.workgroup_size == Some(0) {
+            return Err(Error::invalid("workgroup size", 0, "must be at least 1"));
         }
         if !(1..=MAX_STEPS_PER_DISPATCH).contains(&self.steps_per_dispatch) {
             return Err(Error::invalid(
@@ -172,6 +169,8 @@ pub struct GpuEvaluator {
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
     config: GpuConfig,
+    /// The workgroup size in use: the configured one, or the adapter's default.
+    workgroup: u32,
     module: wgpu::ShaderModule,
     bind_layout: wgpu::BindGroupLayout,
     pipeline_layout: wgpu::PipelineLayout,
@@ -245,7 +244,8 @@ impl GpuEvaluator {
         config: GpuConfig,
     ) -> Result<Self> {
         config.validate()?;
-        check_workgroup(&device.limits(), config.workgroup_size)?;
+        let workgroup = workgroup_size(&config, &info);
+        check_workgroup(&device.limits(), workgroup)?;
         let health = Arc::new(Health::default());
         {
             let h = health.clone();
@@ -309,6 +309,7 @@ impl GpuEvaluator {
             queue,
             info,
             config,
+            workgroup,
             module,
             bind_layout,
             pipeline_layout,
@@ -325,15 +326,22 @@ impl GpuEvaluator {
         &self.config
     }
 
+    /// Invocations per workgroup in use.
+    pub fn workgroup(&self) -> u32 {
+        self.workgroup
+    }
+
     /// Changes the configuration; a new workgroup size rebuilds the pipelines, new binding
     /// limits re-upload the roads at the next batch.
     pub fn set_config(&mut self, config: GpuConfig) -> Result<()> {
         config.validate()?;
-        check_workgroup(&self.device.limits(), config.workgroup_size)?;
-        if config.workgroup_size != self.config.workgroup_size {
+        let workgroup = workgroup_size(&config, &self.info);
+        check_workgroup(&self.device.limits(), workgroup)?;
+        if workgroup != self.workgroup {
             self.pipelines = Default::default();
         }
         self.config = config;
+        self.workgroup = workgroup;
         Ok(())
     }
 
@@ -364,8 +372,7 @@ impl GpuEvaluator {
     fn max_sub_batch(&self) -> usize {
         let l = self.device.limits();
         let by_binding = self.binding_bytes() / TRACK_BYTES.max(TRAJECTORY_BYTES);
-        let by_dispatch =
-            l.max_compute_workgroups_per_dimension as u64 * self.config.workgroup_size as u64;
+        let by_dispatch = l.max_compute_workgroups_per_dimension as u64 * self.workgroup as u64;
         let mut n = by_binding.min(by_dispatch).max(1) as usize;
         if let Some(cap) = self.config.max_sub_batch {
             n = n.min(cap);
@@ -392,7 +399,7 @@ impl GpuEvaluator {
         let k = 2 * stepper as usize + back_tanh as usize;
         if self.pipelines[k].is_none() {
             let constants = [
-                ("WG", self.config.workgroup_size as f64),
+                ("WG", self.workgroup as f64),
                 ("STEPPER", stepper as u32 as f64),
                 ("BACK_TANH", if back_tanh { 1.0 } else { 0.0 }),
             ];
@@ -502,7 +509,8 @@ impl GpuEvaluator {
 
         let max = self.max_sub_batch();
         let cache = self.roads.as_ref().expect("roads were just ensured");
-        let subs: Vec<SubBatch> = plan::sub_batches(prepared, items, &cache.layout, max);
+        let subs: Vec<SubBatch> =
+            plan::sub_batches(prepared, items, &cache.layout, max, self.workgroup as usize);
         let k = self.config.steps_per_dispatch;
         for (i, sb) in subs.iter().enumerate() {
             self.ensure_slot(i, sb.trajectories.len() as u64, max as u64);
@@ -549,7 +557,7 @@ impl GpuEvaluator {
             if self.config.fault == Some(Fault::SkipLastDispatch) {
                 chunks -= 1;
             }
-            let mut groups = count.div_ceil(self.config.workgroup_size);
+            let mut groups = count.div_ceil(self.workgroup);
             if self.config.fault == Some(Fault::OversizedDispatch) {
                 groups = self.device.limits().max_compute_workgroups_per_dimension + 1;
             }
@@ -723,6 +731,17 @@ fn entry(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
         binding,
         resource: buffer.as_entire_binding(),
     }
+}
+
+/// The configured workgroup size, or the default for the adapter (see [`GpuConfig`]).
+fn workgroup_size(config: &GpuConfig, info: &wgpu::AdapterInfo) -> u32 {
+    config
+        .workgroup_size
+        .unwrap_or(if info.device_type == wgpu::DeviceType::Cpu {
+            32
+        } else {
+            64
+        })
 }
 
 fn check_workgroup(limits: &wgpu::Limits, wg: u32) -> Result<()> {

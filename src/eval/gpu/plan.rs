@@ -111,13 +111,15 @@ pub struct SubBatch {
 }
 
 /// Orders the trajectories page by page, and within a page by (speed, road) table, the items
-/// of the table's speed together (so a workgroup shares a speed and mostly a road), and cuts
-/// them into sub-batches of at most `max` trajectories.
+/// of the table's speed together (so a workgroup shares a speed and mostly a road), cuts them
+/// into sub-batches of at most `max` trajectories, and interleaves each sub-batch's workgroups
+/// of `workgroup` trajectories across speeds (see [`interleave_workgroups`]).
 pub fn sub_batches(
     prepared: &Prepared,
     items: &[Item],
     roads: &RoadLayout,
     max: usize,
+    workgroup: usize,
 ) -> Vec<SubBatch> {
     let sc = &prepared.scenario;
     let realisations = prepared.realisations();
@@ -171,5 +173,69 @@ pub fn sub_batches(
             out.push(cur);
         }
     }
+    for sb in &mut out {
+        interleave_workgroups(sb, workgroup);
+    }
     out
+}
+
+/// Reorders a sub-batch's workgroups (runs of `workgroup` trajectories, each mostly one speed)
+/// round-robin over the speeds, longest runs first in each round; the last, partial workgroup
+/// stays last. lavapipe hands each of its threads one contiguous range of a dispatch's
+/// workgroups: grouped by speed, the late dispatches (only the slowest speed still running)
+/// kept one thread busy and the other idle (W1: 1.4 of 2 cores used). Real GPUs schedule
+/// workgroups dynamically and do not mind the order.
+fn interleave_workgroups(sb: &mut SubBatch, workgroup: usize) {
+    let n = sb.trajectories.len();
+    let full = n / workgroup;
+    let mut rank_in_speed = std::collections::HashMap::new();
+    let mut groups: Vec<(usize, u32, usize)> = (0..full)
+        .map(|g| {
+            let speed = sb.outputs[g * workgroup].1;
+            let rank = rank_in_speed.entry(speed).or_insert(0);
+            *rank += 1;
+            (*rank, sb.trajectories[g * workgroup].total, g)
+        })
+        .collect();
+    groups.sort_by_key(|&(rank, total, g)| (rank, std::cmp::Reverse(total), g));
+    let order = groups
+        .iter()
+        .flat_map(|&(_, _, g)| g * workgroup..(g + 1) * workgroup)
+        .chain(full * workgroup..n);
+    let (trajectories, outputs) = order.map(|t| (sb.trajectories[t], sb.outputs[t])).unzip();
+    sb.trajectories = trajectories;
+    sb.outputs = outputs;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Workgroups of 2: three of speed 0 (longest), two of speed 1, one of speed 2 and a partial
+    /// one; interleaved round-robin, longest first in each round, the partial one last, and
+    /// every trajectory kept with its output.
+    #[test]
+    fn workgroups_interleave_across_speeds() {
+        let speeds = [0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2];
+        let totals = [300, 200, 100];
+        let mut sb = SubBatch {
+            page: 0,
+            first: 0,
+            trajectories: speeds
+                .iter()
+                .map(|&s| layout::Trajectory {
+                    total: totals[s],
+                    ..bytemuck::Zeroable::zeroed()
+                })
+                .collect(),
+            outputs: speeds.iter().enumerate().map(|(i, &s)| (i, s)).collect(),
+            max_total: 300,
+        };
+        interleave_workgroups(&mut sb, 2);
+        let order: Vec<usize> = sb.outputs.iter().map(|o| o.0).collect();
+        assert_eq!(order, [0, 1, 6, 7, 10, 11, 2, 3, 8, 9, 4, 5, 12]);
+        for (t, o) in sb.trajectories.iter().zip(&sb.outputs) {
+            assert_eq!(t.total, totals[o.1]);
+        }
+    }
 }
