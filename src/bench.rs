@@ -2,9 +2,10 @@
 
 use crate::batch::{Item, Prepared, Scenario};
 use crate::error::{Error, Result};
+use crate::eval::cpu::VectorUnits;
 use crate::model::road::{Harmonics, PsdConvention};
 use crate::model::{BoucWen, Design, Model, QuarterCar, RoadClass, RoadPsd, RoadSet};
-use crate::sim::Integrator;
+use crate::sim::{Integrator, Precision};
 use std::sync::Arc;
 
 /// Floating-point operations of one MR right-hand-side evaluation (PERF_NOTES: 28) and of one
@@ -48,4 +49,32 @@ pub fn w1(scale: usize, integrator: Integrator, dt: f64) -> Result<(Prepared, Ve
         })
         .collect();
     Ok((prepared, items))
+}
+
+/// Nominal peak of the CPU path, GFLOP/s: threads × lanes per vector register × 2 (an FMA is
+/// two operations) × 2 FMA units per core × the clock `/proc/cpuinfo` reports. None where the
+/// clock or the vector width is unknown. Nominal only: turbo, AVX-512 clock reduction and the
+/// share of operations that can fuse (about half in this kernel, so about 72 % of this is the
+/// real bound: PERF_NOTES) are not in it.
+pub fn cpu_peak_gflops(units: VectorUnits, precision: Precision, threads: usize) -> Option<f64> {
+    let bits = match units {
+        VectorUnits::Avx512 => 512.0,
+        VectorUnits::Avx2 => 256.0,
+        VectorUnits::Portable => return None,
+    };
+    let lanes = bits
+        / match precision {
+            Precision::F32 => 32.0,
+            Precision::F64 => 64.0,
+        };
+    let ghz = cpu_ghz()?;
+    Some(threads as f64 * lanes * 2.0 * 2.0 * ghz)
+}
+
+/// The first "cpu MHz" of /proc/cpuinfo, in GHz.
+fn cpu_ghz() -> Option<f64> {
+    let info = std::fs::read_to_string("/proc/cpuinfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("cpu MHz"))?;
+    let mhz: f64 = line.split(':').nth(1)?.trim().parse().ok()?;
+    (mhz > 0.0).then_some(mhz / 1000.0)
 }

@@ -1,8 +1,9 @@
 //! `suspgpu bench`: trajectory-steps per second on a standard workload.
 
 use super::args::BackendArgs;
-use crate::bench::{w1, FLOPS_PER_STEP_EXACT_W, FLOPS_PER_STEP_RK4};
+use crate::bench::{cpu_peak_gflops, w1, FLOPS_PER_STEP_EXACT_W, FLOPS_PER_STEP_RK4};
 use crate::error::Result;
+use crate::eval::cpu::VectorUnits;
 use crate::sim::{Integrator, Precision};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
@@ -52,6 +53,9 @@ struct BenchReport {
     prepare_s: f64,
     traj_steps_per_s: f64,
     gflops: f64,
+    /// CPU path: the nominal FMA peak of its vector units (`bench::cpu_peak_gflops`).
+    peak_gflops: Option<f64>,
+    fraction_of_peak: Option<f64>,
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {
@@ -75,6 +79,16 @@ pub fn run(a: BenchArgs) -> Result<()> {
         Integrator::Rk4 => FLOPS_PER_STEP_RK4,
         Integrator::ExactW => FLOPS_PER_STEP_EXACT_W,
     };
+    let gflops = rate * flops / 1e9;
+    let peak = (evaluator.backend() == "cpu")
+        .then(|| {
+            cpu_peak_gflops(
+                VectorUnits::detect(),
+                a.precision,
+                rayon::current_num_threads(),
+            )
+        })
+        .flatten();
     let r = BenchReport {
         workload: "w1",
         backend: evaluator.backend().into(),
@@ -87,13 +101,19 @@ pub fn run(a: BenchArgs) -> Result<()> {
         wall_s,
         prepare_s,
         traj_steps_per_s: rate,
-        gflops: rate * flops / 1e9,
+        gflops,
+        peak_gflops: peak,
+        fraction_of_peak: peak.map(|p| gflops / p),
     };
     if a.json {
         super::emit(&(serde_json::to_string_pretty(&r).expect("report serialises") + "\n"))?;
     } else {
+        let of_peak = match (r.fraction_of_peak, r.peak_gflops) {
+            (Some(f), Some(p)) => format!(" ({:.0} % of a nominal FMA peak of {p:.0})", 100.0 * f),
+            _ => String::new(),
+        };
         super::emit(&format!(
-            "W1 x{} on {} ({}): {} trajectories, {:.4e} trajectory-steps, {} dt {:.1e} {:?}\n  batch wall time {:.3} s (road preparation {:.3} s)\n  {:.3e} trajectory-steps/s, {:.1} GFLOP/s\n",
+            "W1 x{} on {} ({}): {} trajectories, {:.4e} trajectory-steps, {} dt {:.1e} {:?}\n  batch wall time {:.3} s (road preparation {:.3} s)\n  {:.3e} trajectory-steps/s, {:.1} GFLOP/s{of_peak}\n",
             a.scale, r.backend, r.adapter, r.trajectories, steps as f64, r.integrator, dt, a.precision, wall_s, prepare_s, rate, r.gflops
         ))?;
     }

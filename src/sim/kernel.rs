@@ -290,10 +290,15 @@ pub fn advance_w_reversing<P: Pack, const BACK_TANH: bool>(
     h: P::Scalar,
 ) -> P {
     let zero = all::<P>(P::Scalar::zero());
+    let reversing = (u_start * u_end).lt(zero);
+    // Reversals are rare: most steps of most packs skip this leg.
+    if !P::any(reversing) {
+        return advance_w::<P, BACK_TANH>(sh, w0, slip);
+    }
     // Where the rates do not change sign the quotient may be 0/0: it is not selected.
     let frac = u_start / (u_start - u_end);
     let first = P::select(
-        (u_start * u_end).lt(zero),
+        reversing,
         all::<P>(P::Scalar::of(0.5) * h) * u_start * frac,
         zero,
     );

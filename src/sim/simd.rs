@@ -47,6 +47,8 @@ pub trait Pack:
     fn lt(self, other: Self) -> Self::Mask;
     /// `a` where `mask` is set, else `b`.
     fn select(mask: Self::Mask, a: Self, b: Self) -> Self;
+    /// Whether any lane of `mask` is set (to skip work no lane needs).
+    fn any(mask: Self::Mask) -> bool;
     /// 2^n, for `self` = n + [`Real::EXP_MAGIC`] (n a small integer): built from the bits.
     fn pow2_of_rounded(self) -> Self;
 
@@ -137,6 +139,10 @@ macro_rules! scalar_pack {
                 }
             }
             #[inline(always)]
+            fn any(mask: bool) -> bool {
+                mask
+            }
+            #[inline(always)]
             fn pow2_of_rounded(self) -> Self {
                 // The low bits hold n; the shift drops the magic's own bits.
                 <$t>::from_bits(self.to_bits().wrapping_add($bias) << $mantissa)
@@ -221,6 +227,10 @@ impl<T: Real + Pack<Scalar = T, Mask = bool>, const L: usize> Pack for Lanes<T, 
         ))
     }
     #[inline(always)]
+    fn any(mask: [bool; L]) -> bool {
+        mask.iter().any(|&m| m)
+    }
+    #[inline(always)]
     fn pow2_of_rounded(self) -> Self {
         Lanes(self.0.map(Pack::pow2_of_rounded))
     }
@@ -300,6 +310,10 @@ impl<P: Pack> Pack for Two<P> {
         Two(P::select(m.0, a.0, b.0), P::select(m.1, a.1, b.1))
     }
     #[inline(always)]
+    fn any(m: Self::Mask) -> bool {
+        P::any(m.0) || P::any(m.1)
+    }
+    #[inline(always)]
     fn pow2_of_rounded(self) -> Self {
         Two(self.0.pow2_of_rounded(), self.1.pow2_of_rounded())
     }
@@ -326,7 +340,7 @@ mod x86 {
             fma $fma:ident, min $min:ident, max $max:ident, splat $splat:ident,
             neg |$na:ident| $neg:expr, abs |$aa:ident| $abs:expr,
             lt |$la:ident, $lb:ident| $lt:expr, select |$sm:ident, $sa:ident, $sb:ident| $select:expr,
-            pow2 |$pa:ident| $pow2:expr
+            any |$ym:ident| $any:expr, pow2 |$pa:ident| $pow2:expr
         ) => {
             #[derive(Clone, Copy, Debug)]
             pub struct $name($reg);
@@ -426,6 +440,11 @@ mod x86 {
                     $name($select)
                 }
                 #[inline(always)]
+                fn any(m: $mask) -> bool {
+                    let $ym = m;
+                    $any
+                }
+                #[inline(always)]
                 fn pow2_of_rounded(self) -> Self {
                     let $pa = self.0;
                     $name($pow2)
@@ -443,6 +462,7 @@ mod x86 {
         abs |a| unsafe { _mm256_andnot_ps(_mm256_set1_ps(-0.0), a) },
         lt |a, b| unsafe { _mm256_cmp_ps::<_CMP_LT_OQ>(a, b) },
         select |m, a, b| unsafe { _mm256_blendv_ps(b, a, m) },
+        any |m| unsafe { _mm256_movemask_ps(m) != 0 },
         pow2 |a| unsafe {
             let bits = _mm256_add_epi32(_mm256_castps_si256(a), _mm256_set1_epi32(127));
             _mm256_castsi256_ps(_mm256_slli_epi32::<23>(bits))
@@ -456,6 +476,7 @@ mod x86 {
         abs |a| unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), a) },
         lt |a, b| unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(a, b) },
         select |m, a, b| unsafe { _mm256_blendv_pd(b, a, m) },
+        any |m| unsafe { _mm256_movemask_pd(m) != 0 },
         pow2 |a| unsafe {
             let bits = _mm256_add_epi64(_mm256_castpd_si256(a), _mm256_set1_epi64x(1023));
             _mm256_castsi256_pd(_mm256_slli_epi64::<52>(bits))
@@ -472,6 +493,7 @@ mod x86 {
         abs |a| unsafe { _mm512_abs_ps(a) },
         lt |a, b| unsafe { _mm512_cmp_ps_mask::<_CMP_LT_OQ>(a, b) },
         select |m, a, b| unsafe { _mm512_mask_blend_ps(m, b, a) },
+        any |m| m != 0,
         pow2 |a| unsafe {
             let bits = _mm512_add_epi32(_mm512_castps_si512(a), _mm512_set1_epi32(127));
             _mm512_castsi512_ps(_mm512_slli_epi32::<23>(bits))
@@ -488,6 +510,7 @@ mod x86 {
         abs |a| unsafe { _mm512_abs_pd(a) },
         lt |a, b| unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(a, b) },
         select |m, a, b| unsafe { _mm512_mask_blend_pd(m, b, a) },
+        any |m| m != 0,
         pow2 |a| unsafe {
             let bits = _mm512_add_epi64(_mm512_castpd_si512(a), _mm512_set1_epi64(1023));
             _mm512_castsi512_pd(_mm512_slli_epi64::<52>(bits))
