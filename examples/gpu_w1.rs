@@ -4,13 +4,15 @@
 //! 8 realisations (seed 1) of the paper's class A road, 100 m, classic RK4 at dt = 1e-4 s
 //! (2 800 trajectories, 137.4 M trajectory-steps); then the same with exact-w at dt = 1e-3 s.
 //!
-//! Measured on the 2-core development machine (lavapipe: llvmpipe, LLVM 15, 256 bits; other
-//! jobs running, so about ±10 %), best of 3 batches after a first one, trajectory-steps/s:
+//! Measured on the 2-core development machine (lavapipe: llvmpipe, LLVM 15, 256 bits, workgroup
+//! 32 by default on CPU adapters; the CPU path on AVX-512; this VM drifts by up to 30-40 %), best
+//! of 3 batches after a first one, trajectory-steps/s (README, "Performance", has the best of
+//! several runs):
 //!
-//! | W1 | GPU (lavapipe, workgroup 64, K 10 000) | CPU f32 (2 threads) | max rel diff J1, J2 vs CPU f32 / f64 |
+//! | W1 | GPU (lavapipe, K 10 000) | CPU f32 (2 threads) | max rel diff J1, J2 vs CPU f32 / f64 |
 //! |---|---|---|---|
-//! | rk4, dt 1e-4 | 1.1e8 | 1.8e8 | 1.4e-7, 1.7e-7 / 6.8e-7, 7.1e-7 |
-//! | exact-w, dt 1e-3 | 5.5e7 | 4.0e7 | 1.5e-7, 1.5e-7 / 2.6e-7, 2.6e-7 |
+//! | rk4, dt 1e-4 | 1.3e8 | 7.1e8 | 1.5e-7, 1.6e-7 / 6.5e-7, 6.7e-7 |
+//! | exact-w, dt 1e-3 | 6.9e7 | 2.9e8 | 1.4e-7, 1.4e-7 / 2.0e-7, 2.1e-7 |
 //!
 //! Run: `cargo run --release --example gpu_w1 [-- [--adapter NAME] [--wg N] [--k N] [--reps N] [--rk4-only | --exact-w-only] [--gpu-only]]`
 
