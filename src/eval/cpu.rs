@@ -1,6 +1,7 @@
-//! The CPU reference evaluator: the kernel of `sim` over lane blocks, in parallel (rayon) over
-//! (speed, road, block) tasks. It is the reference that validates the GPU and the fallback
-//! wherever no adapter exists.
+//! The CPU reference evaluator: the kernel of `sim` over blocks of one pack of trajectories at
+//! one speed, on the widest vector units the CPU has (chosen at run time), in parallel (rayon)
+//! over blocks. It is the reference that validates the GPU and the fallback wherever no adapter
+//! exists.
 
 use super::Evaluator;
 use crate::batch::{Item, Prepared};
