@@ -345,6 +345,16 @@ fn damper_alone_shows_bounded_dissipative_hysteresis() {
     );
 }
 
+/// z(x) = Σ a_i sin(2π i ΔΩ x + φ_i) summed directly (paper eq. 4).
+fn sum_of_sines(psd: &RoadPsd, h: &Harmonics, phases: &[f64], x: f64) -> f64 {
+    (1..=h.count)
+        .map(|i| {
+            h.amplitude(psd, i)
+                * (2.0 * std::f64::consts::PI * i as f64 * h.d_omega * x + phases[i - 1]).sin()
+        })
+        .sum()
+}
+
 /// The road's Hermite table against the direct sum of sines (paper eq. 4): error below 1e-7 of
 /// the profile's RMS.
 #[test]
@@ -353,14 +363,7 @@ fn road_profile_matches_the_sum_of_harmonics() {
     let h = Harmonics::default();
     let phases = random_phases(1, 0, h.count);
     let road = RoadProfile::from_harmonics(&psd, &h, &phases);
-    let direct = |x: f64| {
-        (1..=h.count)
-            .map(|i| {
-                h.amplitude(&psd, i)
-                    * (2.0 * std::f64::consts::PI * i as f64 * h.d_omega * x + phases[i - 1]).sin()
-            })
-            .sum::<f64>()
-    };
+    let direct = |x: f64| sum_of_sines(&psd, &h, &phases, x);
     let rms = ((1..=h.count)
         .map(|i| h.amplitude(&psd, i).powi(2) / 2.0)
         .sum::<f64>())
@@ -384,14 +387,7 @@ fn uniform_road_samples_match_the_profile() {
     let h = Harmonics::default();
     let phases = random_phases(3, 0, h.count);
     let road = RoadProfile::from_harmonics(&psd, &h, &phases);
-    let direct = |x: f64| {
-        (1..=h.count)
-            .map(|i| {
-                h.amplitude(&psd, i)
-                    * (2.0 * std::f64::consts::PI * i as f64 * h.d_omega * x + phases[i - 1]).sin()
-            })
-            .sum::<f64>()
-    };
+    let direct = |x: f64| sum_of_sines(&psd, &h, &phases, x);
     let step = 0.0523;
     let samples = road.sample_uniform(step, 4000);
     assert!(

@@ -362,7 +362,9 @@ pub trait Stepper: Copy + Default + Send + Sync + 'static {
     const LONG_CHAINS: bool = false;
     fn rates<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>, zr: P)
         -> Rates<P>;
-    /// Road heights at the step's start, middle and end; step h (s).
+    /// Road heights at the step's start, middle and end; step h (s). Classic RK4 of
+    /// [`Stepper::rates`] unless the stepper has its own scheme.
+    #[inline(always)]
     fn step<P: Pack>(
         &self,
         sh: &Shared<P::Scalar>,
@@ -370,7 +372,9 @@ pub trait Stepper: Copy + Default + Send + Sync + 'static {
         s: &State<P>,
         zr: [P; 3],
         h: P::Scalar,
-    ) -> (State<P>, Rates<P>);
+    ) -> (State<P>, Rates<P>) {
+        rk4(*self, sh, ln, s, zr, h)
+    }
 }
 
 /// Classic RK4 of the linear model.
@@ -431,17 +435,6 @@ impl Stepper for LinearRk4 {
     ) -> Rates<P> {
         rates_linear(sh, ln, s, zr)
     }
-    #[inline(always)]
-    fn step<P: Pack>(
-        &self,
-        sh: &Shared<P::Scalar>,
-        ln: &Lane<P>,
-        s: &State<P>,
-        zr: [P; 3],
-        h: P::Scalar,
-    ) -> (State<P>, Rates<P>) {
-        rk4(*self, sh, ln, s, zr, h)
-    }
 }
 
 impl Stepper for MrRk4 {
@@ -454,17 +447,6 @@ impl Stepper for MrRk4 {
         zr: P,
     ) -> Rates<P> {
         rates_mr(sh, ln, s, zr)
-    }
-    #[inline(always)]
-    fn step<P: Pack>(
-        &self,
-        sh: &Shared<P::Scalar>,
-        ln: &Lane<P>,
-        s: &State<P>,
-        zr: [P; 3],
-        h: P::Scalar,
-    ) -> (State<P>, Rates<P>) {
-        rk4(*self, sh, ln, s, zr, h)
     }
 }
 
