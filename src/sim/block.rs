@@ -145,8 +145,8 @@ pub fn at_rest<P: Pack>(zr0: P) -> State<P> {
 struct BlockRoads<'a, P: Pack> {
     /// The first run's road.
     first: &'a [f64],
-    /// Every further run: the lanes it starts at and above (a mask of the lanes below) and its
-    /// road.
+    /// Every further run, in lane order: the mask of the lanes before its first lane (they keep
+    /// the value of an earlier run) and its road.
     rest: Vec<(P::Mask, &'a [f64])>,
 }
 
