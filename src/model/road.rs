@@ -163,9 +163,9 @@ pub fn random_phases(seed: u64, index: u64, count: usize) -> Vec<f64> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct RoadProfile {
     spacing: f64,
-    /// Per grid cell, the Hermite cubic as z = c0 + f (c1 + f (c2 + f c3)), f in [0, 1) the
-    /// position in the cell: the coefficients are built once, so a read is three FMAs.
-    cells: Vec<[f64; 4]>,
+    /// Per grid point, (z, dz/dx · spacing): the Hermite data of a cell sit in two adjacent
+    /// 16-byte entries (16 bytes a point: at 10^3 realisations the profiles are GBs).
+    points: Vec<[f64; 2]>,
     periodic: bool,
 }
 
@@ -243,31 +243,30 @@ impl RoadProfile {
         ))
     }
 
-    /// The cubic Hermite cells of `m` grid points (height m, slope) of `spacing` (m); a periodic
-    /// road also has the cell from its last point back to its first.
+    /// The cubic Hermite road through `m` grid points (height m, slope) of `spacing` (m); a
+    /// periodic road also has the cell from its last point back to its first.
     fn hermite(
         spacing: f64,
         m: usize,
         point: impl Fn(usize) -> (f64, f64),
         periodic: bool,
     ) -> Self {
-        let cells = (0..if periodic { m } else { m - 1 })
+        let points = (0..m)
             .map(|i| {
-                let ((z0, s0), (z1, s1)) = (point(i), point((i + 1) % m));
-                let (d0, d1) = (s0 * spacing, s1 * spacing);
-                [
-                    z0,
-                    d0,
-                    3.0 * (z1 - z0) - 2.0 * d0 - d1,
-                    2.0 * (z0 - z1) + d0 + d1,
-                ]
+                let (z, slope) = point(i);
+                [z, slope * spacing]
             })
             .collect();
         RoadProfile {
             spacing,
-            cells,
+            points,
             periodic,
         }
+    }
+
+    /// Grid cells: one per point on a periodic road, one fewer on a measured one.
+    fn cells(&self) -> usize {
+        self.points.len() - usize::from(!self.periodic)
     }
 
     /// Length covered, m (infinite for a periodic road).
@@ -275,7 +274,7 @@ impl RoadProfile {
         if self.periodic {
             f64::INFINITY
         } else {
-            self.cells.len() as f64 * self.spacing
+            self.cells() as f64 * self.spacing
         }
     }
 
@@ -301,7 +300,7 @@ impl RoadProfile {
     fn at_cell(&self, s: f64) -> f64 {
         // s >= 0, so truncation is the floor.
         let cell = s as usize;
-        let m = self.cells.len();
+        let m = self.cells();
         // The cell read, and the grid point its f is measured from.
         let (i, start) = if self.periodic {
             // Most reads are within the first period: no integer division.
@@ -311,9 +310,13 @@ impl RoadProfile {
             let i = cell.min(m - 1);
             (i, i)
         };
-        let [c0, c1, c2, c3] = self.cells[i];
+        let [z0, d0] = self.points[i];
+        let [z1, d1] = self.points[if i + 1 == self.points.len() { 0 } else { i + 1 }];
         let f = s - start as f64;
-        c0 + f * (c1 + f * (c2 + f * c3))
+        // The Hermite cubic in powers of f.
+        let c2 = 3.0 * (z1 - z0) - 2.0 * d0 - d1;
+        let c3 = 2.0 * (z0 - z1) + d0 + d1;
+        z0 + f * (d0 + f * (c2 + f * c3))
     }
 }
 
