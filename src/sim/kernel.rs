@@ -260,13 +260,16 @@ pub fn advance_w<P: Pack, const BACK_TANH: bool>(sh: &Shared<P::Scalar>, w0: P, 
         let tb = (all::<P>(sh.w_back_rate) * sigma.min(sigma0)).map(|x| x.tanh());
         let v_back = all::<P>(sh.w_back_limit) * (t0 + tb) / t0.mul_add(tb, one);
         (P::select(back, v_back, v0), (sigma - sigma0).max(zero))
-    } else {
-        // Linear: v rises at rate A and reaches 0 after a slip -v0 / A.
+    } else if P::any(back) {
+        // Linear: v rises at rate A and reaches 0 after a slip -v0 / A. Only the steps just
+        // after a reversal of the slip have lanes here, so most packs skip it (W1: +11-30 %).
         let a = all::<P>(sh.a);
         (
             P::select(back, a.mul_add(sigma, v0).min(zero), v0),
             P::select(back, v0.mul_add(all(sh.inv_a), sigma).max(zero), sigma),
         )
+    } else {
+        (v0, sigma)
     };
     let t0 = v_start * all(sh.inv_w_limit);
     let e = exp_nonpos(all::<P>(P::Scalar::of(-2.0) * sh.w_rate) * rest);
