@@ -134,26 +134,19 @@ impl Scenario {
                 ),
             ));
         }
-        // Every (speed, road) table in one parallel pass, longest first, so the threads finish
-        // together.
+        // Every (speed, road) table in one parallel pass.
         let roads = self.roads.len();
-        let mut tables: Vec<usize> = (0..grids.len() * roads).collect();
-        tables.sort_by_key(|&t| std::cmp::Reverse(grids[t / roads].total_steps()));
-        let mut sampled: Vec<(usize, Vec<f64>)> = tables
+        let mut tables: Vec<Vec<f64>> = (0..grids.len() * roads)
             .into_par_iter()
             .map(|t| {
                 let (speed, road) = (t / roads, t % roads);
                 let g = &grids[speed];
                 let half = self.speeds[speed] * g.dt / 2.0;
-                let samples = self.roads.profiles[road]
-                    .sample_uniform(half, 2 * g.total_steps() as usize + 1);
-                (t, samples)
+                self.roads.profiles[road].sample_uniform(half, 2 * g.total_steps() as usize + 1)
             })
             .collect();
-        sampled.sort_by_key(|&(t, _)| t);
-        let mut sampled = sampled.into_iter().map(|(_, s)| s);
         let samples = (0..grids.len())
-            .map(|_| sampled.by_ref().take(roads).collect())
+            .map(|_| tables.drain(..roads).collect())
             .collect();
         static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         Ok(Prepared {

@@ -39,10 +39,6 @@ impl CpuEvaluator {
         }
         Ok(CpuEvaluator { precision, units })
     }
-
-    pub fn precision(&self) -> Precision {
-        self.precision
-    }
 }
 
 /// The vector units the CPU path runs on, widest first, detected at run time.
@@ -112,13 +108,13 @@ impl Evaluator for CpuEvaluator {
         let sc = &prepared.scenario;
         let back_tanh = sc.damper.beta > sc.damper.gamma;
         Ok(match (sc.model, sc.integrator, back_tanh) {
-            (Model::Linear, _, _) => self.by_units(LinearRk4, prepared, items),
-            (Model::Mr, Integrator::Rk4, _) => self.by_units(MrRk4, prepared, items),
+            (Model::Linear, _, _) => self.by_units::<LinearRk4>(prepared, items),
+            (Model::Mr, Integrator::Rk4, _) => self.by_units::<MrRk4>(prepared, items),
             (Model::Mr, Integrator::ExactW, true) => {
-                self.by_units(MrExactW::<true>, prepared, items)
+                self.by_units::<MrExactW<true>>(prepared, items)
             }
             (Model::Mr, Integrator::ExactW, false) => {
-                self.by_units(MrExactW::<false>, prepared, items)
+                self.by_units::<MrExactW<false>>(prepared, items)
             }
         })
     }
@@ -131,19 +127,14 @@ impl CpuEvaluator {
     /// Picks the pack for the precision and the vector units: two registers' worth of lanes on
     /// x86-64 (see `sim::simd`; four on AVX-512 for steppers with long dependency chains),
     /// 8 f32 / 4 f64 lanes in plain arrays elsewhere.
-    fn by_units<S: Stepper>(
-        &self,
-        stepper: S,
-        prepared: &Prepared,
-        items: &[Item],
-    ) -> Vec<Metrics> {
+    fn by_units<S: Stepper>(&self, prepared: &Prepared, items: &[Item]) -> Vec<Metrics> {
         match self.precision {
             Precision::F32 => {
-                let (lanes, block) = f32_block(self.units, stepper);
+                let (lanes, block) = f32_block::<S>(self.units);
                 run(prepared, items, lanes, block)
             }
             Precision::F64 => {
-                let (lanes, block) = f64_block(self.units, stepper);
+                let (lanes, block) = f64_block::<S>(self.units);
                 run(prepared, items, lanes, block)
             }
         }
@@ -152,7 +143,7 @@ impl CpuEvaluator {
 
 macro_rules! block_for_units {
     ($name:ident, $t:ty, $avx512:ty, $avx2:ty, $portable:ty) => {
-        fn $name<S: Stepper>(units: VectorUnits, _stepper: S) -> (usize, BlockFn<$t>) {
+        fn $name<S: Stepper>(units: VectorUnits) -> (usize, BlockFn<$t>) {
             match units {
                 // 32 registers: room for four interleaved sets where the chains are long.
                 #[cfg(target_arch = "x86_64")]
