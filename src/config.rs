@@ -6,9 +6,12 @@ use crate::error::{Error, Result};
 use crate::model::damper::PaperBoucWen;
 use crate::model::frequency::FreqSum;
 use crate::model::road::{read_phases, read_profile, Harmonics, PsdConvention};
-use crate::model::{BoucWen, Model, QuarterCar, RoadClass, RoadPsd, RoadSet, Weights};
-use crate::optim::{BrentConfig, GaConfig, Gene, OptimizerKind};
+use crate::model::{
+    BoucWen, Model, Objective, Parameter, QuarterCar, RoadClass, RoadPsd, RoadSet, Weights,
+};
+use crate::optim::{BrentConfig, GaConfig, OptimizerKind};
 use crate::sim::{Integrator, Precision};
+use crate::study::space::DesignGene;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -263,17 +266,13 @@ impl Default for SearchConfig {
 }
 
 impl SearchConfig {
-    /// The genes of `model`'s genome.
-    pub fn genes(&self, model: Model) -> Result<Vec<Gene>> {
-        let mut genes = vec![Gene::new("ks", self.ks_bounds[0], self.ks_bounds[1])?];
+    /// The design parameters of `model`'s genome with their bounds.
+    pub fn genes(&self, model: Model) -> Result<Vec<DesignGene>> {
+        let mut genes = vec![DesignGene::new(Parameter::Stiffness, self.ks_bounds)?];
         if self.genome == Genome::StiffnessDamping {
             genes.push(match model {
-                Model::Linear => Gene::new("c", self.damping_bounds[0], self.damping_bounds[1])?,
-                Model::Mr => Gene::new(
-                    "damper_scale",
-                    self.damper_scale_bounds[0],
-                    self.damper_scale_bounds[1],
-                )?,
+                Model::Linear => DesignGene::new(Parameter::Damping, self.damping_bounds)?,
+                Model::Mr => DesignGene::new(Parameter::DamperScale, self.damper_scale_bounds)?,
             });
         }
         if genes.iter().any(|g| g.low <= 0.0) {
@@ -334,7 +333,7 @@ impl Models {
 /// Which objective(s) a study optimises.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
-pub enum Objective {
+pub enum Objectives {
     /// The paper's J = 0.15 J1 + 0.85 J2.
     Mixed,
     /// Ride comfort alone (J1).
@@ -369,12 +368,23 @@ impl Default for ClassicValues {
     }
 }
 
-/// The linear model's evaluation in a study.
+/// How a design's J is computed: over road realisations in time, or from the road PSD.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
-pub enum LinearMethod {
-    Freq,
+pub enum Method {
+    /// Integrate trajectories over the road realisations.
     Time,
+    /// From the road PSD (linear model only).
+    Freq,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Time => "time",
+            Method::Freq => "freq",
+        }
+    }
 }
 
 /// What a study runs and where it writes.
@@ -382,9 +392,10 @@ pub enum LinearMethod {
 #[serde(deny_unknown_fields, default)]
 pub struct StudyConfig {
     pub models: Models,
-    pub objective: Objective,
+    pub objective: Objectives,
     pub classic: ClassicValues,
-    pub linear_method: LinearMethod,
+    /// The linear model's evaluation in a study (the MR model is always time domain).
+    pub linear_method: Method,
     pub freq_sum: FreqSum,
     /// Output folder; default a new folder under ./suspgpu-out/.
     pub out: Option<PathBuf>,
@@ -394,9 +405,9 @@ impl Default for StudyConfig {
     fn default() -> Self {
         StudyConfig {
             models: Models::Both,
-            objective: Objective::Mixed,
+            objective: Objectives::Mixed,
             classic: ClassicValues::default(),
-            linear_method: LinearMethod::Freq,
+            linear_method: Method::Freq,
             freq_sum: FreqSum::Continuous,
             out: None,
         }
@@ -404,22 +415,30 @@ impl Default for StudyConfig {
 }
 
 impl StudyConfig {
-    /// (name, weights, classic k_s) of each objective to run.
-    pub fn objectives(&self, custom: &Weights) -> Vec<(&'static str, Weights, f64)> {
+    /// (objective, weights, classic k_s) of each objective to run.
+    pub fn objectives(&self, custom: &Weights) -> Vec<(Objective, Weights, f64)> {
         let c = &self.classic;
         let one = |w1: f64, w2: f64| Weights {
             comfort: w1,
             road_holding: w2,
         };
-        let mixed = ("mixed", Weights::default(), c.mixed);
-        let comfort = ("comfort", one(1.0, 0.0), c.comfort);
-        let tyre = ("tyre", one(0.0, 1.0), c.tyre);
+        let mixed = (Objective::Mixed, Weights::default(), c.mixed);
+        let comfort = (Objective::Comfort, one(1.0, 0.0), c.comfort);
+        let tyre = (Objective::Tyre, one(0.0, 1.0), c.tyre);
         match self.objective {
-            Objective::Mixed => vec![mixed],
-            Objective::Comfort => vec![comfort],
-            Objective::Tyre => vec![tyre],
-            Objective::All => vec![mixed, comfort, tyre],
-            Objective::Custom => vec![("custom", *custom, c.custom)],
+            Objectives::Mixed => vec![mixed],
+            Objectives::Comfort => vec![comfort],
+            Objectives::Tyre => vec![tyre],
+            Objectives::All => vec![mixed, comfort, tyre],
+            Objectives::Custom => vec![(Objective::Custom, *custom, c.custom)],
+        }
+    }
+
+    /// How `model` is evaluated in a study.
+    pub fn method(&self, model: Model) -> Method {
+        match model {
+            Model::Linear => self.linear_method,
+            Model::Mr => Method::Time,
         }
     }
 }

@@ -7,7 +7,9 @@ pub mod eval;
 pub mod model;
 pub mod optim;
 pub mod output;
+pub mod serde_float;
 pub mod sim;
+pub mod stats;
 pub mod study;
 
 pub use error::{Error, Result};

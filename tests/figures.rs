@@ -6,7 +6,7 @@ use std::process::{Command, Output};
 use std::sync::OnceLock;
 use suspgpu::config::RoadConfig;
 use suspgpu::model::road::{Harmonics, PsdConvention};
-use suspgpu::model::{Model, RoadClass, RoadProfile, RoadPsd, RoadSet};
+use suspgpu::model::{Model, Objective, RoadClass, RoadProfile, RoadPsd, RoadSet};
 use suspgpu::output::figures::{self, Stroke};
 use suspgpu::output::files::StudyOutput;
 
@@ -353,7 +353,11 @@ fn mr_study_draws_intervals_and_single_objective_figures() {
     assert_eq!(mixed.points.len(), 2);
     let svg = read(&dir.join("ks_opt.svg"));
     assert_eq!(markers(&svg, &figures::color_hex(mixed.color)), 2);
-    let run = out.runs.iter().find(|r| r.objective == "mixed").unwrap();
+    let run = out
+        .runs
+        .iter()
+        .find(|r| r.objective == Objective::Mixed)
+        .unwrap();
     let band = p
         .bands
         .iter()
@@ -380,8 +384,16 @@ fn mr_study_draws_intervals_and_single_objective_figures() {
     // Fig. 6: (a) J1 of the comfort run, (b) J2 of the tyre run.
     let fig = figures::j1_j2_figure(&out).unwrap();
     assert_eq!(fig.panels.len(), 2);
-    let comfort = out.runs.iter().find(|r| r.objective == "comfort").unwrap();
-    let tyre = out.runs.iter().find(|r| r.objective == "tyre").unwrap();
+    let comfort = out
+        .runs
+        .iter()
+        .find(|r| r.objective == Objective::Comfort)
+        .unwrap();
+    let tyre = out
+        .runs
+        .iter()
+        .find(|r| r.objective == Objective::Tyre)
+        .unwrap();
     for (panel, run, f) in [
         (
             &fig.panels[0],

@@ -558,7 +558,7 @@ fn empty_batch_and_bad_items() {
         speed: 9,
     }];
     assert!(matches!(g.evaluate(&p, &bad), Err(Error::Invalid { .. })));
-    assert_eq!(g.backend(), "gpu");
+    assert_eq!(g.backend(), suspgpu::eval::Backend::Gpu);
     assert!(!g.device().is_empty());
 }
 
@@ -608,9 +608,9 @@ fn without_adapters_auto_runs_on_the_cpu_and_gpu_fails() {
     assert!(adapter_table(&[]).contains("no GPU adapter"));
     let (e, line) = open_with(Backend::Auto, None, Precision::F32, &forced()).unwrap();
     eprintln!("{line}");
-    assert_eq!(e.backend(), "cpu");
+    assert_eq!(e.backend(), suspgpu::eval::Backend::Cpu);
     assert!(
-        line.contains("cpu") && line.contains("no GPU adapter"),
+        line.contains("cpu") && line.contains("no hardware GPU adapter"),
         "{line}"
     );
     match open_with(Backend::Gpu, None, Precision::F32, &forced()) {
@@ -621,14 +621,14 @@ fn without_adapters_auto_runs_on_the_cpu_and_gpu_fails() {
         Ok((_, line)) => panic!("expected NoAdapter, got {line}"),
     }
     let (e, _) = open_with(Backend::Cpu, None, Precision::F64, &forced()).unwrap();
-    assert_eq!(e.backend(), "cpu");
+    assert_eq!(e.backend(), suspgpu::eval::Backend::Cpu);
 }
 
 #[test]
 fn f64_precision_is_cpu_only() {
     let (e, line) = open_with(Backend::Auto, None, Precision::F64, &Options::default()).unwrap();
     eprintln!("{line}");
-    assert_eq!(e.backend(), "cpu");
+    assert_eq!(e.backend(), suspgpu::eval::Backend::Cpu);
     assert!(line.contains("f32 only"), "{line}");
     assert!(matches!(
         open_with(Backend::Gpu, None, Precision::F64, &Options::default()),
@@ -645,11 +645,11 @@ fn an_adapter_filter_that_matches_nothing() {
         Ok((_, line)) => panic!("expected NoAdapter, got {line}"),
     }
     let (e, line) = open_with(Backend::Auto, none, Precision::F32, &Options::default()).unwrap();
-    assert_eq!(e.backend(), "cpu", "{line}");
+    assert_eq!(e.backend(), suspgpu::eval::Backend::Cpu, "{line}");
 }
 
 #[test]
-fn auto_takes_the_gpu_when_there_is_one() {
+fn auto_takes_a_hardware_gpu_and_a_software_one_only_when_named() {
     if device().is_none() {
         return;
     }
@@ -658,8 +658,25 @@ fn auto_takes_the_gpu_when_there_is_one() {
     eprint!("{}", adapter_table(&adapters));
     let (e, line) = open_with(Backend::Auto, None, Precision::F32, &Options::default()).unwrap();
     eprintln!("{line}");
-    assert_eq!(e.backend(), "gpu", "{line}");
-    assert!(line.contains(&adapters[0].name), "{line}");
+    let expected = if adapters[0].hardware {
+        suspgpu::eval::Backend::Gpu
+    } else {
+        suspgpu::eval::Backend::Cpu
+    };
+    assert_eq!(e.backend(), expected, "{line}");
+    if adapters[0].hardware {
+        assert!(line.contains(&adapters[0].name), "{line}");
+    } else {
+        assert!(line.contains("no hardware GPU"), "{line}");
+        let (e, line) = open_with(
+            Backend::Auto,
+            Some(&adapters[0].name),
+            Precision::F32,
+            &Options::default(),
+        )
+        .unwrap();
+        assert_eq!(e.backend(), suspgpu::eval::Backend::Gpu, "{line}");
+    }
     // The filter is a case-insensitive substring.
     let upper = adapters[0].name.to_uppercase();
     let (e, _) = open_with(
@@ -669,7 +686,7 @@ fn auto_takes_the_gpu_when_there_is_one() {
         &Options::default(),
     )
     .unwrap();
-    assert_eq!(e.backend(), "gpu");
+    assert_eq!(e.backend(), suspgpu::eval::Backend::Gpu);
 }
 
 #[test]
@@ -684,13 +701,13 @@ fn a_gpu_failure_reruns_the_batch_on_the_cpu() {
     let (p, its) = short_case();
     let Serial { _turn, gpu: g } = g;
     let mut fb = Fallback::new(Box::new(g), CpuEvaluator::new(Precision::F32));
-    assert_eq!(fb.backend(), "gpu");
+    assert_eq!(fb.backend(), suspgpu::eval::Backend::Gpu);
     let got = fb.evaluate(&p, &its).unwrap();
     let cpu = CpuEvaluator::new(Precision::F32)
         .evaluate(&p, &its)
         .unwrap();
     assert_eq!(got, cpu);
-    assert_eq!(fb.backend(), "cpu");
+    assert_eq!(fb.backend(), suspgpu::eval::Backend::Cpu);
     assert!(fb.failure().is_some_and(|m| m.contains("expected")));
     // Bad input is not a GPU failure: it passes through.
     let bad = [Item {

@@ -9,8 +9,11 @@ use suspgpu::eval::cpu::CpuEvaluator;
 use suspgpu::model::frequency::FreqSum;
 use suspgpu::model::{Design, QuarterCar};
 use suspgpu::optim::OptimizerKind;
+use suspgpu::output::files::ResultRow;
 use suspgpu::sim::Precision;
-use suspgpu::study::run::{curve_minimum, run_study, ModelRun, Quiet};
+use suspgpu::study::analysis::curve_minimum;
+use suspgpu::study::executor::Unobserved;
+use suspgpu::study::run::{run_study, ModelRun};
 use suspgpu::study::single::frequency_domain_summary;
 
 fn linear_config(optimizer: OptimizerKind) -> Config {
@@ -29,7 +32,7 @@ fn run(cfg: &Config) -> Vec<ModelRun> {
         cfg,
         roads,
         &mut CpuEvaluator::new(Precision::F32),
-        &mut Quiet,
+        &mut Unobserved,
     )
     .unwrap()
 }
@@ -204,24 +207,39 @@ fn run_writes_files_that_agree_with_stdout() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
     assert_eq!(json["runs"].as_array().unwrap().len(), 2, "linear and MR");
     assert_eq!(json["config"]["road"]["realisations"], 2);
-    let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
-    let rows: Vec<&str> = csv.lines().collect();
-    assert!(rows[0]
-        .starts_with("model,objective,speed,ks_opt,J_opt,J1_opt,J2_opt,ks_classic,J_classic"));
-    assert_eq!(rows.len(), 1 + 2 * 2);
-    for run in json["runs"].as_array().unwrap() {
-        for p in run["speeds"].as_array().unwrap() {
-            let ks = p["optimum"]["ks"].as_f64().unwrap();
-            // stdout prints k_s* with one decimal; the CSV holds the full value.
-            assert!(
-                stdout.contains(&format!("{ks:.1}")),
-                "stdout lacks ks* {ks:.1}"
-            );
-            assert!(csv.contains(&format!("{ks}")));
-        }
+    let rows: Vec<ResultRow> = csv::Reader::from_path(dir.join("results.csv"))
+        .unwrap()
+        .deserialize()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert_eq!(rows.len(), 2 * 2);
+    let points = json["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|run| run["speeds"].as_array().unwrap());
+    for (row, p) in rows.iter().zip(points) {
+        let ks = p["optimum"]["ks"].as_f64().unwrap();
+        // stdout prints k_s* with one decimal; the CSV holds the value to the bit.
+        assert!(
+            stdout.contains(&format!("{ks:.1}")),
+            "stdout lacks ks* {ks:.1}"
+        );
+        assert_eq!(row.ks_n_per_m, ks);
+        assert_eq!(row.j_n, p["opt"]["J"].as_f64().unwrap());
+        assert_eq!(row.speed_m_s, p["speed"].as_f64().unwrap());
     }
-    let schedule = std::fs::read_to_string(dir.join("schedule.csv")).unwrap();
-    assert!(schedule.starts_with("model,objective,speed_m_s,ks_n_per_m"));
+    let schedule: Vec<Vec<String>> = csv::Reader::from_path(dir.join("schedule.csv"))
+        .unwrap()
+        .records()
+        .map(|r| r.unwrap().iter().map(String::from).collect())
+        .collect();
+    let header = std::fs::read_to_string(dir.join("schedule.csv")).unwrap();
+    assert!(header.starts_with("model,objective,speed_m_s,ks_n_per_m\n"));
+    for (s, row) in schedule.iter().zip(&rows) {
+        assert_eq!(s[2].parse::<f64>().unwrap(), row.speed_m_s);
+        assert_eq!(s[3].parse::<f64>().unwrap(), row.ks_n_per_m);
+    }
     let history = std::fs::read_to_string(dir.join("history.csv")).unwrap();
     assert!(history.lines().count() > 4);
     let leftovers: Vec<_> = std::fs::read_dir(&dir)

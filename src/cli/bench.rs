@@ -42,7 +42,7 @@ pub struct BenchArgs {
 #[derive(Debug, Serialize)]
 struct BenchReport {
     workload: &'static str,
-    backend: String,
+    backend: crate::eval::Backend,
     adapter: String,
     integrator: &'static str,
     dt: f64,
@@ -80,7 +80,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         Integrator::ExactW => FLOPS_PER_STEP_EXACT_W,
     };
     let gflops = rate * flops / 1e9;
-    let peak = (evaluator.backend() == "cpu")
+    let peak = (evaluator.backend() == crate::eval::Backend::Cpu)
         .then(|| {
             cpu_peak_gflops(
                 VectorUnits::detect(),
@@ -91,7 +91,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         .flatten();
     let r = BenchReport {
         workload: "w1",
-        backend: evaluator.backend().into(),
+        backend: evaluator.backend(),
         adapter: evaluator.device(),
         integrator: a.integrator.name(),
         dt,

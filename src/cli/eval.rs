@@ -2,23 +2,14 @@
 
 use super::args::{load_config, BackendArgs, PhysicsArgs};
 use crate::batch::Item;
-use crate::config::Config;
+use crate::config::{Config, Method};
 use crate::error::{Error, Result};
 use crate::model::frequency::FreqSum;
 use crate::model::{Design, Model};
 use crate::output::table::{eval_table, EvalReport};
 use crate::study::single;
-use clap::{Args, ValueEnum};
+use clap::Args;
 use std::sync::Arc;
-
-/// How the linear model is evaluated.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Method {
-    /// Integrate trajectories over the road realisations.
-    Time,
-    /// From the road PSD (linear model only).
-    Freq,
-}
 
 #[derive(Debug, Clone, Args)]
 pub struct EvalArgs {
@@ -131,7 +122,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             };
             EvalReport {
                 model: a.model,
-                backend: evaluator.backend().into(),
+                backend: evaluator.backend().name().into(),
                 device: evaluator.device(),
                 results,
                 accuracy,

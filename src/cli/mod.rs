@@ -9,7 +9,7 @@ pub mod road;
 pub mod run;
 
 use crate::error::Result;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -41,6 +41,15 @@ pub enum Command {
     Plot(plot::PlotArgs),
     /// Export one road realisation at one speed as CSV (t_s,x_m,z_m), with its PSD figure.
     Road(Box<road::RoadArgs>),
+    /// Print a shell completion script (e.g. `suspgpu completions bash > ~/.local/share/bash-completion/completions/suspgpu`).
+    Completions(CompletionsArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct CompletionsArgs {
+    /// The shell to complete for.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
 }
 
 #[derive(Debug, clap::Args)]
@@ -74,5 +83,10 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Road(a) => road::run(*a),
+        Command::Completions(a) => {
+            let mut text = Vec::new();
+            clap_complete::generate(a.shell, &mut Cli::command(), "suspgpu", &mut text);
+            emit(&String::from_utf8_lossy(&text))
+        }
     }
 }

@@ -5,7 +5,6 @@ use crate::error::{Error, Result};
 use crate::output::files::StudyOutput;
 use crate::output::report::write_figures_and_report;
 use clap::Args;
-use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Clone, Args)]
@@ -16,83 +15,26 @@ pub struct PlotArgs {
     pub dir: PathBuf,
 }
 
-/// Fields that hold +inf (J of a design whose every realisation failed, the GA's best or mean
-/// of a generation with no finite cost) or NaN (the gain against such a classic value):
-/// serde_json writes both as null.
-const MAY_BE_INF: &[&str] = &["J", "J1", "J2", "best", "mean"];
-const MAY_BE_NAN: &[&str] = &["improvement_pct"];
-
-/// Stands in for a null in those fields while the JSON is typed.
-const SENTINEL: f64 = f64::MAX;
-
-fn replace_nulls(v: &mut Value) {
-    match v {
-        Value::Object(map) => {
-            for (k, x) in map.iter_mut() {
-                if x.is_null()
-                    && (MAY_BE_INF.contains(&k.as_str()) || MAY_BE_NAN.contains(&k.as_str()))
-                {
-                    *x = Value::from(SENTINEL);
-                } else {
-                    replace_nulls(x);
-                }
-            }
-        }
-        Value::Array(items) => items.iter_mut().for_each(replace_nulls),
-        _ => {}
-    }
-}
-
-fn restore(x: &mut f64, to: f64) {
-    if *x == SENTINEL {
-        *x = to;
-    }
-}
-
-/// Reads a study's results.json. A null where a number belongs is taken as what serde_json
-/// wrote it from: +inf in J, J1, J2 and the generation's best/mean, NaN in improvement_pct.
-/// Anything else that does not match names the file, the line and what is wrong.
+/// Reads a study's results.json (a `null` where a J or a gain belongs reads as the +inf or
+/// NaN it was written from: see `serde_float`); anything that does not match names the file,
+/// the line and what is wrong.
 pub fn read_results(path: &Path) -> Result<StudyOutput> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    let typed_err = match serde_json::from_str::<StudyOutput>(&text) {
-        Ok(out) => return Ok(out),
-        Err(e) => e,
-    };
-    let parse = |line: usize, message: String| Error::Parse {
+    serde_json::from_str(&text).map_err(|e| Error::Parse {
         path: path.to_path_buf(),
-        line: line.max(1),
-        message,
-    };
-    let mut value: Value =
-        serde_json::from_str(&text).map_err(|e| parse(e.line(), format!("not valid JSON: {e}")))?;
-    replace_nulls(&mut value);
-    let mut out: StudyOutput = serde_json::from_value(value).map_err(|_| {
-        parse(
-            typed_err.line(),
+        line: e.line().max(1),
+        message: if e.is_syntax() || e.is_eof() {
+            format!("not valid JSON: {e}")
+        } else {
             format!(
-                "not the results of a suspgpu {} study: {typed_err}",
+                "not the results of a suspgpu {} study: {e}",
                 env!("CARGO_PKG_VERSION")
-            ),
-        )
-    })?;
-    for r in &mut out.runs {
-        for s in &mut r.speeds {
-            for sum in [&mut s.opt, &mut s.classic] {
-                restore(&mut sum.j, f64::INFINITY);
-                restore(&mut sum.j1, f64::INFINITY);
-                restore(&mut sum.j2, f64::INFINITY);
-            }
-            restore(&mut s.improvement_pct, f64::NAN);
-            for h in &mut s.history {
-                restore(&mut h.best, f64::INFINITY);
-                restore(&mut h.mean, f64::INFINITY);
-            }
-        }
-    }
-    Ok(out)
+            )
+        },
+    })
 }
 
 pub fn run(a: PlotArgs) -> Result<()> {

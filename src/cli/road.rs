@@ -25,7 +25,7 @@ pub struct RoadArgs {
     #[arg(long, default_value_t = 0)]
     pub realisation: usize,
     /// CSV file to write (t_s,x_m,z_m); the figure goes beside it as STEM.svg.
-    #[arg(long, value_name = "FILE")]
+    #[arg(short, long, value_name = "FILE")]
     pub out: PathBuf,
 }
 

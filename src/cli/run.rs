@@ -1,14 +1,14 @@
 //! `suspgpu run`: the study.
 
 use super::args::{load_config, BackendArgs, PhysicsArgs};
-use crate::config::{Config, Genome, LinearMethod, Models, Objective};
+use crate::config::{Config, Genome, Method, Models, Objectives};
 use crate::error::{Error, Result};
 use crate::optim::OptimizerKind;
 use crate::output::files::{default_out_dir, write_study, StudyOutput};
+use crate::output::progress::ProgressLine;
 use crate::output::table::study_table;
-use crate::study::run::{run_study, Progress, Quiet, Terminal};
+use crate::study::run::run_study;
 use clap::Args;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -24,7 +24,7 @@ pub struct RunArgs {
     pub models: Option<Models>,
     /// Objective: the paper's mixed J, comfort (J1), tyre (J2), all three, or --weights.
     #[arg(long, value_enum)]
-    pub objective: Option<Objective>,
+    pub objective: Option<Objectives>,
     /// Optimiser (brent: bracketing search, stiffness genome only).
     #[arg(long, value_enum)]
     pub optimizer: Option<OptimizerKind>,
@@ -60,15 +60,15 @@ pub struct RunArgs {
     pub stall_generations: Option<usize>,
     /// The linear model's evaluation.
     #[arg(long, value_enum)]
-    pub linear_method: Option<LinearMethod>,
+    pub linear_method: Option<Method>,
     /// Bootstrap resamples for the confidence interval of the optimum (0: none).
     #[arg(long)]
     pub bootstrap: Option<usize>,
     /// Output folder (default: a new folder under ./suspgpu-out/).
-    #[arg(long, value_name = "DIR")]
+    #[arg(short, long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// No progress on stderr.
-    #[arg(long)]
+    #[arg(short, long)]
     pub quiet: bool,
 }
 
@@ -93,7 +93,7 @@ impl RunArgs {
     pub fn config(&self) -> Result<Config> {
         let mut cfg = load_config(&self.physics)?;
         if self.physics.weights.is_some() {
-            cfg.study.objective = Objective::Custom;
+            cfg.study.objective = Objectives::Custom;
         }
         if self.physics.seed.is_some() {
             set(&mut cfg.search.seed, self.physics.seed);
@@ -128,23 +128,21 @@ impl RunArgs {
 
 pub fn run(a: RunArgs) -> Result<()> {
     let start = Instant::now();
+    let started = std::time::SystemTime::now();
     let cfg = a.config()?;
     let roads = Arc::new(cfg.road.build()?);
     let (mut evaluator, reason) = a.backend.open(cfg.integration.precision)?;
-    let show = !a.quiet && std::io::stderr().is_terminal();
     if !a.quiet {
         eprintln!("{reason}");
     }
-    let mut progress: Box<dyn Progress> = if show {
-        Box::new(Terminal::new())
-    } else {
-        Box::new(Quiet)
-    };
-    let runs = run_study(&cfg, roads.clone(), evaluator.as_mut(), progress.as_mut())?;
+    let mut progress = ProgressLine::new(a.quiet);
+    let runs = run_study(&cfg, roads.clone(), evaluator.as_mut(), &mut progress)?;
     let mut out = StudyOutput {
         tool: "suspgpu".into(),
         version: env!("CARGO_PKG_VERSION").into(),
-        backend: evaluator.backend().into(),
+        command_line: std::env::args().collect(),
+        started: humantime::format_rfc3339_seconds(started).to_string(),
+        backend: evaluator.backend(),
         adapter: evaluator.device(),
         backend_reason: reason,
         realisations: roads.len(),
@@ -156,7 +154,11 @@ pub fn run(a: RunArgs) -> Result<()> {
     };
     out.notes = crate::study::notes(&out.runs, roads.len());
     out.wall_s = start.elapsed().as_secs_f64();
-    let dir = cfg.study.out.clone().unwrap_or_else(default_out_dir);
+    let dir = cfg
+        .study
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out_dir(started));
     let mut files = write_study(&dir, &out)?;
     files.extend(crate::output::report::write_figures_and_report(&dir, &out)?.files);
     super::emit(&study_table(&out))?;

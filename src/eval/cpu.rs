@@ -91,8 +91,8 @@ impl VectorUnits {
 }
 
 impl Evaluator for CpuEvaluator {
-    fn backend(&self) -> &'static str {
-        "cpu"
+    fn backend(&self) -> super::Backend {
+        super::Backend::Cpu
     }
 
     fn device(&self) -> String {

@@ -7,11 +7,12 @@ pub mod select;
 use crate::batch::{Item, Prepared};
 use crate::error::Result;
 use crate::model::Metrics;
+pub use select::Backend;
 
 /// Integrates a batch: every item over every road realisation of the prepared scenario.
 pub trait Evaluator {
-    /// Backend name ("cpu" or "gpu").
-    fn backend(&self) -> &'static str;
+    /// Which backend runs the batches: [`Backend::Cpu`] or [`Backend::Gpu`], never `Auto`.
+    fn backend(&self) -> Backend;
     /// What runs the batch (CPU threads, or the adapter's name and type).
     fn device(&self) -> String;
     /// Metrics indexed `item * realisations + road`.

@@ -2,9 +2,10 @@
 //! `suspgpu adapters` listing, and [`open`], which returns the evaluator with one line saying
 //! which backend and adapter runs and why.
 //!
-//! `auto` takes a hardware adapter (discrete, integrated or virtual GPU), else a software one
-//! (device type Cpu: lavapipe), else the CPU path; with f64 precision it takes the CPU, since
-//! the GPU path is f32 only. On the GPU, `auto` wraps the evaluator in [`Fallback`], which
+//! `auto` takes a hardware adapter (discrete, integrated or virtual GPU), else the CPU path: a
+//! software adapter (device type Cpu: lavapipe) runs on the same cores as the CPU path and 3-5×
+//! slower, so `auto` takes one only when `--adapter` names it (`gpu` takes one always); with f64
+//! precision it takes the CPU, since the GPU path is f32 only. On the GPU, `auto` wraps the evaluator in [`Fallback`], which
 //! reruns a batch on the CPU if the GPU fails mid-run. `gpu` never falls back: no matching
 //! adapter is [`Error::NoAdapter`], listing what was found.
 
@@ -381,10 +382,13 @@ pub fn open_with(
             }
             let found = enumerate(opts.force_no_adapter);
             let all: Vec<AdapterSummary> = found.iter().map(|(_, s)| s.clone()).collect();
-            let candidates = matching(found, adapter_filter);
+            // A software adapter only when named: the CPU path beats it on the same cores.
+            let candidates = matching(found, adapter_filter)
+                .into_iter()
+                .filter(|(_, s)| s.hardware || adapter_filter.is_some());
             let Some((adapter, summary)) = candidates.into_iter().next() else {
                 return cpu(format!(
-                    "auto found no GPU adapter {} (found: {})",
+                    "auto found no hardware GPU adapter {} (found: {}); a software adapter runs slower than the CPU path on the same cores, --backend gpu takes one",
                     wanted(adapter_filter),
                     found_list(&all, opts.force_no_adapter)
                 ));
@@ -394,7 +398,7 @@ pub fn open_with(
                     let why = if summary.hardware {
                         "auto chose a hardware adapter".to_string()
                     } else {
-                        "auto found no hardware GPU and took the software adapter".to_string()
+                        "auto took the software adapter named by --adapter".to_string()
                     };
                     let line = format!(
                         "backend gpu (f32): {}, {why}; a GPU failure reruns the batch on the CPU",
@@ -434,7 +438,7 @@ impl Fallback {
 }
 
 impl Evaluator for Fallback {
-    fn backend(&self) -> &'static str {
+    fn backend(&self) -> Backend {
         match &self.gpu {
             Some(g) => g.backend(),
             None => self.cpu.backend(),

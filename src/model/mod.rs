@@ -7,9 +7,9 @@ pub mod road;
 pub mod vehicle;
 
 pub use damper::BoucWen;
-pub use objective::{Metrics, Weights};
+pub use objective::{Metrics, Objective, Weights};
 pub use road::{RoadClass, RoadProfile, RoadPsd, RoadSet};
-pub use vehicle::{Design, Model, QuarterCar};
+pub use vehicle::{Design, Model, Parameter, QuarterCar};
 
 /// Standard gravity, m/s^2 (for the static wheel load).
 pub const GRAVITY: f64 = 9.806_65;

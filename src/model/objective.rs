@@ -1,7 +1,33 @@
 //! The objective (MODEL.md §4): per-trajectory metrics and their mean over road realisations.
 
 use crate::error::{non_negative, Error, Result};
+use crate::stats;
 use serde::{Deserialize, Serialize};
+
+/// What a study minimises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Objective {
+    /// The paper's J = 0.15 J1 + 0.85 J2.
+    Mixed,
+    /// Ride comfort alone (J1).
+    Comfort,
+    /// Road holding alone (J2).
+    Tyre,
+    /// The configured weights.
+    Custom,
+}
+
+impl Objective {
+    pub fn name(self) -> &'static str {
+        match self {
+            Objective::Mixed => "mixed",
+            Objective::Comfort => "comfort",
+            Objective::Tyre => "tyre",
+            Objective::Custom => "custom",
+        }
+    }
+}
 
 /// Weights of J = w1 J1 + w2 J2.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -66,13 +92,13 @@ pub struct Metrics {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// w1 E[J1] + w2 E[J2], N.
-    #[serde(rename = "J")]
+    #[serde(rename = "J", deserialize_with = "crate::serde_float::inf_if_null")]
     pub j: f64,
     /// E[J1], N.
-    #[serde(rename = "J1")]
+    #[serde(rename = "J1", deserialize_with = "crate::serde_float::inf_if_null")]
     pub j1: f64,
     /// E[J2], N.
-    #[serde(rename = "J2")]
+    #[serde(rename = "J2", deserialize_with = "crate::serde_float::inf_if_null")]
     pub j2: f64,
     /// Standard error of J over the realisations, N (0 with one realisation).
     #[serde(rename = "J_stderr")]
@@ -102,25 +128,16 @@ impl Summary {
                 ..Summary::default()
             };
         }
-        let n = ok.len() as f64;
-        let mean = |f: &dyn Fn(&Metrics) -> f64| ok.iter().map(|m| f(m)).sum::<f64>() / n;
-        let j = mean(&|m| weights.combine(m.j1, m.j2));
-        let var = if ok.len() > 1 {
-            ok.iter()
-                .map(|m| (weights.combine(m.j1, m.j2) - j).powi(2))
-                .sum::<f64>()
-                / (n - 1.0)
-        } else {
-            0.0
-        };
+        let field = |f: fn(&Metrics) -> f64| ok.iter().map(|m| f(m)).collect::<Vec<f64>>();
+        let j_road: Vec<f64> = ok.iter().map(|m| weights.combine(m.j1, m.j2)).collect();
         Summary {
-            j,
-            j1: mean(&|m| m.j1),
-            j2: mean(&|m| m.j2),
-            j_stderr: (var / n).sqrt(),
-            travel_rms: mean(&|m| m.travel_rms),
+            j: stats::mean(&j_road),
+            j1: stats::mean(&field(|m| m.j1)),
+            j2: stats::mean(&field(|m| m.j2)),
+            j_stderr: stats::standard_error(&j_road),
+            travel_rms: stats::mean(&field(|m| m.travel_rms)),
             travel_peak: ok.iter().map(|m| m.travel_peak).fold(0.0, f64::max),
-            lift_off_fraction: mean(&|m| m.lift_off_fraction),
+            lift_off_fraction: stats::mean(&field(|m| m.lift_off_fraction)),
             failed,
         }
     }

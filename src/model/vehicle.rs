@@ -89,6 +89,59 @@ impl Design {
     pub fn with_ks(self, ks: f64) -> Self {
         Design { ks, ..self }
     }
+
+    /// The value of one design parameter.
+    pub fn get(&self, p: Parameter) -> f64 {
+        match p {
+            Parameter::Stiffness => self.ks,
+            Parameter::Damping => self.damping,
+            Parameter::DamperScale => self.damper_scale,
+        }
+    }
+
+    /// This design with one parameter changed.
+    pub fn with(mut self, p: Parameter, value: f64) -> Self {
+        *match p {
+            Parameter::Stiffness => &mut self.ks,
+            Parameter::Damping => &mut self.damping,
+            Parameter::DamperScale => &mut self.damper_scale,
+        } = value;
+        self
+    }
+}
+
+/// A parameter of [`Design`] that an optimiser may vary (a gene).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Parameter {
+    /// Suspension stiffness k_s, N/m.
+    #[serde(rename = "ks")]
+    Stiffness,
+    /// Linear damping c, N s/m.
+    #[serde(rename = "c")]
+    Damping,
+    /// Factor on the MR damper's α, c0 and c1.
+    #[serde(rename = "damper_scale")]
+    DamperScale,
+}
+
+impl Parameter {
+    /// Short name, as in the configuration and results.json.
+    pub fn name(self) -> &'static str {
+        match self {
+            Parameter::Stiffness => "ks",
+            Parameter::Damping => "c",
+            Parameter::DamperScale => "damper_scale",
+        }
+    }
+
+    /// Column name with its unit, the same in every CSV file.
+    pub fn column(self) -> &'static str {
+        match self {
+            Parameter::Stiffness => "ks_n_per_m",
+            Parameter::Damping => "c_ns_per_m",
+            Parameter::DamperScale => "damper_scale",
+        }
+    }
 }
 
 /// Rejects a stiffness range that is empty or not positive.

@@ -82,8 +82,10 @@ pub struct GenerationRecord {
     /// 0 for the initial population (GA) or the first point (Brent).
     pub generation: usize,
     /// Lowest cost held after this generation (GA: of the population; Brent: of the bracket).
+    #[serde(deserialize_with = "crate::serde_float::inf_if_null")]
     pub best: f64,
     /// Mean of the finite costs of this generation; +inf when none is finite.
+    #[serde(deserialize_with = "crate::serde_float::inf_if_null")]
     pub mean: f64,
     /// Costs asked so far, this generation included.
     pub evaluations: usize,

@@ -19,7 +19,7 @@
 use crate::config::RoadConfig;
 use crate::error::{Error, Result};
 use crate::model::road::{Harmonics, PsdConvention};
-use crate::model::{Model, RoadClass, RoadProfile, RoadPsd, RoadSet};
+use crate::model::{Model, Objective, RoadClass, RoadProfile, RoadPsd, RoadSet};
 use crate::output::files::{write_atomic, StudyOutput};
 use crate::study::run::ModelRun;
 use plotters::coord::Shift;
@@ -201,16 +201,16 @@ pub fn color_hex(c: Rgb) -> String {
 }
 
 /// Colour of a run (model and objective), the same in every figure.
-fn run_color(model: Model, objective: &str) -> Rgb {
+fn run_color(model: Model, objective: Objective) -> Rgb {
     match (model, objective) {
-        (Model::Linear, "mixed") => BLUE,
-        (Model::Mr, "mixed") => ORANGE,
-        (Model::Linear, "comfort") => GREEN,
-        (Model::Mr, "comfort") => OLIVE,
-        (Model::Linear, "tyre") => RED,
-        (Model::Mr, "tyre") => PURPLE,
-        (Model::Linear, _) => CYAN,
-        (Model::Mr, _) => BROWN,
+        (Model::Linear, Objective::Mixed) => BLUE,
+        (Model::Mr, Objective::Mixed) => ORANGE,
+        (Model::Linear, Objective::Comfort) => GREEN,
+        (Model::Mr, Objective::Comfort) => OLIVE,
+        (Model::Linear, Objective::Tyre) => RED,
+        (Model::Mr, Objective::Tyre) => PURPLE,
+        (Model::Linear, Objective::Custom) => CYAN,
+        (Model::Mr, Objective::Custom) => BROWN,
     }
 }
 
@@ -509,7 +509,7 @@ pub fn road_export_figure(
 // ---------------------------------------------------------------------------------------------
 
 fn run_label(r: &ModelRun) -> String {
-    format!("{} {}", r.model.name(), r.objective)
+    r.label()
 }
 
 /// The paper's Fig. 3: optimal k_s against speed per run (linear dashed, MR solid, markers at
@@ -527,9 +527,9 @@ pub fn ks_opt_figure(out: &StudyOutput) -> Option<Figure> {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         });
-    let mut classic_done: Vec<(String, f64)> = Vec::new();
+    let mut classic_done: Vec<(Objective, f64)> = Vec::new();
     for r in &out.runs {
-        let color = run_color(r.model, &r.objective);
+        let color = run_color(r.model, r.objective);
         let ci: Vec<(f64, f64, f64)> = r
             .speeds
             .iter()
@@ -548,7 +548,7 @@ pub fn ks_opt_figure(out: &StudyOutput) -> Option<Figure> {
         };
         series.push(
             Series::line(
-                format!("k_s*, {} ({})", run_label(r), r.method),
+                format!("k_s*, {} ({})", run_label(r), r.method.name()),
                 r.speeds.iter().map(|s| (s.speed, s.optimum.ks)).collect(),
                 color,
             )
@@ -560,10 +560,10 @@ pub fn ks_opt_figure(out: &StudyOutput) -> Option<Figure> {
                 .iter()
                 .any(|(o, k)| *o == r.objective && *k == ks)
             {
-                classic_done.push((r.objective.clone(), ks));
+                classic_done.push((r.objective, ks));
                 series.push(
                     Series::line(
-                        format!("classic k_s = {ks} N/m ({})", r.objective),
+                        format!("classic k_s = {ks} N/m ({})", r.objective.name()),
                         vec![(v_lo, ks), (v_hi, ks)],
                         if out
                             .runs
@@ -664,7 +664,10 @@ pub fn j_figure(out: &StudyOutput, model: Model) -> Option<Figure> {
                     r,
                     format!(
                         "{} objective, J = {} J1 + {} J2 ({})",
-                        r.objective, r.weights.comfort, r.weights.road_holding, r.method
+                        r.objective.name(),
+                        r.weights.comfort,
+                        r.weights.road_holding,
+                        r.method.name()
                     ),
                     "J [N]",
                     |s| s.j,
@@ -677,13 +680,13 @@ pub fn j_figure(out: &StudyOutput, model: Model) -> Option<Figure> {
 /// The paper's Fig. 6: the MR model's single-objective runs, J1 of the comfort run and J2 of
 /// the tyre run, at the optimum and at the classic value. None without those runs.
 pub fn j1_j2_figure(out: &StudyOutput) -> Option<Figure> {
-    let find = |objective: &str| {
+    let find = |objective: Objective| {
         out.runs
             .iter()
             .find(|r| r.model == Model::Mr && r.objective == objective && !r.speeds.is_empty())
     };
     let mut panels = Vec::new();
-    if let Some(r) = find("comfort") {
+    if let Some(r) = find(Objective::Comfort) {
         panels.push(j_panel(
             r,
             "(a) comfort objective: RMS sprung-mass force J1".into(),
@@ -691,7 +694,7 @@ pub fn j1_j2_figure(out: &StudyOutput) -> Option<Figure> {
             |s| s.j1,
         ));
     }
-    if let Some(r) = find("tyre") {
+    if let Some(r) = find(Objective::Tyre) {
         panels.push(j_panel(
             r,
             "(b) tyre objective: RMS tyre dynamic load J2".into(),
@@ -769,7 +772,7 @@ pub fn convergence_figure(out: &StudyOutput) -> Option<Figure> {
                 title: format!(
                     "{} ({}), final best J* {} .. {} N",
                     run_label(r),
-                    r.method,
+                    r.method.name(),
                     short(lo),
                     short(hi)
                 ),

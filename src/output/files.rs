@@ -1,27 +1,38 @@
 //! The study's files: results.json, results.csv, schedule.csv, history.csv. Each is written to a
-//! temporary file beside its target and renamed into place, so an interrupted run never leaves
-//! a half-written file.
+//! uniquely named temporary file beside its target and renamed into place, so an interrupted
+//! run never leaves a half-written file, and two processes never share a temporary name.
+//!
+//! The CSV files are written from serde row structs (shortest round-trip floats); every column
+//! name carries its unit, and the columns the files share have the same names.
 
-use crate::config::Config;
+use crate::config::{Config, Method};
 use crate::error::{Error, Result};
+use crate::model::{Model, Objective, Parameter};
 use crate::study::run::ModelRun;
 use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use std::time::SystemTime;
 
 /// Everything a study produced; results.json is this, serialised.
 #[derive(Debug, Serialize, Deserialize)]
 pub struct StudyOutput {
     pub tool: String,
     pub version: String,
-    pub backend: String,
+    /// The command line that ran the study.
+    #[serde(default)]
+    pub command_line: Vec<String>,
+    /// When the study started, RFC 3339, UTC.
+    #[serde(default)]
+    pub started: String,
+    pub backend: crate::eval::Backend,
     pub adapter: String,
     /// Why this backend (the selection line).
     pub backend_reason: String,
     /// Realisations every candidate drove on.
     pub realisations: usize,
     /// The MR damper's static preload k1 x0, N: balanced at equilibrium, so it does not enter
-    /// the dynamics (MODEL.md §2); reported so that the damper can be checked.
+    /// the dynamics; reported so that the damper can be checked.
     #[serde(default)]
     pub damper_static_preload: Option<f64>,
     pub config: Config,
@@ -31,152 +42,206 @@ pub struct StudyOutput {
     pub notes: Vec<String>,
 }
 
-/// Writes `contents` to `path` atomically.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
-    let io = |source| Error::Io {
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Io {
         path: path.to_path_buf(),
         source,
-    };
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
-    std::fs::write(&tmp, contents).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(io)
+    }
 }
 
-/// A new folder under ./suspgpu-out/ named after the start time (unix seconds).
-pub fn default_out_dir() -> PathBuf {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    let base = PathBuf::from("suspgpu-out");
-    (0..)
-        .map(|i| {
-            base.join(if i == 0 {
-                format!("run-{secs}")
-            } else {
-                format!("run-{secs}-{i}")
-            })
-        })
+/// Writes `contents` to `path` atomically: a temporary file in the same folder, renamed over
+/// `path` once complete (removed on any error).
+pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".suspgpu-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(io_error(path))?;
+    tmp.write_all(contents).map_err(io_error(path))?;
+    tmp.persist(path).map_err(|e| Error::Io {
+        path: path.to_path_buf(),
+        source: e.error,
+    })?;
+    Ok(())
+}
+
+/// The run folder's name for a start time: `run-2026-12-15T22-04-05` (UTC).
+pub fn run_folder_name(start: SystemTime) -> String {
+    let stamp = humantime::format_rfc3339_seconds(start).to_string();
+    format!("run-{}", stamp.trim_end_matches('Z').replace(':', "-"))
+}
+
+/// A new folder under ./suspgpu-out/ named after the start time (`-1`, `-2`, ... appended
+/// while the name is taken).
+pub fn default_out_dir(start: SystemTime) -> PathBuf {
+    let name = run_folder_name(start);
+    std::iter::once(name.clone())
+        .chain((1..).map(|i| format!("{name}-{i}")))
+        .map(|n| Path::new("suspgpu-out").join(n))
         .find(|p| !p.exists())
         .expect("an unused folder name")
 }
 
-fn opt(v: Option<f64>) -> String {
-    v.map_or(String::new(), |x| format!("{x}"))
+/// One row of results.csv: a model × objective × speed.
+#[derive(Debug, Serialize, Deserialize, PartialEq)]
+pub struct ResultRow {
+    pub model: Model,
+    pub objective: Objective,
+    pub speed_m_s: f64,
+    /// The optimum.
+    pub ks_n_per_m: f64,
+    pub c_ns_per_m: f64,
+    pub damper_scale: f64,
+    #[serde(rename = "J_n")]
+    pub j_n: f64,
+    #[serde(rename = "J1_n")]
+    pub j1_n: f64,
+    #[serde(rename = "J2_n")]
+    pub j2_n: f64,
+    #[serde(rename = "J_stderr_n")]
+    pub j_stderr_n: f64,
+    pub travel_rms_m: f64,
+    pub lift_off_fraction: f64,
+    pub ks_classic_n_per_m: f64,
+    #[serde(rename = "J_classic_n")]
+    pub j_classic_n: f64,
+    #[serde(rename = "J1_classic_n")]
+    pub j1_classic_n: f64,
+    #[serde(rename = "J2_classic_n")]
+    pub j2_classic_n: f64,
+    pub improvement_pct: f64,
+    pub improvement_stderr_pct: Option<f64>,
+    pub ks_ci_low_n_per_m: Option<f64>,
+    pub ks_ci_high_n_per_m: Option<f64>,
+    pub resolved: Option<bool>,
+    pub evaluations: usize,
+    pub method: Method,
 }
 
-/// One row per model × objective × speed.
-pub fn results_csv(out: &StudyOutput) -> String {
-    let mut s = String::from(
-        "model,objective,speed,ks_opt,J_opt,J1_opt,J2_opt,ks_classic,J_classic,J1_classic,J2_classic,improvement_pct,improvement_stderr_pct,ks_ci_low,ks_ci_high,J_stderr,c_opt,damper_scale_opt,travel_rms_opt,lift_off_fraction_opt,resolved,evaluations,method\n",
-    );
-    for run in &out.runs {
-        for p in &run.speeds {
-            let _ = writeln!(
-                s,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                run.model.name(),
-                run.objective,
-                p.speed,
-                p.optimum.ks,
-                p.opt.j,
-                p.opt.j1,
-                p.opt.j2,
-                p.ks_classic,
-                p.classic.j,
-                p.classic.j1,
-                p.classic.j2,
-                p.improvement_pct,
-                opt(p.improvement_stderr_pct),
-                opt(p.ks_ci.map(|c| c[0])),
-                opt(p.ks_ci.map(|c| c[1])),
-                p.opt.j_stderr,
-                p.optimum.damping,
-                p.optimum.damper_scale,
-                p.opt.travel_rms,
-                p.opt.lift_off_fraction,
-                p.resolved.map_or(String::new(), |r| r.to_string()),
-                p.evaluations,
-                run.method,
-            );
-        }
-    }
-    s
-}
-
-/// Speed → optimal parameters: the table a variable-stiffness controller loads.
-pub fn schedule_csv(out: &StudyOutput) -> String {
-    let mut s = String::from("model,objective,speed_m_s");
-    let genes: Vec<String> = out
-        .runs
+/// Every row of results.csv.
+pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
+    out.runs
         .iter()
-        .flat_map(|r| r.genes.iter().map(|g| g.name.clone()))
-        .fold(Vec::new(), |mut acc, g| {
-            if !acc.contains(&g) {
-                acc.push(g);
-            }
-            acc
-        });
-    for g in &genes {
-        let unit = match g.as_str() {
-            "ks" => "ks_n_per_m",
-            "c" => "c_ns_per_m",
-            _ => "damper_scale",
-        };
-        s.push(',');
-        s.push_str(unit);
-    }
-    s.push('\n');
-    for run in &out.runs {
-        for p in &run.speeds {
-            let _ = write!(s, "{},{},{}", run.model.name(), run.objective, p.speed);
-            for g in &genes {
-                let v = crate::study::run::gene_value(&p.optimum, g);
-                let _ = write!(s, ",{v}");
-            }
-            s.push('\n');
-        }
-    }
-    s
+        .flat_map(|run| {
+            run.speeds.iter().map(|p| ResultRow {
+                model: run.model,
+                objective: run.objective,
+                speed_m_s: p.speed,
+                ks_n_per_m: p.optimum.ks,
+                c_ns_per_m: p.optimum.damping,
+                damper_scale: p.optimum.damper_scale,
+                j_n: p.opt.j,
+                j1_n: p.opt.j1,
+                j2_n: p.opt.j2,
+                j_stderr_n: p.opt.j_stderr,
+                travel_rms_m: p.opt.travel_rms,
+                lift_off_fraction: p.opt.lift_off_fraction,
+                ks_classic_n_per_m: p.ks_classic,
+                j_classic_n: p.classic.j,
+                j1_classic_n: p.classic.j1,
+                j2_classic_n: p.classic.j2,
+                improvement_pct: p.improvement_pct,
+                improvement_stderr_pct: p.improvement_stderr_pct,
+                ks_ci_low_n_per_m: p.ks_ci.map(|c| c[0]),
+                ks_ci_high_n_per_m: p.ks_ci.map(|c| c[1]),
+                resolved: p.resolved,
+                evaluations: p.evaluations,
+                method: run.method,
+            })
+        })
+        .collect()
 }
 
-/// Best and mean J per generation and speed.
-pub fn history_csv(out: &StudyOutput) -> String {
-    let mut s = String::from("model,objective,speed,generation,best_J,mean_J,evaluations\n");
-    for run in &out.runs {
-        for p in &run.speeds {
-            for h in &p.history {
-                let _ = writeln!(
-                    s,
-                    "{},{},{},{},{},{},{}",
-                    run.model.name(),
-                    run.objective,
-                    p.speed,
-                    h.generation,
-                    h.best,
-                    h.mean,
-                    h.evaluations
-                );
-            }
+/// Serialises `rows` as CSV with a header.
+pub fn to_csv<R: Serialize>(rows: &[R]) -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r).expect("a row serialises");
+    }
+    String::from_utf8(w.into_inner().expect("memory writer")).expect("CSV is UTF-8")
+}
+
+/// One row of history.csv: the best and mean J of one generation at one speed.
+#[derive(Debug, Serialize, Deserialize, PartialEq)]
+pub struct HistoryRow {
+    pub model: Model,
+    pub objective: Objective,
+    pub speed_m_s: f64,
+    pub generation: usize,
+    #[serde(rename = "best_J_n")]
+    pub best_j_n: f64,
+    #[serde(rename = "mean_J_n")]
+    pub mean_j_n: f64,
+    pub evaluations: usize,
+}
+
+/// Every row of history.csv.
+pub fn history_rows(out: &StudyOutput) -> Vec<HistoryRow> {
+    out.runs
+        .iter()
+        .flat_map(|run| {
+            run.speeds.iter().flat_map(move |p| {
+                p.history.iter().map(move |h| HistoryRow {
+                    model: run.model,
+                    objective: run.objective,
+                    speed_m_s: p.speed,
+                    generation: h.generation,
+                    best_j_n: h.best,
+                    mean_j_n: h.mean,
+                    evaluations: h.evaluations,
+                })
+            })
+        })
+        .collect()
+}
+
+/// Speed → optimal parameters: the table a variable-stiffness controller loads. Its columns
+/// are model, objective, speed_m_s and one column per parameter any run optimised, named as in
+/// results.csv. The columns depend on the study, so the rows are written field by field.
+pub fn schedule_csv(out: &StudyOutput) -> String {
+    let mut params: Vec<Parameter> = Vec::new();
+    for g in out.runs.iter().flat_map(|r| &r.genes) {
+        if !params.contains(&g.parameter) {
+            params.push(g.parameter);
         }
     }
-    s
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let header = ["model", "objective", "speed_m_s"]
+        .into_iter()
+        .chain(params.iter().map(|p| p.column()));
+    w.write_record(header).expect("memory writer");
+    for run in &out.runs {
+        for p in &run.speeds {
+            let mut record = vec![
+                run.model.name().to_string(),
+                run.objective.name().to_string(),
+                ryu_f64(p.speed),
+            ];
+            record.extend(params.iter().map(|&g| ryu_f64(p.optimum.get(g))));
+            w.write_record(&record).expect("memory writer");
+        }
+    }
+    String::from_utf8(w.into_inner().expect("memory writer")).expect("CSV is UTF-8")
+}
+
+/// A float as the serde rows write it: shortest round trip.
+fn ryu_f64(v: f64) -> String {
+    ryu::Buffer::new().format(v).to_string()
 }
 
 /// Writes the four files into `dir` (created if needed); returns their paths.
 pub fn write_study(dir: &Path, out: &StudyOutput) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
-        path: dir.to_path_buf(),
-        source,
-    })?;
+    std::fs::create_dir_all(dir).map_err(io_error(dir))?;
     let json = serde_json::to_string_pretty(out).expect("study output serialises");
     let files = [
         ("results.json", json),
-        ("results.csv", results_csv(out)),
+        ("results.csv", to_csv(&result_rows(out))),
         ("schedule.csv", schedule_csv(out)),
-        ("history.csv", history_csv(out)),
+        ("history.csv", to_csv(&history_rows(out))),
     ];
     files
         .iter()

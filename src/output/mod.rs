@@ -2,6 +2,7 @@
 
 pub mod figures;
 pub mod files;
+pub mod progress;
 pub mod report;
 pub mod table;
 

@@ -76,7 +76,7 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
         out.version,
         out.runs
             .iter()
-            .map(|r| format!("{} {}", r.model.name(), r.objective))
+            .map(|r| r.label())
             .collect::<Vec<_>>()
             .join(", ")
     );
@@ -154,8 +154,8 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
             let resolved = s.resolved.map_or("–", |b| if b { "yes" } else { "no" });
             let cells = [
                 r.model.name().to_string(),
-                r.objective.clone(),
-                r.method.clone(),
+                r.objective.name().to_string(),
+                r.method.name().to_string(),
                 format!("{}", s.speed),
                 format!("{:.0}", s.optimum.ks),
                 ci,

@@ -1,6 +1,6 @@
 //! Readable tables for stdout.
 
-use crate::model::Model;
+use crate::model::{Model, Parameter};
 use crate::study::single::{AccuracyCheck, SpeedResult};
 use serde::Serialize;
 use std::fmt::Write;
@@ -85,13 +85,13 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
             s,
             "\n{} model, {} objective (w1 {}, w2 {}), {} domain, {:.1} s",
             run.model.name(),
-            run.objective,
+            run.objective.name(),
             run.weights.comfort,
             run.weights.road_holding,
-            run.method,
+            run.method.name(),
             run.wall_s
         );
-        let extra = run.genes.get(1).map(|g| g.name.clone());
+        let extra = run.genes.get(1).map(|g| g.parameter);
         let _ = writeln!(
             s,
             "{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}{}",
@@ -108,16 +108,16 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
             "evals",
             extra
                 .as_ref()
-                .map_or(String::new(), |e| format!(" {e:>12}"))
+                .map_or(String::new(), |e| format!(" {:>12}", e.name()))
         );
         for p in &run.speeds {
             let ci = p
                 .ks_ci
                 .map_or("-".to_string(), |c| format!("{:.0}..{:.0}", c[0], c[1]));
             let resolved = p.resolved.map_or("-", |r| if r { "yes" } else { "no" });
-            let extra_v = match extra.as_deref() {
-                Some("c") => format!(" {:>12.1}", p.optimum.damping),
-                Some(_) => format!(" {:>12.4}", p.optimum.damper_scale),
+            let extra_v = match extra {
+                Some(Parameter::DamperScale) => format!(" {:>12.4}", p.optimum.damper_scale),
+                Some(g) => format!(" {:>12.1}", p.optimum.get(g)),
                 None => String::new(),
             };
             let _ = writeln!(

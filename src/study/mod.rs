@@ -1,8 +1,14 @@
-//! What the commands compute: one design evaluated per speed (`eval`), and the optimisation
-//! study (`run`).
+//! What the commands compute, in layers: bulk objectives that score a population in one call
+//! ([`objective`]), the executor that drives ask/tell optimisers over every speed ([`executor`]),
+//! the pure post-processing of per-road metrics ([`analysis`]), and the study that composes them
+//! ([`run`]); one design evaluated per speed for `eval` ([`single`]).
 
+pub mod analysis;
+pub mod executor;
+pub mod objective;
 pub mod run;
 pub mod single;
+pub mod space;
 
 use run::ModelRun;
 
@@ -10,8 +16,11 @@ use run::ModelRun;
 /// intervals, and where the optimum sits on a bound.
 pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
     let mut notes = Vec::new();
+    if realisations == 1 && runs.iter().any(|r| r.method == crate::config::Method::Time) {
+        notes.push("one road realisation gives no confidence interval: no bootstrap, and no schedule is called resolved (use --roads, or several measured roads)".to_string());
+    }
     for r in runs {
-        let label = format!("{} {}", r.model.name(), r.objective);
+        let label = r.label();
         let flags: Vec<bool> = r.speeds.iter().filter_map(|s| s.resolved).collect();
         if !flags.is_empty() {
             let ok = flags.iter().filter(|&&f| f).count();
@@ -36,17 +45,13 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
             let at_bound: Vec<String> = r
                 .speeds
                 .iter()
-                .filter(|s| {
-                    let v = run::gene_value(&s.optimum, &gene.name);
-                    (v - gene.low).abs() < 1e-6 * gene.low
-                        || (v - gene.high).abs() < 1e-6 * gene.high
-                })
+                .filter(|s| gene.on_bound(s.optimum.get(gene.parameter)))
                 .map(|s| format!("{}", s.speed))
                 .collect();
             if !at_bound.is_empty() {
                 notes.push(format!(
                     "{label}: {}* is on a bound of [{}, {}] at {} m/s: the optimum may lie beyond it (widen the search bounds)",
-                    gene.name,
+                    gene.parameter.name(),
                     gene.low,
                     gene.high,
                     at_bound.join(", ")

@@ -1,7 +1,7 @@
 //! One design evaluated at every speed: in the time domain on the batch evaluators, or, for the
 //! linear model, in the frequency domain.
 
-use crate::batch::{Item, Prepared, Scenario};
+use crate::batch::{Item, Prepared};
 use crate::error::Result;
 use crate::eval::Evaluator;
 use crate::model::frequency::{gaussian_exceedance, variances, FreqSum, LinearResponse};
@@ -147,50 +147,4 @@ pub fn frequency_domain(
         })
         .collect()
 }
-
-/// The estimated integration error of a sample of items: each re-run at half the step.
-#[derive(Clone, Debug, Serialize, serde::Deserialize, PartialEq)]
-pub struct AccuracyCheck {
-    /// Trajectories re-run.
-    pub trajectories: usize,
-    /// Largest relative change of J1 and of J2 when the step is halved.
-    pub max_rel_change_j1: f64,
-    pub max_rel_change_j2: f64,
-    /// Trajectories that failed at either step.
-    pub failed: usize,
-}
-
-/// Re-runs up to `sample` items at half the step and compares J1 and J2 (each trajectory, over
-/// every road). A failed trajectory is counted, never compared.
-pub fn check_accuracy(
-    evaluator: &mut dyn Evaluator,
-    coarse: &Prepared,
-    items: &[Item],
-    sample: usize,
-) -> Result<AccuracyCheck> {
-    let scenario = &coarse.scenario;
-    let stride = items.len().div_ceil(sample.max(1)).max(1);
-    let picked: Vec<Item> = items.iter().step_by(stride).copied().collect();
-    let fine = Scenario {
-        dt_max: scenario.dt_max / 2.0,
-        ..scenario.clone()
-    }
-    .prepare()?;
-    let a = evaluator.evaluate(coarse, &picked)?;
-    let b = evaluator.evaluate(&fine, &picked)?;
-    let mut check = AccuracyCheck {
-        trajectories: a.len(),
-        max_rel_change_j1: 0.0,
-        max_rel_change_j2: 0.0,
-        failed: 0,
-    };
-    for (x, y) in a.iter().zip(&b) {
-        if x.failed || y.failed {
-            check.failed += 1;
-            continue;
-        }
-        check.max_rel_change_j1 = check.max_rel_change_j1.max(((x.j1 - y.j1) / y.j1).abs());
-        check.max_rel_change_j2 = check.max_rel_change_j2.max(((x.j2 - y.j2) / y.j2).abs());
-    }
-    Ok(check)
-}
+pub use super::objective::{check_accuracy, AccuracyCheck};

@@ -759,8 +759,8 @@ fn check_workgroup(limits: &wgpu::Limits, wg: u32) -> Result<()> {
 }
 
 impl Evaluator for GpuEvaluator {
-    fn backend(&self) -> &'static str {
-        "gpu"
+    fn backend(&self) -> crate::eval::Backend {
+        crate::eval::Backend::Gpu
     }
 
     fn device(&self) -> String {
