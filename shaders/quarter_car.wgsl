@@ -10,8 +10,9 @@
 // many dispatches of the same pipeline and no shader loop comes near llvmpipe's silent cut at
 // 65 535 iterations. The host checks every step counter after the run.
 //
-// Every struct here has one `#[repr(C)]` twin in `src/eval/gpu/layout.rs`; a test compares
-// their sizes and member offsets. Keep them in sync.
+// Every struct the host reads or writes is declared once in Rust with `wgsl_struct!`
+// (src/sim/wgsl.rs): kernel.rs, block.rs and src/eval/gpu/layout.rs; a test compares their
+// member names, offsets and sizes with these. Keep them in sync.
 
 // Invocations per workgroup, chosen by the host.
 override WG: u32 = 64u;

@@ -4,6 +4,7 @@
 
 use super::kernel::{Lane, Rates, Shared, State, Stepper};
 use super::simd::Pack;
+use super::wgsl::wgsl_struct;
 use super::Real;
 use crate::model::Metrics;
 use num_traits::Zero;
@@ -41,15 +42,17 @@ impl Grid {
     }
 }
 
-/// Compensated (Kahan) sums of one lane's (or a pack's) metrics, in the kernel's float type;
-/// the shader keeps the same sums in the same way.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Accumulator<P> {
-    pub sprung: [P; 2],
-    pub tyre: [P; 2],
-    pub travel: [P; 2],
-    pub peak: P,
-    pub lift: P,
+wgsl_struct! {
+    /// Compensated (Kahan) sums of one lane's (or a pack's) metrics, in the kernel's float type;
+    /// the shader keeps the same sums in the same way.
+    #[derive(Clone, Copy, Debug, Default)]
+    pub struct Accumulator<P> {
+        pub sprung: [P; 2],
+        pub tyre: [P; 2],
+        pub travel: [P; 2],
+        pub peak: P,
+        pub lift: P,
+    }
 }
 
 #[inline(always)]

@@ -6,65 +6,79 @@
 //! batch shares stay scalars in [`Shared`].
 
 use super::simd::{exp_nonpos, Pack};
+use super::wgsl::wgsl_struct;
 use super::Real;
 use crate::model::{BoucWen, Design, Model, QuarterCar};
 use num_traits::{Float, One, Zero};
 
-/// Parameters every trajectory of a batch shares, in the kernel's float type.
-#[derive(Clone, Copy, Debug)]
-pub struct Shared<T> {
-    /// 1 / m_s, 1/kg.
-    pub inv_sprung_mass: T,
-    /// 1 / m_u, 1/kg.
-    pub inv_unsprung_mass: T,
-    /// m_s, kg.
-    pub sprung_mass: T,
-    /// k_t, N/m.
-    pub tyre_stiffness: T,
-    /// Static wheel load (m_s + m_u) g, N: the lift-off threshold.
-    pub lift_load: T,
-    /// Bouc-Wen k1, N/m.
-    pub k1: T,
-    /// Bouc-Wen γ, β (m^-2) and A.
-    pub gamma: T,
-    pub beta: T,
-    pub a: T,
-    /// 1 / A.
-    pub inv_a: T,
-    /// α / (c0 + c1), 1/s... (N/m per N s/m): the w term of ẏ; independent of the force scale.
-    pub y_alpha: T,
-    /// c0 / (c0 + c1): the ẋ term of ẏ; independent of the force scale.
-    pub y_c0: T,
-    /// Exact-w flow where u and w agree: bound sqrt(A/(β+γ)) (m) and rate sqrt(A(β+γ)) (1/m).
-    pub w_limit: T,
-    pub inv_w_limit: T,
-    pub w_rate: T,
-    /// Where they disagree: bound sqrt(A/(β-γ)) and rate sqrt(A(β-γ)); rate 0 means β = γ,
-    /// where w grows linearly in the slip.
-    pub w_back_limit: T,
-    pub w_back_rate: T,
+wgsl_struct! {
+    /// Parameters every trajectory of a batch shares, in the kernel's float type; the shader's
+    /// uniform `Shared`.
+    #[derive(Clone, Copy, Debug)]
+    pub struct Shared<T> {
+        /// 1 / m_s, 1/kg.
+        pub inv_sprung_mass: T,
+        /// 1 / m_u, 1/kg.
+        pub inv_unsprung_mass: T,
+        /// m_s, kg.
+        pub sprung_mass: T,
+        /// k_t, N/m.
+        pub tyre_stiffness: T,
+        /// Static wheel load (m_s + m_u) g, N: the lift-off threshold.
+        pub lift_load: T,
+        /// Bouc-Wen k1, N/m.
+        pub k1: T,
+        /// Bouc-Wen γ, β (m^-2) and A.
+        pub gamma: T,
+        pub beta: T,
+        pub a: T,
+        /// 1 / A.
+        pub inv_a: T,
+        /// α / (c0 + c1), 1/s... (N/m per N s/m): the w term of ẏ; independent of the force
+        /// scale.
+        pub y_alpha: T,
+        /// c0 / (c0 + c1): the ẋ term of ẏ; independent of the force scale.
+        pub y_c0: T,
+        /// Exact-w flow where u and w agree: bound sqrt(A/(β+γ)) (m) and rate sqrt(A(β+γ))
+        /// (1/m).
+        pub w_limit: T,
+        pub inv_w_limit: T,
+        pub w_rate: T,
+        /// Where they disagree: bound sqrt(A/(β-γ)) and rate sqrt(A(β-γ)); rate 0 means
+        /// β = γ, where w grows linearly in the slip.
+        pub w_back_limit: T,
+        pub w_back_rate: T,
+        /// 0: pad the uniform to a multiple of 16 bytes.
+        pub _pad0: T,
+        pub _pad1: T,
+        pub _pad2: T,
+    }
 }
 
-/// Parameters of one trajectory's design (or of a pack of them).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Lane<P> {
-    /// k_s, N/m.
-    pub ks: P,
-    /// Linear model: c (N s/m). MR model: the scaled c1 (N s/m).
-    pub damping: P,
-    /// MR model: k0 / (c0 + c1) with the scaled c0, c1, 1/s.
-    pub y_k0: P,
+wgsl_struct! {
+    /// Parameters of one trajectory's design (or of a pack of them).
+    #[derive(Clone, Copy, Debug, Default)]
+    pub struct Lane<P> {
+        /// k_s, N/m.
+        pub ks: P,
+        /// Linear model: c (N s/m). MR model: the scaled c1 (N s/m).
+        pub damping: P,
+        /// MR model: k0 / (c0 + c1) with the scaled c0, c1, 1/s.
+        pub y_k0: P,
+    }
 }
 
-/// State of one trajectory: positions m, velocities m/s; y (m) and w (m) are the damper's.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct State<P> {
-    pub zs: P,
-    pub vs: P,
-    pub zu: P,
-    pub vu: P,
-    pub y: P,
-    pub w: P,
+wgsl_struct! {
+    /// State of one trajectory: positions m, velocities m/s; y (m) and w (m) are the damper's.
+    #[derive(Clone, Copy, Debug, Default, PartialEq)]
+    pub struct State<P> {
+        pub zs: P,
+        pub vs: P,
+        pub zu: P,
+        pub vu: P,
+        pub y: P,
+        pub w: P,
+    }
 }
 
 /// Time derivatives of the state, plus what the metrics read at a node.
@@ -107,6 +121,9 @@ impl<T: Real> Shared<T> {
                 0.0
             }),
             w_back_rate: c((damper.a * back).sqrt()),
+            _pad0: T::zero(),
+            _pad1: T::zero(),
+            _pad2: T::zero(),
         }
     }
 }

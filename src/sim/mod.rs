@@ -5,6 +5,7 @@ pub mod block;
 pub mod kernel;
 pub mod simd;
 pub mod stroke;
+pub mod wgsl;
 
 use serde::{Deserialize, Serialize};
 

@@ -23,7 +23,6 @@ use super::Evaluator;
 use crate::batch::{Item, Prepared};
 use crate::error::{Error, Result};
 use crate::model::{Metrics, Model};
-use crate::sim::block::Accumulator;
 use crate::sim::kernel;
 use crate::sim::Integrator;
 use plan::{RoadKey, RoadLayout, SubBatch};
@@ -41,6 +40,10 @@ pub const MAX_STEPS_PER_DISPATCH: u32 = 65_000;
 const TRACK_BYTES: u64 = std::mem::size_of::<layout::Track>() as u64;
 /// Bytes per trajectory in the `Trajectory` buffer.
 const TRAJECTORY_BYTES: u64 = std::mem::size_of::<layout::Trajectory>() as u64;
+/// Bytes of the `Shared` uniform.
+const SHARED_BYTES: u64 = std::mem::size_of::<kernel::Shared<f32>>() as u64;
+/// Bytes of one sub-batch's `Control` uniform.
+const CONTROL_BYTES: u64 = std::mem::size_of::<layout::Control>() as u64;
 
 /// How the GPU path runs; every field is also a test knob. Results do not depend on any of
 /// them (tested bit for bit).
@@ -296,7 +299,7 @@ impl GpuEvaluator {
         });
         let shared = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("shared"),
-            size: std::mem::size_of::<layout::Shared>() as u64,
+            size: SHARED_BYTES,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -466,11 +469,7 @@ impl GpuEvaluator {
         use wgpu::BufferUsages as U;
         let slot = Slot {
             capacity,
-            control: buf(
-                "control",
-                std::mem::size_of::<layout::Control>() as u64,
-                U::UNIFORM | U::COPY_DST,
-            ),
+            control: buf("control", CONTROL_BYTES, U::UNIFORM | U::COPY_DST),
             trajectories: buf(
                 "trajectories",
                 capacity * TRAJECTORY_BYTES,
@@ -499,7 +498,7 @@ impl GpuEvaluator {
         let sc = &prepared.scenario;
         let roads_n = prepared.realisations();
         self.stats = RunStats::default();
-        let shared = layout::Shared::from(&kernel::Shared::<f32>::new(&sc.car, &sc.damper));
+        let shared = kernel::Shared::<f32>::new(&sc.car, &sc.damper);
         // The same choice of `BACK_TANH` as the CPU evaluator's.
         let back_tanh = sc.damper.beta > sc.damper.gamma;
         let pipeline = self.pipeline(Stepper::of(sc.model, sc.integrator), back_tanh);
@@ -539,7 +538,7 @@ impl GpuEvaluator {
                 0,
                 bytemuck::cast_slice(&sb.trajectories),
             );
-            uploaded += 16 + sb.trajectories.len() as u64 * TRAJECTORY_BYTES;
+            uploaded += CONTROL_BYTES + sb.trajectories.len() as u64 * TRAJECTORY_BYTES;
             let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("quarter_car"),
                 layout: &self.bind_layout,
@@ -614,7 +613,7 @@ impl GpuEvaluator {
         self.stats.sub_batches = subs.len();
         self.stats.dispatches = dispatches;
         self.stats.road_pages = self.roads.as_ref().map_or(0, |c| c.pages.len());
-        self.stats.bytes_uploaded += uploaded + std::mem::size_of::<layout::Shared>() as u64;
+        self.stats.bytes_uploaded += uploaded + SHARED_BYTES;
         debug_assert_eq!(self.stats.trajectories, items.len() * roads_n);
         result
     }
@@ -672,9 +671,7 @@ impl GpuEvaluator {
                         expected
                     )));
                 }
-                let acc: Accumulator<f32> = track.acc.into();
-                let end: kernel::State<f32> = track.state.into();
-                let mut m = acc.metrics(grid, &end);
+                let mut m = track.acc.metrics(grid, &track.state);
                 m.steps = track.steps as u64;
                 out[index] = m;
             }

@@ -110,6 +110,19 @@ pub struct SubBatch {
     pub max_total: u32,
 }
 
+impl SubBatch {
+    /// A sub-batch of page `page` whose first trajectory will be the batch's `first`.
+    fn empty(page: usize, first: usize) -> Self {
+        SubBatch {
+            page,
+            first,
+            trajectories: Vec::new(),
+            outputs: Vec::new(),
+            max_total: 0,
+        }
+    }
+}
+
 /// Orders the trajectories page by page, and within a page by (speed, road) table, the items
 /// of the table's speed together (so a workgroup shares a speed and mostly a road), cuts them
 /// into sub-batches of at most `max` trajectories, and interleaves each sub-batch's workgroups
@@ -127,20 +140,14 @@ pub fn sub_batches(
     for (i, it) in items.iter().enumerate() {
         by_speed[it.speed].push(i);
     }
-    let lanes: Vec<layout::Lane> = items
+    let lanes: Vec<kernel::Lane<f32>> = items
         .iter()
-        .map(|it| layout::Lane::from(&kernel::Lane::<f32>::new(sc.model, &sc.damper, &it.design)))
+        .map(|it| kernel::Lane::new(sc.model, &sc.damper, &it.design))
         .collect();
     let mut out: Vec<SubBatch> = Vec::new();
     let mut first = 0usize;
     for (p, tables) in roads.pages.iter().enumerate() {
-        let mut cur = SubBatch {
-            page: p,
-            first,
-            trajectories: Vec::new(),
-            outputs: Vec::new(),
-            max_total: 0,
-        };
+        let mut cur = SubBatch::empty(p, first);
         for &(speed, road) in tables {
             let grid = &prepared.grids[speed];
             let (_, offset) = roads.loc[speed][road];
@@ -158,14 +165,7 @@ pub fn sub_batches(
                 cur.max_total = cur.max_total.max(total);
                 first += 1;
                 if cur.trajectories.len() == max {
-                    let next = SubBatch {
-                        page: p,
-                        first,
-                        trajectories: Vec::new(),
-                        outputs: Vec::new(),
-                        max_total: 0,
-                    };
-                    out.push(std::mem::replace(&mut cur, next));
+                    out.push(std::mem::replace(&mut cur, SubBatch::empty(p, first)));
                 }
             }
         }
