@@ -8,16 +8,18 @@
 
 mod common;
 
-use std::sync::{Arc, OnceLock};
-use suspgpu::batch::{Item, Prepared, Scenario};
+use common::{
+    assert_none_failed, items, max_abs, max_or_nan, max_rel, prepare, roads, scenario, spaced,
+};
+use std::sync::OnceLock;
+use suspgpu::batch::{Item, Prepared};
 use suspgpu::eval::cpu::CpuEvaluator;
 use suspgpu::eval::gpu::{layout, Fault, GpuConfig, GpuEvaluator, SHADER};
 use suspgpu::eval::select::{
     self, adapter_table, find_adapter, list_adapters_with, open_with, Backend, Fallback, Options,
 };
 use suspgpu::eval::Evaluator;
-use suspgpu::model::road::{Harmonics, PsdConvention};
-use suspgpu::model::{BoucWen, Design, Metrics, Model, QuarterCar, RoadClass, RoadPsd, RoadSet};
+use suspgpu::model::{BoucWen, Design, Model, RoadClass};
 use suspgpu::sim::{Integrator, Precision};
 use suspgpu::Error;
 
@@ -53,7 +55,6 @@ fn device() -> Option<&'static (wgpu::Device, wgpu::Queue, wgpu::AdapterInfo)> {
     }
 }
 
-/// A GPU evaluator with `config` on the shared device, or None (skipped).
 /// An evaluator on the shared device, holding the lock that serialises the GPU tests: the
 /// device's error and loss callbacks are device-wide, so a deliberate fault in one test must not
 /// be seen by another running beside it.
@@ -75,6 +76,7 @@ impl std::ops::DerefMut for Serial {
     }
 }
 
+/// A GPU evaluator with `config` on the shared device, or None (skipped).
 fn gpu(config: GpuConfig) -> Option<Serial> {
     static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
@@ -83,64 +85,6 @@ fn gpu(config: GpuConfig) -> Option<Serial> {
         _turn: turn,
         gpu: GpuEvaluator::new(device.clone(), queue.clone(), info.clone(), config).unwrap(),
     })
-}
-
-#[allow(clippy::too_many_arguments)]
-fn prepare(
-    model: Model,
-    integrator: Integrator,
-    class: RoadClass,
-    dt: f64,
-    speeds: &[f64],
-    roads: usize,
-    seed: u64,
-    length: f64,
-    warmup: f64,
-) -> Prepared {
-    let mut sc = common::scenario(
-        model,
-        common::roads(class, roads, seed),
-        speeds,
-        integrator,
-        dt,
-    );
-    sc.length = length;
-    sc.warmup = warmup;
-    sc.prepare().unwrap()
-}
-
-/// `n` stiffnesses linearly spaced over [lo, hi] at every speed.
-fn items(n: usize, lo: f64, hi: f64, speeds: usize) -> Vec<Item> {
-    (0..speeds)
-        .flat_map(|s| {
-            (0..n).map(move |i| Item {
-                design: Design::default().with_ks(lo + (hi - lo) * i as f64 / (n - 1) as f64),
-                speed: s,
-            })
-        })
-        .collect()
-}
-
-fn max_rel(a: &[Metrics], b: &[Metrics], f: fn(&Metrics) -> f64) -> f64 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| {
-            let (x, y) = (f(x), f(y));
-            if x == y {
-                0.0
-            } else {
-                ((x - y) / y).abs()
-            }
-        })
-        .fold(0.0, f64::max)
-}
-
-fn max_abs(a: &[Metrics], b: &[Metrics], f: fn(&Metrics) -> f64) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (f(x) - f(y)).abs())
-        .fold(0.0, f64::max)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -269,14 +213,61 @@ fn config_is_validated() {
 // ---------------------------------------------------------------------------------------------
 // GPU against CPU
 
-/// Per trajectory, GPU f32 against CPU f32 and CPU f64, on classes A and C: 32 k_s values
-/// 4 000..60 000 N/m x speeds 10, 20, 30, 40 m/s x 2 roads x 2 classes = 512 trajectories.
+/// Per trajectory, the GPU (f32) against the CPU in f32 and in f64, on `its` of `p`: no
+/// trajectory fails on any path, and the differences are within the tolerances stated below.
+/// Returns the largest relative differences of J1 and J2 against f32, then against f64.
+fn against_cpu(what: &str, g: &mut GpuEvaluator, p: &Prepared, its: &[Item]) -> [f64; 4] {
+    let got = g.evaluate(p, its).unwrap();
+    let f32s = CpuEvaluator::new(Precision::F32).evaluate(p, its).unwrap();
+    let f64s = CpuEvaluator::new(Precision::F64).evaluate(p, its).unwrap();
+    assert_eq!(got.len(), its.len() * p.realisations(), "{what}");
+    assert_none_failed(&format!("{what}, GPU"), &got);
+    assert_none_failed(&format!("{what}, CPU f32"), &f32s);
+    assert_none_failed(&format!("{what}, CPU f64"), &f64s);
+    for (i, (a, b)) in got.iter().zip(&f32s).enumerate() {
+        assert_eq!(a.steps, b.steps, "{what}: steps of trajectory {i}");
+    }
+    // f32 against f32: the same arithmetic up to fused and reordered operations.
+    let j1 = max_rel(&got, &f32s, |m| m.j1);
+    let j2 = max_rel(&got, &f32s, |m| m.j2);
+    // Travel x = z_s - z_u cancels in f32 (z ~ cm, x ~ mm): looser.
+    let tr = max_rel(&got, &f32s, |m| m.travel_rms);
+    let pk = max_rel(&got, &f32s, |m| m.travel_peak);
+    // A node that sits on the lift-off threshold may flip: a few nodes' weight.
+    let lift = max_abs(&got, &f32s, |m| m.lift_off_fraction);
+    // f32 against f64 at the same step: the accuracy bound of the f32 path.
+    let j1_64 = max_rel(&got, &f64s, |m| m.j1);
+    let j2_64 = max_rel(&got, &f64s, |m| m.j2);
+    eprintln!(
+        "{what}: gpu vs cpu f32: J1 {j1:.2e} J2 {j2:.2e} travel_rms {tr:.2e} peak {pk:.2e} lift {lift:.1e}; vs cpu f64: J1 {j1_64:.2e} J2 {j2_64:.2e}"
+    );
+    assert!(
+        j1 <= 1e-5 && j2 <= 1e-5,
+        "{what}: GPU vs CPU f32 J1 {j1:e} J2 {j2:e}"
+    );
+    assert!(
+        tr <= 1e-4 && pk <= 1e-4,
+        "{what}: travel {tr:e} peak {pk:e}"
+    );
+    assert!(
+        lift <= 1e-3,
+        "{what}: lift-off fraction differs by {lift:e}"
+    );
+    assert!(
+        j1_64 <= 1e-4 && j2_64 <= 1e-4,
+        "{what}: GPU vs CPU f64 J1 {j1_64:e} J2 {j2_64:e}"
+    );
+    [j1, j2, j1_64, j2_64]
+}
+
+/// [`against_cpu`] on classes A and C: 32 k_s values 4 000..60 000 N/m x speeds 10, 20, 30,
+/// 40 m/s x 2 roads x 2 classes = 512 trajectories.
 fn equivalence(model: Model, integrator: Integrator) {
     let Some(mut g) = gpu(GpuConfig::default()) else {
         return;
     };
     let speeds = [10.0, 20.0, 30.0, 40.0];
-    let its = items(32, 4_000.0, 60_000.0, speeds.len());
+    let its = items(&spaced(32, 4_000.0, 60_000.0), speeds.len());
     let mut worst = [0.0f64; 4];
     let mut trajectories = 0;
     for (class, seed) in [(RoadClass::A, 11), (RoadClass::C, 12)] {
@@ -285,54 +276,17 @@ fn equivalence(model: Model, integrator: Integrator) {
             (Integrator::Rk4, RoadClass::C) => 5e-5,
             (Integrator::Rk4, _) => 1e-4,
         };
-        let p = prepare(model, integrator, class, dt, &speeds, 2, seed, 100.0, 0.0);
-        let got = g.evaluate(&p, &its).unwrap();
-        let f32s = CpuEvaluator::new(Precision::F32)
-            .evaluate(&p, &its)
-            .unwrap();
-        let f64s = CpuEvaluator::new(Precision::F64)
-            .evaluate(&p, &its)
-            .unwrap();
-        trajectories += got.len();
+        let p = prepare(scenario(
+            model,
+            roads(class, 2, seed),
+            &speeds,
+            integrator,
+            dt,
+        ));
+        trajectories += its.len() * p.realisations();
         let what = format!("{model:?} {} class {class:?} dt {dt:e}", integrator.name());
-        for (i, (a, b)) in got.iter().zip(&f32s).enumerate() {
-            assert_eq!(a.failed, b.failed, "{what}: failed flag of trajectory {i}");
-            assert!(!a.failed, "{what}: trajectory {i} failed");
-            assert_eq!(a.steps, b.steps, "{what}: steps of trajectory {i}");
-        }
-        // f32 against f32: the same arithmetic up to fused and reordered operations.
-        let j1 = max_rel(&got, &f32s, |m| m.j1);
-        let j2 = max_rel(&got, &f32s, |m| m.j2);
-        // Travel x = z_s - z_u cancels in f32 (z ~ cm, x ~ mm): looser.
-        let tr = max_rel(&got, &f32s, |m| m.travel_rms);
-        let pk = max_rel(&got, &f32s, |m| m.travel_peak);
-        // A node that sits on the lift-off threshold may flip: a few nodes' weight.
-        let lift = max_abs(&got, &f32s, |m| m.lift_off_fraction);
-        // f32 against f64 at the same step: the accuracy bound of the f32 path.
-        let j1_64 = max_rel(&got, &f64s, |m| m.j1);
-        let j2_64 = max_rel(&got, &f64s, |m| m.j2);
-        eprintln!(
-            "{what}: gpu vs cpu f32: J1 {j1:.2e} J2 {j2:.2e} travel_rms {tr:.2e} peak {pk:.2e} lift {lift:.1e}; vs cpu f64: J1 {j1_64:.2e} J2 {j2_64:.2e}"
-        );
-        assert!(
-            j1 <= 1e-5 && j2 <= 1e-5,
-            "{what}: GPU vs CPU f32 J1 {j1:e} J2 {j2:e}"
-        );
-        assert!(
-            tr <= 1e-4 && pk <= 1e-4,
-            "{what}: travel {tr:e} peak {pk:e}"
-        );
-        assert!(
-            lift <= 1e-3,
-            "{what}: lift-off fraction differs by {lift:e}"
-        );
-        assert!(
-            j1_64 <= 1e-4 && j2_64 <= 1e-4,
-            "{what}: GPU vs CPU f64 J1 {j1_64:e} J2 {j2_64:e}"
-        );
-        for (w, v) in worst.iter_mut().zip([j1, j2, j1_64, j2_64]) {
-            *w = w.max(v);
-        }
+        let diffs = against_cpu(&what, &mut g, &p, &its);
+        worst = std::array::from_fn(|i| max_or_nan([worst[i], diffs[i]]));
     }
     assert_eq!(trajectories, 512);
     eprintln!(
@@ -367,49 +321,21 @@ fn gpu_matches_cpu_exact_w_with_beta_above_gamma() {
     let Some(mut g) = gpu(GpuConfig::default()) else {
         return;
     };
-    let psd = RoadPsd::new(PsdConvention::Paper, RoadClass::C);
-    let roads = Arc::new(RoadSet::random(&psd, &Harmonics::default(), 2, 21).unwrap());
-    let damper = BoucWen {
+    let mut sc = scenario(
+        Model::Mr,
+        roads(RoadClass::C, 2, 21),
+        &[10.0, 30.0],
+        Integrator::ExactW,
+        1e-3,
+    );
+    sc.damper = BoucWen {
         beta: 3.0e6,
         gamma: 1.0e6,
         ..BoucWen::default()
     };
-    let p = Scenario {
-        model: Model::Mr,
-        car: QuarterCar::default(),
-        damper,
-        speeds: vec![10.0, 30.0],
-        roads,
-        length: 40.0,
-        warmup: 0.0,
-        integrator: Integrator::ExactW,
-        dt_max: 1e-3,
-    }
-    .prepare()
-    .unwrap();
-    let its = items(16, 4_000.0, 60_000.0, 2);
-    let got = g.evaluate(&p, &its).unwrap();
-    let f32s = CpuEvaluator::new(Precision::F32)
-        .evaluate(&p, &its)
-        .unwrap();
-    let f64s = CpuEvaluator::new(Precision::F64)
-        .evaluate(&p, &its)
-        .unwrap();
-    let (j1, j2) = (
-        max_rel(&got, &f32s, |m| m.j1),
-        max_rel(&got, &f32s, |m| m.j2),
-    );
-    let (j1_64, j2_64) = (
-        max_rel(&got, &f64s, |m| m.j1),
-        max_rel(&got, &f64s, |m| m.j2),
-    );
-    eprintln!("exact-w, beta > gamma: vs f32 J1 {j1:.2e} J2 {j2:.2e}; vs f64 J1 {j1_64:.2e} J2 {j2_64:.2e}");
-    assert!(got.iter().all(|m| !m.failed));
-    assert!(j1 <= 1e-5 && j2 <= 1e-5, "vs f32 J1 {j1:e} J2 {j2:e}");
-    assert!(
-        j1_64 <= 1e-4 && j2_64 <= 1e-4,
-        "vs f64 J1 {j1_64:e} J2 {j2_64:e}"
-    );
+    sc.length = 40.0;
+    let its = items(&spaced(16, 4_000.0, 60_000.0), 2);
+    against_cpu("exact-w, beta > gamma", &mut g, &prepare(sc), &its);
 }
 
 /// A short class C run with a warm-up, exact-w: 24 k_s x 2 speeds x 3 roads.
@@ -419,18 +345,16 @@ fn short_case() -> (Prepared, Vec<Item>) {
 
 /// [`short_case`] on the roads of `seed`.
 fn short_case_on(seed: u64) -> (Prepared, Vec<Item>) {
-    let p = prepare(
+    let mut sc = scenario(
         Model::Mr,
-        Integrator::ExactW,
-        RoadClass::C,
-        1e-3,
+        roads(RoadClass::C, 3, seed),
         &[10.0, 25.0],
-        3,
-        seed,
-        20.0,
-        5.0,
+        Integrator::ExactW,
+        1e-3,
     );
-    (p, items(24, 4_000.0, 60_000.0, 2))
+    sc.length = 20.0;
+    sc.warmup = 5.0;
+    (prepare(sc), items(&spaced(24, 4_000.0, 60_000.0), 2))
 }
 
 #[test]
@@ -445,6 +369,8 @@ fn results_do_not_depend_on_steps_per_dispatch_or_splitting() {
     let cpu = CpuEvaluator::new(Precision::F32)
         .evaluate(&p, &its)
         .unwrap();
+    assert_none_failed("GPU reference", &reference);
+    assert_none_failed("CPU f32", &cpu);
     assert!(max_rel(&reference, &cpu, |m| m.j1) <= 1e-5);
     assert!(max_rel(&reference, &cpu, |m| m.j2) <= 1e-5);
     for k in [1, 7, 333, 2_499, 2_500, 65_000] {
@@ -494,6 +420,7 @@ fn a_short_step_count_is_an_error_not_numbers() {
     };
     let (p, its) = short_case();
     let good = g.evaluate(&p, &its).unwrap();
+    assert_none_failed("without a fault", &good);
     for fault in [Fault::SkipLastDispatch, Fault::ExpectExtraStep] {
         g.set_config(GpuConfig {
             steps_per_dispatch: 1_000,
@@ -531,6 +458,7 @@ fn roads_are_uploaded_once_per_prepared() {
     };
     let (p, its) = short_case();
     let first = g.evaluate(&p, &its).unwrap();
+    assert_none_failed("first scenario", &first);
     assert!(g.last_run().road_uploaded);
     let again = g.evaluate(&p, &its[..10]).unwrap();
     assert!(!g.last_run().road_uploaded, "same Prepared: no upload");
@@ -539,6 +467,7 @@ fn roads_are_uploaded_once_per_prepared() {
     // Another scenario: uploaded, different numbers.
     let (q, _) = short_case_on(6);
     let other = g.evaluate(&q, &its).unwrap();
+    assert_none_failed("other scenario", &other);
     assert!(g.last_run().road_uploaded);
     assert_ne!(other, first);
     // The first scenario again: its own tables, uploaded again, the same numbers.
@@ -689,6 +618,7 @@ fn a_gpu_failure_reruns_the_batch_on_the_cpu() {
     let cpu = CpuEvaluator::new(Precision::F32)
         .evaluate(&p, &its)
         .unwrap();
+    assert_none_failed("CPU f32", &cpu);
     assert_eq!(got, cpu);
     assert_eq!(fb.backend(), "cpu");
     assert!(fb.failure().is_some_and(|m| m.contains("expected")));

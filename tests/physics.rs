@@ -129,6 +129,7 @@ fn linear_time_domain_in_steady_state_equals_the_discrete_harmonic_sum() {
     let got = CpuEvaluator::new(Precision::F64)
         .evaluate(&prepared, &items)
         .unwrap();
+    assert_none_failed("steady state", &got);
     let psd = RoadPsd::new(PsdConvention::Paper, RoadClass::A);
     for (i, it) in items.iter().enumerate() {
         let v = prepared.scenario.speeds[it.speed];
@@ -172,6 +173,7 @@ fn linear_time_domain_mean_matches_the_discrete_sum_within_the_sample_spread() {
             }],
         )
         .unwrap();
+    assert_none_failed("long road", &got);
     let psd = RoadPsd::new(PsdConvention::Paper, RoadClass::C);
     let g = variances(
         &LinearResponse::new(&QuarterCar::default(), &d),
@@ -205,9 +207,11 @@ fn rk4_is_fourth_order_on_the_linear_model() {
         let mut sc = scenario(Model::Linear, roads.clone(), &[20.0], Integrator::Rk4, dt);
         sc.length = period;
         sc.warmup = 3.0 * period;
-        CpuEvaluator::new(Precision::F64)
+        let m = CpuEvaluator::new(Precision::F64)
             .evaluate(&prepare(sc), &items(&[16_000.0], 1))
-            .unwrap()[0]
+            .unwrap()[0];
+        assert!(!m.failed, "dt {dt}: failed");
+        m
     };
     let (a, b, c) = (run(1e-3), run(5e-4), run(2.5e-4));
     for f in [j1 as fn(&_) -> f64, j2] {
@@ -239,6 +243,7 @@ fn default_step_is_within_1e4_of_a_converged_solution() {
                 &items,
             )
             .unwrap();
+        assert_none_failed("converged reference", &reference);
         let default = Integrator::ExactW;
         let p = prepare(scenario(
             Model::Mr,
@@ -249,6 +254,7 @@ fn default_step_is_within_1e4_of_a_converged_solution() {
         ));
         for precision in [Precision::F32, Precision::F64] {
             let got = CpuEvaluator::new(precision).evaluate(&p, &items).unwrap();
+            assert_none_failed(&format!("class {class:?} {precision:?}"), &got);
             let (e1, e2) = (max_rel(&got, &reference, j1), max_rel(&got, &reference, j2));
             assert!(
                 e1 < 1e-4 && e2 < 1e-4,
@@ -282,6 +288,8 @@ fn f32_agrees_with_f64() {
         let b = CpuEvaluator::new(Precision::F64)
             .evaluate(&p, &items)
             .unwrap();
+        assert_none_failed(&format!("{model:?} {integ:?} f32"), &a);
+        assert_none_failed(&format!("{model:?} {integ:?} f64"), &b);
         for f in [j1 as fn(&_) -> f64, j2, travel] {
             let e = max_rel(&a, &b, f);
             assert!(e < 1e-5, "{model:?} {integ:?}: f32 vs f64 {e:e}");
@@ -303,6 +311,8 @@ fn rk4_past_its_stability_limit_is_caught_by_the_half_step_check() {
         4,
     )
     .unwrap();
+    assert_eq!(check.trajectories, 1);
+    assert_eq!(check.failed, 0, "finite, so compared");
     assert!(
         check.max_rel_change_j1 > 1e-3,
         "check saw only {:e}",
@@ -319,7 +329,7 @@ fn damper_alone_shows_bounded_dissipative_hysteresis() {
     let samples = prescribed_stroke(&Default::default(), 1.0, stroke, 2.0, 200_000);
     // Last full cycle (0.4 s), after the start-up transient.
     let cycle: Vec<_> = samples.iter().filter(|s| s.t >= 1.6).collect();
-    let peak = cycle.iter().map(|s| s.force.abs()).fold(0.0, f64::max);
+    let peak = max_or_nan(cycle.iter().map(|s| s.force.abs()));
     assert!(
         peak.is_finite() && peak > 100.0 && peak < 1e5,
         "peak force {peak} N"
@@ -368,10 +378,11 @@ fn road_profile_matches_the_sum_of_harmonics() {
         .map(|i| h.amplitude(&psd, i).powi(2) / 2.0)
         .sum::<f64>())
     .sqrt();
-    let worst = (0..2000)
-        .map(|k| k as f64 * 0.0523 + 0.001)
-        .map(|x| (road.at(x) - direct(x)).abs())
-        .fold(0.0, f64::max);
+    let worst = max_or_nan(
+        (0..2000)
+            .map(|k| k as f64 * 0.0523 + 0.001)
+            .map(|x| (road.at(x) - direct(x)).abs()),
+    );
     assert!(
         worst < 1e-7 * rms,
         "worst error {worst:e} m vs RMS {rms:e} m"
@@ -394,11 +405,12 @@ fn uniform_road_samples_match_the_profile() {
         4000.0 * step > 2.0 / h.d_omega,
         "the samples wrap the period"
     );
-    let worst = samples
-        .iter()
-        .enumerate()
-        .map(|(k, z)| (z - direct(k as f64 * step)).abs())
-        .fold(0.0, f64::max);
+    let worst = max_or_nan(
+        samples
+            .iter()
+            .enumerate()
+            .map(|(k, z)| (z - direct(k as f64 * step)).abs()),
+    );
     assert!(worst < 1e-9, "worst {worst:e} m");
 
     let points: Vec<(f64, f64)> = (0..=400)

@@ -132,6 +132,7 @@ fn mr_study_is_reproducible_and_brackets_its_optimum() {
     // and about 1.0e-4 is measured here: allow 2e-4.
     let check = a[0].accuracy.as_ref().expect("time domain checks its step");
     assert_eq!(check.trajectories, 2 * 3);
+    assert_eq!(check.failed, 0, "{check:?}");
     assert!(
         check.max_rel_change_j1 < 2e-4 && check.max_rel_change_j2 < 2e-4,
         "{check:?}"
@@ -142,7 +143,7 @@ fn mr_study_is_reproducible_and_brackets_its_optimum() {
         let ci = x.ks_ci.expect("time domain has an interval");
         assert!(ci[0] <= ci[1] && ci[0] >= 4_000.0 && ci[1] <= 60_000.0);
         assert!(x.opt.j_stderr > 0.0);
-        assert_eq!(x.opt.failed, 0);
+        assert_eq!((x.opt.failed, x.classic.failed), (0, 0));
         // The paired standard error of the gain is far below the unpaired one of J.
         let paired = x.improvement_stderr_pct.expect("time domain, 3 roads");
         assert!(paired > 0.0 && paired < x.opt.j_stderr / x.classic.j * 100.0);

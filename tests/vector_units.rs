@@ -83,19 +83,17 @@ fn every_vector_unit_path_matches_the_portable_one() {
         // difference of absolute heights and loses about a digit more.
         for (precision, tol) in [(Precision::F32, 1e-6), (Precision::F64, 1e-12)] {
             let reference = eval(VectorUnits::Portable, precision, &p);
-            assert!(reference.iter().all(|m| !m.failed && m.j1 > 0.0));
+            assert_none_failed(&format!("{name} {precision:?} portable"), &reference);
+            assert!(reference.iter().all(|m| m.j1 > 0.0));
             for &units in &available {
                 let got = eval(units, precision, &p);
+                assert_none_failed(&format!("{name} {precision:?} {units:?}"), &got);
                 for (f, tol) in [(j1 as fn(&_) -> f64, tol), (j2, tol), (travel, 10.0 * tol)] {
                     let e = max_rel(&got, &reference, f);
                     assert!(e < tol, "{name} {precision:?} {units:?}: {e:e}");
                 }
                 let peak = max_rel(&got, &reference, |m| m.travel_peak);
-                let lift = got
-                    .iter()
-                    .zip(&reference)
-                    .map(|(a, b)| (a.lift_off_fraction - b.lift_off_fraction).abs())
-                    .fold(0.0, f64::max);
+                let lift = max_abs(&got, &reference, |m| m.lift_off_fraction);
                 assert!(
                     peak < 10.0 * tol && lift < 1e-3,
                     "{name} {units:?}: peak {peak:e}, lift {lift:e}"
@@ -114,6 +112,7 @@ fn a_lane_does_not_depend_on_its_neighbours() {
     for units in VectorUnits::ALL.into_iter().filter(|u| u.available()) {
         let mut ev = CpuEvaluator::with_units(Precision::F32, units).unwrap();
         let batch = ev.evaluate(&p, &all).unwrap();
+        assert_none_failed(&format!("{units:?} batch"), &batch);
         let roads = p.realisations();
         for (i, item) in all.iter().enumerate().step_by(7) {
             let alone = ev.evaluate(&p, std::slice::from_ref(item)).unwrap();

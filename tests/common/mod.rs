@@ -4,7 +4,7 @@
 use std::sync::Arc;
 use suspgpu::batch::{Item, Prepared, Scenario};
 use suspgpu::model::road::{Harmonics, PsdConvention};
-use suspgpu::model::{BoucWen, Design, Model, QuarterCar, RoadClass, RoadPsd, RoadSet};
+use suspgpu::model::{BoucWen, Design, Metrics, Model, QuarterCar, RoadClass, RoadPsd, RoadSet};
 use suspgpu::sim::Integrator;
 
 /// Paper-PSD random roads of `class`.
@@ -50,25 +50,71 @@ pub fn items(ks: &[f64], speeds: usize) -> Vec<Item> {
         .collect()
 }
 
-/// Largest relative difference of a field over paired metrics.
-pub fn max_rel(
-    a: &[suspgpu::model::Metrics],
-    b: &[suspgpu::model::Metrics],
-    f: fn(&suspgpu::model::Metrics) -> f64,
-) -> f64 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| ((f(x) - f(y)) / f(y)).abs())
-        .fold(0.0, f64::max)
+/// `n` values linearly spaced over [lo, hi] (stiffnesses, N/m).
+pub fn spaced(n: usize, lo: f64, hi: f64) -> Vec<f64> {
+    (0..n)
+        .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
+        .collect()
 }
 
-pub fn j1(m: &suspgpu::model::Metrics) -> f64 {
+/// The largest of some differences (>= 0; 0 for none), NaN if any is NaN: `f64::max` drops NaN,
+/// so a path that went NaN would pass every tolerance.
+pub fn max_or_nan(values: impl IntoIterator<Item = f64>) -> f64 {
+    values
+        .into_iter()
+        .fold(0.0, |m, v| if v.is_nan() || v > m { v } else { m })
+}
+
+/// Largest relative difference of a field over paired metrics (0 where they are equal, so a
+/// field that is 0 in both compares; NaN if any is NaN).
+pub fn max_rel(a: &[Metrics], b: &[Metrics], f: fn(&Metrics) -> f64) -> f64 {
+    assert_eq!(a.len(), b.len());
+    max_or_nan(a.iter().zip(b).map(|(x, y)| {
+        let (x, y) = (f(x), f(y));
+        if x == y {
+            0.0
+        } else {
+            ((x - y) / y).abs()
+        }
+    }))
+}
+
+/// Largest absolute difference of a field over paired metrics (NaN if any is NaN).
+pub fn max_abs(a: &[Metrics], b: &[Metrics], f: fn(&Metrics) -> f64) -> f64 {
+    assert_eq!(a.len(), b.len());
+    max_or_nan(a.iter().zip(b).map(|(x, y)| (f(x) - f(y)).abs()))
+}
+
+/// No trajectory of `metrics` failed: a comparison of results means nothing otherwise.
+pub fn assert_none_failed(what: &str, metrics: &[Metrics]) {
+    let failed: Vec<usize> = (0..metrics.len()).filter(|&i| metrics[i].failed).collect();
+    assert!(failed.is_empty(), "{what}: trajectories {failed:?} failed");
+}
+
+pub fn j1(m: &Metrics) -> f64 {
     m.j1
 }
-pub fn j2(m: &suspgpu::model::Metrics) -> f64 {
+pub fn j2(m: &Metrics) -> f64 {
     m.j2
 }
-pub fn travel(m: &suspgpu::model::Metrics) -> f64 {
+pub fn travel(m: &Metrics) -> f64 {
     m.travel_rms
+}
+
+#[test]
+fn max_rel_and_max_abs_propagate_nan() {
+    let at = |j1: f64| Metrics {
+        j1,
+        ..Metrics::default()
+    };
+    let a = [at(1.0), at(f64::NAN), at(2.0)];
+    let b = [at(1.0), at(1.0), at(1.0)];
+    assert!(max_rel(&a, &b, j1).is_nan());
+    assert!(max_rel(&b, &a, j1).is_nan());
+    assert!(max_abs(&a, &b, j1).is_nan());
+    // Without the NaN: the largest difference, and equal zeros compare.
+    assert_eq!(max_rel(&a[2..], &b[2..], j1), 1.0);
+    assert_eq!(max_abs(&a[2..], &b[2..], j1), 1.0);
+    assert_eq!(max_rel(&[at(0.0)], &[at(0.0)], j1), 0.0);
+    assert!(max_or_nan([3.0, f64::NAN, 5.0]).is_nan());
 }
