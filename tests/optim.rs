@@ -400,3 +400,37 @@ fn configs_read_with_defaults_and_reject_unknown_keys() {
     let config: BrentConfig = serde_json::from_str(r#"{"xtol": 0.5}"#).unwrap();
     assert_eq!(config.xtol, Some(0.5));
 }
+
+/// With a resolution, a generation asks each cell of the grid once and never a known cell, and
+/// every genome of the population then holds the genome its cell was told for.
+#[test]
+fn ga_resolution_serves_nearby_genomes_from_the_cache() {
+    let genes = [gene("x", 0.0, 1.0)];
+    let config = GaConfig {
+        resolution: 1e-3,
+        ..GaConfig::default()
+    };
+    let mut ga = Ga::seeded(&genes, &config, 7).unwrap();
+    let cell = |x: &[f64]| (x[0] / 1e-3).round() as i64;
+    let mut told = std::collections::BTreeSet::new();
+    while !ga.is_done() {
+        let asked = ga.ask();
+        let cells: std::collections::BTreeSet<i64> = asked.iter().map(|x| cell(x)).collect();
+        assert_eq!(
+            cells.len(),
+            asked.len(),
+            "a cell asked twice in one generation"
+        );
+        assert!(cells.is_disjoint(&told), "a known cell asked again");
+        told.extend(cells);
+        let costs: Vec<f64> = asked.iter().map(|x| (x[0] - 0.3).powi(2)).collect();
+        ga.tell(&costs).unwrap();
+    }
+    let (x, cost) = ga.best();
+    assert!((x[0] - 0.3).abs() <= 1e-3, "{x:?}");
+    assert_eq!(
+        cost,
+        (x[0] - 0.3).powi(2),
+        "the cost is the best genome's own"
+    );
+}

@@ -93,6 +93,54 @@ fn linear_ga_optimum_matches_a_dense_scan() {
     );
 }
 
+/// The Brent polish takes the GA's best to the minimum of the same J: 2e-4 of k_s (about the
+/// GA's resolution of 1e-4 of the bounds' width) from a dense scan refined by a parabola, never
+/// worse than the GA alone, and with at most a fifth of the designs a 50-generation stall rule
+/// asks for.
+#[test]
+fn polish_reaches_the_dense_scan_minimum_with_few_evaluations() {
+    let polished = run(&linear_config(OptimizerKind::Ga));
+    let mut cfg = linear_config(OptimizerKind::Ga);
+    cfg.search.polish = false;
+    let ga_only = run(&cfg);
+    cfg.search.ga.stall_generations = 50;
+    cfg.search.ga.resolution = 0.0;
+    let long = run(&cfg);
+    for ((p, g), l) in polished[0]
+        .speeds
+        .iter()
+        .zip(&ga_only[0].speeds)
+        .zip(&long[0].speeds)
+    {
+        let ks: Vec<f64> = (0..20001)
+            .map(|i| 4_000.0 * 15f64.powf(i as f64 / 20000.0))
+            .collect();
+        let j: Vec<f64> = ks.iter().map(|&k| j_linear(&cfg, p.speed, k)).collect();
+        let best = curve_minimum(&ks, &j);
+        assert!(
+            (p.optimum.ks / best - 1.0).abs() < 2e-4,
+            "v {}: polished {} vs scan {best}",
+            p.speed,
+            p.optimum.ks
+        );
+        assert!(p.opt.j <= g.opt.j, "v {}: polish made J worse", p.speed);
+        assert!(
+            (p.opt.j / l.opt.j - 1.0).abs() < 1e-9,
+            "v {}: J {} vs the long GA's {}",
+            p.speed,
+            p.opt.j,
+            l.opt.j
+        );
+        assert!(
+            4 * p.evaluations <= l.evaluations,
+            "v {}: {} designs against the long GA's {}",
+            p.speed,
+            p.evaluations,
+            l.evaluations
+        );
+    }
+}
+
 /// J(k_s) is unimodal here: the bracketing search and the GA agree.
 #[test]
 fn brent_and_ga_agree_on_the_linear_model() {

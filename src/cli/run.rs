@@ -61,6 +61,9 @@ pub struct RunArgs {
     /// The linear model's evaluation.
     #[arg(long, value_enum)]
     pub linear_method: Option<Method>,
+    /// Keep the GA's best as it is: no local refinement by Brent's method on the same roads.
+    #[arg(long)]
+    pub no_polish: bool,
     /// Bootstrap resamples for the confidence interval of the optimum (0: none).
     #[arg(long)]
     pub bootstrap: Option<usize>,
@@ -118,6 +121,9 @@ impl RunArgs {
         set(&mut ga.stall_generations, self.stall_generations);
         set(&mut cfg.study.linear_method, self.linear_method);
         set(&mut cfg.search.bootstrap, self.bootstrap);
+        if self.no_polish {
+            cfg.search.polish = false;
+        }
         if self.out.is_some() {
             cfg.study.out = self.out.clone();
         }

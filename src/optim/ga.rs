@@ -9,9 +9,10 @@
 //! instead of only contracting. Offspring are clamped into the bounds, so that a minimum on a bound
 //! is reached exactly rather than approached.
 //!
-//! Costs are cached by genome (bit for bit), so elites, migrants and repeated children are never
-//! asked again: the cost must be a deterministic function of the genome, as it is with common
-//! random numbers.
+//! Costs are cached by cell of a grid of `resolution` × each gene's width, so elites, migrants,
+//! repeated children and children closer to a known genome than the resolution are never asked
+//! again: such a child is replaced by the known genome of its cell (resolution 0: bit for bit).
+//! The cost must be a deterministic function of the genome, as it is with common random numbers.
 
 use super::{check_told, mean_finite, sanitize, validate_genes, AskTell, Gene, GenerationRecord};
 use crate::error::{non_negative, Error, Result};
@@ -19,7 +20,7 @@ use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::f64::consts::TAU;
 
 /// GA settings; the defaults are MATLAB's where MATLAB has one.
@@ -53,6 +54,9 @@ pub struct GaConfig {
     pub stall_generations: usize,
     /// Relative improvement of the best cost that counts as progress.
     pub tolerance: f64,
+    /// Genomes closer than this fraction of each gene's width share one cost (0: only equal
+    /// genomes do): the resolution below which the GA does not tell designs apart.
+    pub resolution: f64,
 }
 
 impl Default for GaConfig {
@@ -71,6 +75,7 @@ impl Default for GaConfig {
             migration_interval: 20,
             stall_generations: 50,
             tolerance: 1e-6,
+            resolution: 0.0,
         }
     }
 }
@@ -111,7 +116,15 @@ impl GaConfig {
         fraction("GA migration_fraction", self.migration_fraction)?;
         at_least("GA migration_interval", self.migration_interval, 1)?;
         at_least("GA stall_generations", self.stall_generations, 1)?;
-        non_negative("GA tolerance", self.tolerance, "(relative)")
+        non_negative("GA tolerance", self.tolerance, "(relative)")?;
+        if !(0.0..=0.01).contains(&self.resolution) {
+            return Err(Error::invalid(
+                "GA resolution",
+                self.resolution,
+                "must be in [0, 0.01] (a fraction of each gene's width)",
+            ));
+        }
+        Ok(())
     }
 
     /// Elites, all islands together, before rounding up the islands' shares.
@@ -179,8 +192,9 @@ pub struct Ga {
     rng: ChaCha8Rng,
     /// The generation awaiting its costs, island by island.
     population: Vec<Vec<Vec<f64>>>,
-    /// Every cost told, by genome bits (a BTreeMap: no iteration-order randomness).
-    known: BTreeMap<Vec<u64>, f64>,
+    /// Every cost told, with the genome it was told for, by cell (a BTreeMap: no
+    /// iteration-order randomness).
+    known: BTreeMap<Vec<u64>, (Vec<f64>, f64)>,
     /// The genomes of the open ask.
     asked: Option<Vec<Vec<f64>>>,
     best: (Vec<f64>, f64),
@@ -277,16 +291,20 @@ impl Ga {
         }
     }
 
+    /// The cache cell of a genome.
+    fn key(&self, genome: &[f64]) -> Vec<u64> {
+        cell(genome, &self.genes, self.config.resolution)
+    }
+
     /// The asked generation, scored from the cache, each island sorted best first.
     fn score(&mut self) -> Vec<Vec<Scored>> {
-        let known = &self.known;
         std::mem::take(&mut self.population)
             .into_iter()
             .map(|island| {
                 let mut scored: Vec<Scored> = island
                     .into_iter()
                     .map(|genome| Scored {
-                        cost: known[&key(&genome)],
+                        cost: self.known[&self.key(&genome)].1,
                         genome,
                     })
                     .collect();
@@ -354,17 +372,22 @@ impl AskTell for Ga {
         if let Some(asked) = &self.asked {
             return asked.clone();
         }
-        let mut fresh = BTreeSet::new();
-        let asked: Vec<Vec<f64>> = self
-            .population
-            .iter()
-            .flatten()
-            .filter(|genome| {
-                let k = key(genome);
-                !self.known.contains_key(&k) && fresh.insert(k)
-            })
-            .cloned()
-            .collect();
+        // Every genome of a known or already asked cell becomes that cell's genome.
+        let mut fresh: BTreeMap<Vec<u64>, Vec<f64>> = BTreeMap::new();
+        let mut asked = Vec::new();
+        let mut population = std::mem::take(&mut self.population);
+        for genome in population.iter_mut().flatten() {
+            let k = self.key(genome);
+            if let Some((known, _)) = self.known.get(&k) {
+                genome.clone_from(known);
+            } else if let Some(first) = fresh.get(&k) {
+                genome.clone_from(first);
+            } else {
+                fresh.insert(k, genome.clone());
+                asked.push(genome.clone());
+            }
+        }
+        self.population = population;
         self.asked = Some(asked.clone());
         asked
     }
@@ -372,7 +395,8 @@ impl AskTell for Ga {
     fn tell(&mut self, costs: &[f64]) -> Result<()> {
         check_told(self.asked.as_ref().map(Vec::len), costs.len())?;
         for (genome, &cost) in self.asked.take().into_iter().flatten().zip(costs) {
-            self.known.insert(key(&genome), sanitize(cost));
+            self.known
+                .insert(self.key(&genome), (genome, sanitize(cost)));
         }
         self.evaluations += costs.len();
         let islands = self.score();
@@ -501,9 +525,20 @@ fn gaussian(rng: &mut impl RngCore) -> f64 {
     radius * (TAU * unit(rng)).cos()
 }
 
-/// Cache key: the genome's bits, with -0 read as +0.
-fn key(genome: &[f64]) -> Vec<u64> {
-    genome.iter().map(|x| (x + 0.0).to_bits()).collect()
+/// Cache cell of a genome: per gene, the index of its `resolution` × width interval from the
+/// lower bound; with resolution 0, the gene's bits (-0 read as +0).
+fn cell(genome: &[f64], genes: &[Gene], resolution: f64) -> Vec<u64> {
+    genome
+        .iter()
+        .zip(genes)
+        .map(|(&x, g)| {
+            if resolution > 0.0 {
+                ((x - g.low) / (resolution * g.width())).round() as u64
+            } else {
+                (x + 0.0).to_bits()
+            }
+        })
+        .collect()
 }
 
 /// Sizes of `parts` near-equal shares of `total`, the larger first.

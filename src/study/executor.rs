@@ -3,11 +3,11 @@
 //! loop; the optimisers own their state and their stopping rules.
 
 use super::objective::BulkObjective;
-use super::space::{design_of, DesignGene};
+use super::space::{design_from, DesignGene};
 use crate::batch::Item;
 use crate::error::Result;
 use crate::model::objective::Summary;
-use crate::model::Weights;
+use crate::model::{Design, Weights};
 use crate::optim::AskTell;
 
 /// Watches a study: what stage it is in and how each generation went.
@@ -40,13 +40,33 @@ pub fn cost(s: &Summary) -> f64 {
     }
 }
 
-/// One optimiser per speed (index = `Item::speed`) over a design space.
-pub struct Executor<'a> {
-    pub optimisers: Vec<Box<dyn AskTell>>,
-    pub space: &'a [DesignGene],
+/// What one speed's optimiser searches: the genes it varies, on a base design.
+pub struct Search {
+    pub optimiser: Box<dyn AskTell>,
+    /// The design whose `space` genes the genome replaces.
+    pub base: Design,
+    pub space: Vec<DesignGene>,
 }
 
-impl Executor<'_> {
+impl Search {
+    /// The design of genome `x`.
+    pub fn design(&self, x: &[f64]) -> Design {
+        design_from(self.base, &self.space, x)
+    }
+
+    /// The best design found so far and its cost.
+    pub fn best(&self) -> (Design, f64) {
+        let (x, cost) = self.optimiser.best();
+        (self.design(&x), cost)
+    }
+}
+
+/// One search per speed (index = `Item::speed`).
+pub struct Executor {
+    pub searches: Vec<Search>,
+}
+
+impl Executor {
     /// Runs every optimiser to its end; each generation is one call of `objective`.
     pub fn run(
         &mut self,
@@ -54,11 +74,14 @@ impl Executor<'_> {
         weights: &Weights,
         observer: &mut dyn Observer,
     ) -> Result<()> {
-        while self.optimisers.iter().any(|o| !o.is_done()) {
+        while self.searches.iter().any(|s| !s.optimiser.is_done()) {
             let asks: Vec<Vec<Vec<f64>>> = self
-                .optimisers
+                .searches
                 .iter_mut()
-                .map(|o| if o.is_done() { Vec::new() } else { o.ask() })
+                .map(|s| match s.optimiser.is_done() {
+                    true => Vec::new(),
+                    false => s.optimiser.ask(),
+                })
                 .collect();
             let items = self.items(&asks);
             let summaries = if items.is_empty() {
@@ -67,13 +90,14 @@ impl Executor<'_> {
                 objective.evaluate(&items, weights)?.summaries
             };
             let mut costs = summaries.iter().map(cost);
-            for (o, a) in self.optimisers.iter_mut().zip(&asks) {
-                if !o.is_done() {
-                    o.tell(&costs.by_ref().take(a.len()).collect::<Vec<f64>>())?;
+            for (s, a) in self.searches.iter_mut().zip(&asks) {
+                if !s.optimiser.is_done() {
+                    s.optimiser
+                        .tell(&costs.by_ref().take(a.len()).collect::<Vec<f64>>())?;
                 }
             }
-            let best: Vec<f64> = self.optimisers.iter().map(|o| o.best().1).collect();
-            let step = self.optimisers.iter().map(|o| o.generation()).max();
+            let best: Vec<f64> = self.searches.iter().map(|s| s.optimiser.best().1).collect();
+            let step = self.searches.iter().map(|s| s.optimiser.generation()).max();
             observer.generation(step.unwrap_or(0), &best);
         }
         Ok(())
@@ -82,21 +106,14 @@ impl Executor<'_> {
     /// Every speed's asks as one list of items, speed by speed.
     fn items(&self, asks: &[Vec<Vec<f64>>]) -> Vec<Item> {
         asks.iter()
+            .zip(&self.searches)
             .enumerate()
-            .flat_map(|(speed, a)| {
+            .flat_map(|(speed, (a, s))| {
                 a.iter().map(move |x| Item {
-                    design: design_of(self.space, x),
+                    design: s.design(x),
                     speed,
                 })
             })
-            .collect()
-    }
-
-    /// The best design found at each speed.
-    pub fn optima(&self) -> Vec<crate::model::Design> {
-        self.optimisers
-            .iter()
-            .map(|o| design_of(self.space, &o.best().0))
             .collect()
     }
 }

@@ -8,7 +8,7 @@
 //! [`analysis`] turns the per-road metrics into the results.
 
 use super::analysis::{self, Interval};
-use super::executor::{Executor, Observer};
+use super::executor::{Executor, Observer, Search};
 use super::objective::{AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, TimeDomain};
 use super::space::{genes, DesignGene};
 use crate::batch::Item;
@@ -17,7 +17,7 @@ use crate::error::Result;
 use crate::eval::Evaluator;
 use crate::model::objective::Summary;
 use crate::model::{Design, Model, Objective, RoadSet, Weights};
-use crate::optim::{AskTell, Brent, Ga, GenerationRecord, OptimizerKind};
+use crate::optim::{AskTell, Brent, BrentConfig, Ga, GenerationRecord, OptimizerKind};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -55,7 +55,7 @@ pub struct SpeedOptimum {
     /// Whether the interval is narrower than the change of the optimum to the neighbouring
     /// speeds (None without an interval or with one speed).
     pub resolved: Option<bool>,
-    /// Designs whose cost the optimiser asked for at this speed.
+    /// Designs whose cost was asked for at this speed (the GA's and the polish's).
     pub evaluations: usize,
     pub generations: usize,
     pub history: Vec<GenerationRecord>,
@@ -130,20 +130,83 @@ struct Goal {
     ks_classic: f64,
 }
 
-/// One optimiser per speed, as configured (speed i seeds the GA with seed + i).
-fn optimisers(config: &Config, space: &[DesignGene]) -> Result<Vec<Box<dyn AskTell>>> {
+/// One search per speed over the whole design space, as configured (speed i seeds the GA with
+/// seed + i).
+fn searches(config: &Config, space: &[DesignGene]) -> Result<Vec<Search>> {
     let genes = genes(space);
     let search = &config.search;
     (0..config.speeds.values.len())
-        .map(|i| -> Result<Box<dyn AskTell>> {
-            Ok(match search.optimizer {
+        .map(|i| -> Result<Search> {
+            let optimiser: Box<dyn AskTell> = match search.optimizer {
                 OptimizerKind::Ga => {
                     Box::new(Ga::seeded(&genes, &search.ga, search.seed + i as u64)?)
                 }
                 OptimizerKind::Brent => Box::new(Brent::new(&genes, &search.brent)?),
+            };
+            Ok(Search {
+                optimiser,
+                base: Design::default(),
+                space: space.to_vec(),
             })
         })
         .collect()
+}
+
+/// Half-width of the polish's bracket around the GA's best, as a fraction of the gene's width.
+const POLISH_BRACKET: f64 = 0.02;
+
+/// The GA's best design and cost per speed, refined on the same roads: for each gene in turn,
+/// one Brent search per speed (all speeds in one batch per step) in a bracket of
+/// ±[`POLISH_BRACKET`] of the gene's width around the best, the other genes fixed, to the GA's
+/// resolution. A result replaces the best only where its cost is lower. Returns the designs
+/// asked per speed.
+fn polish(
+    config: &Config,
+    space: &[DesignGene],
+    best: &mut [(Design, f64)],
+    bulk: &mut dyn BulkObjective,
+    weights: &Weights,
+    observer: &mut dyn Observer,
+) -> Result<Vec<usize>> {
+    let mut evaluations = vec![0; best.len()];
+    for gene in space {
+        let brent = BrentConfig {
+            xtol: (config.search.ga.resolution > 0.0)
+                .then(|| config.search.ga.resolution * (gene.high - gene.low)),
+            ..config.search.brent.clone()
+        };
+        let mut executor = Executor {
+            searches: best
+                .iter()
+                .map(|(design, _)| -> Result<Search> {
+                    let bracket = gene.around(design.get(gene.parameter), POLISH_BRACKET)?;
+                    Ok(Search {
+                        optimiser: Box::new(Brent::new(&[bracket.gene()], &brent)?),
+                        base: *design,
+                        space: vec![bracket],
+                    })
+                })
+                .collect::<Result<_>>()?,
+        };
+        observer.stage(
+            &format!("polish of {}", gene.parameter.name()),
+            Some(brent.max_iterations + 1),
+        );
+        executor.run(bulk, weights, observer)?;
+        observer.done();
+        for ((b, s), n) in best
+            .iter_mut()
+            .zip(&executor.searches)
+            .zip(&mut evaluations)
+        {
+            let polished = s.best();
+            if polished.1 < b.1 {
+                *b = polished;
+            }
+            *n += s.optimiser.evaluations();
+        }
+    }
+    Ok(evaluations)
 }
 
 /// The most generations (or iterations) a run can take.
@@ -165,15 +228,21 @@ fn optimise(
     let speeds = &config.speeds.values;
     let space = config.search.genes(goal.model)?;
     let mut executor = Executor {
-        optimisers: optimisers(config, &space)?,
-        space: &space,
+        searches: searches(config, &space)?,
     };
     observer.stage(&label, Some(generation_limit(config)));
     executor.run(bulk, &goal.weights, observer)?;
     observer.done();
+    let mut best: Vec<(Design, f64)> = executor.searches.iter().map(Search::best).collect();
+    let polish_evaluations = match config.search.polish {
+        true if config.search.optimizer == OptimizerKind::Ga => {
+            polish(config, &space, &mut best, bulk, &goal.weights, observer)?
+        }
+        _ => vec![0; speeds.len()],
+    };
 
     // The optimum and the classic design of each speed, on the same roads.
-    let optima = executor.optima();
+    let optima: Vec<Design> = best.iter().map(|b| b.0).collect();
     let classic = Design::default().with_ks(goal.ks_classic);
     let pairs: Vec<Item> = (0..speeds.len())
         .flat_map(|speed| [optima[speed], classic].map(|design| Item { design, speed }))
@@ -202,7 +271,7 @@ fn optimise(
                 scores.summaries[2 * s].clone(),
                 scores.summaries[2 * s + 1].clone(),
             );
-            let o = &executor.optimisers[s];
+            let o = &executor.searches[s].optimiser;
             SpeedOptimum {
                 speed: speeds[s],
                 optimum: optima[s],
@@ -218,7 +287,7 @@ fn optimise(
                 ks_ci: intervals[s].map(|c| c.ci),
                 ks_scan: intervals[s].map(|c| c.scan),
                 resolved: None,
-                evaluations: o.evaluations(),
+                evaluations: o.evaluations() + polish_evaluations[s],
                 generations: o.generation(),
                 history: o.history().to_vec(),
             }

@@ -37,6 +37,18 @@ impl DesignGene {
         }
     }
 
+    /// This gene's bracket of ±`half_width` × its width around `centre`, within its bounds.
+    pub fn around(&self, centre: f64, half_width: f64) -> Result<Self> {
+        let half = half_width * (self.high - self.low);
+        DesignGene::new(
+            self.parameter,
+            [
+                (centre - half).max(self.low),
+                (centre + half).min(self.high),
+            ],
+        )
+    }
+
     /// Whether `value` sits on a bound (to 1e-6 of it).
     pub fn on_bound(&self, value: f64) -> bool {
         (value - self.low).abs() < 1e-6 * self.low || (value - self.high).abs() < 1e-6 * self.high
@@ -48,10 +60,10 @@ pub fn genes(space: &[DesignGene]) -> Vec<Gene> {
     space.iter().map(DesignGene::gene).collect()
 }
 
-/// The design of genome `x`; parameters outside the space keep their defaults.
-pub fn design_of(space: &[DesignGene], x: &[f64]) -> Design {
+/// The design of genome `x` on `base`: parameters outside the space keep their base values.
+pub fn design_from(base: Design, space: &[DesignGene], x: &[f64]) -> Design {
     space
         .iter()
         .zip(x)
-        .fold(Design::default(), |d, (g, &v)| d.with(g.parameter, v))
+        .fold(base, |d, (g, &v)| d.with(g.parameter, v))
 }
