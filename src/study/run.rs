@@ -172,7 +172,7 @@ fn polish(
     for gene in space {
         let brent = BrentConfig {
             xtol: (config.search.ga.resolution > 0.0)
-                .then(|| config.search.ga.resolution * (gene.high - gene.low)),
+                .then_some(config.search.ga.resolution * (gene.high - gene.low)),
             ..config.search.brent.clone()
         };
         let mut executor = Executor {
