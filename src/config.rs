@@ -77,6 +77,17 @@ impl From<Speeds> for String {
     }
 }
 
+impl Speeds {
+    /// The speeds at `indices`, as a comma list.
+    pub fn subset(&self, indices: &[usize]) -> Result<Self> {
+        let text: Vec<String> = indices
+            .iter()
+            .map(|&i| self.values[i].to_string())
+            .collect();
+        Speeds::parse(&text.join(","))
+    }
+}
+
 impl Default for Speeds {
     fn default() -> Self {
         Speeds::parse("10:40").expect("default speeds parse")
@@ -410,6 +421,11 @@ pub struct StudyConfig {
     pub freq_sum: FreqSum,
     /// Output folder; default a new folder under ./suspgpu-out/.
     pub out: Option<PathBuf>,
+    /// Add realisations in rounds until the 95 % interval of k_s* is within ±this % of k_s* at
+    /// every speed (time domain, stiffness genome, random roads).
+    pub target_ci: Option<f64>,
+    /// Most realisations the rounds of `target_ci` may reach.
+    pub max_roads: usize,
 }
 
 impl Default for StudyConfig {
@@ -421,6 +437,8 @@ impl Default for StudyConfig {
             linear_method: Method::Freq,
             freq_sum: FreqSum::Continuous,
             out: None,
+            target_ci: None,
+            max_roads: 512,
         }
     }
 }
@@ -484,7 +502,40 @@ impl Config {
         ] {
             crate::error::positive(name, v, "N/m")?;
         }
+        self.validate_target()?;
         crate::error::positive("dt", self.integration.dt_max(), "s")
+    }
+
+    /// `target_ci` needs what it adds rounds of: random roads, an interval (stiffness genome,
+    /// bootstrap resamples) and room to grow within `max_roads`.
+    fn validate_target(&self) -> Result<()> {
+        let Some(pct) = self.study.target_ci else {
+            return Ok(());
+        };
+        if !(pct > 0.0 && pct <= 100.0) {
+            return Err(Error::invalid("target-ci", pct, "must be in (0, 100] %"));
+        }
+        let why = if self.search.genome != Genome::Stiffness {
+            Some("the interval exists for the stiffness genome only: use --genome stiffness")
+        } else if self.search.bootstrap == 0 {
+            Some("needs bootstrap resamples: use --bootstrap 200 or more")
+        } else if self.road.phases_file.is_some() || self.road.profile_file.is_some() {
+            Some("adds random realisations: not with --road-phases or --road-profile")
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            return Err(Error::invalid("target-ci", pct, why));
+        }
+        let r = self.road.realisations;
+        if self.study.max_roads < r || self.study.max_roads > 1_000_000 {
+            return Err(Error::invalid(
+                "max-roads",
+                self.study.max_roads,
+                &format!("must be between --roads ({r}) and 1000000"),
+            ));
+        }
+        Ok(())
     }
 
     /// The time-domain scenario of `model` on `roads`.

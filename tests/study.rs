@@ -141,6 +141,78 @@ fn polish_reaches_the_dense_scan_minimum_with_few_evaluations() {
     }
 }
 
+/// A short MR study on few roads.
+fn short_mr_config(roads: usize) -> Config {
+    let mut cfg = Config {
+        speeds: Speeds::parse("10,30").unwrap(),
+        ..Config::default()
+    };
+    cfg.study.models = Models::Mr;
+    cfg.road.realisations = roads;
+    cfg.road.length = 20.0;
+    cfg.search.ga.population = 6;
+    cfg.search.ga.generations = 3;
+    cfg.search.bootstrap = 50;
+    cfg
+}
+
+/// `target_ci`: each speed either meets the target (its interval within ±target % of k_s*) or
+/// used the most roads allowed; and its optimum is the one a plain study on that many roads
+/// finds (the rounds keep the earlier roads and each speed's GA seed).
+#[test]
+fn target_ci_rounds_end_where_plain_studies_agree() {
+    let mut cfg = short_mr_config(2);
+    cfg.study.target_ci = Some(30.0);
+    cfg.study.max_roads = 8;
+    cfg.validate().unwrap();
+    let adaptive = run(&cfg);
+    for (i, p) in adaptive[0].speeds.iter().enumerate() {
+        let met = p.target_met.expect("every speed states the target");
+        let ci = p.ks_ci.expect("an interval");
+        let half = 0.3 * p.optimum.ks;
+        assert_eq!(
+            met,
+            p.optimum.ks - ci[0] <= half && ci[1] - p.optimum.ks <= half
+        );
+        assert!(
+            met || p.realisations == 8,
+            "{} roads, target not met",
+            p.realisations
+        );
+        assert!([2, 4, 8].contains(&p.realisations), "{}", p.realisations);
+        let plain = run(&short_mr_config(p.realisations));
+        let q = &plain[0].speeds[i];
+        assert_eq!(p.optimum, q.optimum, "v {}", p.speed);
+        assert_eq!(p.opt.j, q.opt.j, "v {}", p.speed);
+    }
+    cfg.search.genome = suspgpu::config::Genome::StiffnessDamping;
+    let err = cfg.validate().unwrap_err().to_string();
+    assert!(
+        err.contains("target-ci") && err.contains("stiffness"),
+        "{err}"
+    );
+}
+
+/// One road has no spread to resample: no interval, never "resolved", and the notes say why.
+#[test]
+fn one_road_gives_no_interval_and_says_so() {
+    let runs = run(&short_mr_config(1));
+    for p in &runs[0].speeds {
+        assert_eq!((p.ks_ci, p.resolved, p.realisations), (None, None, 1));
+    }
+    let notes = suspgpu::study::notes(&runs, 1);
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("one road realisation gives no confidence interval")),
+        "{notes:?}"
+    );
+    assert!(
+        !notes.iter().any(|n| n.contains("the schedule is")),
+        "{notes:?}"
+    );
+}
+
 /// J(k_s) is unimodal here: the bracketing search and the GA agree.
 #[test]
 fn brent_and_ga_agree_on_the_linear_model() {

@@ -61,6 +61,13 @@ pub struct RunArgs {
     /// The linear model's evaluation.
     #[arg(long, value_enum)]
     pub linear_method: Option<Method>,
+    /// Add realisations in rounds (doubling, earlier roads kept) until the 95 % interval of k_s*
+    /// is within ±PCT % of k_s* at every speed, or --max-roads is reached.
+    #[arg(long, value_name = "PCT", allow_hyphen_values = true)]
+    pub target_ci: Option<f64>,
+    /// Most realisations --target-ci may reach.
+    #[arg(long, value_name = "N")]
+    pub max_roads: Option<usize>,
     /// Keep the GA's best as it is: no local refinement by Brent's method on the same roads.
     #[arg(long)]
     pub no_polish: bool,
@@ -121,6 +128,10 @@ impl RunArgs {
         set(&mut ga.stall_generations, self.stall_generations);
         set(&mut cfg.study.linear_method, self.linear_method);
         set(&mut cfg.search.bootstrap, self.bootstrap);
+        if self.target_ci.is_some() {
+            cfg.study.target_ci = self.target_ci;
+        }
+        set(&mut cfg.study.max_roads, self.max_roads);
         if self.no_polish {
             cfg.search.polish = false;
         }

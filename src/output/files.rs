@@ -120,6 +120,10 @@ pub struct ResultRow {
     pub resolved: Option<bool>,
     pub evaluations: usize,
     pub method: Method,
+    /// Road realisations behind the optimum (0 in the frequency domain).
+    pub realisations: usize,
+    /// With --target-ci: whether the interval of k_s* met the target.
+    pub target_met: Option<bool>,
 }
 
 /// Every row of results.csv.
@@ -151,6 +155,8 @@ pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
                 resolved: p.resolved,
                 evaluations: p.evaluations,
                 method: run.method,
+                realisations: p.realisations,
+                target_met: p.target_met,
             })
         })
         .collect()

@@ -108,8 +108,13 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
             "evals",
             extra
                 .as_ref()
-                .map_or(String::new(), |e| format!(" {:>12}", e.name()))
+                .map_or(String::new(), |e| format!(" {:>12}", e.name())),
         );
+        // Realisations per speed, where --target-ci made them differ.
+        let adaptive = run.speeds.iter().any(|p| p.target_met.is_some());
+        if adaptive {
+            s.insert_str(s.trim_end().len(), "  roads target");
+        }
         for p in &run.speeds {
             let ci = p
                 .ks_ci
@@ -137,6 +142,16 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
                 p.evaluations,
                 extra_v
             );
+            if let (true, Some(met)) = (adaptive, p.target_met) {
+                s.insert_str(
+                    s.trim_end().len(),
+                    &format!(
+                        " {:>6} {:>6}",
+                        p.realisations,
+                        if met { "met" } else { "NOT" }
+                    ),
+                );
+            }
         }
     }
     for n in &out.notes {

@@ -40,6 +40,12 @@ pub fn resolved(optima: &[f64], intervals: &[Option<[f64; 2]>]) -> Vec<Option<bo
         .collect()
 }
 
+/// Whether the interval `ci` lies within ±`pct` % of `value`.
+pub fn within(ci: [f64; 2], value: f64, pct: f64) -> bool {
+    let half = pct / 100.0 * value.abs();
+    value - ci[0] <= half && ci[1] - value <= half
+}
+
 /// `n` values from `low` to `high`, evenly spaced in log.
 pub fn log_scan(low: f64, high: f64, n: usize) -> Vec<f64> {
     (0..n)
@@ -126,6 +132,14 @@ mod tests {
         // Changes: 4 at the first, min(4, 16) = 4 at the second; the third has no interval.
         assert_eq!(resolved(&optima, &ci), vec![Some(true), Some(false), None]);
         assert_eq!(resolved(&[10.0], &[Some([9.0, 11.0])]), vec![None]);
+    }
+
+    #[test]
+    fn within_checks_both_sides_of_the_interval() {
+        assert!(within([90.0, 110.0], 100.0, 10.0));
+        assert!(!within([89.0, 105.0], 100.0, 10.0));
+        assert!(!within([95.0, 111.0], 100.0, 10.0));
+        assert!(!within([f64::NAN, 100.0], 100.0, 10.0));
     }
 
     #[test]

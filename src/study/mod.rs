@@ -21,6 +21,7 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
     }
     for r in runs {
         let label = r.label();
+        let realisations = realisations_text(r, realisations);
         let flags: Vec<bool> = r.speeds.iter().filter_map(|s| s.resolved).collect();
         if !flags.is_empty() {
             let ok = flags.iter().filter(|&&f| f).count();
@@ -40,6 +41,9 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
                 if a.failed > 0 { format!(", {} failed", a.failed) } else { String::new() },
                 if worst > 1e-4 { ": above 1e-4, use a smaller --dt" } else { "" }
             ));
+        }
+        if let Some(note) = target_note(r, &label) {
+            notes.push(note);
         }
         for gene in &r.genes {
             let at_bound: Vec<String> = r
@@ -72,4 +76,41 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
         }
     }
     notes
+}
+
+/// "8" or, where the speeds used different numbers (`--target-ci`), "up to 512".
+fn realisations_text(r: &ModelRun, fixed: usize) -> String {
+    let counts = r.speeds.iter().map(|s| s.realisations);
+    match (counts.clone().min(), counts.max()) {
+        (Some(lo), Some(hi)) if lo != hi => format!("up to {hi}"),
+        (Some(n), _) if n > 0 => n.to_string(),
+        _ => fixed.to_string(),
+    }
+}
+
+/// With `--target-ci`: per speed, the realisations used and whether the interval met the target.
+fn target_note(r: &ModelRun, label: &str) -> Option<String> {
+    let list = |met: bool| -> Vec<String> {
+        r.speeds
+            .iter()
+            .filter(|s| s.target_met == Some(met))
+            .map(|s| format!("{} m/s ({} roads)", s.speed, s.realisations))
+            .collect()
+    };
+    let (met, unmet) = (list(true), list(false));
+    if met.is_empty() && unmet.is_empty() {
+        return None;
+    }
+    let mut note = format!("{label}: target interval");
+    if !met.is_empty() {
+        note.push_str(&format!(" met at {}", met.join(", ")));
+    }
+    if !unmet.is_empty() {
+        note.push_str(&format!(
+            "{} NOT met at {} (--max-roads reached)",
+            if met.is_empty() { "" } else { ";" },
+            unmet.join(", ")
+        ));
+    }
+    Some(note)
 }

@@ -157,6 +157,28 @@ pub struct AccuracyCheck {
     pub failed: usize,
 }
 
+impl AccuracyCheck {
+    /// The larger change of two checks, with their trajectories and failures added.
+    pub fn worst(a: Option<Self>, b: Option<Self>) -> Option<Self> {
+        let max_nan = |x: f64, y: f64| {
+            if x.is_nan() || y.is_nan() {
+                f64::NAN
+            } else {
+                x.max(y)
+            }
+        };
+        match (a, b) {
+            (Some(a), Some(b)) => Some(AccuracyCheck {
+                trajectories: a.trajectories + b.trajectories,
+                max_rel_change_j1: max_nan(a.max_rel_change_j1, b.max_rel_change_j1),
+                max_rel_change_j2: max_nan(a.max_rel_change_j2, b.max_rel_change_j2),
+                failed: a.failed + b.failed,
+            }),
+            (a, b) => a.or(b),
+        }
+    }
+}
+
 /// Re-runs up to `sample` items at half the step and compares J1 and J2 (each trajectory, over
 /// every road). A failed trajectory is counted, never compared; a NaN change propagates.
 pub fn check_accuracy(

@@ -55,6 +55,12 @@ pub struct SpeedOptimum {
     /// Whether the interval is narrower than the change of the optimum to the neighbouring
     /// speeds (None without an interval or with one speed).
     pub resolved: Option<bool>,
+    /// Road realisations behind the optimum (0 in the frequency domain).
+    #[serde(default)]
+    pub realisations: usize,
+    /// With `--target-ci`: whether the interval of k_s* came within the target.
+    #[serde(default)]
+    pub target_met: Option<bool>,
     /// Designs whose cost was asked for at this speed (the GA's and the polish's).
     pub evaluations: usize,
     pub generations: usize,
@@ -84,7 +90,8 @@ impl ModelRun {
     }
 }
 
-/// Runs every model and objective of `config` on `roads` (shared by all of them).
+/// Runs every model and objective of `config` on `roads` (shared by all of them; with a target
+/// interval, the time-domain runs draw their own in rounds).
 pub fn run_study(
     config: &Config,
     roads: Arc<RoadSet>,
@@ -92,51 +99,144 @@ pub fn run_study(
     observer: &mut dyn Observer,
 ) -> Result<Vec<ModelRun>> {
     let mut runs = Vec::new();
+    let all: Vec<usize> = (0..config.speeds.values.len()).collect();
     for model in config.study.models.list() {
         let method = config.study.method(model);
+        let adaptive = method == Method::Time && config.study.target_ci.is_some();
         let prepared = match method {
-            Method::Time => Some(config.scenario(model, roads.clone())?.prepare()?),
-            Method::Freq => None,
+            Method::Time if !adaptive => Some(config.scenario(model, roads.clone())?.prepare()?),
+            _ => None,
         };
         for (objective, weights, ks_classic) in config.study.objectives(&config.weights) {
-            let mut bulk: Box<dyn BulkObjective> = match &prepared {
-                Some(p) => Box::new(TimeDomain::new(&mut *evaluator, p)),
-                None => Box::new(FrequencyDomain {
-                    car: &config.vehicle,
-                    psd: config.road.spectrum(),
-                    harmonics: config.road.harmonics_used(&roads),
-                    form: config.study.freq_sum,
-                    speeds: &config.speeds.values,
-                }),
-            };
             let goal = Goal {
                 model,
                 objective,
                 weights,
                 ks_classic,
+                speed_ids: all.clone(),
             };
-            runs.push(optimise(config, &goal, bulk.as_mut(), observer)?);
+            let run = match (&prepared, method) {
+                (Some(p), _) => optimise(
+                    config,
+                    &goal,
+                    &mut TimeDomain::new(&mut *evaluator, p),
+                    observer,
+                )?,
+                (None, Method::Freq) => optimise(
+                    config,
+                    &goal,
+                    &mut FrequencyDomain {
+                        car: &config.vehicle,
+                        psd: config.road.spectrum(),
+                        harmonics: config.road.harmonics_used(&roads),
+                        form: config.study.freq_sum,
+                        speeds: &config.speeds.values,
+                    },
+                    observer,
+                )?,
+                (None, Method::Time) => to_target(config, &goal, &mut *evaluator, observer)?,
+            };
+            runs.push(run);
         }
     }
     Ok(runs)
 }
 
+/// `--target-ci`: the time-domain run in rounds, each with twice the realisations of the one
+/// before (the earlier roads kept: common random numbers), for the speeds whose 95 % interval of
+/// k_s* is not yet within ±target % of k_s*, until every speed meets it or `max_roads` is
+/// reached. Each speed reports the realisations it ended with and whether it met the target.
+fn to_target(
+    config: &Config,
+    goal: &Goal,
+    evaluator: &mut dyn Evaluator,
+    observer: &mut dyn Observer,
+) -> Result<ModelRun> {
+    let start = Instant::now();
+    let target = config.study.target_ci.unwrap_or(f64::INFINITY);
+    let max_roads = config.study.max_roads;
+    let mut done: Vec<Option<SpeedOptimum>> = vec![None; goal.speed_ids.len()];
+    let mut pending = goal.speed_ids.clone();
+    let mut round = config.clone();
+    let mut last: Option<ModelRun> = None;
+    let mut trajectories = 0;
+    let mut accuracy: Option<AccuracyCheck> = None;
+    while !pending.is_empty() {
+        round.speeds = config.speeds.subset(&pending)?;
+        let roads = Arc::new(round.road.build()?);
+        let prepared = round.scenario(goal.model, roads)?.prepare()?;
+        let sub = Goal {
+            speed_ids: pending.clone(),
+            ..goal.clone()
+        };
+        let run = optimise(
+            &round,
+            &sub,
+            &mut TimeDomain::new(&mut *evaluator, &prepared),
+            observer,
+        )?;
+        trajectories += run.trajectories;
+        accuracy = AccuracyCheck::worst(accuracy, run.accuracy.clone());
+        let final_round = round.road.realisations >= max_roads;
+        let mut unmet = Vec::new();
+        for (&i, s) in pending.iter().zip(&run.speeds) {
+            let met = s
+                .ks_ci
+                .is_some_and(|ci| analysis::within(ci, s.optimum.ks, target));
+            if met || final_round {
+                done[i] = Some(SpeedOptimum {
+                    target_met: Some(met),
+                    ..s.clone()
+                });
+            } else {
+                unmet.push(i);
+            }
+        }
+        pending = unmet;
+        round.road.realisations = (2 * round.road.realisations).min(max_roads);
+        last = Some(run);
+    }
+    let last = last.expect("at least one speed, so one round");
+    let mut speeds: Vec<SpeedOptimum> = done.into_iter().flatten().collect();
+    mark_resolved(&mut speeds);
+    Ok(ModelRun {
+        speeds,
+        trajectories,
+        accuracy,
+        wall_s: start.elapsed().as_secs_f64(),
+        ..last
+    })
+}
+
+/// Marks each speed's optimum as resolved by its interval or not (see [`analysis::resolved`]).
+fn mark_resolved(speeds: &mut [SpeedOptimum]) {
+    let ks: Vec<f64> = speeds.iter().map(|s| s.optimum.ks).collect();
+    let ci: Vec<Option<[f64; 2]>> = speeds.iter().map(|s| s.ks_ci).collect();
+    for (s, r) in speeds.iter_mut().zip(analysis::resolved(&ks, &ci)) {
+        s.resolved = r;
+    }
+}
+
 /// What one run minimises and compares against.
+#[derive(Clone)]
 struct Goal {
     model: Model,
     objective: Objective,
     weights: Weights,
     /// N/m.
     ks_classic: f64,
+    /// Index of each of the config's speeds in the whole study (seeds the GA of that speed).
+    speed_ids: Vec<usize>,
 }
 
 /// One search per speed over the whole design space, as configured (speed i seeds the GA with
 /// seed + i).
-fn searches(config: &Config, space: &[DesignGene]) -> Result<Vec<Search>> {
+fn searches(config: &Config, space: &[DesignGene], speed_ids: &[usize]) -> Result<Vec<Search>> {
     let genes = genes(space);
     let search = &config.search;
-    (0..config.speeds.values.len())
-        .map(|i| -> Result<Search> {
+    speed_ids
+        .iter()
+        .map(|&i| -> Result<Search> {
             let optimiser: Box<dyn AskTell> = match search.optimizer {
                 OptimizerKind::Ga => {
                     Box::new(Ga::seeded(&genes, &search.ga, search.seed + i as u64)?)
@@ -228,7 +328,7 @@ fn optimise(
     let speeds = &config.speeds.values;
     let space = config.search.genes(goal.model)?;
     let mut executor = Executor {
-        searches: searches(config, &space)?,
+        searches: searches(config, &space, &goal.speed_ids)?,
     };
     observer.stage(&label, Some(generation_limit(config)));
     executor.run(bulk, &goal.weights, observer)?;
@@ -287,17 +387,15 @@ fn optimise(
                 ks_ci: intervals[s].map(|c| c.ci),
                 ks_scan: intervals[s].map(|c| c.scan),
                 resolved: None,
+                realisations: scores.per_road.as_ref().map_or(0, |p| p.roads),
+                target_met: None,
                 evaluations: o.evaluations() + polish_evaluations[s],
                 generations: o.generation(),
                 history: o.history().to_vec(),
             }
         })
         .collect();
-    let ks: Vec<f64> = out.iter().map(|s| s.optimum.ks).collect();
-    let ci: Vec<Option<[f64; 2]>> = out.iter().map(|s| s.ks_ci).collect();
-    for (s, r) in out.iter_mut().zip(analysis::resolved(&ks, &ci)) {
-        s.resolved = r;
-    }
+    mark_resolved(&mut out);
     let at_optima: Vec<Item> = (0..speeds.len())
         .map(|speed| Item {
             design: optima[speed],
