@@ -426,6 +426,8 @@ pub struct StudyConfig {
     pub target_ci: Option<f64>,
     /// Most realisations the rounds of `target_ci` may reach.
     pub max_roads: usize,
+    /// Generations of a search between two saves of checkpoint.json.
+    pub checkpoint_every: usize,
 }
 
 impl Default for StudyConfig {
@@ -439,6 +441,7 @@ impl Default for StudyConfig {
             out: None,
             target_ci: None,
             max_roads: 512,
+            checkpoint_every: 5,
         }
     }
 }

@@ -22,9 +22,15 @@ pub enum Error {
         line: usize,
         message: String,
     },
-    /// A file that could not be read or written.
+    /// An input that could not be read (the user's to fix).
     #[error("{}: {source}", path.display())]
     Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// An output that could not be written (a full disk, a folder without permission).
+    #[error("cannot write {}: {source}", path.display())]
+    Write {
         path: PathBuf,
         source: std::io::Error,
     },
@@ -34,9 +40,23 @@ pub enum Error {
     /// The GPU failed during a run (device lost, validation error, short chunk).
     #[error("GPU evaluation failed: {0}")]
     Gpu(String),
+    /// A signal (SIGINT, SIGTERM) stopped the run after the batch in flight.
+    #[error("interrupted by signal {signal}")]
+    Interrupted { signal: i32 },
 }
 
 impl Error {
+    /// The process's exit status for this error: 2 for bad input, 128 + the signal for an
+    /// interrupt (130 for SIGINT, 143 for SIGTERM), 1 for a failure at run time.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Error::Invalid { .. } | Error::Parse { .. } => 2,
+            Error::Interrupted { signal } => (128 + signal).clamp(0, 255) as u8,
+            Error::Io { .. } => 2,
+            Error::Write { .. } | Error::NoAdapter { .. } | Error::Gpu(_) => 1,
+        }
+    }
+
     /// An invalid-value error; `allowed` says what would have been accepted.
     pub fn invalid(name: &str, value: impl std::fmt::Display, allowed: &str) -> Self {
         Error::Invalid {
@@ -44,17 +64,6 @@ impl Error {
             value: value.to_string(),
             allowed: allowed.to_string(),
         }
-    }
-
-    /// Whether the error is the user's input (exit status 2) rather than a failure at run time.
-    pub fn is_usage(&self) -> bool {
-        matches!(
-            self,
-            Error::Invalid { .. }
-                | Error::Parse { .. }
-                | Error::Io { .. }
-                | Error::NoAdapter { .. }
-        )
     }
 }
 

@@ -13,6 +13,7 @@ use suspgpu::output::files::ResultRow;
 use suspgpu::sim::Precision;
 use suspgpu::study::analysis::curve_minimum;
 use suspgpu::study::executor::Unobserved;
+use suspgpu::study::journal::Journal;
 use suspgpu::study::run::{run_study, ModelRun};
 use suspgpu::study::single::frequency_domain_summary;
 
@@ -33,6 +34,7 @@ fn run(cfg: &Config) -> Vec<ModelRun> {
         roads,
         &mut CpuEvaluator::new(Precision::F32),
         &mut Unobserved,
+        &Journal::default(),
     )
     .unwrap()
 }

@@ -64,7 +64,7 @@ pub fn run(a: RoadArgs) -> Result<()> {
         let _ = writeln!(csv, "{t},{x},{}", profile.at(x));
     }
     if let Some(parent) = a.out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(|source| Error::Io {
+        std::fs::create_dir_all(parent).map_err(|source| Error::Write {
             path: parent.to_path_buf(),
             source,
         })?;

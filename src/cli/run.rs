@@ -4,14 +4,19 @@ use super::args::{load_config, BackendArgs, PhysicsArgs};
 use crate::config::{Config, Genome, Method, Models, Objectives};
 use crate::error::{Error, Result};
 use crate::optim::OptimizerKind;
-use crate::output::files::{default_out_dir, write_study, StudyOutput};
+use crate::output::checkpoint::{Checkpoint, Checkpointer};
+use crate::output::files::{default_out_dir, write_error, write_study, StudyOutput};
 use crate::output::progress::ProgressLine;
 use crate::output::table::study_table;
+use crate::study::executor::Both;
+use crate::study::journal::Journal;
 use crate::study::run::run_study;
 use clap::Args;
+use signal_hook::consts::{SIGINT, SIGTERM};
 use std::path::PathBuf;
+use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Instant, SystemTime};
 
 #[derive(Debug, Clone, Args)]
 pub struct RunArgs {
@@ -68,6 +73,10 @@ pub struct RunArgs {
     /// Most realisations --target-ci may reach.
     #[arg(long, value_name = "N")]
     pub max_roads: Option<usize>,
+    /// Continue the interrupted study in DIR from its checkpoint.json (its configuration, its
+    /// output folder; no other flag applies).
+    #[arg(long, value_name = "DIR", exclusive = true)]
+    pub resume: Option<PathBuf>,
     /// Keep the GA's best as it is: no local refinement by Brent's method on the same roads.
     #[arg(long)]
     pub no_polish: bool,
@@ -143,22 +152,82 @@ impl RunArgs {
     }
 }
 
+/// SIGINT and SIGTERM set the returned flag to their number: the study stops after the batch
+/// in flight, with a checkpoint.
+fn stop_on_signals() -> Result<Arc<AtomicUsize>> {
+    let flag = Arc::new(AtomicUsize::new(0));
+    for signal in [SIGINT, SIGTERM] {
+        signal_hook::flag::register_usize(signal, flag.clone(), signal as usize).map_err(
+            |source| Error::Io {
+                path: "<signal handler>".into(),
+                source,
+            },
+        )?;
+    }
+    Ok(flag)
+}
+
+/// The study to run: a new one from the flags, or the one a checkpoint continues.
+fn study(a: &RunArgs, started: SystemTime) -> Result<(PathBuf, Checkpoint)> {
+    if let Some(dir) = &a.resume {
+        return Ok((dir.clone(), Checkpoint::read(dir)?));
+    }
+    let cfg = a.config()?;
+    let dir = cfg
+        .study
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out_dir(started));
+    Ok((
+        dir,
+        Checkpoint {
+            tool: "suspgpu".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            command_line: std::env::args().collect(),
+            started: humantime::format_rfc3339_seconds(started).to_string(),
+            config: cfg,
+            journal: Journal::default(),
+        },
+    ))
+}
+
 pub fn run(a: RunArgs) -> Result<()> {
     let start = Instant::now();
-    let started = std::time::SystemTime::now();
-    let cfg = a.config()?;
+    let (dir, checkpoint) = study(&a, SystemTime::now())?;
+    let cfg = checkpoint.config.clone();
     let roads = Arc::new(cfg.road.build()?);
+    std::fs::create_dir_all(&dir).map_err(write_error(&dir))?;
     let (mut evaluator, reason) = a.backend.open(cfg.integration.precision)?;
     if !a.quiet {
         eprintln!("{reason}");
     }
+    let journal = checkpoint.journal.clone();
     let mut progress = ProgressLine::new(a.quiet);
-    let runs = run_study(&cfg, roads.clone(), evaluator.as_mut(), &mut progress)?;
+    let mut keeper = Checkpointer::new(
+        &dir,
+        checkpoint,
+        cfg.study.checkpoint_every,
+        stop_on_signals()?,
+    );
+    let result = run_study(
+        &cfg,
+        roads.clone(),
+        evaluator.as_mut(),
+        &mut Both(&mut progress, &mut keeper),
+        &journal,
+    );
+    let (runs, partial) = match result {
+        Ok(runs) => (runs, None),
+        Err(e @ Error::Interrupted { .. }) => (keeper.checkpoint.journal.runs.clone(), Some(e)),
+        Err(e) => return Err(e),
+    };
+    let c = &keeper.checkpoint;
     let mut out = StudyOutput {
         tool: "suspgpu".into(),
         version: env!("CARGO_PKG_VERSION").into(),
-        command_line: std::env::args().collect(),
-        started: humantime::format_rfc3339_seconds(started).to_string(),
+        command_line: c.command_line.clone(),
+        started: c.started.clone(),
+        partial: partial.is_some(),
         backend: evaluator.backend(),
         adapter: evaluator.device(),
         backend_reason: reason,
@@ -170,12 +239,10 @@ pub fn run(a: RunArgs) -> Result<()> {
         notes: Vec::new(),
     };
     out.notes = crate::study::notes(&out.runs, roads.len());
+    if partial.is_some() {
+        out.notes.insert(0, format!("PARTIAL: the study was interrupted; these are its complete runs; continue with `suspgpu run --resume {}`", dir.display()));
+    }
     out.wall_s = start.elapsed().as_secs_f64();
-    let dir = cfg
-        .study
-        .out
-        .clone()
-        .unwrap_or_else(|| default_out_dir(started));
     let mut files = write_study(&dir, &out)?;
     files.extend(crate::output::report::write_figures_and_report(&dir, &out)?.files);
     super::emit(&study_table(&out))?;
@@ -187,5 +254,13 @@ pub fn run(a: RunArgs) -> Result<()> {
             .collect::<Vec<_>>()
             .join(", ")
     ))?;
-    Ok(())
+    if let Some(e) = partial {
+        eprintln!(
+            "interrupted: the checkpoint is in {}; continue with `suspgpu run --resume {}`",
+            keeper.path().display(),
+            dir.display()
+        );
+        return Err(e);
+    }
+    std::fs::remove_file(keeper.path()).map_err(write_error(keeper.path()))
 }

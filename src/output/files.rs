@@ -25,6 +25,9 @@ pub struct StudyOutput {
     /// When the study started, RFC 3339, UTC.
     #[serde(default)]
     pub started: String,
+    /// Whether the study was interrupted: the runs are those it completed.
+    #[serde(default)]
+    pub partial: bool,
     pub backend: crate::eval::Backend,
     pub adapter: String,
     /// Why this backend (the selection line).
@@ -42,8 +45,9 @@ pub struct StudyOutput {
     pub notes: Vec<String>,
 }
 
-fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
-    move |source| Error::Io {
+/// A failed write of `path`.
+pub fn write_error(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Write {
         path: path.to_path_buf(),
         source,
     }
@@ -60,9 +64,9 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
         .prefix(".suspgpu-")
         .suffix(".tmp")
         .tempfile_in(dir)
-        .map_err(io_error(path))?;
-    tmp.write_all(contents).map_err(io_error(path))?;
-    tmp.persist(path).map_err(|e| Error::Io {
+        .map_err(write_error(path))?;
+    tmp.write_all(contents).map_err(write_error(path))?;
+    tmp.persist(path).map_err(|e| Error::Write {
         path: path.to_path_buf(),
         source: e.error,
     })?;
@@ -241,7 +245,7 @@ fn ryu_f64(v: f64) -> String {
 
 /// Writes the four files into `dir` (created if needed); returns their paths.
 pub fn write_study(dir: &Path, out: &StudyOutput) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).map_err(io_error(dir))?;
+    std::fs::create_dir_all(dir).map_err(write_error(dir))?;
     let json = serde_json::to_string_pretty(out).expect("study output serialises");
     let files = [
         ("results.json", json),

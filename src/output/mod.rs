@@ -1,5 +1,6 @@
 //! What the tool writes: tables on stdout, and (for studies) files.
 
+pub mod checkpoint;
 pub mod figures;
 pub mod files;
 pub mod progress;

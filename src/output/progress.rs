@@ -2,7 +2,9 @@
 //! the time left (a GA may stop early on stall), a spinner for the stages without a known length
 //! (bootstrap scan, half-step check), cleared when done; drawn only on a terminal.
 
-use crate::study::executor::Observer;
+use crate::error::Result;
+use crate::study::executor::{Observer, Stage};
+use crate::study::run::ModelRun;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::time::Duration;
 
@@ -31,7 +33,7 @@ impl ProgressLine {
 }
 
 impl Observer for ProgressLine {
-    fn stage(&mut self, label: &str, limit: Option<usize>) {
+    fn stage(&mut self, _: Stage, label: &str, limit: Option<usize>) {
         self.done();
         let bar = match limit {
             Some(n) => ProgressBar::with_draw_target(Some(n as u64), self.target()).with_style(
@@ -54,18 +56,23 @@ impl Observer for ProgressLine {
         self.bar = Some(bar);
     }
 
-    fn generation(&mut self, step: usize, best: &[f64]) {
+    fn generation(&mut self, step: usize, best: &[f64], _: &[Vec<f64>]) -> Result<()> {
         if let Some(bar) = &self.bar {
             let lo = best.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = best.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             bar.set_position(step as u64);
             bar.set_message(format!("best J over speeds {lo:.2}..{hi:.2} N"));
         }
+        Ok(())
     }
 
     fn done(&mut self) {
         if let Some(bar) = self.bar.take() {
             bar.finish_and_clear();
         }
+    }
+
+    fn finished(&mut self, _: &ModelRun) -> Result<()> {
+        Ok(())
     }
 }

@@ -3,31 +3,78 @@
 //! loop; the optimisers own their state and their stopping rules.
 
 use super::objective::BulkObjective;
+use super::run::ModelRun;
 use super::space::{design_from, DesignGene};
 use crate::batch::Item;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::model::objective::Summary;
 use crate::model::{Design, Weights};
 use crate::optim::AskTell;
 
-/// Watches a study: what stage it is in and how each generation went.
+/// What a stage of a study runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// The optimisers of a run, resumable from the costs they were told.
+    Search,
+    /// A round of `--target-ci`'s optimisers: resumed from the start of the run.
+    Round,
+    /// The Brent polish of the optima.
+    Polish,
+    /// The k_s scan behind the bootstrap interval.
+    Bootstrap,
+    /// The optima re-run at half the step.
+    HalfStepCheck,
+}
+
+/// Watches a study: what stage it is in, how each generation went, which runs are complete.
+/// An observer's error (an interrupt) stops the study after the batch in flight.
 pub trait Observer {
     /// A stage starts: `label` says what runs; `limit` is the most steps it can take (it may
     /// stop sooner, e.g. a GA on stall), None when unknown.
-    fn stage(&mut self, label: &str, limit: Option<usize>);
-    /// A generation was told: the step reached and the best J (N) held at each speed.
-    fn generation(&mut self, step: usize, best: &[f64]);
+    fn stage(&mut self, stage: Stage, label: &str, limit: Option<usize>);
+    /// A generation was told: the step reached, the best J (N) held at each speed, and the
+    /// costs each speed's optimiser was told (empty where it was done).
+    fn generation(&mut self, step: usize, best: &[f64], told: &[Vec<f64>]) -> Result<()>;
     /// The stage is done.
     fn done(&mut self);
+    /// A model × objective run is complete.
+    fn finished(&mut self, run: &ModelRun) -> Result<()>;
 }
 
 /// Watches nothing.
 pub struct Unobserved;
 
 impl Observer for Unobserved {
-    fn stage(&mut self, _: &str, _: Option<usize>) {}
-    fn generation(&mut self, _: usize, _: &[f64]) {}
+    fn stage(&mut self, _: Stage, _: &str, _: Option<usize>) {}
+    fn generation(&mut self, _: usize, _: &[f64], _: &[Vec<f64>]) -> Result<()> {
+        Ok(())
+    }
     fn done(&mut self) {}
+    fn finished(&mut self, _: &ModelRun) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// Two observers, told in turn.
+pub struct Both<'a>(pub &'a mut dyn Observer, pub &'a mut dyn Observer);
+
+impl Observer for Both<'_> {
+    fn stage(&mut self, stage: Stage, label: &str, limit: Option<usize>) {
+        self.0.stage(stage, label, limit);
+        self.1.stage(stage, label, limit);
+    }
+    fn generation(&mut self, step: usize, best: &[f64], told: &[Vec<f64>]) -> Result<()> {
+        self.0.generation(step, best, told)?;
+        self.1.generation(step, best, told)
+    }
+    fn done(&mut self) {
+        self.0.done();
+        self.1.done();
+    }
+    fn finished(&mut self, run: &ModelRun) -> Result<()> {
+        self.0.finished(run)?;
+        self.1.finished(run)
+    }
 }
 
 /// The optimiser's cost of a summary: J, or +inf if any realisation failed (J over a subset of
@@ -90,15 +137,55 @@ impl Executor {
                 objective.evaluate(&items, weights)?.summaries
             };
             let mut costs = summaries.iter().map(cost);
-            for (s, a) in self.searches.iter_mut().zip(&asks) {
+            let told: Vec<Vec<f64>> = asks
+                .iter()
+                .map(|a| costs.by_ref().take(a.len()).collect())
+                .collect();
+            for (s, c) in self.searches.iter_mut().zip(&told) {
                 if !s.optimiser.is_done() {
-                    s.optimiser
-                        .tell(&costs.by_ref().take(a.len()).collect::<Vec<f64>>())?;
+                    s.optimiser.tell(c)?;
                 }
             }
             let best: Vec<f64> = self.searches.iter().map(|s| s.optimiser.best().1).collect();
             let step = self.searches.iter().map(|s| s.optimiser.generation()).max();
-            observer.generation(step.unwrap_or(0), &best);
+            observer.generation(step.unwrap_or(0), &best, &told)?;
+        }
+        Ok(())
+    }
+
+    /// Tells the optimisers the costs of earlier generations (`told[generation][speed]`, as
+    /// observed) without evaluating anything: the optimisers are deterministic given their
+    /// seeds and costs, so this restores their state bit for bit. A recorded generation that
+    /// does not answer what is asked (another configuration) is an error.
+    pub fn replay(&mut self, told: &[Vec<Vec<f64>>]) -> Result<()> {
+        let mismatch = |what: String| {
+            Error::invalid(
+                "checkpoint",
+                what,
+                "does not match this study's optimisers: resume with the configuration it was saved with",
+            )
+        };
+        for (g, generation) in told.iter().enumerate() {
+            if generation.len() != self.searches.len() {
+                return Err(mismatch(format!(
+                    "generation {g} with {} speeds",
+                    generation.len()
+                )));
+            }
+            for (s, costs) in self.searches.iter_mut().zip(generation) {
+                if s.optimiser.is_done() {
+                    if costs.is_empty() {
+                        continue;
+                    }
+                    return Err(mismatch(format!(
+                        "generation {g}: costs for a finished search"
+                    )));
+                }
+                if s.optimiser.ask().len() != costs.len() {
+                    return Err(mismatch(format!("generation {g}: {} costs", costs.len())));
+                }
+                s.optimiser.tell(costs)?;
+            }
         }
         Ok(())
     }

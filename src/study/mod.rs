@@ -5,6 +5,7 @@
 
 pub mod analysis;
 pub mod executor;
+pub mod journal;
 pub mod objective;
 pub mod run;
 pub mod single;

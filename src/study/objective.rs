@@ -48,6 +48,8 @@ pub trait BulkObjective {
     fn half_step_check(&mut self, items: &[Item]) -> Result<Option<AccuracyCheck>>;
     /// Trajectories integrated so far (the half-step check's included).
     fn trajectories(&self) -> u64;
+    /// Counts `items` evaluated before a resume as integrated (their costs are replayed).
+    fn replayed(&mut self, items: usize);
 }
 
 /// The time domain: items integrated over the prepared realisations.
@@ -96,6 +98,10 @@ impl BulkObjective for TimeDomain<'_> {
     fn trajectories(&self) -> u64 {
         self.trajectories
     }
+
+    fn replayed(&mut self, items: usize) {
+        self.trajectories += (items * self.prepared.realisations()) as u64;
+    }
 }
 
 /// The linear model from the road PSD (paper eq. 9).
@@ -141,6 +147,8 @@ impl BulkObjective for FrequencyDomain<'_> {
     fn trajectories(&self) -> u64 {
         0
     }
+
+    fn replayed(&mut self, _: usize) {}
 }
 
 /// The estimated integration error of a sample of items: each re-run at half the step.

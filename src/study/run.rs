@@ -8,7 +8,8 @@
 //! [`analysis`] turns the per-road metrics into the results.
 
 use super::analysis::{self, Interval};
-use super::executor::{Executor, Observer, Search};
+use super::executor::{Executor, Observer, Search, Stage};
+use super::journal::Journal;
 use super::objective::{AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, TimeDomain};
 use super::space::{genes, DesignGene};
 use crate::batch::Item;
@@ -91,29 +92,46 @@ impl ModelRun {
 }
 
 /// Runs every model and objective of `config` on `roads` (shared by all of them; with a target
-/// interval, the time-domain runs draw their own in rounds).
+/// interval, the time-domain runs draw their own in rounds), continuing from `journal`: its
+/// complete runs are taken as they are, and its costs are replayed into the next run.
 pub fn run_study(
     config: &Config,
     roads: Arc<RoadSet>,
     evaluator: &mut dyn Evaluator,
     observer: &mut dyn Observer,
+    journal: &Journal,
 ) -> Result<Vec<ModelRun>> {
     let mut runs = Vec::new();
     let all: Vec<usize> = (0..config.speeds.values.len()).collect();
+    let objectives = config.study.objectives(&config.weights);
     for model in config.study.models.list() {
+        if journal.runs.len() >= runs.len() + objectives.len() {
+            runs.extend_from_slice(&journal.runs[runs.len()..runs.len() + objectives.len()]);
+            continue;
+        }
         let method = config.study.method(model);
         let adaptive = method == Method::Time && config.study.target_ci.is_some();
         let prepared = match method {
             Method::Time if !adaptive => Some(config.scenario(model, roads.clone())?.prepare()?),
             _ => None,
         };
-        for (objective, weights, ks_classic) in config.study.objectives(&config.weights) {
+        for &(objective, weights, ks_classic) in &objectives {
+            if let Some(done) = journal.runs.get(runs.len()) {
+                runs.push(done.clone());
+                continue;
+            }
+            let replay = match runs.len() == journal.runs.len() {
+                true => journal.told.clone(),
+                false => Vec::new(),
+            };
             let goal = Goal {
                 model,
                 objective,
                 weights,
                 ks_classic,
                 speed_ids: all.clone(),
+                stage: Stage::Search,
+                replay,
             };
             let run = match (&prepared, method) {
                 (Some(p), _) => optimise(
@@ -136,6 +154,7 @@ pub fn run_study(
                 )?,
                 (None, Method::Time) => to_target(config, &goal, &mut *evaluator, observer)?,
             };
+            observer.finished(&run)?;
             runs.push(run);
         }
     }
@@ -167,6 +186,8 @@ fn to_target(
         let prepared = round.scenario(goal.model, roads)?.prepare()?;
         let sub = Goal {
             speed_ids: pending.clone(),
+            stage: Stage::Round,
+            replay: Vec::new(),
             ..goal.clone()
         };
         let run = optimise(
@@ -227,6 +248,10 @@ struct Goal {
     ks_classic: f64,
     /// Index of each of the config's speeds in the whole study (seeds the GA of that speed).
     speed_ids: Vec<usize>,
+    /// What the optimisers' stage is ([`Stage::Search`] or a [`Stage::Round`]).
+    stage: Stage,
+    /// Costs of earlier generations to replay before searching (a resumed run).
+    replay: Vec<Vec<Vec<f64>>>,
 }
 
 /// One search per speed over the whole design space, as configured (speed i seeds the GA with
@@ -289,6 +314,7 @@ fn polish(
                 .collect::<Result<_>>()?,
         };
         observer.stage(
+            Stage::Polish,
             &format!("polish of {}", gene.parameter.name()),
             Some(brent.max_iterations + 1),
         );
@@ -330,7 +356,9 @@ fn optimise(
     let mut executor = Executor {
         searches: searches(config, &space, &goal.speed_ids)?,
     };
-    observer.stage(&label, Some(generation_limit(config)));
+    executor.replay(&goal.replay)?;
+    bulk.replayed(goal.replay.iter().flatten().map(Vec::len).sum());
+    observer.stage(goal.stage, &label, Some(generation_limit(config)));
     executor.run(bulk, &goal.weights, observer)?;
     observer.done();
     let mut best: Vec<(Design, f64)> = executor.searches.iter().map(Search::best).collect();
@@ -350,7 +378,7 @@ fn optimise(
     let scores = bulk.evaluate(&pairs, &goal.weights)?;
     let time_domain = bulk.method() == Method::Time;
     let intervals = if time_domain && config.search.genome == Genome::Stiffness {
-        observer.stage(&format!("{label}: bootstrap scan"), None);
+        observer.stage(Stage::Bootstrap, &format!("{label}: bootstrap scan"), None);
         let ci = bootstrap(config, &space[0], &goal.weights, bulk)?;
         observer.done();
         ci
@@ -403,7 +431,11 @@ fn optimise(
         })
         .collect();
     let accuracy = if time_domain {
-        observer.stage(&format!("{label}: half-step check"), None);
+        observer.stage(
+            Stage::HalfStepCheck,
+            &format!("{label}: half-step check"),
+            None,
+        );
         let check = bulk.half_step_check(&at_optima)?;
         observer.done();
         check
