@@ -87,7 +87,8 @@ fn band_integral_approaches_the_lyapunov_solution_for_white_road_velocity() {
                 1e-5,
                 hi,
                 1.0,
-            );
+            )
+            .unwrap();
             let err1 = (g.sprung.sqrt() / var1.sqrt() - 1.0).abs();
             // The tyre load tends to -k_t z_r above the wheel mode, so its band tail is
             // k_t² S0 / Ω_hi: add it before comparing.
@@ -139,7 +140,8 @@ fn linear_time_domain_in_steady_state_equals_the_discrete_harmonic_sum() {
             &harmonics,
             v,
             FreqSum::Discrete,
-        );
+        )
+        .unwrap();
         for r in 0..3 {
             let m = &got[i * 3 + r];
             let e1 = (m.j1 / g.sprung.sqrt() - 1.0).abs();
@@ -181,7 +183,8 @@ fn linear_time_domain_mean_matches_the_discrete_sum_within_the_sample_spread() {
         &Harmonics::default(),
         20.0,
         FreqSum::Discrete,
-    );
+    )
+    .unwrap();
     for (f, target) in [(j1 as fn(&_) -> f64, g.sprung), (j2, g.tyre)] {
         let sq: Vec<f64> = got.iter().map(|m| f(m).powi(2)).collect();
         let n = sq.len() as f64;

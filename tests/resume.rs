@@ -154,29 +154,3 @@ fn sigterm_exits_143_with_a_checkpoint() {
         "--resume takes no study flags"
     );
 }
-
-/// An output that cannot be written is a failure at run time (exit 1), found before any
-/// computing; bad input is exit 2.
-#[test]
-fn exit_statuses_tell_bad_input_from_failures() {
-    let out = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
-        .args([
-            "run",
-            "--backend",
-            "cpu",
-            "--quiet",
-            "--out",
-            "/dev/null/study",
-        ])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
-    assert!(err.contains("cannot write /dev/null/study"), "{err}");
-    assert!(out.stdout.is_empty(), "nothing computed or printed");
-    let bad = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
-        .args(["run", "--roads", "0"])
-        .output()
-        .unwrap();
-    assert_eq!(bad.status.code(), Some(2));
-}

@@ -50,6 +50,7 @@ fn j_linear(cfg: &Config, speed: f64, ks: f64) -> f64 {
         FreqSum::Continuous,
         &cfg.weights,
     )
+    .unwrap()
     .j
 }
 

@@ -94,7 +94,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
                     &cfg.speeds.values,
                     a.freq_sum,
                     &cfg.weights,
-                ),
+                )?,
                 accuracy: None,
                 damper_static_preload: None,
             }

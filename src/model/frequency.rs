@@ -45,6 +45,14 @@ impl Gains {
             travel: self.travel * s,
         }
     }
+    /// Self, if every variance is a finite number.
+    fn finite(self) -> Option<Gains> {
+        [self.sprung, self.tyre, self.travel]
+            .iter()
+            .all(|v| v.is_finite())
+            .then_some(self)
+    }
+
     fn add(self, o: Gains) -> Gains {
         Gains {
             sprung: self.sprung + o.sprung,
@@ -86,20 +94,22 @@ impl LinearResponse {
     }
 }
 
-/// Variances of the outputs at speed v (m/s) over the road `psd`.
+/// Variances of the outputs at speed v (m/s) over the road `psd`; an error where they are not
+/// finite numbers (inputs so extreme that the response overflows) or the band integral does not
+/// converge within its budget.
 pub fn variances(
     response: &LinearResponse,
     psd: &RoadPsd,
     harmonics: &Harmonics,
     speed: f64,
     form: FreqSum,
-) -> Gains {
+) -> Result<Gains, QuadratureError> {
     let integrand = |omega: f64| {
         response
             .gains(2.0 * std::f64::consts::PI * speed * omega)
             .scaled(psd.at(omega))
     };
-    match form {
+    let g = match form {
         FreqSum::Discrete => (1..=harmonics.count).fold(Gains::default(), |acc, i| {
             let omega = i as f64 * harmonics.d_omega;
             acc.add(integrand(omega).scaled(harmonics.d_omega))
@@ -109,14 +119,45 @@ pub fn variances(
             harmonics.d_omega,
             harmonics.max_omega(),
             psd.omega0,
-        ),
+        )?,
+    };
+    g.finite().ok_or(QuadratureError::NotFinite)
+}
+
+/// Why a frequency-domain variance has no value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QuadratureError {
+    /// The integrand or the integral is not a finite number.
+    NotFinite,
+    /// The adaptive rule did not converge within [`MAX_RULE_EVALUATIONS`].
+    NotConverged,
+}
+
+impl std::fmt::Display for QuadratureError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            QuadratureError::NotFinite => "the response is not a finite number",
+            QuadratureError::NotConverged => {
+                "the band integral did not converge within its evaluation budget"
+            }
+        })
     }
 }
+
+/// Most Gauss-Legendre rule pairs one band integral may evaluate: a smooth response needs a
+/// few hundred; this bounds the time an ill-posed one can take to well under a second.
+pub const MAX_RULE_EVALUATIONS: usize = 100_000;
 
 /// ∫ f over [lo, hi] on log-spaced panels (split at the PSD's kink), each refined by adaptive
 /// Gauss-Legendre until the 10- and 5-point rules agree to 1e-12 of the whole integral (a first
 /// pass estimates it), so resonance peaks are resolved and rounding noise is not chased.
-pub fn band_integral(f: impl Fn(f64) -> Gains, lo: f64, hi: f64, kink: f64) -> Gains {
+/// Gives up on a non-finite integrand or after [`MAX_RULE_EVALUATIONS`].
+pub fn band_integral(
+    f: impl Fn(f64) -> Gains,
+    lo: f64,
+    hi: f64,
+    kink: f64,
+) -> Result<Gains, QuadratureError> {
     let mut edges = vec![lo];
     if kink > lo && kink < hi {
         edges.push(kink);
@@ -134,9 +175,13 @@ pub fn band_integral(f: impl Fn(f64) -> Gains, lo: f64, hi: f64, kink: f64) -> G
     let estimate = panels.iter().fold(Gains::default(), |acc, &(a, b)| {
         acc.add(rule(&f, a, b, &GL10))
     });
-    let tol = estimate.scaled(1e-12 / panels.len() as f64);
-    panels.iter().fold(Gains::default(), |acc, &(a, b)| {
-        acc.add(adaptive(&f, a, b, &tol, 0))
+    let tol = estimate
+        .finite()
+        .ok_or(QuadratureError::NotFinite)?
+        .scaled(1e-12 / panels.len() as f64);
+    let mut budget = MAX_RULE_EVALUATIONS;
+    panels.iter().try_fold(Gains::default(), |acc, &(a, b)| {
+        Ok(acc.add(adaptive(&f, a, b, &tol, 0, &mut budget)?))
     })
 }
 
@@ -168,8 +213,18 @@ fn rule(f: &impl Fn(f64) -> Gains, a: f64, b: f64, nodes: &[(f64, f64)]) -> Gain
     })
 }
 
-fn adaptive(f: &impl Fn(f64) -> Gains, a: f64, b: f64, tol: &Gains, depth: u32) -> Gains {
-    let fine = rule(f, a, b, &GL10);
+fn adaptive(
+    f: &impl Fn(f64) -> Gains,
+    a: f64,
+    b: f64,
+    tol: &Gains,
+    depth: u32,
+    budget: &mut usize,
+) -> Result<Gains, QuadratureError> {
+    *budget = budget.checked_sub(1).ok_or(QuadratureError::NotConverged)?;
+    let fine = rule(f, a, b, &GL10)
+        .finite()
+        .ok_or(QuadratureError::NotFinite)?;
     let coarse = rule(f, a, b, &GL5);
     let ok = |x: f64, y: f64, t: f64| (x - y).abs() <= t;
     if depth >= 20
@@ -177,11 +232,18 @@ fn adaptive(f: &impl Fn(f64) -> Gains, a: f64, b: f64, tol: &Gains, depth: u32) 
             && ok(fine.tyre, coarse.tyre, tol.tyre)
             && ok(fine.travel, coarse.travel, tol.travel))
     {
-        fine
+        Ok(fine)
     } else {
         let m = (a + b) / 2.0;
         let half = tol.scaled(0.5);
-        adaptive(f, a, m, &half, depth + 1).add(adaptive(f, m, b, &half, depth + 1))
+        Ok(adaptive(f, a, m, &half, depth + 1, budget)?.add(adaptive(
+            f,
+            m,
+            b,
+            &half,
+            depth + 1,
+            budget,
+        )?))
     }
 }
 

@@ -133,7 +133,7 @@ impl BulkObjective for FrequencyDomain<'_> {
                     weights,
                 )
             })
-            .collect();
+            .collect::<Result<_>>()?;
         Ok(Scores {
             summaries,
             per_road: None,

@@ -2,7 +2,7 @@
 //! linear model, in the frequency domain.
 
 use crate::batch::{Item, Prepared};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::eval::Evaluator;
 use crate::model::frequency::{gaussian_exceedance, variances, FreqSum, LinearResponse};
 use crate::model::objective::Summary;
@@ -105,16 +105,26 @@ pub fn frequency_domain_summary(
     speed: f64,
     form: FreqSum,
     weights: &Weights,
-) -> Summary {
+) -> Result<Summary> {
     let v = variances(
         &LinearResponse::new(car, design),
         psd,
         harmonics,
         speed,
         form,
-    );
+    )
+    .map_err(|e| {
+        Error::invalid(
+            "linear-model inputs",
+            format!(
+                "v = {speed:?} m/s, ks = {:?} N/m, c = {:?} N s/m, S(Ω0) = {:?} m³, m_s = {:?} kg, m_u = {:?} kg, k_t = {:?} N/m",
+                design.ks, design.damping, psd.s0, car.sprung_mass, car.unsprung_mass, car.tyre_stiffness
+            ),
+            &format!("{e}: the inputs are out of the range the frequency domain can evaluate"),
+        )
+    })?;
     let (j1, j2) = (v.sprung.sqrt(), v.tyre.sqrt());
-    Summary {
+    Ok(Summary {
         j: weights.combine(j1, j2),
         j1,
         j2,
@@ -123,7 +133,7 @@ pub fn frequency_domain_summary(
         travel_peak: 0.0,
         lift_off_fraction: gaussian_exceedance(car.static_wheel_load(), j2),
         failed: 0,
-    }
+    })
 }
 
 /// `design` at every speed, frequency domain (linear model).
@@ -135,15 +145,15 @@ pub fn frequency_domain(
     speeds: &[f64],
     form: FreqSum,
     weights: &Weights,
-) -> Vec<SpeedResult> {
+) -> Result<Vec<SpeedResult>> {
     speeds
         .iter()
         .map(|&v| {
-            SpeedResult::new(
+            Ok(SpeedResult::new(
                 v,
                 design,
-                frequency_domain_summary(car, design, psd, harmonics, v, form, weights),
-            )
+                frequency_domain_summary(car, design, psd, harmonics, v, form, weights)?,
+            ))
         })
         .collect()
 }

@@ -1,0 +1,75 @@
+//! Bad and extreme input gets a clear message within seconds, never a hang; exit statuses tell
+//! bad input (2) from failures at run time (1).
+
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// Runs suspgpu with `args`, failing the test if it takes longer than `limit`.
+fn within(limit: Duration, args: &[&str]) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > limit {
+            child.kill().unwrap();
+            panic!("suspgpu {} took more than {limit:?}", args.join(" "));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Extreme inputs of the linear model's frequency domain used to bisect without end: each is
+/// now an error naming the inputs, within seconds.
+#[test]
+fn extreme_linear_model_inputs_fail_fast_with_the_inputs_named() {
+    let out_dir = std::env::temp_dir().join(format!("suspgpu-robust-{}", std::process::id()));
+    let out = out_dir.display().to_string();
+    for case in [
+        vec!["eval", "--model", "linear", "--psd-s0", "1e308"],
+        vec!["eval", "--model", "linear", "--c", "1e30"],
+        vec!["run", "--model", "linear", "--sprung-mass", "1e308"],
+        vec!["run", "--model", "linear", "--sprung-mass", "1e-308"],
+        vec!["run", "--model", "linear", "--tyre-stiffness", "1e308"],
+        vec!["run", "--model", "linear", "--ks-bounds", "4000:1e12"],
+    ] {
+        let mut args = case.clone();
+        if args[0] == "run" {
+            args.extend(["--quiet", "--out", &out]);
+        }
+        let o = within(Duration::from_secs(20), &args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{case:?}: {err}");
+        assert!(err.contains("linear-model inputs"), "{case:?}: {err}");
+    }
+}
+
+/// An output that cannot be written is a failure at run time (exit 1), found before any
+/// computing; bad input is exit 2.
+#[test]
+fn exit_statuses_tell_bad_input_from_failures() {
+    let out = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args([
+            "run",
+            "--backend",
+            "cpu",
+            "--quiet",
+            "--out",
+            "/dev/null/study",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("cannot write /dev/null/study"), "{err}");
+    assert!(out.stdout.is_empty(), "nothing computed or printed");
+    let bad = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args(["run", "--roads", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+}
