@@ -42,10 +42,10 @@ struct Shared {
     w_rate: f32,
     w_back_limit: f32,
     w_back_rate: f32,
+    inv_w_back_limit: f32,
+    inv_w_back_rate: f32,
     // Pads the uniform to a multiple of 16 bytes.
-    _pad0: f32,
-    _pad1: f32,
-    _pad2: f32,
+    _pad: f32,
 }
 
 // Per sub-batch control (not in kernel.rs).
@@ -228,8 +228,8 @@ fn advance_w(w0: f32, ds: f32) -> f32 {
     var v_start: f32;
     var rest: f32;
     if (BACK_TANH) {
-        let t0 = min(v0 / sh.w_back_limit, 0.0);
-        let sigma0 = atanh_pos(-t0) / sh.w_back_rate;
+        let t0 = min(v0 * sh.inv_w_back_limit, 0.0);
+        let sigma0 = atanh_pos(-t0) * sh.inv_w_back_rate;
         let tb = tanh_pos(sh.w_back_rate * min(sigma, sigma0));
         let v_back = sh.w_back_limit * (t0 + tb) / (t0 * tb + 1.0);
         v_start = select(v0, v_back, back);

@@ -48,10 +48,11 @@ wgsl_struct! {
         /// β = γ, where w grows linearly in the slip.
         pub w_back_limit: T,
         pub w_back_rate: T,
-        /// 0: pad the uniform to a multiple of 16 bytes.
-        pub _pad0: T,
-        pub _pad1: T,
-        pub _pad2: T,
+        /// Their reciprocals (0 where β = γ): the step multiplies, divisions cost more.
+        pub inv_w_back_limit: T,
+        pub inv_w_back_rate: T,
+        /// 0: pads the uniform to a multiple of 16 bytes.
+        pub _pad: T,
     }
 }
 
@@ -121,9 +122,13 @@ impl<T: Real> Shared<T> {
                 0.0
             }),
             w_back_rate: c((damper.a * back).sqrt()),
-            _pad0: T::zero(),
-            _pad1: T::zero(),
-            _pad2: T::zero(),
+            inv_w_back_limit: c((back / damper.a).sqrt()),
+            inv_w_back_rate: c(if back > 0.0 {
+                1.0 / (damper.a * back).sqrt()
+            } else {
+                0.0
+            }),
+            _pad: T::zero(),
         }
     }
 }
@@ -272,8 +277,8 @@ pub fn advance_w<P: Pack, const BACK_TANH: bool>(sh: &Shared<P::Scalar>, w0: P, 
     let back = v0.lt(zero);
     let (v_start, rest) = if BACK_TANH {
         // σ0 = atanh(-v0 / b) / k_b is the slip the back branch needs (0 when v0 >= 0).
-        let t0 = (v0 / all(sh.w_back_limit)).min(zero);
-        let sigma0 = (-t0).map(|t| t.atanh()) / all(sh.w_back_rate);
+        let t0 = (v0 * all(sh.inv_w_back_limit)).min(zero);
+        let sigma0 = (-t0).map(|t| t.atanh()) * all(sh.inv_w_back_rate);
         let tb = (all::<P>(sh.w_back_rate) * sigma.min(sigma0)).map(|x| x.tanh());
         let v_back = all::<P>(sh.w_back_limit) * (t0 + tb) / t0.mul_add(tb, one);
         (P::select(back, v_back, v0), (sigma - sigma0).max(zero))
