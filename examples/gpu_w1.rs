@@ -18,7 +18,7 @@
 
 use std::time::Instant;
 use suspgpu::eval::cpu::CpuEvaluator;
-use suspgpu::eval::gpu::GpuConfig;
+use suspgpu::eval::gpu::{GpuConfig, StepsPerDispatch};
 use suspgpu::eval::select::{open_gpu, Options};
 use suspgpu::eval::Evaluator;
 use suspgpu::model::Metrics;
@@ -47,7 +47,7 @@ fn main() {
         config.workgroup_size = Some(wg);
     }
     if let Some(k) = arg(&args, "--k") {
-        config.steps_per_dispatch = k;
+        config.steps_per_dispatch = StepsPerDispatch::Fixed(k);
     }
     let opts = Options {
         force_no_adapter: false,
@@ -55,7 +55,7 @@ fn main() {
     };
     let (mut gpu, name) = open_gpu(filter.as_deref(), &opts).expect("no GPU adapter");
     println!(
-        "GPU: {name}; workgroup {}, K {}",
+        "GPU: {name}; workgroup {}, K {:?}",
         gpu.workgroup(),
         config.steps_per_dispatch
     );

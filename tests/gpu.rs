@@ -14,7 +14,7 @@ use common::{
 use std::sync::OnceLock;
 use suspgpu::batch::{Item, Prepared};
 use suspgpu::eval::cpu::CpuEvaluator;
-use suspgpu::eval::gpu::{layout, Fault, GpuConfig, GpuEvaluator, SHADER};
+use suspgpu::eval::gpu::{layout, Fault, GpuConfig, GpuEvaluator, StepsPerDispatch, SHADER};
 use suspgpu::eval::select::{
     self, adapter_table, find_adapter, list_adapters_with, open_with, Backend, Fallback, Options,
 };
@@ -196,14 +196,16 @@ fn host_structs_match_the_shader_layout() {
 fn config_is_validated() {
     let bad = |c: GpuConfig| c.validate().is_err();
     assert!(GpuConfig::default().validate().is_ok());
-    assert!(bad(GpuConfig {
-        steps_per_dispatch: 0,
-        ..GpuConfig::default()
-    }));
-    assert!(bad(GpuConfig {
-        steps_per_dispatch: 65_535,
-        ..GpuConfig::default()
-    }));
+    for steps in [
+        StepsPerDispatch::Fixed(0),
+        StepsPerDispatch::Fixed(65_535),
+        StepsPerDispatch::Budget(std::time::Duration::ZERO),
+    ] {
+        assert!(bad(GpuConfig {
+            steps_per_dispatch: steps,
+            ..GpuConfig::default()
+        }));
+    }
     assert!(bad(GpuConfig {
         workgroup_size: Some(0),
         ..GpuConfig::default()
@@ -375,7 +377,7 @@ fn results_do_not_depend_on_steps_per_dispatch_or_splitting() {
     assert!(max_rel(&reference, &cpu, |m| m.j2) <= 1e-5);
     for k in [1, 7, 333, 2_499, 2_500, 65_000] {
         g.set_config(GpuConfig {
-            steps_per_dispatch: k,
+            steps_per_dispatch: StepsPerDispatch::Fixed(k),
             ..GpuConfig::default()
         })
         .unwrap();
@@ -390,7 +392,7 @@ fn results_do_not_depend_on_steps_per_dispatch_or_splitting() {
     // Tiny bindings: several road pages (a 10 m/s table is 20 kB) and sub-batches of 13.
     for (sub, bytes) in [(13, None), (1_000, Some(32 << 10)), (13, Some(32 << 10))] {
         g.set_config(GpuConfig {
-            steps_per_dispatch: 600,
+            steps_per_dispatch: StepsPerDispatch::Fixed(600),
             max_sub_batch: Some(sub),
             max_binding_bytes: bytes,
             ..GpuConfig::default()
@@ -413,6 +415,75 @@ fn results_do_not_depend_on_steps_per_dispatch_or_splitting() {
     assert_eq!(g.evaluate(&p, &its).unwrap(), reference, "workgroup 32");
 }
 
+/// K from a time budget (what hardware adapters run; forced here): a probe dispatch first,
+/// then K from its pace, and the same numbers as a fixed K. The budget is tiny so that K
+/// falls below the run length; nothing about speed is asserted.
+#[test]
+fn steps_per_dispatch_from_a_time_budget() {
+    // A fresh evaluator: its first batch has no pace and probes.
+    let Some(mut g) = gpu(GpuConfig {
+        steps_per_dispatch: StepsPerDispatch::Budget(std::time::Duration::from_micros(500)),
+        ..GpuConfig::default()
+    }) else {
+        return;
+    };
+    let (p, its) = short_case();
+    let total = p.grids[0].total_steps();
+    let mut runs = Vec::new();
+    for batch in 0..3 {
+        runs.push(g.evaluate(&p, &its).unwrap());
+        let s = g.last_run();
+        eprintln!("budget batch {batch}: {s:?}");
+        assert!((1..=total as u32).contains(&s.steps_per_dispatch), "{s:?}");
+        assert!(s.dispatches >= 2, "{s:?}");
+    }
+    g.set_config(GpuConfig::default()).unwrap();
+    let reference = g.evaluate(&p, &its).unwrap();
+    for (batch, got) in runs.iter().enumerate() {
+        assert_eq!(*got, reference, "batch {batch}");
+    }
+}
+
+/// The read-back Kahan compensation words are not all zero: a driver that folded
+/// (s + y) - s to y would zero them and lose the compensation silently
+/// (WGPU_NOTES.md, pitfall 2).
+#[test]
+fn the_kahan_compensation_survives_the_driver() {
+    let Some(mut g) = gpu(GpuConfig::default()) else {
+        return;
+    };
+    let (p, its) = short_case();
+    g.evaluate(&p, &its).unwrap();
+    let s = g.last_run();
+    eprintln!(
+        "{} of {} trajectories compensated",
+        s.compensated, s.trajectories
+    );
+    assert!(10 * s.compensated >= 9 * s.trajectories, "{s:?}");
+}
+
+/// Every batch is timed by phase; GPU timestamps exactly where the device has them.
+#[test]
+fn batches_are_timed_by_phase() {
+    let Some(mut g) = gpu(GpuConfig::default()) else {
+        return;
+    };
+    let (p, its) = short_case();
+    g.evaluate(&p, &its).unwrap();
+    let ph = g.phases().expect("the GPU path times its phases");
+    eprintln!("{ph:?}");
+    assert!(
+        ph.kernel_s > 0.0 && ph.plan_s > 0.0 && ph.upload_s > 0.0,
+        "{ph:?}"
+    );
+    let stamps = g
+        .device_handle()
+        .features()
+        .contains(wgpu::Features::TIMESTAMP_QUERY);
+    assert_eq!(ph.gpu_kernel_s.is_some(), stamps, "{ph:?}");
+    assert!(ph.gpu_kernel_s.is_none_or(|s| s > 0.0), "{ph:?}");
+}
+
 #[test]
 fn a_short_step_count_is_an_error_not_numbers() {
     let Some(mut g) = gpu(GpuConfig::default()) else {
@@ -423,7 +494,7 @@ fn a_short_step_count_is_an_error_not_numbers() {
     assert_none_failed("without a fault", &good);
     for fault in [Fault::SkipLastDispatch, Fault::ExpectExtraStep] {
         g.set_config(GpuConfig {
-            steps_per_dispatch: 1_000,
+            steps_per_dispatch: StepsPerDispatch::Fixed(1_000),
             fault: Some(fault),
             ..GpuConfig::default()
         })
@@ -462,8 +533,14 @@ fn roads_are_uploaded_once_per_prepared() {
     assert!(g.last_run().road_uploaded);
     let again = g.evaluate(&p, &its[..10]).unwrap();
     assert!(!g.last_run().road_uploaded, "same Prepared: no upload");
+    assert!(!g.last_run().layout_cached, "other items: planned afresh");
     let roads = p.realisations();
     assert_eq!(again[..], first[..10 * roads]);
+    // The same batch again: nothing planned, only the uniforms uploaded.
+    assert_eq!(g.evaluate(&p, &its[..10]).unwrap(), again);
+    let s = g.last_run();
+    assert!(s.layout_cached && s.bytes_uploaded < 1_000, "{s:?}");
+    assert_eq!(g.phases().unwrap().plan_s, 0.0);
     // Another scenario: uploaded, different numbers.
     let (q, _) = short_case_on(6);
     let other = g.evaluate(&q, &its).unwrap();
@@ -621,7 +698,7 @@ fn auto_takes_a_hardware_gpu_and_a_software_one_only_when_named() {
 #[test]
 fn a_gpu_failure_reruns_the_batch_on_the_cpu() {
     let Some(g) = gpu(GpuConfig {
-        steps_per_dispatch: 1_000,
+        steps_per_dispatch: StepsPerDispatch::Fixed(1_000),
         fault: Some(Fault::SkipLastDispatch),
         ..GpuConfig::default()
     }) else {

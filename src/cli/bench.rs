@@ -3,7 +3,9 @@
 use super::args::BackendArgs;
 use crate::bench::{cpu_peak_gflops, w1, FLOPS_PER_STEP_EXACT_W, FLOPS_PER_STEP_RK4};
 use crate::error::Result;
-use crate::eval::cpu::VectorUnits;
+use crate::eval::cpu::{CpuEvaluator, VectorUnits};
+use crate::eval::{Evaluator, Phases};
+use crate::model::Metrics;
 use crate::sim::{Integrator, Precision};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
@@ -35,6 +37,10 @@ pub struct BenchArgs {
     /// Timed repetitions; the best is reported.
     #[arg(long, default_value_t = 1)]
     pub repeat: usize,
+    /// Also run the batch on the CPU path (f32): its rate, the ratio and the largest relative
+    /// differences of J1 and J2.
+    #[arg(long)]
+    pub compare_cpu: bool,
     #[arg(long)]
     pub json: bool,
 }
@@ -51,11 +57,66 @@ struct BenchReport {
     steps: u64,
     wall_s: f64,
     prepare_s: f64,
+    /// End to end: the whole `evaluate`.
     traj_steps_per_s: f64,
+    /// GPU path: the kernel alone (GPU timestamps where the adapter has them, else the host's
+    /// wait for the GPU).
+    kernel_s: Option<f64>,
+    kernel_timer: Option<&'static str>,
+    kernel_traj_steps_per_s: Option<f64>,
+    phases: Option<Phases>,
     gflops: f64,
     /// CPU path: the nominal FMA peak of its vector units (`bench::cpu_peak_gflops`).
     peak_gflops: Option<f64>,
     fraction_of_peak: Option<f64>,
+    cpu: Option<CpuComparison>,
+}
+
+/// `--compare-cpu`: the CPU path (f32) on the same batch.
+#[derive(Debug, Serialize)]
+struct CpuComparison {
+    device: String,
+    wall_s: f64,
+    traj_steps_per_s: f64,
+    /// End-to-end rate of the benchmarked path over the CPU's.
+    speedup: f64,
+    max_rel_j1: f64,
+    max_rel_j2: f64,
+}
+
+/// Runs one untimed batch (shader compilation and buffer set-up happen once per evaluator),
+/// then `repeat` timed ones: the results, the best wall time and that run's phases.
+fn time(
+    e: &mut dyn Evaluator,
+    prepared: &crate::batch::Prepared,
+    items: &[crate::batch::Item],
+    repeat: usize,
+) -> Result<(Vec<Metrics>, f64, Option<Phases>)> {
+    let mut out = e.evaluate(prepared, items)?;
+    let (mut wall_s, mut phases) = (f64::INFINITY, None);
+    for _ in 0..repeat.max(1) {
+        let t = Instant::now();
+        out = e.evaluate(prepared, items)?;
+        let s = t.elapsed().as_secs_f64();
+        if s < wall_s {
+            (wall_s, phases) = (s, e.phases());
+        }
+    }
+    Ok((out, wall_s, phases))
+}
+
+/// Largest relative difference of a field (NaN if any is NaN, so a broken path never passes).
+fn max_rel(a: &[Metrics], b: &[Metrics], f: fn(&Metrics) -> f64) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            if f(x) == f(y) {
+                0.0
+            } else {
+                ((f(x) - f(y)) / f(y)).abs()
+            }
+        })
+        .fold(0.0, |m, v| if v.is_nan() || v > m { v } else { m })
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {
@@ -65,16 +126,27 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let prepare_s = start.elapsed().as_secs_f64();
     let (mut evaluator, line) = a.backend.open(a.precision)?;
     eprintln!("{line}");
-    // One untimed run: shader compilation and buffer set-up happen once per context.
-    evaluator.evaluate(&prepared, &items)?;
-    let mut wall_s = f64::INFINITY;
-    for _ in 0..a.repeat.max(1) {
-        let t = Instant::now();
-        evaluator.evaluate(&prepared, &items)?;
-        wall_s = wall_s.min(t.elapsed().as_secs_f64());
-    }
+    let (results, wall_s, phases) = time(evaluator.as_mut(), &prepared, &items, a.repeat)?;
     let steps = prepared.trajectory_steps(&items);
     let rate = steps as f64 / wall_s;
+    let kernel = phases.map(|p| match p.gpu_kernel_s {
+        Some(s) => (s, "gpu timestamps"),
+        None => (p.kernel_s, "host wait"),
+    });
+    let cpu = if a.compare_cpu {
+        let mut c = CpuEvaluator::new(Precision::F32);
+        let (reference, cpu_s, _) = time(&mut c, &prepared, &items, a.repeat)?;
+        Some(CpuComparison {
+            device: c.device(),
+            wall_s: cpu_s,
+            traj_steps_per_s: steps as f64 / cpu_s,
+            speedup: cpu_s / wall_s,
+            max_rel_j1: max_rel(&results, &reference, |m| m.j1),
+            max_rel_j2: max_rel(&results, &reference, |m| m.j2),
+        })
+    } else {
+        None
+    };
     let flops = match a.integrator {
         Integrator::Rk4 => FLOPS_PER_STEP_RK4,
         Integrator::ExactW => FLOPS_PER_STEP_EXACT_W,
@@ -101,9 +173,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
         wall_s,
         prepare_s,
         traj_steps_per_s: rate,
+        kernel_s: kernel.map(|k| k.0),
+        kernel_timer: kernel.map(|k| k.1),
+        kernel_traj_steps_per_s: kernel.map(|k| steps as f64 / k.0),
+        phases,
         gflops,
         peak_gflops: peak,
         fraction_of_peak: peak.map(|p| gflops / p),
+        cpu,
     };
     if a.json {
         super::emit(&(serde_json::to_string_pretty(&r).expect("report serialises") + "\n"))?;
@@ -112,10 +189,23 @@ pub fn run(a: BenchArgs) -> Result<()> {
             (Some(f), Some(p)) => format!(" ({:.0} % of a nominal FMA peak of {p:.0})", 100.0 * f),
             _ => String::new(),
         };
-        super::emit(&format!(
-            "W1 x{} on {} ({}): {} trajectories, {:.4e} trajectory-steps, {} dt {:.1e} {:?}\n  batch wall time {:.3} s (road preparation {:.3} s)\n  {:.3e} trajectory-steps/s, {:.1} GFLOP/s{of_peak}\n",
+        let mut text = format!(
+            "W1 x{} on {} ({}): {} trajectories, {:.4e} trajectory-steps, {} dt {:.1e} {:?}\n  batch wall time {:.3} s (road preparation {:.3} s)\n  {:.3e} trajectory-steps/s end to end, {:.1} GFLOP/s{of_peak}\n",
             a.scale, r.backend, r.adapter, r.trajectories, steps as f64, r.integrator, dt, a.precision, wall_s, prepare_s, rate, r.gflops
-        ))?;
+        );
+        if let (Some((k, timer)), Some(p)) = (kernel, phases) {
+            text += &format!(
+                "  {:.3e} trajectory-steps/s kernel only ({k:.3} s by {timer}); host: plan {:.3} s, upload {:.3} s, wait {:.3} s, readback {:.3} s, metrics {:.3} s\n",
+                steps as f64 / k, p.plan_s, p.upload_s, p.kernel_s, p.readback_s, p.metrics_s
+            );
+        }
+        if let Some(c) = &r.cpu {
+            text += &format!(
+                "  CPU f32 ({}): {:.3e} trajectory-steps/s, {:.2}x; max rel diff J1 {:.1e}, J2 {:.1e}\n",
+                c.device, c.traj_steps_per_s, c.speedup, c.max_rel_j1, c.max_rel_j2
+            );
+        }
+        super::emit(&text)?;
     }
     Ok(())
 }

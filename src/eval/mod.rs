@@ -8,6 +8,27 @@ use crate::batch::{Item, Prepared};
 use crate::error::Result;
 use crate::model::Metrics;
 pub use select::Backend;
+use serde::Serialize;
+
+/// Host wall time of each phase of a batch, s, and the GPU's own time for its compute passes
+/// where the adapter has timestamp queries. Phases that overlap (the host reducing one
+/// sub-batch while the GPU integrates the next) count once, where the host spent the time, so
+/// `kernel_s` is the time the host waited for the GPU.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Phases {
+    /// Ordering the trajectories into sub-batches (0 when the batch layout was cached).
+    pub plan_s: f64,
+    /// Writing roads, parameters and trajectories to the GPU (0 when all were cached).
+    pub upload_s: f64,
+    /// Waiting for the GPU: the integration and the copy of its results.
+    pub kernel_s: f64,
+    /// Reading the mapped results.
+    pub readback_s: f64,
+    /// Turning the sums into metrics.
+    pub metrics_s: f64,
+    /// The compute passes by the GPU's timestamps (None: no `TIMESTAMP_QUERY`).
+    pub gpu_kernel_s: Option<f64>,
+}
 
 /// Integrates a batch: every item over every road realisation of the prepared scenario.
 pub trait Evaluator {
@@ -17,4 +38,8 @@ pub trait Evaluator {
     fn device(&self) -> String;
     /// Metrics indexed `item * realisations + road`.
     fn evaluate(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>>;
+    /// The phases of the last batch, where the evaluator times them (the GPU path).
+    fn phases(&self) -> Option<Phases> {
+        None
+    }
 }

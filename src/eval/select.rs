@@ -452,6 +452,10 @@ impl Evaluator for Fallback {
         }
     }
 
+    fn phases(&self) -> Option<super::Phases> {
+        self.gpu.as_ref().and_then(|g| g.phases())
+    }
+
     fn evaluate(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>> {
         if let Some(gpu) = &mut self.gpu {
             match gpu.evaluate(prepared, items) {

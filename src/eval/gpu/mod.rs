@@ -7,8 +7,17 @@
 //!   Module, pipelines, buffers and the road tables live in the evaluator and are reused by
 //!   every batch; buffers only grow.
 //! - Chunked integration: each dispatch advances every trajectory by at most K steps (K below
-//!   llvmpipe's silent loop cut at 65 535), many dispatches per submit, one wait per batch. A
+//!   llvmpipe's silent loop cut at 65 535), many dispatches per submit. On a hardware adapter K
+//!   comes from a time budget per dispatch (drivers reset a device whose dispatch runs for
+//!   seconds) and the measured time of the previous dispatches; on lavapipe it is fixed. A
 //!   per-trajectory step counter is checked on the host: a short count is an [`Error::Gpu`].
+//! - Each sub-batch is its own submission with its own buffers: the host reads back and reduces
+//!   one (metrics in parallel) while the GPU integrates the next. A large batch on a hardware
+//!   adapter is split in two for that overlap.
+//! - The batch layout (the plan and the uploaded trajectories) is kept while the Prepared, the
+//!   items and the limits are unchanged: a repeated batch uploads nothing.
+//! - Host phase timers, and GPU timestamps where the adapter has `TIMESTAMP_QUERY`, time every
+//!   batch ([`Phases`]).
 //! - The road tables (f32) are uploaded once per [`Prepared`] and cached, keyed by the
 //!   Prepared's address, its scenario's grid, its table lengths and a fingerprint of the
 //!   samples (`plan::RoadKey`): the GA's repeated batches upload only the per-item parameters.
@@ -20,14 +29,16 @@ pub mod layout;
 mod plan;
 
 use super::Evaluator;
+use super::Phases;
 use crate::batch::{Item, Prepared};
 use crate::error::{Error, Result};
 use crate::model::{Metrics, Model};
 use crate::sim::kernel;
 use crate::sim::Integrator;
 use plan::{RoadKey, RoadLayout, SubBatch};
+use rayon::prelude::*;
 use std::sync::{mpsc, Arc, Mutex};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// The shader source (WGSL).
 pub const SHADER: &str = include_str!("../../../shaders/quarter_car.wgsl");
@@ -35,6 +46,24 @@ pub const SHADER: &str = include_str!("../../../shaders/quarter_car.wgsl");
 /// Most steps one dispatch may do: below llvmpipe's cut of every shader loop at 65 535
 /// iterations (WGPU_NOTES.md, pitfall 1).
 pub const MAX_STEPS_PER_DISPATCH: u32 = 65_000;
+
+/// Steps per dispatch on a CPU adapter: on lavapipe every K from 1 000 to 65 000 is within
+/// noise (W1 needs 10 dispatches at 10 000) and waiting between dispatches costs 10-20 %.
+pub const CPU_ADAPTER_STEPS: u32 = 10_000;
+
+/// Time one dispatch should take on a hardware adapter: drivers reset a device whose dispatch
+/// runs for 1-2 s (Windows TDR: 2 s), and a tenth of that leaves room for a tenfold misestimate
+/// while the ~10 µs a dispatch costs stays 1e-4 of it.
+pub const DISPATCH_BUDGET: Duration = Duration::from_millis(100);
+
+/// Trajectory-steps of the first dispatch before anything was measured: 10 ms at 1e9
+/// trajectory-steps/s, far below what any hardware adapter does.
+const PROBE_TRAJECTORY_STEPS: f64 = 1e7;
+
+/// A hardware batch is split in two sub-batches (for the overlap of read-back and integration)
+/// when each half has at least this many trajectories: twice what saturates a large GPU
+/// (an H100 keeps about 2.7e5 invocations resident).
+const OVERLAP_HALF: usize = 1 << 19;
 
 /// Bytes per trajectory in the `Track` buffer.
 const TRACK_BYTES: u64 = std::mem::size_of::<layout::Track>() as u64;
@@ -45,6 +74,18 @@ const SHARED_BYTES: u64 = std::mem::size_of::<kernel::Shared<f32>>() as u64;
 /// Bytes of one sub-batch's `Control` uniform.
 const CONTROL_BYTES: u64 = std::mem::size_of::<layout::Control>() as u64;
 
+/// How many steps K one dispatch advances every trajectory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepsPerDispatch {
+    /// [`CPU_ADAPTER_STEPS`] on a CPU adapter, [`DISPATCH_BUDGET`] on a hardware one.
+    Auto,
+    /// A fixed K, 1..=[`MAX_STEPS_PER_DISPATCH`].
+    Fixed(u32),
+    /// K such that one dispatch takes about this long, from the measured time of the previous
+    /// dispatches (a short probe dispatch first), at most [`MAX_STEPS_PER_DISPATCH`].
+    Budget(Duration),
+}
+
 /// How the GPU path runs; every field is also a test knob. Results do not depend on any of
 /// them (tested bit for bit).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -54,11 +95,7 @@ pub struct GpuConfig {
     /// range of a dispatch's workgroups, and smaller groups split the work more evenly (W1,
     /// `examples/gpu_w1.rs`: 32 about 5 % ahead of 64, 128 20 % behind).
     pub workgroup_size: Option<u32>,
-    /// Steps per dispatch K, 1..=[`MAX_STEPS_PER_DISPATCH`]. Default 10 000: on lavapipe
-    /// every K from 1 000 to 65 000 is within noise (W1 needs 10 dispatches at 10 000); it
-    /// keeps one dispatch of 100 000 trajectories to tens of ms on a large GPU and stays far
-    /// below llvmpipe's loop cut.
-    pub steps_per_dispatch: u32,
+    pub steps_per_dispatch: StepsPerDispatch,
     /// Most trajectories per sub-batch (None: what one binding and one dispatch allow).
     pub max_sub_batch: Option<usize>,
     /// Most bytes per storage binding (None: the device's limit); small values force road
@@ -73,7 +110,7 @@ impl Default for GpuConfig {
     fn default() -> Self {
         GpuConfig {
             workgroup_size: None,
-            steps_per_dispatch: 10_000,
+            steps_per_dispatch: StepsPerDispatch::Auto,
             max_sub_batch: None,
             max_binding_bytes: None,
             fault: None,
@@ -86,12 +123,18 @@ impl GpuConfig {
         if self.workgroup_size == Some(0) {
             return Err(Error::invalid("workgroup size", 0, "must be at least 1"));
         }
-        if !(1..=MAX_STEPS_PER_DISPATCH).contains(&self.steps_per_dispatch) {
-            return Err(Error::invalid(
-                "steps per dispatch",
-                self.steps_per_dispatch,
-                &format!("must be 1..={MAX_STEPS_PER_DISPATCH} (llvmpipe stops every shader loop after 65 535 iterations)"),
-            ));
+        match self.steps_per_dispatch {
+            StepsPerDispatch::Fixed(k) if !(1..=MAX_STEPS_PER_DISPATCH).contains(&k) => {
+                return Err(Error::invalid(
+                    "steps per dispatch",
+                    k,
+                    &format!("must be 1..={MAX_STEPS_PER_DISPATCH} (llvmpipe stops every shader loop after 65 535 iterations)"),
+                ));
+            }
+            StepsPerDispatch::Budget(b) if b.is_zero() => {
+                return Err(Error::invalid("dispatch budget", "0 s", "must be positive"));
+            }
+            _ => {}
         }
         if self.max_sub_batch == Some(0) {
             return Err(Error::invalid("max sub-batch", 0, "must be at least 1"));
@@ -113,16 +156,24 @@ pub enum Fault {
 }
 
 /// What the last batch did (for tests and benchmarks).
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct RunStats {
     pub trajectories: usize,
     pub sub_batches: usize,
     pub dispatches: usize,
+    /// K of the last sub-batch's dispatches after any probe.
+    pub steps_per_dispatch: u32,
     pub road_pages: usize,
     /// Whether the road tables were uploaded for this batch (false: reused from the cache).
     pub road_uploaded: bool,
+    /// Whether the plan and the trajectories were reused from the previous batch.
+    pub layout_cached: bool,
     /// Bytes written to the GPU for this batch.
     pub bytes_uploaded: u64,
+    /// Trajectories with a non-zero Kahan compensation word: a driver that folded the
+    /// compensation away ((s + y) - s to y) would leave none.
+    pub compensated: usize,
+    pub phases: Phases,
 }
 
 /// Which kernel.rs `Stepper` a pipeline runs (the shader's `override STEPPER`).
@@ -166,6 +217,30 @@ struct RoadCache {
     pages: Vec<wgpu::Buffer>,
 }
 
+/// What a batch layout depends on.
+#[derive(Clone, Debug, PartialEq)]
+struct LayoutKey {
+    roads: RoadKey,
+    items: Vec<Item>,
+    max_sub_batch: usize,
+    interleave: Option<usize>,
+}
+
+/// The last batch's sub-batches, whose trajectories are in the slots of the same index.
+struct Layout {
+    key: LayoutKey,
+    subs: Vec<SubBatch>,
+}
+
+/// A query set for the begin and end timestamps of `passes` compute passes, and the buffers
+/// they are resolved into and read from.
+struct Timestamps {
+    set: wgpu::QuerySet,
+    resolve: wgpu::Buffer,
+    read: wgpu::Buffer,
+    passes: u32,
+}
+
 /// Runs batches on one wgpu device. Built once, reused for every batch.
 pub struct GpuEvaluator {
     device: wgpu::Device,
@@ -181,16 +256,20 @@ pub struct GpuEvaluator {
     shared: wgpu::Buffer,
     slots: Vec<Slot>,
     roads: Option<RoadCache>,
+    layout: Option<Layout>,
+    /// Seconds per trajectory-step of the last dispatches (for [`StepsPerDispatch::Budget`]).
+    pace: Option<f64>,
     health: Arc<Health>,
     stats: RunStats,
 }
 
 /// Requests a device from `adapter` with the adapter's own limits (the default limits cap
-/// buffers at 256 MiB) and no optional features.
+/// buffers at 256 MiB) and, where the adapter has it, `TIMESTAMP_QUERY` (the only optional
+/// feature used).
 pub fn request_device(adapter: &wgpu::Adapter) -> Result<(wgpu::Device, wgpu::Queue)> {
     let desc = wgpu::DeviceDescriptor {
         label: Some("suspgpu"),
-        required_features: wgpu::Features::empty(),
+        required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
         required_limits: adapter.limits(),
         ..Default::default()
     };
@@ -320,6 +399,8 @@ impl GpuEvaluator {
             shared,
             slots: Vec::new(),
             roads: None,
+            layout: None,
+            pace: None,
             health,
             stats: RunStats::default(),
         })
@@ -342,6 +423,7 @@ impl GpuEvaluator {
         check_workgroup(&self.device.limits(), workgroup)?;
         if workgroup != self.workgroup {
             self.pipelines = Default::default();
+            self.layout = None;
         }
         self.config = config;
         self.workgroup = workgroup;
@@ -493,52 +575,158 @@ impl GpuEvaluator {
         }
     }
 
-    /// One batch: upload, encode every sub-batch's dispatches, one submit, one wait, read.
-    fn run(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>> {
-        let sc = &prepared.scenario;
-        let roads_n = prepared.realisations();
-        self.stats = RunStats::default();
-        let shared = kernel::Shared::<f32>::new(&sc.car, &sc.damper);
-        // The same choice of `BACK_TANH` as the CPU evaluator's.
-        let back_tanh = sc.damper.beta > sc.damper.gamma;
-        let pipeline = self.pipeline(Stepper::of(sc.model, sc.integrator), back_tanh);
-        self.stats.road_uploaded = self.ensure_roads(prepared)?;
-        self.queue
-            .write_buffer(&self.shared, 0, bytemuck::bytes_of(&shared));
+    /// Whether the adapter is a CPU (lavapipe): fixed K, workgroups interleaved by speed, no
+    /// split for overlap (its threads are the host's).
+    fn cpu_adapter(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
 
-        let max = self.max_sub_batch();
-        let cache = self.roads.as_ref().expect("roads were just ensured");
-        let subs: Vec<SubBatch> =
-            plan::sub_batches(prepared, items, &cache.layout, max, self.workgroup as usize);
-        let k = self.config.steps_per_dispatch;
+    /// Makes sure the slots hold this batch's layout; returns whether the previous one was
+    /// reused (same Prepared, items and limits: nothing planned, nothing uploaded).
+    fn ensure_layout(&mut self, prepared: &Prepared, items: &[Item]) -> bool {
+        let n = items.len() * prepared.realisations();
+        let mut max = self.max_sub_batch();
+        if !self.cpu_adapter() && n >= 2 * OVERLAP_HALF {
+            max = max.min(n.div_ceil(2));
+        }
+        let roads = self.roads.as_ref().expect("roads are ensured first");
+        let key = LayoutKey {
+            roads: roads.key.clone(),
+            items: items.to_vec(),
+            max_sub_batch: max,
+            interleave: self.cpu_adapter().then_some(self.workgroup as usize),
+        };
+        if self.layout.as_ref().is_some_and(|l| l.key == key) {
+            return true;
+        }
+        self.layout = None;
+        let t = Instant::now();
+        let subs = plan::sub_batches(prepared, items, &roads.layout, max, key.interleave);
+        self.stats.phases.plan_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
         for (i, sb) in subs.iter().enumerate() {
             self.ensure_slot(i, sb.trajectories.len() as u64, max as u64);
-        }
-        let cache = self.roads.as_ref().expect("roads were just ensured");
-        let pipeline = self.pipelines[pipeline].as_ref().unwrap();
-        let mut encoder = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("batch"),
-            });
-        let mut uploaded = 0u64;
-        let mut dispatches = 0usize;
-        for (sb, slot) in subs.iter().zip(&self.slots) {
-            let count = sb.trajectories.len() as u32;
-            let control = layout::Control {
-                count,
-                chunk: k,
-                guard: 0,
-                _pad: 0,
-            };
-            self.queue
-                .write_buffer(&slot.control, 0, bytemuck::bytes_of(&control));
             self.queue.write_buffer(
-                &slot.trajectories,
+                &self.slots[i].trajectories,
                 0,
                 bytemuck::cast_slice(&sb.trajectories),
             );
-            uploaded += CONTROL_BYTES + sb.trajectories.len() as u64 * TRAJECTORY_BYTES;
+            self.stats.bytes_uploaded += sb.trajectories.len() as u64 * TRAJECTORY_BYTES;
+        }
+        self.stats.phases.upload_s += t.elapsed().as_secs_f64();
+        self.layout = Some(Layout { key, subs });
+        false
+    }
+
+    /// K for a sub-batch of `count` trajectories: fixed, or from the budget and the pace of the
+    /// last dispatches; None when the budget has nothing measured yet (probe first).
+    fn steps_per_dispatch(&self, count: u32) -> Option<u32> {
+        let budget = match self.config.steps_per_dispatch {
+            StepsPerDispatch::Fixed(k) => return Some(k),
+            StepsPerDispatch::Auto if self.cpu_adapter() => return Some(CPU_ADAPTER_STEPS),
+            StepsPerDispatch::Auto => DISPATCH_BUDGET,
+            StepsPerDispatch::Budget(b) => b,
+        };
+        Some(clamp_steps(
+            budget.as_secs_f64() / (self.pace? * count as f64),
+        ))
+    }
+
+    /// Begin and end timestamps for `passes` compute passes, where the device has them.
+    fn timestamps(&self, passes: u32) -> Option<Timestamps> {
+        if !self
+            .device
+            .features()
+            .contains(wgpu::Features::TIMESTAMP_QUERY)
+        {
+            return None;
+        }
+        let set = self.device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("passes"),
+            ty: wgpu::QueryType::Timestamp,
+            count: 2 * passes,
+        });
+        let buf = |label, usage| {
+            self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: 2 * passes as u64 * 8,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        use wgpu::BufferUsages as U;
+        Some(Timestamps {
+            set,
+            resolve: buf("timestamps", U::QUERY_RESOLVE | U::COPY_SRC),
+            read: buf("timestamps read", U::MAP_READ | U::COPY_DST),
+            passes,
+        })
+    }
+
+    fn encoder(&self) -> wgpu::CommandEncoder {
+        self.device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("batch"),
+            })
+    }
+
+    fn write_control(&self, slot: &Slot, count: u32, chunk: u32) {
+        let control = layout::Control {
+            count,
+            chunk,
+            guard: 0,
+            _pad: 0,
+        };
+        self.queue
+            .write_buffer(&slot.control, 0, bytemuck::bytes_of(&control));
+    }
+
+    /// One batch: roads and layout (both cached), then the integration.
+    fn run(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>> {
+        let sc = &prepared.scenario;
+        self.stats = RunStats::default();
+        // The same choice of `BACK_TANH` as the CPU evaluator's.
+        let back_tanh = sc.damper.beta > sc.damper.gamma;
+        let pipeline = self.pipeline(Stepper::of(sc.model, sc.integrator), back_tanh);
+        let t = Instant::now();
+        self.stats.road_uploaded = self.ensure_roads(prepared)?;
+        let shared = kernel::Shared::<f32>::new(&sc.car, &sc.damper);
+        self.queue
+            .write_buffer(&self.shared, 0, bytemuck::bytes_of(&shared));
+        self.stats.bytes_uploaded += SHARED_BYTES;
+        self.stats.phases.upload_s = t.elapsed().as_secs_f64();
+        self.stats.layout_cached = self.ensure_layout(prepared, items);
+        let layout = self.layout.take().expect("the layout was just ensured");
+        let result = self.integrate(prepared, items, &layout.subs, pipeline);
+        self.layout = Some(layout);
+        self.stats.road_pages = self.roads.as_ref().map_or(0, |c| c.pages.len());
+        result
+    }
+
+    /// One submission per sub-batch (the first preceded by a probe dispatch when the budget has
+    /// no pace yet), each read back and reduced in order while the later ones run.
+    fn integrate(
+        &mut self,
+        prepared: &Prepared,
+        items: &[Item],
+        subs: &[SubBatch],
+        pipeline: usize,
+    ) -> Result<Vec<Metrics>> {
+        let probe = self
+            .steps_per_dispatch(subs[0].trajectories.len() as u32)
+            .is_none();
+        let ts = self.timestamps(subs.len() as u32 + probe as u32);
+        let pipeline = self.pipelines[pipeline].as_ref().expect("built above");
+        let pages = &self.roads.as_ref().expect("roads were just ensured").pages;
+        let start = Instant::now();
+        let mut kernel_s = 0.0;
+        // Trajectory-steps the dispatches cover, for the pace.
+        let mut work = 0.0;
+        let mut pass = 0;
+        let mut pending = Vec::with_capacity(subs.len());
+        for (i, (sb, slot)) in subs.iter().zip(&self.slots).enumerate() {
+            let count = sb.trajectories.len() as u32;
+            let bytes = count as u64 * TRACK_BYTES;
             let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("quarter_car"),
                 layout: &self.bind_layout,
@@ -546,87 +734,120 @@ impl GpuEvaluator {
                     entry(0, &self.shared),
                     entry(1, &slot.control),
                     entry(2, &slot.trajectories),
-                    entry(3, &cache.pages[sb.page]),
+                    entry(3, &pages[sb.page]),
                     entry(4, &slot.tracks),
                 ],
             });
-            let bytes = count as u64 * TRACK_BYTES;
-            encoder.clear_buffer(&slot.tracks, 0, Some(bytes));
-            let mut chunks = sb.max_total.div_ceil(k);
-            if self.config.fault == Some(Fault::SkipLastDispatch) {
-                chunks -= 1;
-            }
             let mut groups = count.div_ceil(self.workgroup);
             if self.config.fault == Some(Fault::OversizedDispatch) {
                 groups = self.device.limits().max_compute_workgroups_per_dimension + 1;
             }
-            {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("integrate"),
-                    timestamp_writes: None,
-                });
-                pass.set_pipeline(pipeline);
-                pass.set_bind_group(0, &bind, &[]);
-                for _ in 0..chunks {
-                    pass.dispatch_workgroups(groups, 1, 1);
-                }
+            let run = |encoder: &mut wgpu::CommandEncoder, dispatches: u32, pass: u32| {
+                encode_pass(
+                    encoder,
+                    pipeline,
+                    &bind,
+                    groups,
+                    dispatches,
+                    ts.as_ref(),
+                    pass,
+                );
+            };
+            let mut encoder = self.encoder();
+            encoder.clear_buffer(&slot.tracks, 0, Some(bytes));
+            let mut done = 0;
+            if probe && i == 0 {
+                let k = clamp_steps(PROBE_TRAJECTORY_STEPS / count as f64);
+                self.write_control(slot, count, k);
+                run(&mut encoder, 1, pass);
+                pass += 1;
+                let t = Instant::now();
+                self.wait(&self.queue.submit(Some(encoder.finish())))?;
+                let s = t.elapsed().as_secs_f64();
+                kernel_s += s;
+                self.pace = Some(s / (k as f64 * count as f64));
+                self.stats.dispatches += 1;
+                done = k;
+                encoder = self.encoder();
             }
-            dispatches += chunks as usize;
+            let k = self.steps_per_dispatch(count).expect("paced by the probe");
+            self.write_control(slot, count, k);
+            self.stats.bytes_uploaded += CONTROL_BYTES * (1 + u64::from(done > 0));
+            let mut chunks = sb.max_total.saturating_sub(done).div_ceil(k);
+            if self.config.fault == Some(Fault::SkipLastDispatch) {
+                chunks = chunks.saturating_sub(1);
+            }
+            run(&mut encoder, chunks, pass);
+            pass += 1;
+            self.stats.dispatches += chunks as usize;
+            self.stats.steps_per_dispatch = k;
+            work += count as f64 * sb.max_total as f64;
             encoder.copy_buffer_to_buffer(&slot.tracks, 0, &slot.readback, 0, bytes);
+            if let (Some(t), true) = (&ts, i + 1 == subs.len()) {
+                encoder.resolve_query_set(&t.set, 0..2 * t.passes, &t.resolve, 0);
+                encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.read, 0, t.resolve.size());
+            }
+            let index = self.queue.submit(Some(encoder.finish()));
+            pending.push((index, map(&slot.readback, bytes)));
         }
-        let index = self.queue.submit(Some(encoder.finish()));
+        let stamps = ts.as_ref().map(|t| map(&t.read, t.read.size()));
 
-        let (tx, rx) = mpsc::channel();
-        for (i, (sb, slot)) in subs.iter().zip(&self.slots).enumerate() {
-            let tx = tx.clone();
+        let roads_n = prepared.realisations();
+        let mut out = vec![Metrics::default(); items.len() * roads_n];
+        let (mut readback_s, mut metrics_s) = (0.0, 0.0);
+        let last = pending.last().map(|(index, _)| index.clone());
+        for ((sb, slot), (index, mapped)) in subs.iter().zip(&self.slots).zip(pending) {
+            let t = Instant::now();
+            self.wait(&index)?;
+            self.mapped(mapped)?;
+            kernel_s += t.elapsed().as_secs_f64();
+            let t = Instant::now();
             let bytes = sb.trajectories.len() as u64 * TRACK_BYTES;
-            slot.readback
-                .map_async(wgpu::MapMode::Read, 0..bytes, move |r| {
-                    let _ = tx.send((i, r));
-                });
+            let tracks: Vec<layout::Track> = read_mapped(&slot.readback, bytes)?;
+            readback_s += t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            self.stats.compensated += self.reduce(prepared, items, sb, &tracks, &mut out)?;
+            metrics_s += t.elapsed().as_secs_f64();
         }
-        drop(tx);
-        self.wait(index)?;
-        let mut mapped = vec![false; subs.len()];
-        let mut map_error = None;
-        for (i, r) in rx.try_iter() {
-            match r {
-                Ok(()) => mapped[i] = true,
-                Err(e) => map_error = Some(e.to_string()),
+        let span = start.elapsed().as_secs_f64() - readback_s - metrics_s;
+        let gpu_kernel_s = match (ts, stamps) {
+            (Some(t), Some(mapped)) => {
+                self.wait(&last.expect("a batch has a sub-batch"))?;
+                self.mapped(mapped)?;
+                let stamps: Vec<u64> = read_mapped(&t.read, t.read.size())?;
+                let period = self.queue.get_timestamp_period() as f64 * 1e-9;
+                Some(
+                    stamps
+                        .chunks(2)
+                        .map(|p| p[1].saturating_sub(p[0]) as f64 * period)
+                        .sum(),
+                )
             }
-        }
-        let result = if let Some(e) = map_error {
-            Err(Error::Gpu(format!("reading the results back: {e}")))
-        } else if mapped.iter().any(|m| !m) {
-            Err(Error::Gpu(
-                "reading the results back: the GPU finished but a buffer was not mapped".into(),
-            ))
-        } else {
-            self.read(prepared, items, &subs)
+            _ => None,
         };
-        for (slot, &m) in self.slots.iter().zip(&mapped) {
-            if m {
-                slot.readback.unmap();
-            }
+        let kernel = gpu_kernel_s.filter(|&s| s > 0.0).unwrap_or(span);
+        if work > 0.0 && kernel > 0.0 {
+            self.pace = Some(kernel / work);
         }
         self.stats.trajectories = subs.iter().map(|s| s.trajectories.len()).sum();
         self.stats.sub_batches = subs.len();
-        self.stats.dispatches = dispatches;
-        self.stats.road_pages = self.roads.as_ref().map_or(0, |c| c.pages.len());
-        self.stats.bytes_uploaded += uploaded + SHARED_BYTES;
         debug_assert_eq!(self.stats.trajectories, items.len() * roads_n);
-        result
+        self.stats.phases.kernel_s = kernel_s;
+        self.stats.phases.readback_s = readback_s;
+        self.stats.phases.metrics_s = metrics_s;
+        self.stats.phases.gpu_kernel_s = gpu_kernel_s;
+        Ok(out)
     }
 
     /// Waits for submission `index`, noticing a lost device.
-    fn wait(&self, index: wgpu::SubmissionIndex) -> Result<()> {
+    fn wait(&self, index: &wgpu::SubmissionIndex) -> Result<()> {
         loop {
             let r = self.device.poll(wgpu::PollType::Wait {
                 submission_index: Some(index.clone()),
                 timeout: Some(Duration::from_millis(500)),
             });
             match r {
-                Ok(_) => break,
+                Ok(_) => return Ok(()),
                 Err(wgpu::PollError::Timeout) => {
                     if let Some(lost) = self.health.lost.lock().unwrap().clone() {
                         return Err(Error::Gpu(lost));
@@ -635,28 +856,46 @@ impl GpuEvaluator {
                 Err(e) => return Err(Error::Gpu(format!("waiting for the GPU: {e}"))),
             }
         }
-        // The map callbacks of buffers copied in this submission run in this poll.
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
-        Ok(())
     }
 
-    /// Checks every step counter and turns the sums into metrics.
-    fn read(&self, prepared: &Prepared, items: &[Item], subs: &[SubBatch]) -> Result<Vec<Metrics>> {
+    /// The outcome of a `map_async` whose submission is done: its callback normally ran in the
+    /// wait; if not, after one more poll.
+    fn mapped(&self, rx: Mapping) -> Result<()> {
+        let r = match rx.try_recv() {
+            Ok(r) => r,
+            Err(_) => {
+                self.device
+                    .poll(wgpu::PollType::wait_indefinitely())
+                    .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
+                rx.try_recv().map_err(|_| {
+                    Error::Gpu(
+                        "reading the results back: the GPU finished but a buffer was not mapped"
+                            .into(),
+                    )
+                })?
+            }
+        };
+        r.map_err(|e| Error::Gpu(format!("reading the results back: {e}")))
+    }
+
+    /// Checks every step counter of a sub-batch and turns its sums into metrics, in parallel,
+    /// at each trajectory's result index in `out`; returns how many trajectories have a
+    /// non-zero compensation word.
+    fn reduce(
+        &self,
+        prepared: &Prepared,
+        items: &[Item],
+        sb: &SubBatch,
+        tracks: &[layout::Track],
+        out: &mut [Metrics],
+    ) -> Result<usize> {
         let roads_n = prepared.realisations();
-        let mut out = vec![Metrics::default(); items.len() * roads_n];
         let extra = u64::from(self.config.fault == Some(Fault::ExpectExtraStep));
-        for (sb, slot) in subs.iter().zip(&self.slots) {
-            let bytes = sb.trajectories.len() as u64 * TRACK_BYTES;
-            let view = slot
-                .readback
-                .get_mapped_range(0..bytes)
-                .map_err(|e| Error::Gpu(format!("reading the results back: {e}")))?;
-            let tracks: Vec<layout::Track> = bytemuck::pod_collect_to_vec(&view[..]);
-            drop(view);
-            for (t, track) in tracks.iter().enumerate() {
-                let (index, speed) = sb.outputs[t];
+        let reduced: Vec<(Metrics, bool)> = tracks
+            .par_iter()
+            .zip(sb.outputs.par_iter())
+            .enumerate()
+            .map(|(t, (track, &(index, speed)))| {
                 let grid = &prepared.grids[speed];
                 let expected = grid.total_steps() + extra;
                 if track.steps as u64 != expected {
@@ -673,11 +912,70 @@ impl GpuEvaluator {
                 }
                 let mut m = track.acc.metrics(grid, &track.state);
                 m.steps = track.steps as u64;
-                out[index] = m;
-            }
+                let a = &track.acc;
+                Ok((m, a.sprung[1] != 0.0 || a.tyre[1] != 0.0 || a.travel[1] != 0.0))
+            })
+            .collect::<Result<_>>()?;
+        for (&(m, _), &(index, _)) in reduced.iter().zip(&sb.outputs) {
+            out[index] = m;
         }
-        Ok(out)
+        Ok(reduced.iter().filter(|r| r.1).count())
     }
+}
+
+/// The callback outcome of one `map_async`.
+type Mapping = mpsc::Receiver<std::result::Result<(), wgpu::BufferAsyncError>>;
+
+/// Maps the first `bytes` of `buffer` for reading once the GPU is done with it.
+fn map(buffer: &wgpu::Buffer, bytes: u64) -> Mapping {
+    let (tx, rx) = mpsc::channel();
+    buffer.map_async(wgpu::MapMode::Read, 0..bytes, move |r| {
+        let _ = tx.send(r);
+    });
+    rx
+}
+
+/// Copies the first `bytes` of a mapped buffer out and unmaps it.
+fn read_mapped<T: bytemuck::Pod>(buffer: &wgpu::Buffer, bytes: u64) -> Result<Vec<T>> {
+    let view = buffer
+        .get_mapped_range(0..bytes)
+        .map_err(|e| Error::Gpu(format!("reading the results back: {e}")))?;
+    let out = bytemuck::pod_collect_to_vec(&view[..]);
+    drop(view);
+    buffer.unmap();
+    Ok(out)
+}
+
+/// Encodes `dispatches` dispatches of `groups` workgroups as one compute pass, with its begin
+/// and end timestamps at pass index `pass` of `ts`.
+fn encode_pass(
+    encoder: &mut wgpu::CommandEncoder,
+    pipeline: &wgpu::ComputePipeline,
+    bind: &wgpu::BindGroup,
+    groups: u32,
+    dispatches: u32,
+    ts: Option<&Timestamps>,
+    pass: u32,
+) {
+    let timestamp_writes = ts.map(|t| wgpu::ComputePassTimestampWrites {
+        query_set: &t.set,
+        beginning_of_pass_write_index: Some(2 * pass),
+        end_of_pass_write_index: Some(2 * pass + 1),
+    });
+    let mut cp = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+        label: Some("integrate"),
+        timestamp_writes,
+    });
+    cp.set_pipeline(pipeline);
+    cp.set_bind_group(0, bind, &[]);
+    for _ in 0..dispatches {
+        cp.dispatch_workgroups(groups, 1, 1);
+    }
+}
+
+/// A K within 1..=[`MAX_STEPS_PER_DISPATCH`].
+fn clamp_steps(k: f64) -> u32 {
+    k.clamp(1.0, MAX_STEPS_PER_DISPATCH as f64) as u32
 }
 
 /// Compiles a WGSL module on `device`; a compile error comes back with the real WGSL error
@@ -785,7 +1083,12 @@ impl Evaluator for GpuEvaluator {
             // Whatever state the buffers are in, start afresh next time.
             self.slots.clear();
             self.roads = None;
+            self.layout = None;
         }
         result
+    }
+
+    fn phases(&self) -> Option<Phases> {
+        Some(self.stats.phases)
     }
 }

@@ -125,14 +125,15 @@ impl SubBatch {
 
 /// Orders the trajectories page by page, and within a page by (speed, road) table, the items
 /// of the table's speed together (so a workgroup shares a speed and mostly a road), cuts them
-/// into sub-batches of at most `max` trajectories, and interleaves each sub-batch's workgroups
-/// of `workgroup` trajectories across speeds (see [`interleave_workgroups`]).
+/// into sub-batches of at most `max` trajectories and, given `interleave` (a CPU adapter's
+/// workgroup size), interleaves each sub-batch's workgroups across speeds (see
+/// [`interleave_workgroups`]).
 pub fn sub_batches(
     prepared: &Prepared,
     items: &[Item],
     roads: &RoadLayout,
     max: usize,
-    workgroup: usize,
+    interleave: Option<usize>,
 ) -> Vec<SubBatch> {
     let sc = &prepared.scenario;
     let realisations = prepared.realisations();
@@ -173,8 +174,10 @@ pub fn sub_batches(
             out.push(cur);
         }
     }
-    for sb in &mut out {
-        interleave_workgroups(sb, workgroup);
+    if let Some(workgroup) = interleave {
+        for sb in &mut out {
+            interleave_workgroups(sb, workgroup);
+        }
     }
     out
 }
