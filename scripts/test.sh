@@ -23,6 +23,7 @@ fi
 log="$(mktemp)"
 cargo test --release 2>&1 | tee "$log"
 cargo run --release --quiet -- bench --scale 1 --dt 1e-2 --backend auto
+if ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then scripts/gpu-check.sh --small; fi
 # One closing line over every test binary.
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($(i+1) ~ /^passed/) p += $i; if ($(i+1) ~ /^failed/) f += $i } }
      END { printf "summary: %d passed, %d failed\n", p, f }' "$log"

@@ -14,7 +14,9 @@ use common::{
 use std::sync::OnceLock;
 use suspgpu::batch::{Item, Prepared};
 use suspgpu::eval::cpu::CpuEvaluator;
-use suspgpu::eval::gpu::{layout, Fault, GpuConfig, GpuEvaluator, StepsPerDispatch, SHADER};
+use suspgpu::eval::gpu::{
+    layout, Fault, GpuConfig, GpuEvaluator, StepsPerDispatch, MAX_STEPS_PER_DISPATCH, SHADER,
+};
 use suspgpu::eval::select::{
     self, adapter_table, find_adapter, list_adapters_with, open_with, Backend, Fallback, Options,
 };
@@ -428,14 +430,17 @@ fn steps_per_dispatch_from_a_time_budget() {
         return;
     };
     let (p, its) = short_case();
-    let total = p.grids[0].total_steps();
     let mut runs = Vec::new();
     for batch in 0..3 {
         runs.push(g.evaluate(&p, &its).unwrap());
         let s = g.last_run();
         eprintln!("budget batch {batch}: {s:?}");
-        assert!((1..=total as u32).contains(&s.steps_per_dispatch), "{s:?}");
-        assert!(s.dispatches >= 2, "{s:?}");
+        assert!(
+            (1..=MAX_STEPS_PER_DISPATCH).contains(&s.steps_per_dispatch),
+            "{s:?}"
+        );
+        // The probe may finish this short run; later batches take K from the budget.
+        assert!(batch == 0 || s.dispatches >= 2, "{s:?}");
     }
     g.set_config(GpuConfig::default()).unwrap();
     let reference = g.evaluate(&p, &its).unwrap();

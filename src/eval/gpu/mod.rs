@@ -65,6 +65,11 @@ const PROBE_TRAJECTORY_STEPS: f64 = 1e7;
 /// (an H100 keeps about 2.7e5 invocations resident).
 const OVERLAP_HALF: usize = 1 << 19;
 
+/// Most bytes staged for upload before the host waits for the GPU to take them: wgpu keeps
+/// each `write_buffer`'s staging copy until its submission is done, and the roads of a 10⁶
+/// trajectory batch are gigabytes.
+const UPLOAD_STAGE: usize = 256 << 20;
+
 /// Bytes per trajectory in the `Track` buffer.
 const TRACK_BYTES: u64 = std::mem::size_of::<layout::Track>() as u64;
 /// Bytes per trajectory in the `Trajectory` buffer.
@@ -524,13 +529,25 @@ impl GpuEvaluator {
                 usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
-            self.queue
-                .write_buffer(&buf, 0, bytemuck::cast_slice(&data));
+            self.upload(&buf, bytemuck::cast_slice(&data))?;
             self.stats.bytes_uploaded += data.len() as u64 * 4;
             pages.push(buf);
         }
         self.roads = Some(RoadCache { key, layout, pages });
         Ok(true)
+    }
+
+    /// Writes `data` to `buffer` in pieces of [`UPLOAD_STAGE`], waiting for each piece of a
+    /// larger write to be taken.
+    fn upload(&self, buffer: &wgpu::Buffer, data: &[u8]) -> Result<()> {
+        for (i, piece) in data.chunks(UPLOAD_STAGE).enumerate() {
+            self.queue
+                .write_buffer(buffer, (i * UPLOAD_STAGE) as u64, piece);
+            if data.len() > UPLOAD_STAGE {
+                self.wait(&self.queue.submit([]))?;
+            }
+        }
+        Ok(())
     }
 
     /// Makes sure slot `i` holds at least `count` trajectories.
