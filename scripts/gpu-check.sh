@@ -9,8 +9,11 @@
 #
 # Environment: GPU_CHECK_SMALL=1 is --small; SUSPGPU_ADAPTER=SUBSTRING picks the adapter;
 # GPU_CHECK_PREBUILT=1 builds nothing and runs target/release/suspgpu and the newest
-# target/release/deps/gpu-* (for a machine without the crate registry: build them elsewhere and
-# bring them along). The script fails if any step fails or any result disagrees with the CPU.
+# target/release/deps/gpu-* (for a machine without the crate registry: build both elsewhere with
+# `cargo build --release && cargo test --release --test gpu --no-run` and bring them along; they
+# need the machine's Vulkan loader and driver only). The full run takes a few minutes on an
+# H100-class machine, most of it the CPU side of the 10^6 rk4 comparison. Needs bash, coreutils, sed and awk only. It fails if any step fails, W1's
+# J1 or J2 differs from the CPU's by more than 1e-5 relative, or the study's J* by more than 1e-4.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -59,48 +62,51 @@ SUSPGPU_REQUIRE_GPU=1 SUSPGPU_TEST_ADAPTER="$adapter" "$tests" --nocapture --tes
 }
 passed="$(grep -o '[0-9]* passed' "$work/tests.log" | tail -1)"
 
+# A number (or string) field of `bench --json`'s pretty output: the first with that name.
+field() { sed -n -e "s/^ *\"$1\": \"\(.*\)\",\{0,1\}\$/\1/p" -e "s/^ *\"$1\": \([^\",]*\),\{0,1\}\$/\1/p" "$2" | head -1; }
+
 # 2. W1 on the GPU with the CPU path beside it (bench --scale multiplies W1's 2 800 trajectories).
 if [ "$small" = 1 ]; then scales="1 2"; repeat=1; else scales="4 36 357"; repeat=2; fi
 rows=()
 for case in "rk4 1e-4" "exact-w 1e-3"; do
   set -- $case
   for scale in $scales; do
+    j="$work/bench-$1-$scale.json"
     "$bin" bench --backend gpu --adapter "$adapter" --integrator "$1" --dt "$2" --scale "$scale" \
-      --repeat "$repeat" --compare-cpu --json >"$work/bench.json" 2>"$work/bench.err" || {
+      --repeat "$repeat" --compare-cpu --json >"$j" 2>"$work/bench.err" || {
       cat "$work/bench.err" >&2
       exit 1
     }
-    rows+=("$(jq -r '[
-        .adapter, "\(.integrator) dt \(.dt)", .trajectories, .traj_steps_per_s, .kernel_traj_steps_per_s, .kernel_timer,
-        .phases.gpu_kernel_s, .phases.upload_s, .phases.readback_s + .phases.metrics_s,
-        .cpu.traj_steps_per_s, .cpu.speedup, ([.cpu.max_rel_j1, .cpu.max_rel_j2] | max)
-      ] | @tsv' "$work/bench.json")")
-    jq -e '.cpu.max_rel_j1 <= 1e-5 and .cpu.max_rel_j2 <= 1e-5' "$work/bench.json" >/dev/null || {
-      echo "gpu-check: GPU and CPU disagree beyond 1e-5: $(cat "$work/bench.json")" >&2
+    d="$(awk -v a="$(field max_rel_j1 "$j")" -v b="$(field max_rel_j2 "$j")" 'BEGIN { print (a > b ? a : b) }')"
+    rows+=("$(field adapter "$j")|$1 dt $2|$(field trajectories "$j")|$(field traj_steps_per_s "$j")|$(field kernel_traj_steps_per_s "$j")|$(field kernel_timer "$j")|$(field gpu_kernel_s "$j")|$(field upload_s "$j")|$(field readback_s "$j")|$(field metrics_s "$j")|$(field speedup "$j")|$d")
+    awk -v d="$d" 'BEGIN { exit !(d <= 1e-5) }' || {
+      cat "$j" >&2
+      echo "gpu-check: GPU and CPU disagree beyond 1e-5 (W1 $1 x$scale)" >&2
       exit 1
     }
   done
 done
 
-# 3. The default study (short in --small) on the GPU and on the CPU: the optima's J and k_s.
+# 3. The default study (short in --small) on the GPU and on the CPU: the optima's J and k_s
+# (results.csv: k_s in column 4, J in 7, the method last; "time" rows ran on the backend).
 study=()
 [ "$small" = 1 ] && study=(--model mr --speeds 10:20:10 --roads 2 --generations 10)
 for b in gpu cpu; do
+  t0="$(date +%s%N)"
   "$bin" run "${study[@]}" --backend "$b" --adapter "$adapter" -q -o "$work/study-$b" >"$work/study-$b.log" 2>&1 || {
     cat "$work/study-$b.log" >&2
     exit 1
   }
+  declare "wall_$b=$(awk -v a="$t0" -v b="$(date +%s%N)" 'BEGIN { print (b - a) / 1e9 }')"
 done
-study_row="$(jq -rn --slurpfile g "$work/study-gpu/results.json" --slurpfile c "$work/study-cpu/results.json" '
-  def rel(a; b): if a == b then 0 else ((a - b) / b | fabs) end;
-  [ range($g[0].runs | length) as $r | $g[0].runs[$r] | select(.method == "time") | range(.speeds | length) as $s
-    | [$g[0].runs[$r].speeds[$s], $c[0].runs[$r].speeds[$s]]
-    | [rel(.[0].opt.J; .[1].opt.J), rel(.[0].optimum.ks; .[1].optimum.ks)] ] as $d
-  | [$g[0].adapter, $g[0].wall_s, $c[0].wall_s, ($d | map(.[0]) | max), ($d | map(.[1]) | max)] | @tsv')"
-
+read -r dj dk < <(paste -d, "$work/study-gpu/results.csv" "$work/study-cpu/results.csv" | awk -F, '
+  NR == 1 { n = NF / 2; next }
+  $n == "time" { j = ($7 - $(n + 7)) / $(n + 7); k = ($4 - $(n + 4)) / $(n + 4)
+                 j = j < 0 ? -j : j; k = k < 0 ? -k : k; if (j > dj) dj = j; if (k > dk) dk = k }
+  END { print dj + 0, dk + 0 }')
 # J* is what the study reports; k_s* may move within a flat optimum.
-awk -v d="$(cut -f4 <<<"$study_row")" 'BEGIN { exit !(d <= 1e-4) }' || {
-  echo "gpu-check: the study's J* differs between GPU and CPU by more than 1e-4: $study_row" >&2
+awk -v d="$dj" 'BEGIN { exit !(d <= 1e-4) }' || {
+  echo "gpu-check: the study's J* differs between GPU and CPU by $dj (more than 1e-4)" >&2
   exit 1
 }
 
@@ -111,13 +117,12 @@ echo
 echo "| adapter | workload | trajectories | traj-steps/s end to end | kernel only | kernel ms (GPU timestamps) | upload ms | readback + metrics ms | CPU traj-steps/s | GPU / CPU | max rel diff J vs CPU f32 |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|"
 for r in "${rows[@]}"; do
-  IFS=$'\t' read -r a w n e k timer g u rm c x d <<<"$r"
-  echo "| $a | W1 $w | $n | $(sci "$e") | $(sci "$k") ($timer) | $(ms "$g") | $(ms "$u") | $(ms "$rm") | $(sci "$c") | $(awk -v x="$x" 'BEGIN { printf "%.2f", x }') | $(sci "$d") |"
+  IFS='|' read -r a w n e k timer g u rb mt x d <<<"$r"
+  echo "| $a | W1 $w | $n | $(sci "$e") | $(sci "$k") ($timer) | $(ms "$g") | $(ms "$u") | $(ms "$(awk -v a="$rb" -v b="$mt" 'BEGIN { print a + b }')") | $(sci "$(awk -v e="$e" -v x="$x" 'BEGIN { print e / x }')") | $(awk -v x="$x" 'BEGIN { printf "%.2f", x }') | $(sci "$d") |"
 done
-IFS=$'\t' read -r a gs cs dj dk <<<"$study_row"
 kind="default"
 [ "$small" = 1 ] && kind="short: ${study[*]}"
-echo "| $a | study ($kind), wall $(awk -v g="$gs" -v c="$cs" 'BEGIN { printf "%.1f s, CPU %.1f s", g, c }') | - | - | - | - | - | - | - | $(awk -v g="$gs" -v c="$cs" 'BEGIN { printf "%.2f", c / g }') | J* $(sci "$dj"), k_s* $(sci "$dk") |"
+echo "| $a | study ($kind), $(awk -v g="$wall_gpu" -v c="$wall_cpu" 'BEGIN { printf "%.1f s, CPU %.1f s", g, c }') | - | - | - | - | - | - | - | $(awk -v g="$wall_gpu" -v c="$wall_cpu" 'BEGIN { printf "%.2f", c / g }') | J* $(sci "$dj"), k_s* $(sci "$dk") |"
 worst="$(grep -E '^[A-Za-z]+ [a-z0-9-]+: worst' "$work/tests.log" | sed 's/: worst gpu vs f32/:/' | paste -sd ';' -)"
 echo
 echo "GPU tests on '$adapter': $passed; $worst"

@@ -28,8 +28,7 @@
 pub mod layout;
 mod plan;
 
-use super::Evaluator;
-use super::Phases;
+use super::{Evaluator, Phases};
 use crate::batch::{Item, Prepared};
 use crate::error::{Error, Result};
 use crate::model::{Metrics, Model};
@@ -61,9 +60,9 @@ pub const DISPATCH_BUDGET: Duration = Duration::from_millis(100);
 const PROBE_TRAJECTORY_STEPS: f64 = 1e7;
 
 /// A hardware batch is split in two sub-batches (for the overlap of read-back and integration)
-/// when each half has at least this many trajectories: twice what saturates a large GPU
-/// (an H100 keeps about 2.7e5 invocations resident).
-const OVERLAP_HALF: usize = 1 << 19;
+/// when each half has at least this many trajectories: about what a large GPU keeps resident
+/// (an H100: 132 SMs × 2 048 invocations), so each half still fills it.
+const OVERLAP_HALF: usize = 1 << 18;
 
 /// Most bytes staged for upload before the host waits for the GPU to take them: wgpu keeps
 /// each `write_buffer`'s staging copy until its submission is done, and the roads of a 10⁶
@@ -100,6 +99,7 @@ pub struct GpuConfig {
     /// range of a dispatch's workgroups, and smaller groups split the work more evenly (W1,
     /// `examples/gpu_w1.rs`: 32 about 5 % ahead of 64, 128 20 % behind).
     pub workgroup_size: Option<u32>,
+    /// K per dispatch (default: the adapter's, see [`StepsPerDispatch::Auto`]).
     pub steps_per_dispatch: StepsPerDispatch,
     /// Most trajectories per sub-batch (None: what one binding and one dispatch allow).
     pub max_sub_batch: Option<usize>,
@@ -428,7 +428,6 @@ impl GpuEvaluator {
         check_workgroup(&self.device.limits(), workgroup)?;
         if workgroup != self.workgroup {
             self.pipelines = Default::default();
-            self.layout = None;
         }
         self.config = config;
         self.workgroup = workgroup;
@@ -812,7 +811,6 @@ impl GpuEvaluator {
         let roads_n = prepared.realisations();
         let mut out = vec![Metrics::default(); items.len() * roads_n];
         let (mut readback_s, mut metrics_s) = (0.0, 0.0);
-        let last = pending.last().map(|(index, _)| index.clone());
         for ((sb, slot), (index, mapped)) in subs.iter().zip(&self.slots).zip(pending) {
             let t = Instant::now();
             self.wait(&index)?;
@@ -829,7 +827,7 @@ impl GpuEvaluator {
         let span = start.elapsed().as_secs_f64() - readback_s - metrics_s;
         let gpu_kernel_s = match (ts, stamps) {
             (Some(t), Some(mapped)) => {
-                self.wait(&last.expect("a batch has a sub-batch"))?;
+                // Copied in the last submission, which the loop waited for.
                 self.mapped(mapped)?;
                 let stamps: Vec<u64> = read_mapped(&t.read, t.read.size())?;
                 let period = self.queue.get_timestamp_period() as f64 * 1e-9;
