@@ -8,6 +8,7 @@
 #                                   (scripts/test.sh runs this so that it cannot rot)
 #
 # Environment: GPU_CHECK_SMALL=1 is --small; SUSPGPU_ADAPTER=SUBSTRING picks the adapter;
+# GPU_CHECK_SCALES="4 36 357" sets the W1 scales (2 800 trajectories each);
 # GPU_CHECK_PREBUILT=1 builds nothing and runs target/release/suspgpu and the newest
 # target/release/deps/gpu-* (for a machine without the crate registry: build both elsewhere with
 # `cargo build --release && cargo test --release --test gpu --no-run` and bring them along; they
@@ -67,6 +68,7 @@ field() { sed -n -e "s/^ *\"$1\": \"\(.*\)\",\{0,1\}\$/\1/p" -e "s/^ *\"$1\": \(
 
 # 2. W1 on the GPU with the CPU path beside it (bench --scale multiplies W1's 2 800 trajectories).
 if [ "$small" = 1 ]; then scales="1 2"; repeat=1; else scales="4 36 357"; repeat=2; fi
+scales="${GPU_CHECK_SCALES:-$scales}"
 rows=()
 for case in "rk4 1e-4" "exact-w 1e-3"; do
   set -- $case
