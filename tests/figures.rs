@@ -2,13 +2,16 @@
 //! study's data, and the report is one self-contained page.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
 use std::sync::OnceLock;
+use std::time::{Duration, Instant};
 use suspgpu::config::RoadConfig;
-use suspgpu::model::road::{Harmonics, PsdConvention};
+use suspgpu::model::objective::Summary;
+use suspgpu::model::road::{psd_estimate, Harmonics, PsdConvention, PsdMethod};
 use suspgpu::model::{Model, Objective, RoadClass, RoadProfile, RoadPsd, RoadSet};
-use suspgpu::output::figures::{self, Stroke};
+use suspgpu::output::figures::{self, Axis, Figure, Panel, Series, Stroke};
 use suspgpu::output::files::StudyOutput;
+use suspgpu::study::run::{ModelRun, SpeedOptimum};
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_suspgpu"))
@@ -243,6 +246,195 @@ const SVGS: &[&str] = &[
     "convergence.svg",
 ];
 
+/// The texts of an SVG in document order, trimmed and unescaped.
+fn svg_texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .map(|t| {
+            let body = &t[t.find('>').unwrap() + 1..t.find("</text>").unwrap()];
+            body.trim()
+                .replace("&apos;", "'")
+                .replace("&quot;", "\"")
+                .replace("&lt;", "<")
+                .replace("&gt;", ">")
+                .replace("&amp;", "&")
+        })
+        .collect()
+}
+
+/// The SVG shows the figure's data: its title, every panel title, axis label and legend label,
+/// and one filled circle per marker (and per marker-only legend entry) of each colour.
+fn check_drawn(fig: &Figure, svg: &str) {
+    let texts = svg_texts(svg);
+    let joined = texts.join(" ");
+    assert!(
+        joined.contains(&fig.title),
+        "{}: title {:?}",
+        fig.file,
+        fig.title
+    );
+    let mut colors = Vec::new();
+    for p in &fig.panels {
+        // Axis labels may carry the power of ten of their ticks: "k_s [N/m] (×10⁶)".
+        for t in [&p.title, &p.x.label, &p.y.label] {
+            let drawn = t.is_empty() || texts.iter().any(|d| d.starts_with(t.as_str()));
+            assert!(drawn, "{}: {t:?} not drawn", fig.file);
+        }
+        let labels = p.series.iter().map(|s| &s.label);
+        for l in labels
+            .chain(p.bands.iter().map(|b| &b.label))
+            .filter(|l| !l.is_empty())
+        {
+            assert!(
+                joined.contains(l.as_str()),
+                "{}: legend {l:?} not drawn",
+                fig.file
+            );
+        }
+        colors.extend(p.series.iter().map(|s| s.color));
+    }
+    colors.dedup();
+    for c in colors {
+        let expected: usize = fig
+            .panels
+            .iter()
+            .flat_map(|p| &p.series)
+            .filter(|s| s.color == c)
+            .map(|s| {
+                let legend = usize::from(s.stroke == Stroke::None && !s.label.is_empty());
+                legend + if s.markers { s.points.len() } else { 0 }
+            })
+            .sum();
+        let hex = figures::color_hex(c);
+        assert_eq!(
+            markers(svg, &hex),
+            expected,
+            "{}: circles of {hex}",
+            fig.file
+        );
+    }
+}
+
+/// Every figure of the study in `dir`: its file is well-formed and draws its data.
+fn check_study_figures(dir: &Path, out: &StudyOutput) {
+    let (figs, skipped) = figures::study_figures(out);
+    assert!(skipped.is_empty(), "{skipped:?}");
+    for fig in &figs {
+        check_drawn(fig, &check_svg(&dir.join(&fig.file)));
+    }
+}
+
+/// A mean computed here, apart from the crate's statistics.
+fn mean(xs: &[f64]) -> f64 {
+    xs.iter().sum::<f64>() / xs.len() as f64
+}
+
+/// The gain of the optimum over the classic design (%) and its standard error from the paired
+/// per-road differences, from the per-road J of the study output.
+fn paired_gain(s: &SpeedOptimum) -> (f64, f64) {
+    let road = |v: &[Option<f64>]| -> Vec<f64> { v.iter().map(|j| j.unwrap()).collect() };
+    let (opt, classic) = (road(&s.opt_j_per_road), road(&s.classic_j_per_road));
+    let d: Vec<f64> = classic.iter().zip(&opt).map(|(c, o)| c - o).collect();
+    let n = d.len() as f64;
+    let var = d.iter().map(|x| (x - mean(&d)).powi(2)).sum::<f64>() / (n - 1.0);
+    let jc = mean(&classic);
+    (
+        (jc - mean(&opt)) / jc * 100.0,
+        (var / n).sqrt() / jc * 100.0,
+    )
+}
+
+fn series<'a>(p: &'a Panel, label: &str) -> &'a Series {
+    p.series
+        .iter()
+        .find(|s| s.label.contains(label))
+        .unwrap_or_else(|| panic!("no series {label:?} in {:?}", p.title))
+}
+
+/// A run's two panels: `quantity` at the optimum and at the classic k_s (± the J standard
+/// error), and the gain (± its paired standard error), all as the study output has them.
+fn check_run_panels(j: &Panel, gain: &Panel, run: &ModelRun, quantity: fn(&Summary) -> f64) {
+    let (opt, classic) = (series(j, "optimum"), series(j, "classic"));
+    assert!(classic
+        .label
+        .contains(&format!("{}", run.speeds[0].ks_classic)));
+    let g = series(gain, "gain of k_s*");
+    assert_eq!(g.points.len(), run.speeds.len());
+    for (i, s) in run.speeds.iter().enumerate() {
+        assert_eq!(opt.points[i], (s.speed, quantity(&s.opt)));
+        assert_eq!(classic.points[i], (s.speed, quantity(&s.classic)));
+        assert_eq!(opt.errors[i], s.opt.j_stderr);
+        assert_eq!(classic.errors[i], s.classic.j_stderr);
+        assert_eq!(g.points[i], (s.speed, s.improvement_pct));
+        assert_eq!(g.errors[i], s.improvement_stderr_pct.unwrap_or(0.0));
+        // The gain is the one of the quantity drawn beside it.
+        let (o, c) = (quantity(&s.opt), quantity(&s.classic));
+        assert!((g.points[i].1 - (c - o) / c * 100.0).abs() < 1e-9);
+    }
+    assert!(gain.y.label.starts_with("gain"));
+    let zero = series(gain, "no gain");
+    assert!(zero.points.iter().all(|p| p.1 == 0.0));
+}
+
+/// The convergence panels: per speed, the best J's excess over the final best where it is
+/// above it (solid), and a marker at the panel's floor where it reaches it, computed here from
+/// the history.
+fn check_convergence(out: &StudyOutput) {
+    let fig = figures::convergence_figure(out).unwrap();
+    assert_eq!(fig.panels.len(), out.runs.len());
+    for (panel, run) in fig.panels.iter().zip(&out.runs) {
+        assert!(panel.y.log);
+        let excess = |s: &SpeedOptimum, mean: bool| -> Vec<(f64, f64)> {
+            let last = s
+                .history
+                .iter()
+                .map(|h| h.best)
+                .fold(f64::INFINITY, f64::min);
+            let j = |h: &suspgpu::optim::GenerationRecord| if mean { h.mean } else { h.best };
+            let e = |h| 100.0 * (j(h) / last - 1.0);
+            s.history
+                .iter()
+                .map(|h| (h.generation as f64, e(h)))
+                .collect()
+        };
+        let low = run
+            .speeds
+            .iter()
+            .flat_map(|s| excess(s, false).into_iter().chain(excess(s, true)))
+            .map(|p| p.1)
+            .filter(|&y| y > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let floor = 10f64.powf(low.log10().floor() - 1.0);
+        for s in &run.speeds {
+            let color = series(panel, &format!("v = {} m/s", s.speed)).color;
+            let of = |stroke: Stroke| {
+                let mine = panel.series.iter().filter(move |q| q.color == color);
+                mine.filter(move |q| q.stroke == stroke)
+                    .flat_map(|q| q.points.clone())
+            };
+            let best = excess(s, false);
+            let above: Vec<_> = best.iter().copied().filter(|p| p.1 > 0.0).collect();
+            assert_eq!(of(Stroke::Solid).collect::<Vec<_>>(), above);
+            let reached: Vec<(f64, f64)> = (0..best.len())
+                .filter(|&i| best[i].1 <= 0.0 && (i == 0 || best[i - 1].1 > 0.0))
+                .map(|i| (best[i].0, floor))
+                .collect();
+            assert!(!reached.is_empty(), "the final best is reached");
+            let drawn: Vec<_> = of(Stroke::None).collect();
+            assert_eq!(drawn.len(), reached.len());
+            for (d, r) in drawn.iter().zip(&reached) {
+                assert_eq!(d.0, r.0);
+                assert!((d.1 / r.1 - 1.0).abs() < 1e-12, "floor {} vs {}", d.1, r.1);
+            }
+            let mean_above = excess(s, true).into_iter().filter(|p| p.1 > 0.0);
+            assert_eq!(
+                of(Stroke::Dashed).collect::<Vec<_>>(),
+                mean_above.collect::<Vec<_>>()
+            );
+        }
+    }
+}
+
 #[test]
 fn xml_checker_catches_broken_markup() {
     assert!(check_xml("<svg a=\"1\"><g><text>x &amp; y</text></g></svg>").is_ok());
@@ -256,8 +448,9 @@ fn xml_checker_catches_broken_markup() {
 fn linear_study_draws_its_figures() {
     let dir = linear_dir();
     let out = results(dir);
+    check_study_figures(dir, &out);
     for f in SVGS {
-        check_svg(&dir.join(f));
+        assert!(dir.join(f).exists(), "{f}");
     }
     // No MR run: neither Fig. 5 nor Fig. 6.
     assert!(!dir.join("j_mr.svg").exists());
@@ -265,163 +458,278 @@ fn linear_study_draws_its_figures() {
 
     // Fig. 3: the k_s* line has one marker per speed, at the study's optima.
     let fig = figures::ks_opt_figure(&out).unwrap();
+    assert_eq!(fig.panels.len(), 1);
+    assert!(fig.panels[0].title.is_empty(), "one title per figure");
     let panel = &fig.panels[0];
-    let line = panel
-        .series
-        .iter()
-        .find(|s| s.label.starts_with("k_s*, linear"))
-        .unwrap();
+    let line = series(panel, "k_s*, linear");
     assert_eq!(line.stroke, Stroke::Dashed, "linear is dashed");
     let speeds = &out.runs[0].speeds;
     assert_eq!(line.points.len(), 3);
     for (p, s) in line.points.iter().zip(speeds) {
         assert_eq!(*p, (s.speed, s.optimum.ks));
     }
-    let svg = read(&dir.join("ks_opt.svg"));
-    assert_eq!(markers(&svg, &figures::color_hex(line.color)), 3);
-    assert!(svg.contains("speed v [m/s]") && svg.contains("k_s [N/m]"));
     // The frequency domain has no realisations: no interval.
     assert!(panel.bands.is_empty());
 
-    // Fig. 4: optimum and classic J per speed, no error bars (no realisations).
+    // Fig. 4: J and the gain per speed, no error bars (no realisations), the optimum below
+    // the classic design.
     let fig = figures::j_figure(&out, Model::Linear).unwrap();
-    assert_eq!(fig.panels.len(), 1);
-    let s = &fig.panels[0].series;
-    assert_eq!(s.len(), 2);
-    let opt = s.iter().find(|x| x.label.contains("optimum")).unwrap();
-    let classic = s.iter().find(|x| x.label.contains("classic")).unwrap();
-    for (i, sp) in speeds.iter().enumerate() {
-        assert_eq!(opt.points[i], (sp.speed, sp.opt.j));
-        assert_eq!(classic.points[i], (sp.speed, sp.classic.j));
-        assert!(opt.points[i].1 <= classic.points[i].1 + 1e-9);
+    assert_eq!(fig.panels.len(), 2);
+    check_run_panels(&fig.panels[0], &fig.panels[1], &out.runs[0], |s| s.j);
+    for p in &fig.panels {
+        assert!(p.series.iter().all(|s| s.errors.iter().all(|&e| e == 0.0)));
+        assert!(!fig.title.contains(&p.title), "no panel repeats the title");
     }
-    assert!(opt.errors.iter().all(|&e| e == 0.0));
-    let svg = read(&dir.join("j_linear.svg"));
-    assert_eq!(markers(&svg, &figures::color_hex(opt.color)), 3);
-    assert!(svg.contains("J [N]"));
+    let gain = series(&fig.panels[1], "gain of k_s*");
+    assert!(gain.points.iter().all(|p| p.1 >= -1e-9));
 
-    // Convergence: one panel per run, a best and a mean line per speed, every generation.
-    let fig = figures::convergence_figure(&out).unwrap();
-    assert_eq!(fig.panels.len(), out.runs.len());
-    let named: Vec<_> = fig.panels[0]
-        .series
-        .iter()
-        .filter(|s| s.label.starts_with("v = "))
-        .collect();
-    assert_eq!(named.len(), 3);
-    for (s, sp) in named.iter().zip(speeds) {
-        assert_eq!(s.points.len(), sp.history.len());
-        let last = sp
-            .history
-            .iter()
-            .map(|h| h.best)
-            .fold(f64::INFINITY, f64::min);
-        assert!(
-            s.points.iter().all(|p| p.1 >= -1e-9),
-            "best never below the final best"
-        );
-        assert!(
-            (s.points.last().unwrap().1 - 100.0 * (sp.history.last().unwrap().best / last - 1.0))
-                .abs()
-                < 1e-12
-        );
-    }
+    check_convergence(&out);
 }
 
 #[test]
-fn mr_study_draws_intervals_and_single_objective_figures() {
+fn mr_study_draws_intervals_gains_and_single_objective_figures() {
     let dir = mr_dir();
     let out = results(dir);
-    for f in SVGS
-        .iter()
-        .filter(|f| **f != "j_linear.svg")
-        .chain(&["j_mr.svg", "j1_j2_mr.svg"])
-    {
-        check_svg(&dir.join(f));
-    }
+    check_study_figures(dir, &out);
     assert!(!dir.join("j_linear.svg").exists());
 
     // Fig. 3: MR solid, two markers per run, a shaded interval from ks_ci.
     let fig = figures::ks_opt_figure(&out).unwrap();
     let p = &fig.panels[0];
-    let mixed = p
-        .series
-        .iter()
-        .find(|s| s.label.starts_with("k_s*, mr mixed"))
-        .unwrap();
+    let mixed = series(p, "k_s*, mr mixed");
     assert_eq!(mixed.stroke, Stroke::Solid);
     assert_eq!(mixed.points.len(), 2);
     let svg = read(&dir.join("ks_opt.svg"));
-    assert_eq!(markers(&svg, &figures::color_hex(mixed.color)), 2);
-    let run = out
-        .runs
-        .iter()
-        .find(|r| r.objective == Objective::Mixed)
-        .unwrap();
+    let run = |objective: Objective| out.runs.iter().find(|r| r.objective == objective).unwrap();
     let band = p
         .bands
         .iter()
         .find(|b| b.label.ends_with("mr mixed"))
         .unwrap();
-    for (b, s) in band.points.iter().zip(&run.speeds) {
+    for (b, s) in band.points.iter().zip(&run(Objective::Mixed).speeds) {
         let ci = s.ks_ci.unwrap();
         assert_eq!(*b, (s.speed, ci[0], ci[1]));
     }
     assert!(svg.contains("<polygon"), "the interval is a filled polygon");
 
-    // Fig. 5: one panel per objective, error bars from J_stderr (2 realisations).
+    // Fig. 5: a row per objective, J (± J_stderr) and the gain (± the paired standard error
+    // of the per-road differences, recomputed here from the per-road J).
     let fig = figures::j_figure(&out, Model::Mr).unwrap();
-    assert_eq!(fig.panels.len(), 3);
-    let opt = fig.panels[0]
-        .series
-        .iter()
-        .find(|s| s.label.contains("optimum"))
-        .unwrap();
-    for (e, s) in opt.errors.iter().zip(&run.speeds) {
-        assert_eq!(*e, s.opt.j_stderr);
+    assert_eq!(fig.panels.len(), 6);
+    let objectives = [Objective::Mixed, Objective::Comfort, Objective::Tyre];
+    let quantities: [fn(&Summary) -> f64; 3] = [|s| s.j, |s| s.j1, |s| s.j2];
+    for (k, (o, q)) in objectives.into_iter().zip(quantities).enumerate() {
+        let r = run(o);
+        check_run_panels(&fig.panels[2 * k], &fig.panels[2 * k + 1], r, q);
+        let gain = series(&fig.panels[2 * k + 1], "gain of k_s*");
+        for (point, (s, e)) in gain.points.iter().zip(r.speeds.iter().zip(&gain.errors)) {
+            let (g, se) = paired_gain(s);
+            assert!((point.1 - g).abs() < 1e-9, "gain {} vs {g}", point.1);
+            assert!(se > 0.0 && (e / se - 1.0).abs() < 1e-9, "s.e. {e} vs {se}");
+        }
     }
 
-    // Fig. 6: (a) J1 of the comfort run, (b) J2 of the tyre run.
+    // Fig. 6: (a, b) J1 of the comfort run, (c, d) J2 of the tyre run.
     let fig = figures::j1_j2_figure(&out).unwrap();
-    assert_eq!(fig.panels.len(), 2);
-    let comfort = out
-        .runs
-        .iter()
-        .find(|r| r.objective == Objective::Comfort)
-        .unwrap();
-    let tyre = out
-        .runs
-        .iter()
-        .find(|r| r.objective == Objective::Tyre)
-        .unwrap();
-    for (panel, run, f) in [
-        (
-            &fig.panels[0],
-            comfort,
-            (|s: &suspgpu::model::objective::Summary| s.j1) as fn(&_) -> f64,
-        ),
-        (&fig.panels[1], tyre, |s| s.j2),
-    ] {
-        let opt = panel
-            .series
-            .iter()
-            .find(|s| s.label.contains("optimum"))
-            .unwrap();
-        let classic = panel
-            .series
-            .iter()
-            .find(|s| s.label.contains("classic"))
-            .unwrap();
-        for (i, s) in run.speeds.iter().enumerate() {
-            assert_eq!(opt.points[i], (s.speed, f(&s.opt)));
-            assert_eq!(classic.points[i], (s.speed, f(&s.classic)));
-        }
-        assert!(classic
-            .label
-            .contains(&format!("{}", run.speeds[0].ks_classic)));
+    assert_eq!(fig.panels.len(), 4);
+    check_run_panels(
+        &fig.panels[0],
+        &fig.panels[1],
+        run(Objective::Comfort),
+        |s| s.j1,
+    );
+    check_run_panels(&fig.panels[2], &fig.panels[3], run(Objective::Tyre), |s| {
+        s.j2
+    });
+    assert_eq!(fig.panels[0].y.label, "J1 [N]");
+    assert_eq!(fig.panels[2].y.label, "J2 [N]");
+    assert!(
+        fig.panels.iter().all(|p| p.title.starts_with('(')),
+        "lettered panels"
+    );
+
+    check_convergence(&out);
+}
+
+/// Runs `f` on another thread; a hang past `limit` or a panic fails the test.
+fn within<T: Send + 'static>(limit: Duration, f: impl FnOnce() -> T + Send + 'static) -> T {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(f());
+    });
+    match rx.recv_timeout(limit) {
+        Ok(v) => v,
+        Err(std::sync::mpsc::RecvTimeoutError::Timeout) => panic!("still running after {limit:?}"),
+        Err(e) => panic!("panicked: {e}"),
     }
-    let svg = read(&dir.join("j1_j2_mr.svg"));
-    assert!(svg.contains("J1 [N]") && svg.contains("J2 [N]"));
+}
+
+/// Runs `cmd`; still running after `limit` (a hang) fails the test.
+fn run_within(limit: Duration, cmd: &mut Command) -> Output {
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{cmd:?} still running after {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// A panel of one series through `points` as given (no filtering), with `errors` and a band.
+fn raw_panel(points: &[(f64, f64)], errors: &[f64], log: (bool, bool)) -> Panel {
+    let axis = |log: bool, label: &str| {
+        if log {
+            Axis::log(label)
+        } else {
+            Axis::linear(label)
+        }
+    };
+    Panel {
+        title: "degenerate".into(),
+        x: axis(log.0, "x [1]"),
+        y: axis(log.1, "y [1]"),
+        bands: vec![figures::Band {
+            label: "band".into(),
+            points: points.iter().map(|p| (p.0, p.1, p.1 * 2.0)).collect(),
+            color: [1, 2, 3],
+        }],
+        series: vec![Series {
+            points: points.to_vec(),
+            errors: errors.to_vec(),
+            markers: true,
+            ..Series::line("raw", Vec::new(), [4, 5, 6])
+        }],
+    }
+}
+
+#[test]
+fn figures_of_degenerate_data_draw_within_a_second() {
+    let (max, tiny, nan, inf) = (f64::MAX, 5e-324, f64::NAN, f64::INFINITY);
+    let sets: Vec<Vec<(f64, f64)>> = vec![
+        vec![(1.0, 1.0)],
+        vec![(0.0, 0.0), (0.0, 0.0)],
+        vec![(3.0, -7.0), (4.0, -7.0), (5.0, -7.0)],
+        vec![(1e308, 1e308), (-1e308, -1e308)],
+        vec![(max, max), (0.0, 370.0)],
+        vec![(1.7e308, 1.7e308), (10.0, 370.0)],
+        vec![(1e-308, 1e-308), (2e-308, 3e-308)],
+        vec![(tiny, tiny), (0.0, tiny)],
+        vec![(1.0, 1.0 + 1e-15), (1.0 + 1e-15, 1.0)],
+        vec![(nan, 1.0), (inf, 2.0), (1.0, -inf), (2.0, nan), (3.0, 4.0)],
+        vec![(nan, nan), (inf, -inf)],
+        vec![],
+    ];
+    let figs: Vec<Figure> = sets
+        .iter()
+        .enumerate()
+        .flat_map(|(case, points)| {
+            let errors: Vec<f64> = [1e308, inf, nan, -1.0, 0.5]
+                .into_iter()
+                .cycle()
+                .take(points.len())
+                .collect();
+            [(false, false), (true, false), (false, true), (true, true)].map(|log| {
+                Figure::new(
+                    "degenerate.svg",
+                    format!("case {case}, log axes {log:?}"),
+                    vec![raw_panel(points, &errors, log)],
+                )
+            })
+        })
+        .collect();
+    let n = figs.len();
+    let svgs = within(Duration::from_secs(20), move || {
+        figs.iter()
+            .map(|f| figures::render(f).unwrap())
+            .collect::<Vec<_>>()
+    });
+    assert_eq!(svgs.len(), n);
+    for svg in &svgs {
+        assert_eq!(check_xml(svg).unwrap(), "svg");
+        assert!(
+            !svg.contains("NaN") && !svg.contains("inf"),
+            "{}",
+            &svg[..svg.len().min(2000)]
+        );
+    }
+}
+
+#[test]
+fn road_at_extreme_speeds_finishes_with_a_figure_or_an_error() {
+    // Issue 14: `road --speeds 1e-308` hung in the plot's axis code.
+    for speed in ["1e-308", "5e-324", "1e308", "1.7976931348623157e308"] {
+        let dir = tmp(&format!("road-{speed}"));
+        let csv = dir.join("road.csv");
+        let out = run_within(
+            Duration::from_secs(30),
+            bin().args(["road", "--speeds", speed, "--out"]).arg(&csv),
+        );
+        if out.status.success() {
+            check_svg(&dir.join("road.svg"));
+        } else {
+            assert!(
+                !String::from_utf8_lossy(&out.stderr).is_empty(),
+                "{speed}: a message"
+            );
+        }
+    }
+}
+
+/// Sets a field of a results.json to a value.
+type Poke = fn(&mut serde_json::Value, f64);
+
+#[test]
+fn plot_of_extreme_results_finishes() {
+    // Issue 14: `plot` hung on results holding 1e308.
+    let text = read(&linear_dir().join("results.json"));
+    let fields: [(&str, Poke); 6] = [
+        ("classic J", |v, x| {
+            v["runs"][0]["speeds"][0]["classic"]["J"] = x.into()
+        }),
+        ("ks*", |v, x| {
+            v["runs"][0]["speeds"][1]["optimum"]["ks"] = x.into()
+        }),
+        ("speed", |v, x| {
+            v["runs"][0]["speeds"][2]["speed"] = x.into()
+        }),
+        ("gain", |v, x| {
+            v["runs"][0]["speeds"][0]["improvement_pct"] = x.into()
+        }),
+        ("history", |v, x| {
+            v["runs"][0]["speeds"][0]["history"][0]["mean"] = x.into()
+        }),
+        ("all ks", |v, x| {
+            for s in v["runs"][0]["speeds"].as_array_mut().unwrap() {
+                s["ks_classic"] = x.into();
+                s["optimum"]["ks"] = x.into();
+            }
+        }),
+    ];
+    for (name, set) in fields {
+        for x in [1e308, -1e308, 1.7e308, f64::MAX, 1e-308, 5e-324, 0.0] {
+            let dir = tmp(&format!("extreme-{}-{x:e}", name.replace(' ', "_")));
+            let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            set(&mut v, x);
+            std::fs::write(dir.join("results.json"), serde_json::to_string(&v).unwrap()).unwrap();
+            let out = run_within(Duration::from_secs(30), bin().arg("plot").arg(&dir));
+            assert!(
+                out.status.success(),
+                "{name} = {x:e}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            for f in SVGS {
+                check_svg(&dir.join(f));
+            }
+        }
+    }
 }
 
 #[test]
@@ -461,8 +769,8 @@ fn welch_estimate_of_a_measured_road_follows_the_target() {
         })
         .collect();
     let measured = RoadProfile::from_measured(&points).unwrap();
-    let est = figures::psd_estimate(std::slice::from_ref(&measured), None);
-    assert!(est.method.starts_with("Welch"));
+    let est = psd_estimate(std::slice::from_ref(&measured), None);
+    assert!(matches!(est.method, PsdMethod::Welch { .. }));
     // Mean of log(S_est / S) over 0.1..2 cycles/m, a band of many bins.
     let logs: Vec<f64> = est
         .omega

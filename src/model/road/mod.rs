@@ -4,7 +4,11 @@
 //! A realisation is built once, as a fine uniform grid of heights and slopes over one period
 //! (an inverse FFT of the harmonics), and read by cubic Hermite interpolation: exact slopes make
 //! the interpolation error O((2π Ω h)^4 / 384), far below 1e-7 of J with the default grid. Measured
-//! profiles are put on the same kind of grid.
+//! profiles are put on the same kind of grid. [`psd_estimate`] reads the spectrum back from
+//! profiles.
+
+mod psd_estimate;
+pub use psd_estimate::{psd_estimate, PsdEstimate, PsdMethod};
 
 use crate::error::{positive, Error, Result};
 use rand::{RngCore, SeedableRng};
