@@ -27,7 +27,7 @@ const AXIS_PX: u32 = 28;
 const TICK_PX: u32 = 24;
 const LEGEND_PX: u32 = 24;
 /// Width of an average sans-serif character per unit of font size (the layout's estimate).
-const CHAR_W: f64 = 0.48;
+const CHAR_W: f64 = 0.44;
 /// Longest line of a legend label, characters.
 const LEGEND_CHARS: usize = 44;
 /// Pixels of a legend entry's sample, and from its start to the label.
@@ -475,7 +475,7 @@ fn draw_entry<'a>(area: &Area<'a>, entry: &LegendEntry, x: i32, y: i32) -> DrawR
             color.mix(0.18).filled(),
         ))?,
         Sample::Line(stroke, width) => {
-            let style = color.stroke_width(width.max(1));
+            let style = color.stroke_width(width.max(2));
             match stroke {
                 Stroke::Solid => area.draw(&PathElement::new(sample, style))?,
                 Stroke::Dashed => area.draw(&DashedPathElement::new(sample, 9, 5, style))?,

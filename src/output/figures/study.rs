@@ -97,7 +97,7 @@ pub fn ks_opt_figure(out: &StudyOutput) -> Option<Figure> {
     }
     Some(Figure::new(
         "ks_opt.svg",
-        "Optimal suspension stiffness k_s* vs speed (linear dashed, MR solid)".into(),
+        "Optimal k_s* vs speed (linear dashed, MR solid)".into(),
         vec![Panel {
             title: format!(
                 "{} road realisations, {}",
