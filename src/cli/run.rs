@@ -158,7 +158,7 @@ fn stop_on_signals() -> Result<Arc<AtomicUsize>> {
     let flag = Arc::new(AtomicUsize::new(0));
     for signal in [SIGINT, SIGTERM] {
         signal_hook::flag::register_usize(signal, flag.clone(), signal as usize).map_err(
-            |source| Error::Io {
+            |source| Error::Write {
                 path: "<signal handler>".into(),
                 source,
             },

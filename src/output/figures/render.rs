@@ -103,7 +103,7 @@ fn wrap(text: &str, width: usize) -> Vec<String> {
 }
 
 fn draw_err(file: &str, e: impl std::fmt::Display) -> Error {
-    Error::Io {
+    Error::Write {
         path: PathBuf::from(file),
         source: std::io::Error::other(format!("drawing the figure failed: {e}")),
     }
@@ -500,10 +500,7 @@ fn draw_entry<'a>(area: &Area<'a>, entry: &LegendEntry, x: i32, y: i32) -> DrawR
 
 /// Draws `figs` into `dir` (created if needed), each written atomically.
 pub fn write_figures(dir: &Path, figs: &[Figure]) -> Result<Vec<(PathBuf, Rendered)>> {
-    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
-        path: dir.to_path_buf(),
-        source,
-    })?;
+    std::fs::create_dir_all(dir).map_err(crate::output::files::write_error(dir))?;
     figs.iter()
         .map(|f| {
             let path = dir.join(&f.file);
