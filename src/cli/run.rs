@@ -24,71 +24,93 @@ pub struct RunArgs {
     pub physics: PhysicsArgs,
     #[command(flatten)]
     pub backend: BackendArgs,
-    /// Models to optimise.
-    #[arg(long = "model", value_enum)]
+    #[arg(long = "model", value_enum, help_heading = "Study",
+          help = with_default("Models to optimise", name(d().study.models)))]
     pub models: Option<Models>,
-    /// Objective: the paper's mixed J, comfort (J1), tyre (J2), all three, or --weights.
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help_heading = "Study",
+          help = with_default("Objective: the paper's mixed J, comfort (J1), tyre (J2), all three, or --weights", name(d().study.objective)))]
     pub objective: Option<Objectives>,
-    /// Optimiser (brent: bracketing search, stiffness genome only).
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help_heading = "Study",
+          help = with_default("Optimiser (brent: stiffness genome only)", name(d().search.optimizer)))]
     pub optimizer: Option<OptimizerKind>,
-    /// Parameters optimised.
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help_heading = "Study",
+          help = with_default("Parameters optimised", name(d().search.genome)))]
     pub genome: Option<Genome>,
-    /// Bounds of k_s, N/m, as MIN:MAX.
-    #[arg(long, value_name = "MIN:MAX", allow_hyphen_values = true)]
-    pub ks_bounds: Option<String>,
-    /// GA population per speed.
-    #[arg(long)]
-    pub population: Option<usize>,
-    /// GA generations.
-    #[arg(long)]
-    pub generations: Option<usize>,
-    /// GA crossover fraction.
-    #[arg(long, allow_hyphen_values = true)]
-    pub crossover_fraction: Option<f64>,
-    /// GA elite count (default ceil(0.05 population)).
-    #[arg(long)]
-    pub elite_count: Option<usize>,
-    /// GA islands per speed.
-    #[arg(long)]
-    pub islands: Option<usize>,
-    /// GA migration fraction.
-    #[arg(long, allow_hyphen_values = true)]
-    pub migration_fraction: Option<f64>,
-    /// GA migration interval, generations.
-    #[arg(long)]
-    pub migration_interval: Option<usize>,
-    /// Stop after this many generations without improvement.
-    #[arg(long)]
-    pub stall_generations: Option<usize>,
-    /// The linear model's evaluation.
-    #[arg(long, value_enum)]
+    #[arg(long, value_name = "MIN:MAX", allow_hyphen_values = true, value_parser = ks_bounds,
+          help_heading = "Study",
+          help = with_default("Bounds of k_s, N/m", format!("{}:{}", d().search.ks_bounds[0], d().search.ks_bounds[1])))]
+    pub ks_bounds: Option<[f64; 2]>,
+    #[arg(long, value_enum, help_heading = "Study",
+          help = with_default("The linear model's evaluation", name(d().study.linear_method)))]
     pub linear_method: Option<Method>,
+    #[arg(long, help_heading = "Study",
+          help = with_default("Bootstrap resamples for the 95 % interval of k_s* (0: none)", d().search.bootstrap))]
+    pub bootstrap: Option<usize>,
     /// Add realisations in rounds (doubling, earlier roads kept) until the 95 % interval of k_s*
     /// is within ±PCT % of k_s* at every speed, or --max-roads is reached.
-    #[arg(long, value_name = "PCT", allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "PCT",
+        allow_hyphen_values = true,
+        help_heading = "Study"
+    )]
     pub target_ci: Option<f64>,
-    /// Most realisations --target-ci may reach.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", help_heading = "Study",
+          help = with_default("Most realisations --target-ci may reach", d().study.max_roads))]
     pub max_roads: Option<usize>,
+    #[arg(long, help_heading = "Genetic algorithm",
+          help = with_default("Individuals per speed", d().search.ga.population))]
+    pub population: Option<usize>,
+    #[arg(long, help_heading = "Genetic algorithm",
+          help = with_default("Generations after the initial population", d().search.ga.generations))]
+    pub generations: Option<usize>,
+    #[arg(long, allow_hyphen_values = true, help_heading = "Genetic algorithm",
+          help = with_default("Share of the offspring made by crossover", d().search.ga.crossover_fraction))]
+    pub crossover_fraction: Option<f64>,
+    /// Individuals carried over unchanged [default: ceil(5 % of the population)].
+    #[arg(long, help_heading = "Genetic algorithm")]
+    pub elite_count: Option<usize>,
+    #[arg(long, help_heading = "Genetic algorithm",
+          help = with_default("Islands per speed", d().search.ga.islands))]
+    pub islands: Option<usize>,
+    #[arg(long, allow_hyphen_values = true, help_heading = "Genetic algorithm",
+          help = with_default("Share of an island that migrates", d().search.ga.migration_fraction))]
+    pub migration_fraction: Option<f64>,
+    #[arg(long, help_heading = "Genetic algorithm",
+          help = with_default("Generations between migrations", d().search.ga.migration_interval))]
+    pub migration_interval: Option<usize>,
+    #[arg(long, help_heading = "Genetic algorithm",
+          help = with_default("Stop after this many generations without improvement", d().search.ga.stall_generations))]
+    pub stall_generations: Option<usize>,
+    /// Keep the GA's best as it is: no local refinement by Brent's method on the same roads.
+    #[arg(long, help_heading = "Genetic algorithm")]
+    pub no_polish: bool,
     /// Continue the interrupted study in DIR from its checkpoint.json (its configuration, its
     /// output folder; no other flag applies).
-    #[arg(long, value_name = "DIR", exclusive = true)]
+    #[arg(long, value_name = "DIR", exclusive = true, help_heading = "Output")]
     pub resume: Option<PathBuf>,
-    /// Keep the GA's best as it is: no local refinement by Brent's method on the same roads.
-    #[arg(long)]
-    pub no_polish: bool,
-    /// Bootstrap resamples for the confidence interval of the optimum (0: none).
-    #[arg(long)]
-    pub bootstrap: Option<usize>,
-    /// Output folder (default: a new folder under ./suspgpu-out/).
-    #[arg(short, long, value_name = "DIR")]
+    /// Output folder [default: a new folder suspgpu-out/run-<UTC time>].
+    #[arg(short, long, value_name = "DIR", help_heading = "Output")]
     pub out: Option<PathBuf>,
     /// No progress on stderr.
-    #[arg(short, long)]
+    #[arg(short, long, help_heading = "Output")]
     pub quiet: bool,
+}
+
+/// The defaults the help shows: the configuration's own.
+fn d() -> Config {
+    Config::default()
+}
+
+/// A choice's name as the command line spells it.
+fn name(v: impl clap::ValueEnum) -> String {
+    v.to_possible_value()
+        .map_or(String::new(), |p| p.get_name().to_string())
+}
+
+/// `text [default: value]`, the value from the configuration's defaults.
+fn with_default(text: &str, value: impl std::fmt::Display) -> String {
+    format!("{text} [default: {value}]")
 }
 
 fn set<T>(slot: &mut T, v: Option<T>) {
@@ -97,13 +119,13 @@ fn set<T>(slot: &mut T, v: Option<T>) {
     }
 }
 
-/// Parses MIN:MAX.
-fn parse_bounds(name: &str, text: &str) -> Result<[f64; 2]> {
-    let bad = || Error::invalid(name, text, "use MIN:MAX with finite numbers, MIN < MAX");
+/// `--ks-bounds MIN:MAX`.
+fn ks_bounds(text: &str) -> std::result::Result<[f64; 2], String> {
+    let bad = || "use MIN:MAX in N/m with finite numbers, MIN < MAX".to_string();
     let (a, b) = text.split_once(':').ok_or_else(bad)?;
     let a: f64 = a.trim().parse().map_err(|_| bad())?;
     let b: f64 = b.trim().parse().map_err(|_| bad())?;
-    crate::model::vehicle::check_bounds(name, a, b)?;
+    crate::model::vehicle::check_bounds("ks bounds", a, b).map_err(|e| e.to_string())?;
     Ok([a, b])
 }
 
@@ -121,9 +143,7 @@ impl RunArgs {
         set(&mut cfg.study.objective, self.objective);
         set(&mut cfg.search.optimizer, self.optimizer);
         set(&mut cfg.search.genome, self.genome);
-        if let Some(b) = &self.ks_bounds {
-            cfg.search.ks_bounds = parse_bounds("ks bounds", b)?;
-        }
+        set(&mut cfg.search.ks_bounds, self.ks_bounds);
         let ga = &mut cfg.search.ga;
         set(&mut ga.population, self.population);
         set(&mut ga.generations, self.generations);
