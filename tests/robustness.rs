@@ -73,3 +73,77 @@ fn exit_statuses_tell_bad_input_from_failures() {
         .unwrap();
     assert_eq!(bad.status.code(), Some(2));
 }
+
+fn short_study(out: &std::path::Path, model: &str, extra: &[&str]) -> Output {
+    let out = out.display().to_string();
+    let mut args = vec![
+        "run",
+        "--model",
+        model,
+        "--speeds",
+        "10,20",
+        "--roads",
+        "2",
+        "--length",
+        "20",
+        "--population",
+        "6",
+        "--generations",
+        "2",
+        "--bootstrap",
+        "10",
+        "--backend",
+        "cpu",
+        "-q",
+        "-o",
+        &out,
+    ];
+    args.extend(extra);
+    within(Duration::from_secs(60), &args)
+}
+
+/// A used output folder is refused (before computing) unless --force, which replaces the
+/// earlier run's files, stale figures included; nothing temporary is left behind.
+#[test]
+fn output_folders_are_written_as_a_set() {
+    let dir = std::env::temp_dir().join(format!("suspgpu-folder-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(short_study(&dir, "both", &[]).status.success());
+    assert!(dir.join("j_linear.svg").exists());
+    let again = short_study(&dir, "mr", &[]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+    assert!(again.stdout.is_empty(), "refused before computing");
+    assert!(short_study(&dir, "mr", &["--force"]).status.success());
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        !names.iter().any(|n| n == "j_linear.svg"),
+        "stale figure kept: {names:?}"
+    );
+    assert!(names.iter().any(|n| n == "j_mr.svg"));
+    assert!(
+        !names
+            .iter()
+            .any(|n| n.starts_with('.') || n.ends_with(".tmp")),
+        "temporaries left: {names:?}"
+    );
+}
+
+/// Output never goes through a device or a folder: /dev/null stays a device.
+#[test]
+fn output_files_must_be_regular_files() {
+    let o = within(
+        Duration::from_secs(20),
+        &["road", "--speeds", "10", "--out", "/dev/null"],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not a regular file"));
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::metadata("/dev/null")
+        .unwrap()
+        .file_type()
+        .is_char_device());
+}

@@ -6,6 +6,7 @@ use crate::error::{Error, Result};
 use crate::optim::OptimizerKind;
 use crate::output::checkpoint::{Checkpoint, Checkpointer};
 use crate::output::files::{default_out_dir, write_error, write_study, StudyOutput};
+use crate::output::folder::RunFolder;
 use crate::output::progress::ProgressLine;
 use crate::output::table::study_table;
 use crate::study::executor::Both;
@@ -92,6 +93,9 @@ pub struct RunArgs {
     /// Output folder [default: a new folder suspgpu-out/run-<UTC time>].
     #[arg(short, long, value_name = "DIR", help_heading = "Output")]
     pub out: Option<PathBuf>,
+    /// Replace the results of an earlier run in --out.
+    #[arg(long, help_heading = "Output")]
+    pub force: bool,
     /// No progress on stderr.
     #[arg(short, long, help_heading = "Output")]
     pub quiet: bool,
@@ -216,7 +220,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     let (dir, checkpoint) = study(&a, SystemTime::now())?;
     let cfg = checkpoint.config.clone();
     let roads = Arc::new(cfg.road.build()?);
-    std::fs::create_dir_all(&dir).map_err(write_error(&dir))?;
+    let folder = RunFolder::open(&dir, a.resume.is_some(), a.force)?;
     let (mut evaluator, reason) = a.backend.open(cfg.integration.precision)?;
     if !a.quiet {
         eprintln!("{reason}");
@@ -263,8 +267,12 @@ pub fn run(a: RunArgs) -> Result<()> {
         out.notes.insert(0, format!("PARTIAL: the study was interrupted; these are its complete runs; continue with `suspgpu run --resume {}`", dir.display()));
     }
     out.wall_s = start.elapsed().as_secs_f64();
-    let mut files = write_study(&dir, &out)?;
-    files.extend(crate::output::report::write_figures_and_report(&dir, &out)?.files);
+    write_study(folder.staging(), &out)?;
+    let written = crate::output::report::write_figures_and_report(folder.staging(), &out)?;
+    for s in &written.skipped {
+        eprintln!("note: {s}");
+    }
+    let files = folder.commit()?;
     super::emit(&study_table(&out))?;
     super::emit(&format!(
         "wrote {}\n",

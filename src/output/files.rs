@@ -54,8 +54,18 @@ pub fn write_error(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
 }
 
 /// Writes `contents` to `path` atomically: a temporary file in the same folder, renamed over
-/// `path` once complete (removed on any error).
+/// `path` once complete (removed on any error). Never writes through what is not a regular
+/// file (a device such as /dev/null, a folder, a link).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
+    if let Ok(m) = std::fs::symlink_metadata(path) {
+        if !m.is_file() {
+            return Err(Error::invalid(
+                "output file",
+                path.display(),
+                "is not a regular file (a device, a folder or a link): give a file path",
+            ));
+        }
+    }
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),

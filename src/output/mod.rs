@@ -3,6 +3,7 @@
 pub mod checkpoint;
 pub mod figures;
 pub mod files;
+pub mod folder;
 pub mod progress;
 pub mod report;
 pub mod table;
