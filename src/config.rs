@@ -428,6 +428,49 @@ pub struct StudyConfig {
     pub max_roads: usize,
     /// Generations of a search between two saves of checkpoint.json.
     pub checkpoint_every: usize,
+    /// Run only this share of the study's units (`suspgpu merge` joins the shards).
+    pub shard: Option<Shard>,
+}
+
+/// Shard `index` of `count`: the units (model × objective × speed, in study order) whose
+/// position modulo `count` is `index`. Independent units, so the shards' results are the
+/// unsharded run's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Shard {
+    /// 0-based.
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    pub fn new(index: usize, count: usize) -> Result<Self> {
+        if count == 0 || index >= count {
+            return Err(Error::invalid(
+                "shard",
+                format!("{index}/{count}"),
+                "must be K/N with 0 <= K < N",
+            ));
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// `K/N`.
+    pub fn parse(text: &str) -> Result<Self> {
+        let bad = || Error::invalid("shard", text, "must be K/N with 0 <= K < N, e.g. 0/4");
+        let (k, n) = text.split_once('/').ok_or_else(bad)?;
+        Shard::new(
+            k.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        )
+    }
+
+    /// Of the `speeds` units from position `first`, the speed indices this shard runs.
+    pub fn units(self, first: usize, speeds: usize) -> Vec<usize> {
+        (0..speeds)
+            .filter(|s| (first + s) % self.count == self.index)
+            .collect()
+    }
 }
 
 impl Default for StudyConfig {
@@ -442,6 +485,7 @@ impl Default for StudyConfig {
             target_ci: None,
             max_roads: 512,
             checkpoint_every: 5,
+            shard: None,
         }
     }
 }
@@ -539,6 +583,14 @@ impl Config {
             ));
         }
         Ok(())
+    }
+
+    /// This configuration at the speeds `ids` (indices into its speeds).
+    pub fn with_speeds(&self, ids: &[usize]) -> Result<Config> {
+        Ok(Config {
+            speeds: self.speeds.subset(ids)?,
+            ..self.clone()
+        })
     }
 
     /// The time-domain scenario of `model` on `roads`.

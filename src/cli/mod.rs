@@ -4,6 +4,7 @@
 pub mod args;
 pub mod bench;
 pub mod eval;
+pub mod merge;
 pub mod plot;
 pub mod road;
 pub mod run;
@@ -41,6 +42,8 @@ pub enum Command {
     Plot(plot::PlotArgs),
     /// Export one road realisation at one speed as CSV (t_s,x_m,z_m), with its PSD figure.
     Road(Box<road::RoadArgs>),
+    /// Join the output folders of a study's shards (`run --shard K/N`) into the whole study's.
+    Merge(merge::MergeArgs),
     /// Print a shell completion script (e.g. `suspgpu completions bash > ~/.local/share/bash-completion/completions/suspgpu`).
     Completions(CompletionsArgs),
 }
@@ -83,6 +86,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Road(a) => road::run(*a),
+        Command::Merge(a) => merge::run(a),
         Command::Completions(a) => {
             let mut text = Vec::new();
             clap_complete::generate(a.shell, &mut Cli::command(), "suspgpu", &mut text);

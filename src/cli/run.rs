@@ -1,7 +1,7 @@
 //! `suspgpu run`: the study.
 
 use super::args::{load_config, BackendArgs, PhysicsArgs};
-use crate::config::{Config, Genome, Method, Models, Objectives};
+use crate::config::{Config, Genome, Method, Models, Objectives, Shard};
 use crate::error::{Error, Result};
 use crate::optim::OptimizerKind;
 use crate::output::checkpoint::{Checkpoint, Checkpointer};
@@ -96,6 +96,14 @@ pub struct RunArgs {
     /// Replace the results of an earlier run in --out.
     #[arg(long, help_heading = "Output")]
     pub force: bool,
+    /// Run shard K of N (0 <= K < N) of the study's units (model × objective × speed);
+    /// `--shard` alone takes K and N from SLURM_ARRAY_TASK_ID/_MIN/_COUNT, or from
+    /// JOB_COMPLETION_INDEX with --shards N (Kubernetes Indexed Jobs). `suspgpu merge` joins them.
+    #[arg(long, value_name = "K/N", num_args = 0..=1, default_missing_value = "env", help_heading = "Cluster")]
+    pub shard: Option<String>,
+    /// The number of shards for --shard with JOB_COMPLETION_INDEX.
+    #[arg(long, value_name = "N", help_heading = "Cluster")]
+    pub shards: Option<usize>,
     /// No progress on stderr.
     #[arg(short, long, help_heading = "Output")]
     pub quiet: bool,
@@ -120,6 +128,52 @@ fn with_default(text: &str, value: impl std::fmt::Display) -> String {
 fn set<T>(slot: &mut T, v: Option<T>) {
     if let Some(v) = v {
         *slot = v;
+    }
+}
+
+/// `--shard K/N`, or (`env`) K and N from Slurm's array variables or a Kubernetes Indexed
+/// Job's index with `--shards N`.
+fn shard(text: &str, shards: Option<usize>) -> Result<Shard> {
+    if text != "env" {
+        return Shard::parse(text);
+    }
+    let var = |name: &str| -> Result<Option<usize>> {
+        match std::env::var(name) {
+            Err(_) => Ok(None),
+            Ok(v) => v
+                .trim()
+                .parse()
+                .map(Some)
+                .map_err(|_| Error::invalid(name, &v, "must be a whole number")),
+        }
+    };
+    match (var("SLURM_ARRAY_TASK_ID")?, var("JOB_COMPLETION_INDEX")?) {
+        (Some(id), _) => {
+            let min = var("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+            let count = var("SLURM_ARRAY_TASK_COUNT")?.ok_or_else(|| {
+                Error::invalid(
+                    "SLURM_ARRAY_TASK_COUNT",
+                    "(unset)",
+                    "is needed with SLURM_ARRAY_TASK_ID",
+                )
+            })?;
+            Shard::new(id.saturating_sub(min), count)
+        }
+        (None, Some(index)) => Shard::new(
+            index,
+            shards.ok_or_else(|| {
+                Error::invalid(
+                    "shards",
+                    "(none)",
+                    "give --shards N with JOB_COMPLETION_INDEX",
+                )
+            })?,
+        ),
+        (None, None) => Err(Error::invalid(
+            "shard",
+            "(from the environment)",
+            "needs SLURM_ARRAY_TASK_ID (an array job) or JOB_COMPLETION_INDEX, or give --shard K/N",
+        )),
     }
 }
 
@@ -161,6 +215,9 @@ impl RunArgs {
         set(&mut ga.stall_generations, self.stall_generations);
         set(&mut cfg.study.linear_method, self.linear_method);
         set(&mut cfg.search.bootstrap, self.bootstrap);
+        if let Some(text) = &self.shard {
+            cfg.study.shard = Some(shard(text, self.shards)?);
+        }
         if self.target_ci.is_some() {
             cfg.study.target_ci = self.target_ci;
         }

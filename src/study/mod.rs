@@ -6,6 +6,7 @@
 pub mod analysis;
 pub mod executor;
 pub mod journal;
+pub mod merge;
 pub mod objective;
 pub mod run;
 pub mod single;

@@ -12,7 +12,7 @@ use super::executor::{Executor, Observer, Search, Stage};
 use super::journal::Journal;
 use super::objective::{AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, TimeDomain};
 use super::space::{genes, DesignGene};
-use crate::batch::Item;
+use crate::batch::{Item, Prepared};
 use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
@@ -93,7 +93,8 @@ impl ModelRun {
 
 /// Runs every model and objective of `config` on `roads` (shared by all of them; with a target
 /// interval, the time-domain runs draw their own in rounds), continuing from `journal`: its
-/// complete runs are taken as they are, and its costs are replayed into the next run.
+/// complete runs are taken as they are, and its costs are replayed into the next run. With
+/// `config.study.shard`, only that shard's units (model × objective × speed) run.
 pub fn run_study(
     config: &Config,
     roads: Arc<RoadSet>,
@@ -102,57 +103,67 @@ pub fn run_study(
     journal: &Journal,
 ) -> Result<Vec<ModelRun>> {
     let mut runs = Vec::new();
-    let all: Vec<usize> = (0..config.speeds.values.len()).collect();
     let objectives = config.study.objectives(&config.weights);
+    let speeds = config.speeds.values.len();
+    let mut unit = 0;
     for model in config.study.models.list() {
-        if journal.runs.len() >= runs.len() + objectives.len() {
-            runs.extend_from_slice(&journal.runs[runs.len()..runs.len() + objectives.len()]);
-            continue;
-        }
         let method = config.study.method(model);
-        let adaptive = method == Method::Time && config.study.target_ci.is_some();
-        let prepared = match method {
-            Method::Time if !adaptive => Some(config.scenario(model, roads.clone())?.prepare()?),
-            _ => None,
-        };
+        let mut prepared: Option<(Vec<usize>, Prepared)> = None;
         for &(objective, weights, ks_classic) in &objectives {
+            let ids = config
+                .study
+                .shard
+                .map_or((0..speeds).collect(), |s| s.units(unit, speeds));
+            unit += speeds;
+            if ids.is_empty() {
+                continue;
+            }
             if let Some(done) = journal.runs.get(runs.len()) {
                 runs.push(done.clone());
                 continue;
             }
-            let replay = match runs.len() == journal.runs.len() {
-                true => journal.told.clone(),
-                false => Vec::new(),
-            };
+            let sub = config.with_speeds(&ids)?;
             let goal = Goal {
                 model,
                 objective,
                 weights,
                 ks_classic,
-                speed_ids: all.clone(),
+                replay: match runs.len() == journal.runs.len() {
+                    true => journal.told.clone(),
+                    false => Vec::new(),
+                },
+                speed_ids: ids,
                 stage: Stage::Search,
-                replay,
             };
-            let run = match (&prepared, method) {
-                (Some(p), _) => optimise(
-                    config,
-                    &goal,
-                    &mut TimeDomain::new(&mut *evaluator, p),
-                    observer,
-                )?,
-                (None, Method::Freq) => optimise(
-                    config,
+            let run = match method {
+                Method::Time if config.study.target_ci.is_some() => {
+                    to_target(&sub, &goal, &mut *evaluator, observer)?
+                }
+                Method::Time => {
+                    if prepared.as_ref().is_none_or(|(p, _)| *p != goal.speed_ids) {
+                        let scenario = sub.scenario(model, roads.clone())?;
+                        prepared = Some((goal.speed_ids.clone(), scenario.prepare()?));
+                    }
+                    let (_, p) = prepared.as_ref().expect("prepared above");
+                    optimise(
+                        &sub,
+                        &goal,
+                        &mut TimeDomain::new(&mut *evaluator, p),
+                        observer,
+                    )?
+                }
+                Method::Freq => optimise(
+                    &sub,
                     &goal,
                     &mut FrequencyDomain {
-                        car: &config.vehicle,
-                        psd: config.road.spectrum(),
-                        harmonics: config.road.harmonics_used(&roads),
-                        form: config.study.freq_sum,
-                        speeds: &config.speeds.values,
+                        car: &sub.vehicle,
+                        psd: sub.road.spectrum(),
+                        harmonics: sub.road.harmonics_used(&roads),
+                        form: sub.study.freq_sum,
+                        speeds: &sub.speeds.values,
                     },
                     observer,
                 )?,
-                (None, Method::Time) => to_target(config, &goal, &mut *evaluator, observer)?,
             };
             observer.finished(&run)?;
             runs.push(run);
@@ -181,7 +192,9 @@ fn to_target(
     let mut trajectories = 0;
     let mut accuracy: Option<AccuracyCheck> = None;
     while !pending.is_empty() {
-        round.speeds = config.speeds.subset(&pending)?;
+        round.speeds = config
+            .speeds
+            .subset(&positions(&goal.speed_ids, &pending))?;
         let roads = Arc::new(round.road.build()?);
         let prepared = round.scenario(goal.model, roads)?.prepare()?;
         let sub = Goal {
@@ -205,7 +218,7 @@ fn to_target(
                 .ks_ci
                 .is_some_and(|ci| analysis::within(ci, s.optimum.ks, target));
             if met || final_round {
-                done[i] = Some(SpeedOptimum {
+                done[positions(&goal.speed_ids, &[i])[0]] = Some(SpeedOptimum {
                     target_met: Some(met),
                     ..s.clone()
                 });
@@ -229,8 +242,15 @@ fn to_target(
     })
 }
 
+/// Where each of `ids` sits in `all` (the rounds' speeds within the run's).
+fn positions(all: &[usize], ids: &[usize]) -> Vec<usize> {
+    ids.iter()
+        .map(|i| all.iter().position(|a| a == i).expect("a speed of the run"))
+        .collect()
+}
+
 /// Marks each speed's optimum as resolved by its interval or not (see [`analysis::resolved`]).
-fn mark_resolved(speeds: &mut [SpeedOptimum]) {
+pub fn mark_resolved(speeds: &mut [SpeedOptimum]) {
     let ks: Vec<f64> = speeds.iter().map(|s| s.optimum.ks).collect();
     let ci: Vec<Option<[f64; 2]>> = speeds.iter().map(|s| s.ks_ci).collect();
     for (s, r) in speeds.iter_mut().zip(analysis::resolved(&ks, &ci)) {
@@ -379,7 +399,7 @@ fn optimise(
     let time_domain = bulk.method() == Method::Time;
     let intervals = if time_domain && config.search.genome == Genome::Stiffness {
         observer.stage(Stage::Bootstrap, &format!("{label}: bootstrap scan"), None);
-        let ci = bootstrap(config, &space[0], &goal.weights, bulk)?;
+        let ci = bootstrap(config, &space[0], &goal.weights, &goal.speed_ids, bulk)?;
         observer.done();
         ci
     } else {
@@ -461,6 +481,7 @@ fn bootstrap(
     config: &Config,
     gene: &DesignGene,
     weights: &Weights,
+    speed_ids: &[usize],
     bulk: &mut dyn BulkObjective,
 ) -> Result<Vec<Option<Interval>>> {
     let speeds = config.speeds.values.len();
@@ -476,10 +497,13 @@ fn bootstrap(
     let Some(per_road) = bulk.evaluate(&items, weights)?.per_road else {
         return Ok(vec![None; speeds]);
     };
-    let mut rng = ChaCha8Rng::seed_from_u64(config.search.seed ^ 0x5eed_b007);
     Ok((0..speeds)
         .map(|s| {
             let j = scan_table(&per_road, s * ks.len(), ks.len(), weights);
+            // One random stream per speed of the study: an interval does not depend on which
+            // speeds ran beside it (a shard, a round).
+            let mut rng = ChaCha8Rng::seed_from_u64(config.search.seed ^ 0x5eed_b007);
+            rng.set_stream(speed_ids[s] as u64);
             analysis::bootstrap(&ks, &j, config.search.bootstrap, &mut rng)
         })
         .collect())

@@ -1,0 +1,58 @@
+//! Joins the results of a study's shards into the results of the whole study: the runs' speeds
+//! are put back in study order, and what depends on neighbouring speeds (whether the schedule
+//! is resolved) is decided again over all of them.
+
+use super::objective::AccuracyCheck;
+use super::run::{mark_resolved, ModelRun};
+use crate::config::Config;
+use crate::error::{Error, Result};
+
+/// The whole study's runs from its shards' (`shards[k]` the runs shard k wrote), for `config`
+/// (the study's, without a shard).
+pub fn merge_runs(config: &Config, shards: &[Vec<ModelRun>]) -> Result<Vec<ModelRun>> {
+    let speeds = &config.speeds.values;
+    let mut merged = Vec::new();
+    for model in config.study.models.list() {
+        for (objective, _, _) in config.study.objectives(&config.weights) {
+            let parts: Vec<&ModelRun> = shards
+                .iter()
+                .flatten()
+                .filter(|r| r.model == model && r.objective == objective)
+                .collect();
+            let Some(first) = parts.first() else {
+                continue;
+            };
+            let mut run = ModelRun {
+                speeds: parts.iter().flat_map(|r| r.speeds.clone()).collect(),
+                trajectories: parts.iter().map(|r| r.trajectories).sum(),
+                accuracy: parts
+                    .iter()
+                    .fold(None, |a, r| AccuracyCheck::worst(a, r.accuracy.clone())),
+                wall_s: parts.iter().map(|r| r.wall_s).fold(0.0, f64::max),
+                ..(*first).clone()
+            };
+            let position = |v: f64| speeds.iter().position(|&s| s == v);
+            if let Some(s) = run.speeds.iter().find(|s| position(s.speed).is_none()) {
+                return Err(Error::invalid(
+                    "shard speed",
+                    s.speed,
+                    "is not a speed of the study",
+                ));
+            }
+            run.speeds.sort_by_key(|s| position(s.speed));
+            if run.speeds.len() != speeds.len() {
+                return Err(Error::invalid(
+                    &format!("{} speeds", run.label()),
+                    run.speeds.len(),
+                    &format!(
+                        "the shards must hold each of the study's {} speeds once",
+                        speeds.len()
+                    ),
+                ));
+            }
+            mark_resolved(&mut run.speeds);
+            merged.push(run);
+        }
+    }
+    Ok(merged)
+}

@@ -1,0 +1,119 @@
+//! Shards: `run --shard K/N` runs a deterministic share of the study's units, and `merge` joins
+//! the shards' folders into the unsharded study's results, bit for bit.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const STUDY: &[&str] = &[
+    "run",
+    "--speeds",
+    "10:30",
+    "--roads",
+    "3",
+    "--length",
+    "30",
+    "--population",
+    "8",
+    "--generations",
+    "4",
+    "--bootstrap",
+    "30",
+    "--backend",
+    "cpu",
+    "-q",
+];
+
+fn suspgpu(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args(args)
+        .arg("-o")
+        .arg(dir)
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .env_remove("JOB_COMPLETION_INDEX")
+        .output()
+        .unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("suspgpu-shards-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// results.json's runs (without wall times) and notes.
+fn results(dir: &Path) -> (serde_json::Value, serde_json::Value) {
+    let text = std::fs::read_to_string(dir.join("results.json")).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for run in json["runs"].as_array_mut().unwrap() {
+        run.as_object_mut().unwrap().remove("wall_s");
+    }
+    (json["runs"].clone(), json["notes"].clone())
+}
+
+#[test]
+fn merged_shards_are_the_unsharded_study() {
+    let whole = scratch("whole");
+    assert!(suspgpu(STUDY, &whole).status.success());
+    let shards: Vec<PathBuf> = (0..3)
+        .map(|k| {
+            let dir = scratch(&format!("s{k}"));
+            let shard = format!("{k}/3");
+            let o = suspgpu(&[STUDY, &["--shard", &shard]].concat(), &dir);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            dir
+        })
+        .collect();
+    let merged = scratch("merged");
+    let mut args = vec!["merge".to_string()];
+    args.extend(shards.iter().map(|d| d.display().to_string()));
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = suspgpu(&refs, &merged);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(results(&merged), results(&whole));
+    assert_eq!(
+        std::fs::read_to_string(merged.join("results.csv")).unwrap(),
+        std::fs::read_to_string(whole.join("results.csv")).unwrap()
+    );
+    // Two of three shards, or one twice, are not the study.
+    let missing = suspgpu(&refs[..3], &scratch("missing"));
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("shard 2/3 is missing"));
+    let twice = suspgpu(&[refs[0], refs[1], refs[1], refs[2]], &scratch("twice"));
+    assert!(String::from_utf8_lossy(&twice.stderr).contains("repeats shard"));
+}
+
+#[test]
+fn shard_from_slurm_and_kubernetes_variables() {
+    let slurm = scratch("slurm");
+    let o = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args([STUDY, &["--shard", "--model", "linear"]].concat())
+        .arg("-o")
+        .arg(&slurm)
+        .env("SLURM_ARRAY_TASK_ID", "3")
+        .env("SLURM_ARRAY_TASK_MIN", "1")
+        .env("SLURM_ARRAY_TASK_COUNT", "3")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(slurm.join("results.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        json["config"]["study"]["shard"],
+        serde_json::json!({"index": 2, "count": 3})
+    );
+    let k8s = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args([STUDY, &["--shard", "--model", "linear"]].concat())
+        .arg("-o")
+        .arg(scratch("k8s"))
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .env("JOB_COMPLETION_INDEX", "1")
+        .output()
+        .unwrap();
+    assert_eq!(
+        k8s.status.code(),
+        Some(2),
+        "JOB_COMPLETION_INDEX needs --shards N"
+    );
+    assert!(String::from_utf8_lossy(&k8s.stderr).contains("--shards"));
+}
