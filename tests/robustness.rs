@@ -147,3 +147,27 @@ fn output_files_must_be_regular_files() {
         .file_type()
         .is_char_device());
 }
+
+/// Sizes that cannot fit are refused before anything is allocated, with the estimate and the
+/// limit (they used to abort on a failed allocation or panic on a capacity overflow).
+#[test]
+fn sizes_that_cannot_fit_are_refused_up_front() {
+    for (args, says) in [
+        (
+            vec!["run", "--population", "18446744073709551615"],
+            "at most",
+        ),
+        (vec!["run", "--population", "1000000000"], "at most"),
+        (vec!["run", "--bootstrap", "1000000000"], "at most"),
+        (
+            vec!["run", "--model", "mr", "--roads", "100000"],
+            "GB of road profiles",
+        ),
+        (vec!["eval", "--roads", "1000000"], "limit"),
+    ] {
+        let o = within(Duration::from_secs(10), &args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+}

@@ -23,6 +23,10 @@ use std::cmp::Ordering;
 use std::collections::BTreeMap;
 use std::f64::consts::TAU;
 
+/// Most individuals a population may hold (the study's batches hold population × speeds ×
+/// realisations trajectories).
+pub const MAX_POPULATION: usize = 100_000;
+
 /// GA settings; the defaults are MATLAB's where MATLAB has one.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -83,6 +87,13 @@ impl Default for GaConfig {
 impl GaConfig {
     pub fn validate(&self) -> Result<()> {
         at_least("GA population", self.population, 2)?;
+        if self.population > MAX_POPULATION {
+            return Err(Error::invalid(
+                "GA population",
+                self.population,
+                &format!("must be at most {MAX_POPULATION} per speed"),
+            ));
+        }
         at_least("GA generations", self.generations, 1)?;
         fraction("GA crossover_fraction", self.crossover_fraction)?;
         if let Some(elites) = self.elite_count {

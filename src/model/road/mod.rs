@@ -184,6 +184,11 @@ fn inverse_fft(m: usize) -> std::sync::Arc<dyn rustfft::Fft<f64>> {
 }
 
 /// Grid points per period of a harmonic road (a power of two for the FFT).
+/// Bytes one harmonic realisation of `count` harmonics holds (its profile grid).
+pub fn profile_bytes(count: usize) -> usize {
+    grid_size(count) * std::mem::size_of::<[f64; 2]>()
+}
+
 fn grid_size(count: usize) -> usize {
     // At least 64 points per shortest wavelength, and at least 2^15 points.
     (64 * count).next_power_of_two().max(1 << 15)
