@@ -99,7 +99,7 @@ pub struct RoadConfig {
     pub seed: u64,
     /// CSV of phases, one realisation per row (sets R and the number of harmonics).
     pub phases_file: Option<PathBuf>,
-    /// CSV of a measured profile x_m,z_m (one realisation).
+    /// CSV of a measured profile x_m,z_m or t_s,x_m,z_m (one realisation).
     pub profile_file: Option<PathBuf>,
 }
 

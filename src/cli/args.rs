@@ -49,7 +49,7 @@ pub struct PhysicsArgs {
     /// CSV of road phases (radians), one realisation per row, one column per harmonic.
     #[arg(long, value_name = "FILE")]
     pub road_phases: Option<PathBuf>,
-    /// CSV of a measured road profile with columns x_m,z_m (spacing up to 5 cm).
+    /// CSV of a measured road profile: x_m,z_m, or t_s,x_m,z_m as `road` writes (spacing up to 5 cm).
     #[arg(long, value_name = "FILE")]
     pub road_profile: Option<PathBuf>,
     /// Measured road length, m.
@@ -76,9 +76,82 @@ pub struct PhysicsArgs {
     /// Tyre stiffness k_t, N/m.
     #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
     pub tyre_stiffness: Option<f64>,
+    /// Linear damping c, N s/m (linear model; a study's fixed and classic value).
+    #[arg(
+        long = "c",
+        visible_alias = "damping",
+        value_name = "NS_PER_M",
+        allow_hyphen_values = true
+    )]
+    pub damping: Option<f64>,
+    #[command(flatten)]
+    pub damper: DamperArgs,
     /// Weights w1,w2 of J = w1 J1 + w2 J2.
     #[arg(long, value_name = "W1,W2", allow_hyphen_values = true)]
     pub weights: Option<String>,
+}
+
+/// The MR damper's modified Bouc-Wen parameters in SI units, each over the config's damper.
+#[derive(Debug, Clone, Default, Args)]
+pub struct DamperArgs {
+    /// MR damper α, N/m.
+    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    pub damper_alpha: Option<f64>,
+    /// MR damper c0 (viscous damping at large velocity), N s/m.
+    #[arg(long, value_name = "NS_PER_M", allow_hyphen_values = true)]
+    pub damper_c0: Option<f64>,
+    /// MR damper k0 (stiffness at large velocity), N/m.
+    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    pub damper_k0: Option<f64>,
+    /// MR damper c1 (viscous damping at low velocity), N s/m.
+    #[arg(long, value_name = "NS_PER_M", allow_hyphen_values = true)]
+    pub damper_c1: Option<f64>,
+    /// MR damper k1 (accumulator stiffness), N/m.
+    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    pub damper_k1: Option<f64>,
+    /// MR damper γ, m^-2.
+    #[arg(long, value_name = "PER_M2", allow_hyphen_values = true)]
+    pub damper_gamma: Option<f64>,
+    /// MR damper β, m^-2.
+    #[arg(long, value_name = "PER_M2", allow_hyphen_values = true)]
+    pub damper_beta: Option<f64>,
+    /// MR damper A (dimensionless).
+    #[arg(long, allow_hyphen_values = true)]
+    pub damper_a: Option<f64>,
+    /// MR damper n (dimensionless; the integrators implement 2).
+    #[arg(long, allow_hyphen_values = true)]
+    pub damper_n: Option<f64>,
+    /// MR damper x0 (initial accumulator displacement), m.
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    pub damper_x0: Option<f64>,
+}
+
+impl DamperArgs {
+    /// Applies the flags over the config's damper; the result is stored in SI (`[damper]`).
+    fn apply(&self, cfg: &mut Config) -> Result<()> {
+        let mut d = cfg.damper()?;
+        let flags = [
+            (&mut d.alpha, self.damper_alpha),
+            (&mut d.c0, self.damper_c0),
+            (&mut d.k0, self.damper_k0),
+            (&mut d.c1, self.damper_c1),
+            (&mut d.k1, self.damper_k1),
+            (&mut d.gamma, self.damper_gamma),
+            (&mut d.beta, self.damper_beta),
+            (&mut d.a, self.damper_a),
+            (&mut d.n, self.damper_n),
+            (&mut d.x0, self.damper_x0),
+        ];
+        if flags.iter().all(|(_, v)| v.is_none()) {
+            return Ok(());
+        }
+        for (slot, value) in flags {
+            set(slot, value);
+        }
+        cfg.damper = Some(d);
+        cfg.damper_paper = None;
+        Ok(())
+    }
 }
 
 fn parse_class(s: &str) -> std::result::Result<RoadClass, String> {
@@ -175,6 +248,8 @@ impl PhysicsArgs {
         set(&mut cfg.vehicle.sprung_mass, self.sprung_mass);
         set(&mut cfg.vehicle.unsprung_mass, self.unsprung_mass);
         set(&mut cfg.vehicle.tyre_stiffness, self.tyre_stiffness);
+        set(&mut cfg.vehicle.damping, self.damping);
+        self.damper.apply(cfg)?;
         if let Some(w) = &self.weights {
             cfg.weights = parse_weights(w)?;
         }

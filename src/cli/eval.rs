@@ -37,14 +37,6 @@ pub struct EvalArgs {
         allow_hyphen_values = true
     )]
     pub ks: f64,
-    /// Linear damping c, N s/m (linear model).
-    #[arg(
-        long,
-        default_value_t = 1_425.0,
-        value_name = "NS_PER_M",
-        allow_hyphen_values = true
-    )]
-    pub c: f64,
     /// Factor on the MR damper's α, c0 and c1 (MR model).
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub damper_scale: f64,
@@ -65,9 +57,8 @@ pub struct EvalArgs {
 pub fn run(a: EvalArgs) -> Result<()> {
     let cfg: Config = load_config(&a.physics)?;
     let design = Design {
-        ks: a.ks,
-        damping: a.c,
         damper_scale: a.damper_scale,
+        ..cfg.vehicle.design(a.ks)
     };
     design.validate()?;
     let method = a.method.unwrap_or(match a.model {

@@ -447,18 +447,26 @@ pub fn read_phases(path: &Path) -> Result<Vec<Vec<f64>>> {
     Ok(out)
 }
 
-/// Reads a measured profile: columns x_m, z_m, x strictly increasing, spacing at most 5 cm.
+/// Reads a measured profile: columns x_m, z_m, or t_s, x_m, z_m (what `suspgpu road` writes);
+/// x strictly increasing, spacing at most 5 cm.
 pub fn read_profile(path: &Path) -> Result<RoadProfile> {
     let text = read_text(path)?;
+    let rows = csv_rows(&text);
+    // The first row fixes the layout: x and z are the last two columns.
+    let columns = rows.first().map_or(2, |(_, f)| f.len());
     let mut points: Vec<(f64, f64)> = Vec::new();
-    for (line, fields) in csv_rows(&text) {
-        if fields.len() != 2 {
+    for (line, fields) in rows {
+        if fields.len() != columns || !(2..=3).contains(&columns) {
             return Err(parse_error(
                 path,
                 line,
-                format!("expected 2 columns x_m,z_m, found {}", fields.len()),
+                format!(
+                    "expected 2 columns x_m,z_m or 3 columns t_s,x_m,z_m (as `suspgpu road` writes) in every row, found {}",
+                    fields.len()
+                ),
             ));
         }
+        let fields = &fields[columns - 2..];
         let x = number(path, line, fields[0], "x_m")?;
         let z = number(path, line, fields[1], "z_m")?;
         if let Some(&(xp, _)) = points.last() {

@@ -32,6 +32,9 @@ pub struct QuarterCar {
     pub unsprung_mass: f64,
     /// Tyre stiffness, N/m (the paper's table writes N s/m; it is a stiffness).
     pub tyre_stiffness: f64,
+    /// Linear damping c, N s/m: the linear model's damper wherever c is not a design gene
+    /// (the study's fixed genes and classic design, a design table without a `c` column).
+    pub damping: f64,
 }
 
 impl Default for QuarterCar {
@@ -40,6 +43,7 @@ impl Default for QuarterCar {
             sprung_mass: 375.0,
             unsprung_mass: 60.0,
             tyre_stiffness: 200_000.0,
+            damping: Design::default().damping,
         }
     }
 }
@@ -48,7 +52,17 @@ impl QuarterCar {
     pub fn validate(&self) -> Result<()> {
         positive("sprung_mass", self.sprung_mass, "kg")?;
         positive("unsprung_mass", self.unsprung_mass, "kg")?;
-        positive("tyre_stiffness", self.tyre_stiffness, "N/m")
+        positive("tyre_stiffness", self.tyre_stiffness, "N/m")?;
+        crate::error::non_negative("damping", self.damping, "N s/m")
+    }
+
+    /// The design with stiffness `ks`, this car's damping c and the published MR damper.
+    pub fn design(&self, ks: f64) -> Design {
+        Design {
+            ks,
+            damping: self.damping,
+            damper_scale: 1.0,
+        }
     }
 
     /// Static wheel load (m_s + m_u) g, N: a dynamic tyre load above it lifts the tyre off.

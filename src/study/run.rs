@@ -188,9 +188,9 @@ pub fn gene_value(d: &Design, name: &str) -> f64 {
     *gene_slot(&mut copy, name)
 }
 
-/// The design of genome `x`.
-pub fn design_of(genes: &[Gene], x: &[f64]) -> Design {
-    let mut d = Design::default();
+/// The design of genome `x`; genes not in the genome keep their values in `base`.
+pub fn design_of(base: Design, genes: &[Gene], x: &[f64]) -> Design {
+    let mut d = base;
     for (g, &v) in genes.iter().zip(x) {
         *gene_slot(&mut d, &g.name) = v;
     }
@@ -303,6 +303,7 @@ fn optimise(
     let start = Instant::now();
     let speeds = &config.speeds.values;
     let genes = config.search.genes(model)?;
+    let base = config.vehicle.design(Design::default().ks);
     let mut opts: Vec<Box<dyn AskTell>> = (0..speeds.len())
         .map(|i| -> Result<Box<dyn AskTell>> {
             Ok(match config.search.optimizer {
@@ -331,7 +332,7 @@ fn optimise(
             .enumerate()
             .flat_map(|(speed, a)| a.iter().map(move |x| (speed, x)))
             .map(|(speed, x)| Item {
-                design: design_of(&genes, x),
+                design: design_of(base, &genes, x),
                 speed,
             })
             .collect();
@@ -359,9 +360,9 @@ fn optimise(
     // The optimum and the classic value of each speed, on the same roads.
     let optima: Vec<Design> = opts
         .iter()
-        .map(|o| design_of(&genes, &o.best().0))
+        .map(|o| design_of(base, &genes, &o.best().0))
         .collect();
-    let classic = Design::default().with_ks(ks_classic);
+    let classic = config.vehicle.design(ks_classic);
     let items: Vec<Item> = (0..speeds.len())
         .flat_map(|speed| {
             [
@@ -514,7 +515,7 @@ fn bootstrap(
     let items: Vec<Item> = (0..speeds)
         .flat_map(|speed| {
             ks.iter().map(move |&k| Item {
-                design: Design::default().with_ks(k),
+                design: config.vehicle.design(k),
                 speed,
             })
         })

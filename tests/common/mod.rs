@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod cli;
+
 use std::sync::Arc;
 use suspgpu::batch::{Item, Prepared, Scenario};
 use suspgpu::model::road::{Harmonics, PsdConvention};
