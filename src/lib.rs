@@ -2,6 +2,7 @@ pub mod batch;
 pub mod bench;
 pub mod cli;
 pub mod config;
+pub mod designs;
 pub mod error;
 pub mod eval;
 pub mod model;

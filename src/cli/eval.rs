@@ -1,14 +1,19 @@
-//! `suspgpu eval`: one design at every speed.
+//! `suspgpu eval`: one design at every speed, or with `--designs` a table of designs as one
+//! batch.
 
 use super::args::{load_config, BackendArgs, PhysicsArgs};
 use crate::batch::Item;
 use crate::config::Config;
+use crate::designs::{frequency_domain, read_designs, write_rows, DesignEvaluator, Format};
 use crate::error::{Error, Result};
+use crate::eval::select::Backend;
 use crate::model::frequency::FreqSum;
 use crate::model::{Design, Model};
+use crate::output::files::write_atomic;
 use crate::output::table::{eval_table, EvalReport};
 use crate::study::single;
 use clap::{Args, ValueEnum};
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// How the linear model is evaluated.
@@ -52,35 +57,109 @@ pub struct EvalArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// CSV of designs (`-`: standard input): a header of genes `ks` (N/m) and optionally `c`
+    /// (N s/m, default --c) and `damper_scale` (default 1), one design per row; all of them run
+    /// as one batch and print one row per (design, speed).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["ks", "damper_scale", "check_accuracy", "json"])]
+    pub designs: Option<PathBuf>,
+    /// Output of --designs (default csv).
+    #[arg(long, value_enum, requires = "designs")]
+    pub format: Option<Format>,
+    /// With --designs: one more row per road after each (design, speed).
+    #[arg(long, requires = "designs")]
+    pub per_road: bool,
+    /// With --designs: write to FILE (atomically) instead of stdout.
+    #[arg(long, value_name = "FILE", requires = "designs")]
+    pub out: Option<PathBuf>,
+}
+
+/// The method asked for (or the model's default), checked against the model and the flags.
+fn method(a: &EvalArgs) -> Result<Method> {
+    let method = a.method.unwrap_or(match a.model {
+        Model::Linear => Method::Freq,
+        Model::Mr => Method::Time,
+    });
+    if method == Method::Freq {
+        if a.model != Model::Linear {
+            return Err(Error::invalid(
+                "method",
+                "freq",
+                "the frequency domain is for the linear model only; use --method time",
+            ));
+        }
+        for (flag, given) in [
+            ("check-accuracy", a.check_accuracy),
+            ("per-road", a.per_road),
+        ] {
+            if given {
+                return Err(Error::invalid(
+                    flag,
+                    "with --method freq",
+                    "needs --method time",
+                ));
+            }
+        }
+    }
+    Ok(method)
+}
+
+/// The design table's file, or standard input for `-`.
+fn read_input(path: &Path) -> Result<(String, PathBuf)> {
+    let stdin = path == Path::new("-");
+    let name = if stdin {
+        PathBuf::from("<stdin>")
+    } else {
+        path.to_path_buf()
+    };
+    let text = if stdin {
+        std::io::read_to_string(std::io::stdin())
+    } else {
+        std::fs::read_to_string(path)
+    };
+    match text {
+        Ok(text) => Ok((text, name)),
+        Err(source) => Err(Error::Io { path: name, source }),
+    }
+}
+
+/// `eval --designs`: the table as one batch; nothing is written unless every row is valid and
+/// every batch ran.
+fn run_designs(a: &EvalArgs, cfg: &Config, path: &Path) -> Result<()> {
+    let method = method(a)?;
+    let (text, source) = read_input(path)?;
+    let designs = read_designs(&text, &source, &cfg.vehicle)?;
+    let evaluation = match method {
+        Method::Freq => frequency_domain(cfg, &designs, a.freq_sum)?,
+        Method::Time => {
+            let backend = Backend::resolve(a.backend.backend)?;
+            let mut ev =
+                DesignEvaluator::open(cfg, a.model, backend, a.backend.adapter.as_deref())?;
+            eprintln!("{}", ev.backend_line());
+            ev.evaluate(&designs)?
+        }
+    };
+    let text = write_rows(
+        &evaluation.rows(&designs, a.per_road),
+        a.format.unwrap_or(Format::Csv),
+    );
+    match &a.out {
+        Some(out) => write_atomic(out, text.as_bytes()),
+        None => super::emit(&text),
+    }
 }
 
 pub fn run(a: EvalArgs) -> Result<()> {
     let cfg: Config = load_config(&a.physics)?;
+    if let Some(path) = &a.designs {
+        return run_designs(&a, &cfg, path);
+    }
     let design = Design {
         damper_scale: a.damper_scale,
         ..cfg.vehicle.design(a.ks)
     };
     design.validate()?;
-    let method = a.method.unwrap_or(match a.model {
-        Model::Linear => Method::Freq,
-        Model::Mr => Method::Time,
-    });
-    let report = match method {
+    let report = match method(&a)? {
         Method::Freq => {
-            if a.model != Model::Linear {
-                return Err(Error::invalid(
-                    "method",
-                    "freq",
-                    "the frequency domain is for the linear model only; use --method time",
-                ));
-            }
-            if a.check_accuracy {
-                return Err(Error::invalid(
-                    "check-accuracy",
-                    "with --method freq",
-                    "needs --method time",
-                ));
-            }
             let roads = &cfg.road;
             EvalReport {
                 model: a.model,
