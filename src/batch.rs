@@ -31,6 +31,19 @@ pub struct Scenario {
     pub dt_max: f64,
 }
 
+/// One road realisation at the nodes of a time grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RoadTrace {
+    /// Step, s.
+    pub dt: f64,
+    /// Time, s.
+    pub t: Vec<f64>,
+    /// Distance driven x = v t, m.
+    pub x: Vec<f64>,
+    /// Road height z_r(x), m.
+    pub z: Vec<f64>,
+}
+
 /// A design at one of the scenario's speeds (index into `Scenario::speeds`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Item {
@@ -101,6 +114,36 @@ impl Scenario {
             steps: steps as u64,
             warm_steps: warm_steps as u64,
         }
+    }
+
+    /// Realisation `index` as the run reads it at speed `speed` (m/s): the road at the nodes of
+    /// that speed's time grid (warm-up included).
+    pub fn road_trace(&self, speed: f64, index: usize) -> Result<RoadTrace> {
+        self.validate()?;
+        positive("speed", speed, "m/s")?;
+        let Some(profile) = self.roads.profiles.get(index) else {
+            return Err(Error::invalid(
+                "realisation",
+                index,
+                &format!(
+                    "the road has {} realisation(s): use 0..{} (or more roads)",
+                    self.roads.len(),
+                    self.roads.len() - 1
+                ),
+            ));
+        };
+        let grid = self.grid(speed);
+        let t: Vec<f64> = (0..=grid.total_steps())
+            .map(|k| k as f64 * grid.dt)
+            .collect();
+        let x: Vec<f64> = t.iter().map(|t| speed * t).collect();
+        let z = x.iter().map(|&x| profile.at(x)).collect();
+        Ok(RoadTrace {
+            dt: grid.dt,
+            t,
+            x,
+            z,
+        })
     }
 
     /// Validates the scenario, builds its grids and samples its roads.

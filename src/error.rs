@@ -83,3 +83,15 @@ pub fn non_negative(name: &str, value: f64, unit: &str) -> Result<()> {
         ))
     }
 }
+
+/// Parses a kind (a `clap::ValueEnum`) by its command-line name, case-insensitive; an error
+/// lists the names allowed.
+pub fn parse_kind<T: clap::ValueEnum>(name: &str, text: &str) -> Result<T> {
+    T::from_str(text.trim(), true).map_err(|_| {
+        let names: Vec<String> = T::value_variants()
+            .iter()
+            .filter_map(|v| v.to_possible_value().map(|p| p.get_name().to_string()))
+            .collect();
+        Error::invalid(name, text, &format!("one of {}", names.join(", ")))
+    })
+}

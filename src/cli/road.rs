@@ -40,28 +40,14 @@ pub fn run(a: RoadArgs) -> Result<()> {
     }
     let speed = cfg.speeds.values[0];
     let roads = Arc::new(cfg.road.build()?);
-    if a.realisation >= roads.len() {
-        return Err(Error::invalid(
-            "realisation",
-            a.realisation,
-            &format!(
-                "the road has {} realisation(s): use 0..{} (or more --roads)",
-                roads.len(),
-                roads.len() - 1
-            ),
-        ));
-    }
-    let scenario = cfg.scenario(Model::Linear, roads.clone())?;
-    scenario.validate()?;
-    let grid = scenario.grid(speed);
-    let profile = &roads.profiles[a.realisation];
-    let rows = grid.total_steps() + 1;
-    let mut csv = String::with_capacity(rows as usize * 48);
+    let trace = cfg
+        .scenario(Model::Linear, roads.clone())?
+        .road_trace(speed, a.realisation)?;
+    let rows = trace.t.len();
+    let mut csv = String::with_capacity(rows * 48);
     csv.push_str("t_s,x_m,z_m\n");
-    for k in 0..rows {
-        let t = k as f64 * grid.dt;
-        let x = speed * t;
-        let _ = writeln!(csv, "{t},{x},{}", profile.at(x));
+    for ((t, x), z) in trace.t.iter().zip(&trace.x).zip(&trace.z) {
+        let _ = writeln!(csv, "{t},{x},{z}");
     }
     if let Some(parent) = a.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|source| Error::Io {
@@ -83,8 +69,8 @@ pub fn run(a: RoadArgs) -> Result<()> {
     println!(
         "wrote {} ({rows} rows, dt = {} s, {} m apart), {}",
         a.out.display(),
-        grid.dt,
-        speed * grid.dt,
+        trace.dt,
+        speed * trace.dt,
         svg_path.display()
     );
     Ok(())

@@ -1,0 +1,418 @@
+//! The Python module `suspgpu`: keyword arguments turned into the library's configuration, numpy
+//! arrays in and out, every error a `ValueError` with the command line's message. The batch runs
+//! with the GIL released.
+
+use numpy::ndarray::IntoDimension;
+use numpy::prelude::*;
+use numpy::{AllowTypeChange, PyArray, PyArray1, PyArray2, PyArray3, PyArrayLike1};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex, MutexGuard};
+use suspgpu::config::{Config, Speeds};
+use suspgpu::designs::{self, DesignEvaluator, Evaluation, Metric};
+use suspgpu::error::parse_kind;
+use suspgpu::eval::select::Backend;
+use suspgpu::model::frequency::FreqSum;
+use suspgpu::model::{Design, Model, RoadClass};
+
+fn value_error(e: suspgpu::Error) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// The result of a library call, or a `ValueError` with its message.
+fn check<T>(r: suspgpu::Result<T>) -> PyResult<T> {
+    r.map_err(value_error)
+}
+
+/// A config section from a dict of numbers (the config file's names and SI units).
+fn section<T: serde::de::DeserializeOwned>(
+    name: &str,
+    entries: Option<BTreeMap<String, f64>>,
+) -> PyResult<Option<T>> {
+    let Some(entries) = entries else {
+        return Ok(None);
+    };
+    let table = serde_json::to_value(&entries).expect("numbers serialise");
+    serde_json::from_value(table).map(Some).map_err(|e| {
+        value_error(suspgpu::Error::invalid(
+            name,
+            format!("{entries:?}"),
+            &e.to_string(),
+        ))
+    })
+}
+
+/// What every entry point shares: speeds, road, car and integration settings.
+#[allow(clippy::too_many_arguments)]
+fn config(
+    speeds: &[f64],
+    roads: usize,
+    road_class: &str,
+    psd: &str,
+    seed: u64,
+    road_phases: Option<PathBuf>,
+    road_profile: Option<PathBuf>,
+    length: f64,
+    vehicle: Option<BTreeMap<String, f64>>,
+    damper: Option<BTreeMap<String, f64>>,
+    integrator: &str,
+    dt: Option<f64>,
+    precision: &str,
+) -> PyResult<Config> {
+    let text: Vec<String> = speeds.iter().map(f64::to_string).collect();
+    let mut cfg = Config {
+        speeds: check(Speeds::parse(&text.join(",")))?,
+        ..Config::default()
+    };
+    cfg.road.realisations = roads;
+    cfg.road.class = check(RoadClass::parse(road_class))?;
+    cfg.road.psd = check(parse_kind("psd", psd))?;
+    cfg.road.seed = seed;
+    cfg.road.phases_file = road_phases;
+    cfg.road.profile_file = road_profile;
+    cfg.road.length = length;
+    cfg.vehicle = section("vehicle", vehicle)?.unwrap_or_default();
+    cfg.damper = section("damper", damper)?;
+    cfg.integration.integrator = check(parse_kind("integrator", integrator))?;
+    cfg.integration.dt = dt;
+    cfg.integration.precision = check(parse_kind("precision", precision))?;
+    check(cfg.validate())?;
+    Ok(cfg)
+}
+
+/// The designs of equal-length gene arrays; a missing c is the car's, a missing scale 1.
+fn designs(
+    cfg: &Config,
+    ks: &[f64],
+    c: Option<&[f64]>,
+    damper_scale: Option<&[f64]>,
+) -> PyResult<Vec<Design>> {
+    for (name, genes) in [("c", c), ("damper_scale", damper_scale)] {
+        if let Some(g) = genes.filter(|g| g.len() != ks.len()) {
+            return Err(value_error(suspgpu::Error::invalid(
+                name,
+                format!("{} values", g.len()),
+                &format!("needs one value per design ({} in ks)", ks.len()),
+            )));
+        }
+    }
+    let designs = (0..ks.len())
+        .map(|i| {
+            let base = cfg.vehicle.design(ks[i]);
+            Design {
+                damping: c.map_or(base.damping, |c| c[i]),
+                damper_scale: damper_scale.map_or(base.damper_scale, |s| s[i]),
+                ..base
+            }
+        })
+        .collect::<Vec<_>>();
+    check(designs::validate(&designs))?;
+    Ok(designs)
+}
+
+/// A contiguous view of a 1-D array-like argument.
+fn slice<'a>(name: &str, a: &'a PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<&'a [f64]> {
+    a.as_slice()
+        .map_err(|e| PyValueError::new_err(format!("invalid {name}: {e}")))
+}
+
+/// Per-road metrics of a time-domain batch: arrays of shape (designs, speeds, roads).
+#[pyclass(frozen, module = "suspgpu")]
+struct PerRoad {
+    #[pyo3(get, name = "J")]
+    j: Py<PyArray3<f64>>,
+    #[pyo3(get, name = "J1")]
+    j1: Py<PyArray3<f64>>,
+    #[pyo3(get, name = "J2")]
+    j2: Py<PyArray3<f64>>,
+    #[pyo3(get)]
+    travel_rms: Py<PyArray3<f64>>,
+    #[pyo3(get)]
+    travel_peak: Py<PyArray3<f64>>,
+    #[pyo3(get)]
+    lift_off_fraction: Py<PyArray3<f64>>,
+    #[pyo3(get)]
+    failed: Py<PyArray3<bool>>,
+}
+
+/// Metrics of a batch: arrays of shape (designs, speeds), N and m.
+#[pyclass(frozen, module = "suspgpu")]
+struct Results {
+    #[pyo3(get, name = "J")]
+    j: Py<PyArray2<f64>>,
+    #[pyo3(get, name = "J1")]
+    j1: Py<PyArray2<f64>>,
+    #[pyo3(get, name = "J2")]
+    j2: Py<PyArray2<f64>>,
+    #[pyo3(get, name = "J_stderr")]
+    j_stderr: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    travel_rms: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    travel_peak: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    lift_off_fraction: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    failed: Py<PyArray2<i64>>,
+    #[pyo3(get)]
+    speeds: Py<PyArray1<f64>>,
+    #[pyo3(get)]
+    per_road: Option<Py<PerRoad>>,
+}
+
+/// `values` (row-major) as an array of `shape`.
+fn shaped<T: numpy::Element, D: IntoDimension>(
+    py: Python<'_>,
+    values: Vec<T>,
+    shape: D,
+) -> PyResult<Py<PyArray<T, D::Dim>>> {
+    Ok(PyArray1::from_vec(py, values).reshape(shape)?.unbind())
+}
+
+impl Results {
+    fn new(py: Python<'_>, e: &Evaluation, designs: usize) -> PyResult<Self> {
+        let s = [designs, e.speeds.len()];
+        let mean = |m: Metric| shaped(py, e.summary(m), s);
+        let per_road = if e.per_road.is_empty() {
+            None
+        } else {
+            let r = [designs, e.speeds.len(), e.roads];
+            let road = |m: Metric| shaped(py, e.road(m), r);
+            let failed = e.per_road.iter().map(|m| m.failed).collect();
+            let p = PerRoad {
+                j: road(Metric::J)?,
+                j1: road(Metric::J1)?,
+                j2: road(Metric::J2)?,
+                travel_rms: road(Metric::TravelRms)?,
+                travel_peak: road(Metric::TravelPeak)?,
+                lift_off_fraction: road(Metric::LiftOffFraction)?,
+                failed: shaped(py, failed, r)?,
+            };
+            Some(Py::new(py, p)?)
+        };
+        let failed = e.summaries.iter().map(|x| x.failed as i64).collect();
+        Ok(Results {
+            j: mean(Metric::J)?,
+            j1: mean(Metric::J1)?,
+            j2: mean(Metric::J2)?,
+            j_stderr: shaped(py, e.summaries.iter().map(|x| x.j_stderr).collect(), s)?,
+            travel_rms: mean(Metric::TravelRms)?,
+            travel_peak: mean(Metric::TravelPeak)?,
+            lift_off_fraction: mean(Metric::LiftOffFraction)?,
+            failed: shaped(py, failed, s)?,
+            speeds: PyArray1::from_vec(py, e.speeds.clone()).unbind(),
+            per_road,
+        })
+    }
+}
+
+/// The time-domain evaluator of one scenario: roads prepared once, the backend kept open.
+#[pyclass(frozen, module = "suspgpu")]
+struct Evaluator {
+    cfg: Config,
+    inner: Mutex<DesignEvaluator>,
+}
+
+#[pymethods]
+impl Evaluator {
+    #[new]
+    #[pyo3(signature = (model="mr", speeds=vec![10.0, 25.0], roads=8, road_class="A", psd="paper",
+        seed=2026, road_phases=None, road_profile=None, length=100.0, vehicle=None, damper=None,
+        integrator="exact-w", dt=None, precision="f32", backend="auto", adapter=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        model: &str,
+        speeds: Vec<f64>,
+        roads: usize,
+        road_class: &str,
+        psd: &str,
+        seed: u64,
+        road_phases: Option<PathBuf>,
+        road_profile: Option<PathBuf>,
+        length: f64,
+        vehicle: Option<BTreeMap<String, f64>>,
+        damper: Option<BTreeMap<String, f64>>,
+        integrator: &str,
+        dt: Option<f64>,
+        precision: &str,
+        backend: &str,
+        adapter: Option<String>,
+    ) -> PyResult<Self> {
+        let cfg = config(
+            &speeds,
+            roads,
+            road_class,
+            psd,
+            seed,
+            road_phases,
+            road_profile,
+            length,
+            vehicle,
+            damper,
+            integrator,
+            dt,
+            precision,
+        )?;
+        let model: Model = check(parse_kind("model", model))?;
+        let backend = check(Backend::parse(backend))?;
+        let inner = py.detach(|| DesignEvaluator::open(&cfg, model, backend, adapter.as_deref()));
+        Ok(Evaluator {
+            cfg,
+            inner: Mutex::new(check(inner)?),
+        })
+    }
+
+    /// Every design at every speed over every road, as one batch (the GIL released).
+    #[pyo3(signature = (ks, c=None, damper_scale=None))]
+    fn evaluate(
+        &self,
+        py: Python<'_>,
+        ks: PyArrayLike1<'_, f64, AllowTypeChange>,
+        c: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
+        damper_scale: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
+    ) -> PyResult<Results> {
+        let ks = slice("ks", &ks)?;
+        let c = c.as_ref().map(|a| slice("c", a)).transpose()?;
+        let scale = damper_scale
+            .as_ref()
+            .map(|a| slice("damper_scale", a))
+            .transpose()?;
+        let designs = designs(&self.cfg, ks, c, scale)?;
+        let inner = &self.inner;
+        let e = py.detach(|| {
+            // A panicked batch left no half-written state behind the lock.
+            let mut ev = inner.lock().unwrap_or_else(|p| p.into_inner());
+            ev.evaluate(&designs)
+        });
+        Results::new(py, &check(e)?, designs.len())
+    }
+
+    /// "cpu" or "gpu".
+    #[getter]
+    fn backend(&self) -> String {
+        self.lock().backend().to_string()
+    }
+
+    /// What runs the batches (CPU threads and vector units, or the adapter).
+    #[getter]
+    fn device(&self) -> String {
+        self.lock().device()
+    }
+
+    /// Which backend runs and why, one line.
+    #[getter]
+    fn backend_line(&self) -> String {
+        self.lock().backend_line().to_string()
+    }
+
+    /// Road realisations per (design, speed).
+    #[getter]
+    fn roads(&self) -> usize {
+        self.lock().roads()
+    }
+
+    /// Vehicle speeds, m/s.
+    #[getter]
+    fn speeds<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.lock().speeds().to_vec())
+    }
+}
+
+impl Evaluator {
+    fn lock(&self) -> MutexGuard<'_, DesignEvaluator> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+/// The linear model from the road PSD (paper eq. 9): no roads, no backend.
+#[pyfunction]
+#[pyo3(signature = (ks, c=None, speeds=vec![10.0, 25.0], road_class="A", psd="paper",
+    vehicle=None, form="continuous"))]
+#[allow(clippy::too_many_arguments)]
+fn frequency_domain(
+    py: Python<'_>,
+    ks: PyArrayLike1<'_, f64, AllowTypeChange>,
+    c: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
+    speeds: Vec<f64>,
+    road_class: &str,
+    psd: &str,
+    vehicle: Option<BTreeMap<String, f64>>,
+    form: &str,
+) -> PyResult<Results> {
+    let cfg = config(
+        &speeds, 1, road_class, psd, 1, None, None, 100.0, vehicle, None, "exact-w", None, "f32",
+    )?;
+    let form: FreqSum = check(parse_kind("form", form))?;
+    let c = c.as_ref().map(|a| slice("c", a)).transpose()?;
+    let designs = designs(&cfg, slice("ks", &ks)?, c, None)?;
+    let e = py.detach(|| designs::frequency_domain(&cfg, &designs, form));
+    Results::new(py, &check(e)?, designs.len())
+}
+
+/// Time s, distance m and road height m at the nodes of a time grid.
+type Trace<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
+/// One road realisation at one speed, as `suspgpu road` writes it: (t s, x m, z m).
+#[pyfunction]
+#[pyo3(signature = (speed, realisation=0, roads=8, road_class="A", psd="paper", seed=2026,
+    road_phases=None, road_profile=None, length=100.0, integrator="exact-w", dt=None))]
+#[allow(clippy::too_many_arguments)]
+fn road<'py>(
+    py: Python<'py>,
+    speed: f64,
+    realisation: usize,
+    roads: usize,
+    road_class: &str,
+    psd: &str,
+    seed: u64,
+    road_phases: Option<PathBuf>,
+    road_profile: Option<PathBuf>,
+    length: f64,
+    integrator: &str,
+    dt: Option<f64>,
+) -> PyResult<Trace<'py>> {
+    let cfg = config(
+        &[speed],
+        roads,
+        road_class,
+        psd,
+        seed,
+        road_phases,
+        road_profile,
+        length,
+        None,
+        None,
+        integrator,
+        dt,
+        "f32",
+    )?;
+    let trace = py.detach(|| -> suspgpu::Result<_> {
+        let set = Arc::new(cfg.road.build()?);
+        cfg.scenario(Model::Linear, set)?
+            .road_trace(speed, realisation)
+    });
+    let t = check(trace)?;
+    Ok((
+        t.t.into_pyarray(py),
+        t.x.into_pyarray(py),
+        t.z.into_pyarray(py),
+    ))
+}
+
+#[pymodule(name = "suspgpu")]
+fn suspgpu_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Evaluator>()?;
+    m.add_class::<Results>()?;
+    m.add_class::<PerRoad>()?;
+    m.add_function(wrap_pyfunction!(frequency_domain, m)?)?;
+    m.add_function(wrap_pyfunction!(road, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

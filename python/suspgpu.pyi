@@ -1,0 +1,146 @@
+"""Batch evaluation of quarter-car suspension designs on random roads (SI units throughout).
+
+Every error is a ValueError with the message `suspgpu` prints on the command line.
+"""
+
+from os import PathLike
+from typing import Literal, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+_Genes = Union[npt.ArrayLike, Sequence[float]]
+_Path = Union[str, PathLike[str]]
+
+class PerRoad:
+    """Per-road metrics, arrays of shape (designs, speeds, roads)."""
+
+    @property
+    def J(self) -> npt.NDArray[np.float64]:
+        """w1 J1 + w2 J2 of each road, N."""
+    @property
+    def J1(self) -> npt.NDArray[np.float64]:
+        """RMS sprung-mass force, N."""
+    @property
+    def J2(self) -> npt.NDArray[np.float64]:
+        """RMS dynamic tyre load, N."""
+    @property
+    def travel_rms(self) -> npt.NDArray[np.float64]:
+        """RMS suspension travel, m."""
+    @property
+    def travel_peak(self) -> npt.NDArray[np.float64]:
+        """Peak |suspension travel|, m."""
+    @property
+    def lift_off_fraction(self) -> npt.NDArray[np.float64]:
+        """Fraction of time the dynamic tyre load exceeds the static wheel load."""
+    @property
+    def failed(self) -> npt.NDArray[np.bool_]:
+        """Whether the trajectory failed (non-finite or out of physical bounds)."""
+
+class Results:
+    """Means over the roads, arrays of shape (designs, speeds)."""
+
+    @property
+    def J(self) -> npt.NDArray[np.float64]:
+        """0.15 J1 + 0.85 J2 (the paper's weights), N; +inf if every road failed."""
+    @property
+    def J1(self) -> npt.NDArray[np.float64]:
+        """Mean RMS sprung-mass force, N."""
+    @property
+    def J2(self) -> npt.NDArray[np.float64]:
+        """Mean RMS dynamic tyre load, N."""
+    @property
+    def J_stderr(self) -> npt.NDArray[np.float64]:
+        """Standard error of J over the roads, N (0 in the frequency domain)."""
+    @property
+    def travel_rms(self) -> npt.NDArray[np.float64]:
+        """Mean RMS suspension travel, m."""
+    @property
+    def travel_peak(self) -> npt.NDArray[np.float64]:
+        """Largest |suspension travel| over the roads, m (0 in the frequency domain)."""
+    @property
+    def lift_off_fraction(self) -> npt.NDArray[np.float64]:
+        """Mean fraction of time the tyre would leave the road."""
+    @property
+    def failed(self) -> npt.NDArray[np.int64]:
+        """Failed roads per (design, speed), left out of the means."""
+    @property
+    def speeds(self) -> npt.NDArray[np.float64]:
+        """Vehicle speeds, m/s."""
+    @property
+    def per_road(self) -> Optional[PerRoad]:
+        """Per-road metrics (time domain); None in the frequency domain."""
+
+class Evaluator:
+    """The time-domain evaluator of one scenario: roads prepared once, backend kept open.
+
+    `vehicle` and `damper` take the names of the config file's [vehicle] and [damper] sections
+    (SI units); `road_phases` and `road_profile` are CSV paths as on the command line.
+    """
+
+    def __init__(
+        self,
+        model: Literal["mr", "linear"] = "mr",
+        speeds: Sequence[float] = [10.0, 25.0],
+        roads: int = 8,
+        road_class: str = "A",
+        psd: Literal["paper", "iso8608"] = "paper",
+        seed: int = 2026,
+        road_phases: Optional[_Path] = None,
+        road_profile: Optional[_Path] = None,
+        length: float = 100.0,
+        vehicle: Optional[Mapping[str, float]] = None,
+        damper: Optional[Mapping[str, float]] = None,
+        integrator: Literal["exact-w", "rk4"] = "exact-w",
+        dt: Optional[float] = None,
+        precision: Literal["f32", "f64"] = "f32",
+        backend: Literal["auto", "gpu", "cpu"] = "auto",
+        adapter: Optional[str] = None,
+    ) -> None: ...
+    def evaluate(
+        self,
+        ks: _Genes,
+        c: Optional[_Genes] = None,
+        damper_scale: Optional[_Genes] = None,
+    ) -> Results:
+        """Every design (ks N/m, c N s/m, damper_scale) at every speed over every road, as one
+        batch with the GIL released. A missing c is the vehicle's damping, a missing scale 1."""
+    @property
+    def backend(self) -> Literal["cpu", "gpu"]: ...
+    @property
+    def device(self) -> str: ...
+    @property
+    def backend_line(self) -> str:
+        """Which backend runs and why."""
+    @property
+    def roads(self) -> int: ...
+    @property
+    def speeds(self) -> npt.NDArray[np.float64]: ...
+
+def frequency_domain(
+    ks: _Genes,
+    c: Optional[_Genes] = None,
+    speeds: Sequence[float] = [10.0, 25.0],
+    road_class: str = "A",
+    psd: Literal["paper", "iso8608"] = "paper",
+    vehicle: Optional[Mapping[str, float]] = None,
+    form: Literal["continuous", "discrete"] = "continuous",
+) -> Results:
+    """The linear model from the road PSD (no roads, no backend); per_road is None."""
+
+def road(
+    speed: float,
+    realisation: int = 0,
+    roads: int = 8,
+    road_class: str = "A",
+    psd: Literal["paper", "iso8608"] = "paper",
+    seed: int = 2026,
+    road_phases: Optional[_Path] = None,
+    road_profile: Optional[_Path] = None,
+    length: float = 100.0,
+    integrator: Literal["exact-w", "rk4"] = "exact-w",
+    dt: Optional[float] = None,
+) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """One realisation at one speed as `suspgpu road` writes it: time s, distance m, height m."""
