@@ -112,10 +112,9 @@ fn designs(
     Ok(designs)
 }
 
-/// A contiguous view of a 1-D array-like argument.
-fn slice<'a>(name: &str, a: &'a PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<&'a [f64]> {
-    a.as_slice()
-        .map_err(|e| PyValueError::new_err(format!("invalid {name}: {e}")))
+/// The values of a 1-D array-like argument (any strides).
+fn values(a: &PyArrayLike1<'_, f64, AllowTypeChange>) -> Vec<f64> {
+    a.as_array().to_vec()
 }
 
 /// Per-road metrics of a time-domain batch: arrays of shape (designs, speeds, roads).
@@ -274,13 +273,8 @@ impl Evaluator {
         c: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
         damper_scale: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
     ) -> PyResult<Results> {
-        let ks = slice("ks", &ks)?;
-        let c = c.as_ref().map(|a| slice("c", a)).transpose()?;
-        let scale = damper_scale
-            .as_ref()
-            .map(|a| slice("damper_scale", a))
-            .transpose()?;
-        let designs = designs(&self.cfg, ks, c, scale)?;
+        let (c, scale) = (c.as_ref().map(values), damper_scale.as_ref().map(values));
+        let designs = designs(&self.cfg, &values(&ks), c.as_deref(), scale.as_deref())?;
         let inner = &self.inner;
         let e = py.detach(|| {
             // A panicked batch left no half-written state behind the lock.
@@ -346,8 +340,8 @@ fn frequency_domain(
         &speeds, 1, road_class, psd, 1, None, None, 100.0, vehicle, None, "exact-w", None, "f32",
     )?;
     let form: FreqSum = check(parse_kind("form", form))?;
-    let c = c.as_ref().map(|a| slice("c", a)).transpose()?;
-    let designs = designs(&cfg, slice("ks", &ks)?, c, None)?;
+    let c = c.as_ref().map(values);
+    let designs = designs(&cfg, &values(&ks), c.as_deref(), None)?;
     let e = py.detach(|| designs::frequency_domain(&cfg, &designs, form));
     Results::new(py, &check(e)?, designs.len())
 }

@@ -1,0 +1,274 @@
+"""The Python package against the command line it wraps: the same numbers as `suspgpu eval
+--designs` (bit for bit on the CPU path), shapes and dtypes, the GIL released during a batch,
+the command line's error messages, the GPU path (lavapipe in CI) and the pymoo example."""
+
+import csv
+import io
+import os
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import suspgpu
+
+ROOT = Path(__file__).resolve().parents[2]
+# A small MR workload: 2 speeds, 3 roads of 20 m.
+SMALL = dict(speeds=[10.0, 20.0], roads=3, length=20.0, seed=7)
+SMALL_FLAGS = ["--speeds", "10,20", "--roads", "3", "--length", "20", "--seed", "7"]
+
+
+def small_flags(*overrides):
+    """SMALL_FLAGS with some flags (pairs of flag, value) replaced or added."""
+    flags = dict(zip(SMALL_FLAGS[::2], SMALL_FLAGS[1::2]))
+    flags.update(zip(overrides[::2], overrides[1::2]))
+    return [x for pair in flags.items() for x in pair]
+METRICS = {
+    "J": "J_N",
+    "J1": "J1_N",
+    "J2": "J2_N",
+    "travel_rms": "travel_rms_m",
+    "travel_peak": "travel_peak_m",
+    "lift_off_fraction": "lift_off_fraction",
+}
+
+
+def required(what):
+    """Whether a missing `what` must fail (CI) rather than skip."""
+    return os.environ.get("CI") == "true" or os.environ.get(what) == "1"
+
+
+def binary():
+    """The suspgpu command-line binary the package is compared with."""
+    for candidate in [os.environ.get("SUSPGPU_BIN"), ROOT / "target/release/suspgpu",
+                      shutil.which("suspgpu")]:
+        if candidate and Path(candidate).is_file():
+            return str(candidate)
+    message = "no suspgpu binary (cargo build --release, or set SUSPGPU_BIN)"
+    if required("SUSPGPU_REQUIRE_PYTHON"):
+        pytest.fail(message)
+    pytest.skip(message)
+
+
+def cli(*args, stdin=None, check=True):
+    """Runs the binary; returns the completed process."""
+    env = {k: v for k, v in os.environ.items() if k != "SUSPGPU_BACKEND"}
+    p = subprocess.run([binary(), *args], input=stdin, capture_output=True, text=True, env=env)
+    if check:
+        assert p.returncode == 0, p.stderr
+    return p
+
+
+def cli_rows(table, *flags):
+    """`eval --designs -` on `table`: its CSV rows as dicts of strings."""
+    out = cli("eval", "--designs", "-", *flags, stdin=table).stdout
+    return list(csv.DictReader(io.StringIO(out)))
+
+
+def cli_error(*flags, stdin=None):
+    """The message of the command line's `error:` line for `flags`."""
+    p = cli(*flags, stdin=stdin, check=False)
+    assert p.returncode == 2, p.stderr
+    (line,) = [l for l in p.stderr.splitlines() if l.startswith("error: ")]
+    return line[len("error: "):]
+
+
+def assert_equal_to_cli(results, rows, designs, exact):
+    """Every (design, speed) mean, and every road, equals the CLI's CSV row."""
+    speeds = list(results.speeds)
+    assert len([r for r in rows if r["road"] == ""]) == designs * len(speeds)
+    same = (lambda a, b: a == b) if exact else (lambda a, b: np.isclose(a, b, rtol=1e-9))
+    for row in rows:
+        d, s = int(row["design"]), speeds.index(float(row["speed_m_s"]))
+        mean = row["road"] == ""
+        for name, column in METRICS.items():
+            got = getattr(results, name)[d, s] if mean else \
+                getattr(results.per_road, name)[d, s, int(row["road"])]
+            assert same(got, float(row[column])), (name, d, s, row["road"], got, row[column])
+        if mean:
+            assert results.failed[d, s] == int(row["failed"])
+            assert same(results.J_stderr[d, s], float(row["J_stderr_N"]))
+        else:
+            assert results.per_road.failed[d, s, int(row["road"])] == bool(int(row["failed"]))
+
+
+def test_mr_values_equal_the_command_line_bit_for_bit():
+    ks, scale = [16000.0, 8000.0, 40000.0, 25000.0], [1.0, 0.5, 3.0, 1.5]
+    table = "ks,damper_scale\n" + "".join(f"{k},{s}\n" for k, s in zip(ks, scale))
+    rows = cli_rows(table, "--backend", "cpu", "--per-road", *SMALL_FLAGS)
+    r = suspgpu.Evaluator(backend="cpu", **SMALL).evaluate(np.array(ks), damper_scale=scale)
+    assert_equal_to_cli(r, rows, designs=4, exact=True)
+
+
+def test_linear_values_equal_the_command_line_in_both_domains():
+    ks, c = [16000.0, 12000.0, 30000.0], [1425.0, 900.0, 4000.0]
+    table = "ks,c\n" + "".join(f"{k},{x}\n" for k, x in zip(ks, c))
+    flags = ["--backend", "cpu", "--model", "linear", *SMALL_FLAGS]
+    time_rows = cli_rows(table, "--method", "time", "--per-road", *flags)
+    ev = suspgpu.Evaluator(model="linear", backend="cpu", **SMALL)
+    assert_equal_to_cli(ev.evaluate(ks, c=c), time_rows, designs=3, exact=True)
+    freq_rows = cli_rows(table, "--method", "freq", *flags)
+    freq = suspgpu.frequency_domain(ks, c, speeds=SMALL["speeds"])
+    assert freq.per_road is None
+    assert_equal_to_cli(freq, freq_rows, designs=3, exact=True)
+
+
+def test_own_vehicle_and_damper_match_the_flags():
+    vehicle = {"sprung_mass": 420.0, "tyre_stiffness": 180000.0, "damping": 2000.0}
+    damper = {"c0": 6000.0, "alpha": 80000.0}
+    rows = cli_rows("ks\n16000\n", "--backend", "cpu", *SMALL_FLAGS, "--sprung-mass", "420",
+                    "--tyre-stiffness", "180000", "--c", "2000", "--damper-c0", "6000",
+                    "--damper-alpha", "80000")
+    ev = suspgpu.Evaluator(backend="cpu", vehicle=vehicle, damper=damper, **SMALL)
+    r = ev.evaluate([16000.0])
+    assert [float(x["J_N"]) for x in rows] == list(r.J[0])
+    assert float(rows[0]["c_N_s_m"]) == 2000.0
+    assert not np.array_equal(r.J, suspgpu.Evaluator(backend="cpu", **SMALL).evaluate([16000.0]).J)
+
+
+def test_shapes_and_dtypes():
+    ev = suspgpu.Evaluator(backend="cpu", **SMALL)
+    assert (ev.backend, ev.roads, list(ev.speeds)) == ("cpu", 3, [10.0, 20.0])
+    assert "CPU" in ev.device and "backend cpu" in ev.backend_line
+    r = ev.evaluate(np.linspace(8000, 30000, 5), damper_scale=np.ones(5))
+    for name in ["J", "J1", "J2", "J_stderr", "travel_rms", "travel_peak", "lift_off_fraction"]:
+        a = getattr(r, name)
+        assert a.shape == (5, 2) and a.dtype == np.float64, name
+        assert np.all(np.isfinite(a)), name
+        if name != "lift_off_fraction":
+            assert np.all(a > 0), name
+    assert r.failed.shape == (5, 2) and r.failed.dtype == np.int64 and not r.failed.any()
+    for name in METRICS:
+        a = getattr(r.per_road, name)
+        assert a.shape == (5, 2, 3) and a.dtype == np.float64, name
+    assert r.per_road.failed.dtype == np.bool_ and r.per_road.failed.shape == (5, 2, 3)
+    np.testing.assert_allclose(r.J, 0.15 * r.J1 + 0.85 * r.J2, rtol=1e-12)
+    np.testing.assert_allclose(r.J, r.per_road.J.mean(axis=2), rtol=1e-12)
+    assert np.array_equal(r.travel_peak, r.per_road.travel_peak.max(axis=2))
+    # Lists, integer arrays and strided views are accepted; results do not depend on the form.
+    again = ev.evaluate([8000, 13500, 19000, 24500, 30000])
+    assert np.array_equal(again.J, r.J)
+    strided = ev.evaluate(np.array([[8000.0, 0], [30000.0, 0]])[:, 0])
+    assert np.array_equal(strided.J, r.J[[0, 4]])
+    t, x, z = suspgpu.road(10.0, length=30.0, seed=1)
+    assert t.shape == x.shape == z.shape == (3001,) and t.dtype == np.float64
+
+
+def test_road_equals_the_road_command(tmp_path):
+    out = tmp_path / "road.csv"
+    cli("road", "--speeds", "20", "--length", "30", "--seed", "5", "--realisation", "1",
+        "--out", str(out))
+    rows = list(csv.DictReader(out.open()))
+    t, x, z = suspgpu.road(20.0, realisation=1, length=30.0, seed=5)
+    assert [float(r["t_s"]) for r in rows] == list(t)
+    assert [float(r["x_m"]) for r in rows] == list(x)
+    assert [float(r["z_m"]) for r in rows] == list(z)
+    # The road command's output reads back as a measured profile.
+    ev = suspgpu.Evaluator(backend="cpu", speeds=[20.0], length=30.0, road_profile=str(out))
+    assert ev.roads == 1 and np.isfinite(ev.evaluate([16000.0]).J).all()
+
+
+def test_the_gil_is_released_during_a_batch():
+    ev = suspgpu.Evaluator(backend="cpu", speeds=[10.0], roads=8, length=100.0)
+    ks = np.linspace(5000, 40000, 2000)
+    ticks, stop = [0], threading.Event()
+
+    def count():
+        while not stop.is_set():
+            ticks[0] += 1
+
+    worker = threading.Thread(target=count)
+    worker.start()
+    try:
+        time.sleep(0.05)
+        before = ticks[0]
+        start = time.perf_counter()
+        ev.evaluate(ks)
+        wall = time.perf_counter() - start
+        during = ticks[0] - before
+    finally:
+        stop.set()
+        worker.join()
+    assert wall > 0.2, f"the batch took {wall:.3f} s: too short to tell"
+    # Holding the GIL, the counting thread would not run at all during the call.
+    assert during > 10_000, f"the other thread counted {during} in {wall:.2f} s"
+
+
+def test_errors_are_value_errors_with_the_command_line_message():
+    cases = [
+        (dict(roads=0), ["--roads", "0"]),
+        (dict(speeds=[-1.0]), ["--speeds", "-1"]),
+        (dict(dt=0.0), ["--dt", "0"]),
+        (dict(length=-5.0), ["--length", "-5"]),
+        (dict(road_class="Z"), None),
+        (dict(precision="f16"), None),
+        (dict(integrator="euler"), None),
+        (dict(vehicle={"sprung_mass": -1.0}), ["--sprung-mass", "-1"]),
+        (dict(damper={"n": 3.0}), ["--damper-n", "3"]),
+        (dict(damper={"c0": 0.0}), ["--damper-c0", "0"]),
+        (dict(road_profile="/nonexistent/road.csv"), ["--road-profile", "/nonexistent/road.csv"]),
+    ]
+    for kwargs, flags in cases:
+        with pytest.raises(ValueError) as e:
+            suspgpu.Evaluator(backend="cpu", **{**SMALL, **kwargs})
+        if flags:
+            expected = cli_error("eval", "--backend", "cpu", *small_flags(*flags))
+            assert str(e.value) == expected, kwargs
+    for kwargs in [dict(vehicle={"mass": 1.0}), dict(model="quarter"), dict(backend="tpu")]:
+        with pytest.raises(ValueError, match="mass|model|backend"):
+            suspgpu.Evaluator(**{**SMALL, **kwargs})
+    # A bad design: the same words as the command line's, with its index for the line.
+    ev = suspgpu.Evaluator(backend="cpu", **SMALL)
+    line = cli_error("eval", "--designs", "-", "--backend", "cpu", *SMALL_FLAGS,
+                     stdin="ks,c\n16000,1000\n16000,-5\n")
+    assert line.endswith("column c: invalid c = -5: must be a finite number >= 0 N s/m"), line
+    with pytest.raises(ValueError, match=r"^invalid c\[1\] = -5: must be a finite number >= 0 N s/m$"):
+        ev.evaluate([16000.0, 16000.0], c=[1000.0, -5.0])
+    with pytest.raises(ValueError, match=r"invalid ks\[0\] = NaN"):
+        ev.evaluate([np.nan])
+    with pytest.raises(ValueError, match="one value per design"):
+        ev.evaluate([16000.0, 9000.0], damper_scale=[1.0])
+    with pytest.raises(ValueError, match="at least one design"):
+        ev.evaluate([])
+
+
+def test_gpu_backend_on_lavapipe_matches_the_cpu_and_the_command_line():
+    try:
+        gpu = suspgpu.Evaluator(backend="gpu", **SMALL)
+    except ValueError as e:
+        if os.environ.get("SUSPGPU_REQUIRE_GPU") == "1":
+            pytest.fail(f"SUSPGPU_REQUIRE_GPU=1 but the GPU backend does not open: {e}")
+        pytest.skip(f"no GPU adapter: {e}")
+    assert gpu.backend == "gpu"
+    ks, scale = [16000.0, 8000.0, 40000.0], [1.0, 0.5, 3.0]
+    r = gpu.evaluate(ks, damper_scale=scale)
+    cpu = suspgpu.Evaluator(backend="cpu", **SMALL).evaluate(ks, damper_scale=scale)
+    # f32 on both, different instruction orders: close, not equal.
+    np.testing.assert_allclose(r.J1, cpu.J1, rtol=2e-3)
+    np.testing.assert_allclose(r.J2, cpu.J2, rtol=2e-3)
+    np.testing.assert_allclose(r.travel_rms, cpu.travel_rms, rtol=2e-3)
+    table = "ks,damper_scale\n" + "".join(f"{k},{s}\n" for k, s in zip(ks, scale))
+    rows = cli_rows(table, "--backend", "gpu", "--per-road", *SMALL_FLAGS)
+    assert_equal_to_cli(r, rows, designs=3, exact=False)
+
+
+def test_pymoo_example_runs_at_a_small_size():
+    pytest.importorskip("pymoo")
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "examples/pymoo_pareto.py"), "--population", "8",
+         "--generations", "3", "--roads", "2", "--length", "20", "--backend", "cpu",
+         "--suspgpu", binary()],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert p.returncode == 0, p.stderr
+    assert "Pareto front at 20.0 m/s" in p.stdout, p.stdout
+    assert "weighted optimum of `suspgpu run`" in p.stdout, p.stdout
+    front = [l.split() for l in p.stdout.splitlines()[2:] if l.strip()[:1].isdigit()]
+    assert front, p.stdout
+    for ks, scale, *_ in front:
+        assert 4000 <= float(ks) <= 60000 and 0.25 <= float(scale) <= 4.0
