@@ -402,6 +402,8 @@ fn road<'py>(
 
 #[pymodule(name = "suspgpu")]
 fn suspgpu_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // At import, before any adapter is opened.
+    suspgpu::eval::ensure_runtime_dir();
     m.add_class::<Evaluator>()?;
     m.add_class::<Results>()?;
     m.add_class::<PerRoad>()?;
