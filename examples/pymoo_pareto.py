@@ -84,7 +84,7 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=1, help="seed of the roads and of NSGA-II")
     p.add_argument("--population", type=int, default=40)
     p.add_argument("--generations", type=int, default=30)
-    p.add_argument("--travel-limit", type=float, default=2e-3, help="RMS travel limit, m")
+    p.add_argument("--travel-limit", type=float, default=5e-3, help="RMS travel limit, m")
     p.add_argument("--backend", default="auto", choices=["auto", "gpu", "cpu"])
     p.add_argument(
         "--suspgpu",
