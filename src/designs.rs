@@ -127,6 +127,40 @@ impl Evaluation {
     }
 }
 
+/// The design of stiffness `ks` (N/m) and, where given, damping `c` (N s/m) and damper scale;
+/// the others are the car's damping and the published damper (scale 1).
+pub fn design(car: &QuarterCar, ks: f64, c: Option<f64>, damper_scale: Option<f64>) -> Design {
+    let base = car.design(ks);
+    Design {
+        damping: c.unwrap_or(base.damping),
+        damper_scale: damper_scale.unwrap_or(base.damper_scale),
+        ..base
+    }
+}
+
+/// The designs of gene columns of one length each (`c` and `damper_scale` optional), checked.
+pub fn from_columns(
+    car: &QuarterCar,
+    ks: &[f64],
+    c: Option<&[f64]>,
+    damper_scale: Option<&[f64]>,
+) -> Result<Vec<Design>> {
+    for (name, column) in [("c", c), ("damper_scale", damper_scale)] {
+        if let Some(g) = column.filter(|g| g.len() != ks.len()) {
+            return Err(Error::invalid(
+                name,
+                format!("{} values", g.len()),
+                &format!("needs one value per design ({} in ks)", ks.len()),
+            ));
+        }
+    }
+    let designs: Vec<Design> = (0..ks.len())
+        .map(|i| design(car, ks[i], c.map(|c| c[i]), damper_scale.map(|s| s[i])))
+        .collect();
+    validate(&designs)?;
+    Ok(designs)
+}
+
 /// Checks every design; a bad one is named by its index: `invalid c[3] = -5: ...`.
 pub fn validate(designs: &[Design]) -> Result<()> {
     if designs.is_empty() {
@@ -426,12 +460,7 @@ pub fn read_designs(text: &str, source: &std::path::Path, car: &QuarterCar) -> R
         let row: DesignRow = record
             .deserialize(Some(&header))
             .map_err(|e| at(line, cell_error(&e, &header, &record)))?;
-        let base = car.design(row.ks);
-        let design = Design {
-            damping: row.c.unwrap_or(base.damping),
-            damper_scale: row.damper_scale.unwrap_or(base.damper_scale),
-            ..base
-        };
+        let design = design(car, row.ks, row.c, row.damper_scale);
         design.validate().map_err(|e| {
             let column = match &e {
                 Error::Invalid { name, .. } => format!("column {name}: "),

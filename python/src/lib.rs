@@ -15,7 +15,7 @@ use suspgpu::designs::{self, DesignEvaluator, Evaluation, Metric};
 use suspgpu::error::parse_kind;
 use suspgpu::eval::select::Backend;
 use suspgpu::model::frequency::FreqSum;
-use suspgpu::model::{Design, Model, RoadClass};
+use suspgpu::model::{Model, RoadClass};
 
 fn value_error(e: suspgpu::Error) -> PyErr {
     PyValueError::new_err(e.to_string())
@@ -80,36 +80,6 @@ fn config(
     cfg.integration.precision = check(parse_kind("precision", precision))?;
     check(cfg.validate())?;
     Ok(cfg)
-}
-
-/// The designs of equal-length gene arrays; a missing c is the car's, a missing scale 1.
-fn designs(
-    cfg: &Config,
-    ks: &[f64],
-    c: Option<&[f64]>,
-    damper_scale: Option<&[f64]>,
-) -> PyResult<Vec<Design>> {
-    for (name, genes) in [("c", c), ("damper_scale", damper_scale)] {
-        if let Some(g) = genes.filter(|g| g.len() != ks.len()) {
-            return Err(value_error(suspgpu::Error::invalid(
-                name,
-                format!("{} values", g.len()),
-                &format!("needs one value per design ({} in ks)", ks.len()),
-            )));
-        }
-    }
-    let designs = (0..ks.len())
-        .map(|i| {
-            let base = cfg.vehicle.design(ks[i]);
-            Design {
-                damping: c.map_or(base.damping, |c| c[i]),
-                damper_scale: damper_scale.map_or(base.damper_scale, |s| s[i]),
-                ..base
-            }
-        })
-        .collect::<Vec<_>>();
-    check(designs::validate(&designs))?;
-    Ok(designs)
 }
 
 /// The values of a 1-D array-like argument (any strides).
@@ -274,7 +244,12 @@ impl Evaluator {
         damper_scale: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
     ) -> PyResult<Results> {
         let (c, scale) = (c.as_ref().map(values), damper_scale.as_ref().map(values));
-        let designs = designs(&self.cfg, &values(&ks), c.as_deref(), scale.as_deref())?;
+        let designs = check(designs::from_columns(
+            &self.cfg.vehicle,
+            &values(&ks),
+            c.as_deref(),
+            scale.as_deref(),
+        ))?;
         let inner = &self.inner;
         let e = py.detach(|| {
             // A panicked batch left no half-written state behind the lock.
@@ -341,7 +316,12 @@ fn frequency_domain(
     )?;
     let form: FreqSum = check(parse_kind("form", form))?;
     let c = c.as_ref().map(values);
-    let designs = designs(&cfg, &values(&ks), c.as_deref(), None)?;
+    let designs = check(designs::from_columns(
+        &cfg.vehicle,
+        &values(&ks),
+        c.as_deref(),
+        None,
+    ))?;
     let e = py.detach(|| designs::frequency_domain(&cfg, &designs, form));
     Results::new(py, &check(e)?, designs.len())
 }
