@@ -6,9 +6,12 @@ use crate::error::{Error, Result};
 use crate::model::damper::PaperBoucWen;
 use crate::model::frequency::FreqSum;
 use crate::model::road::{read_phases, read_profile, Harmonics, PsdConvention};
-use crate::model::{BoucWen, Model, QuarterCar, RoadClass, RoadPsd, RoadSet, Weights};
-use crate::optim::{BrentConfig, GaConfig, Gene, OptimizerKind};
+use crate::model::{
+    BoucWen, Model, Objective, Parameter, QuarterCar, RoadClass, RoadPsd, RoadSet, Weights,
+};
+use crate::optim::{BrentConfig, GaConfig, OptimizerKind};
 use crate::sim::{Integrator, Precision};
+use crate::study::space::DesignGene;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -71,6 +74,17 @@ impl TryFrom<String> for Speeds {
 impl From<Speeds> for String {
     fn from(s: Speeds) -> String {
         s.text
+    }
+}
+
+impl Speeds {
+    /// The speeds at `indices`, as a comma list.
+    pub fn subset(&self, indices: &[usize]) -> Result<Self> {
+        let text: Vec<String> = indices
+            .iter()
+            .map(|&i| self.values[i].to_string())
+            .collect();
+        Speeds::parse(&text.join(","))
     }
 }
 
@@ -243,6 +257,8 @@ pub struct SearchConfig {
     pub bootstrap: usize,
     /// Stiffness values of the scan that the bootstrap re-optimises on (log-spaced in bounds).
     pub scan_points: usize,
+    /// Refine the GA's best design per speed by Brent's method on each gene, on the same roads.
+    pub polish: bool,
 }
 
 impl Default for SearchConfig {
@@ -254,26 +270,31 @@ impl Default for SearchConfig {
             damping_bounds: [300.0, 6_000.0],
             damper_scale_bounds: [0.25, 4.0],
             seed: 1,
-            ga: GaConfig::default(),
+            // With common random numbers J is a smooth deterministic function of the genes: the
+            // best J is within 1e-6 of its final value after at most 5 generations on the
+            // default study, so 10 stalled generations and the Brent polish suffice, and designs
+            // within 1e-4 of a gene's width are one design.
+            ga: GaConfig {
+                stall_generations: 10,
+                resolution: 1e-4,
+                ..GaConfig::default()
+            },
             brent: BrentConfig::default(),
             bootstrap: 200,
             scan_points: 41,
+            polish: true,
         }
     }
 }
 
 impl SearchConfig {
-    /// The genes of `model`'s genome.
-    pub fn genes(&self, model: Model) -> Result<Vec<Gene>> {
-        let mut genes = vec![Gene::new("ks", self.ks_bounds[0], self.ks_bounds[1])?];
+    /// The design parameters of `model`'s genome with their bounds.
+    pub fn genes(&self, model: Model) -> Result<Vec<DesignGene>> {
+        let mut genes = vec![DesignGene::new(Parameter::Stiffness, self.ks_bounds)?];
         if self.genome == Genome::StiffnessDamping {
             genes.push(match model {
-                Model::Linear => Gene::new("c", self.damping_bounds[0], self.damping_bounds[1])?,
-                Model::Mr => Gene::new(
-                    "damper_scale",
-                    self.damper_scale_bounds[0],
-                    self.damper_scale_bounds[1],
-                )?,
+                Model::Linear => DesignGene::new(Parameter::Damping, self.damping_bounds)?,
+                Model::Mr => DesignGene::new(Parameter::DamperScale, self.damper_scale_bounds)?,
             });
         }
         if genes.iter().any(|g| g.low <= 0.0) {
@@ -334,7 +355,7 @@ impl Models {
 /// Which objective(s) a study optimises.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
-pub enum Objective {
+pub enum Objectives {
     /// The paper's J = 0.15 J1 + 0.85 J2.
     Mixed,
     /// Ride comfort alone (J1).
@@ -369,12 +390,23 @@ impl Default for ClassicValues {
     }
 }
 
-/// The linear model's evaluation in a study.
+/// How a design's J is computed: over road realisations in time, or from the road PSD.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
-pub enum LinearMethod {
-    Freq,
+pub enum Method {
+    /// Integrate trajectories over the road realisations.
     Time,
+    /// From the road PSD (linear model only).
+    Freq,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Time => "time",
+            Method::Freq => "freq",
+        }
+    }
 }
 
 /// What a study runs and where it writes.
@@ -382,44 +414,63 @@ pub enum LinearMethod {
 #[serde(deny_unknown_fields, default)]
 pub struct StudyConfig {
     pub models: Models,
-    pub objective: Objective,
+    pub objective: Objectives,
     pub classic: ClassicValues,
-    pub linear_method: LinearMethod,
+    /// The linear model's evaluation in a study (the MR model is always time domain).
+    pub linear_method: Method,
     pub freq_sum: FreqSum,
     /// Output folder; default a new folder under ./suspgpu-out/.
     pub out: Option<PathBuf>,
+    /// Add realisations in rounds until the 95 % interval of k_s* is within ±this % of k_s* at
+    /// every speed (time domain, stiffness genome, random roads).
+    pub target_ci: Option<f64>,
+    /// Most realisations the rounds of `target_ci` may reach.
+    pub max_roads: usize,
+    /// Generations of a search between two saves of checkpoint.json.
+    pub checkpoint_every: usize,
 }
 
 impl Default for StudyConfig {
     fn default() -> Self {
         StudyConfig {
             models: Models::Both,
-            objective: Objective::Mixed,
+            objective: Objectives::Mixed,
             classic: ClassicValues::default(),
-            linear_method: LinearMethod::Freq,
+            linear_method: Method::Freq,
             freq_sum: FreqSum::Continuous,
             out: None,
+            target_ci: None,
+            max_roads: 512,
+            checkpoint_every: 5,
         }
     }
 }
 
 impl StudyConfig {
-    /// (name, weights, classic k_s) of each objective to run.
-    pub fn objectives(&self, custom: &Weights) -> Vec<(&'static str, Weights, f64)> {
+    /// (objective, weights, classic k_s) of each objective to run.
+    pub fn objectives(&self, custom: &Weights) -> Vec<(Objective, Weights, f64)> {
         let c = &self.classic;
         let one = |w1: f64, w2: f64| Weights {
             comfort: w1,
             road_holding: w2,
         };
-        let mixed = ("mixed", Weights::default(), c.mixed);
-        let comfort = ("comfort", one(1.0, 0.0), c.comfort);
-        let tyre = ("tyre", one(0.0, 1.0), c.tyre);
+        let mixed = (Objective::Mixed, Weights::default(), c.mixed);
+        let comfort = (Objective::Comfort, one(1.0, 0.0), c.comfort);
+        let tyre = (Objective::Tyre, one(0.0, 1.0), c.tyre);
         match self.objective {
-            Objective::Mixed => vec![mixed],
-            Objective::Comfort => vec![comfort],
-            Objective::Tyre => vec![tyre],
-            Objective::All => vec![mixed, comfort, tyre],
-            Objective::Custom => vec![("custom", *custom, c.custom)],
+            Objectives::Mixed => vec![mixed],
+            Objectives::Comfort => vec![comfort],
+            Objectives::Tyre => vec![tyre],
+            Objectives::All => vec![mixed, comfort, tyre],
+            Objectives::Custom => vec![(Objective::Custom, *custom, c.custom)],
+        }
+    }
+
+    /// How `model` is evaluated in a study.
+    pub fn method(&self, model: Model) -> Method {
+        match model {
+            Model::Linear => self.linear_method,
+            Model::Mr => Method::Time,
         }
     }
 }
@@ -454,7 +505,40 @@ impl Config {
         ] {
             crate::error::positive(name, v, "N/m")?;
         }
+        self.validate_target()?;
         crate::error::positive("dt", self.integration.dt_max(), "s")
+    }
+
+    /// `target_ci` needs what it adds rounds of: random roads, an interval (stiffness genome,
+    /// bootstrap resamples) and room to grow within `max_roads`.
+    fn validate_target(&self) -> Result<()> {
+        let Some(pct) = self.study.target_ci else {
+            return Ok(());
+        };
+        if !(pct > 0.0 && pct <= 100.0) {
+            return Err(Error::invalid("target-ci", pct, "must be in (0, 100] %"));
+        }
+        let why = if self.search.genome != Genome::Stiffness {
+            Some("the interval exists for the stiffness genome only: use --genome stiffness")
+        } else if self.search.bootstrap == 0 {
+            Some("needs bootstrap resamples: use --bootstrap 200 or more")
+        } else if self.road.phases_file.is_some() || self.road.profile_file.is_some() {
+            Some("adds random realisations: not with --road-phases or --road-profile")
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            return Err(Error::invalid("target-ci", pct, why));
+        }
+        let r = self.road.realisations;
+        if self.study.max_roads < r || self.study.max_roads > 1_000_000 {
+            return Err(Error::invalid(
+                "max-roads",
+                self.study.max_roads,
+                &format!("must be between --roads ({r}) and 1000000"),
+            ));
+        }
+        Ok(())
     }
 
     /// The time-domain scenario of `model` on `roads`.

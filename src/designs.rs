@@ -210,8 +210,8 @@ impl DesignEvaluator {
         &self.backend_line
     }
 
-    /// "cpu" or "gpu" (after a GPU failure under `auto`: "cpu").
-    pub fn backend(&self) -> &'static str {
+    /// Cpu or Gpu (after a GPU failure under `auto`: Cpu).
+    pub fn backend(&self) -> Backend {
         self.evaluator.backend()
     }
 

@@ -262,7 +262,7 @@ impl Evaluator {
     /// "cpu" or "gpu".
     #[getter]
     fn backend(&self) -> String {
-        self.lock().backend().to_string()
+        self.lock().backend().name().to_string()
     }
 
     /// What runs the batches (CPU threads and vector units, or the adapter).

@@ -3,7 +3,7 @@
 
 use super::args::{load_config, BackendArgs, PhysicsArgs};
 use crate::batch::Item;
-use crate::config::Config;
+use crate::config::{Config, Method};
 use crate::designs::{frequency_domain, read_designs, write_rows, DesignEvaluator, Format};
 use crate::error::{Error, Result};
 use crate::eval::select::Backend;
@@ -12,18 +12,9 @@ use crate::model::{Design, Model};
 use crate::output::files::write_atomic;
 use crate::output::table::{eval_table, EvalReport};
 use crate::study::single;
-use clap::{Args, ValueEnum};
+use clap::Args;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-
-/// How the linear model is evaluated.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Method {
-    /// Integrate trajectories over the road realisations.
-    Time,
-    /// From the road PSD (linear model only).
-    Freq,
-}
 
 #[derive(Debug, Clone, Args)]
 pub struct EvalArgs {
@@ -201,7 +192,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             };
             EvalReport {
                 model: a.model,
-                backend: evaluator.backend().into(),
+                backend: evaluator.backend().name().into(),
                 device: evaluator.device(),
                 results,
                 accuracy,

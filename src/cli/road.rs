@@ -25,7 +25,7 @@ pub struct RoadArgs {
     #[arg(long, default_value_t = 0)]
     pub realisation: usize,
     /// CSV file to write (t_s,x_m,z_m); the figure goes beside it as STEM.svg.
-    #[arg(long, value_name = "FILE")]
+    #[arg(short, long, value_name = "FILE")]
     pub out: PathBuf,
 }
 
@@ -50,7 +50,7 @@ pub fn run(a: RoadArgs) -> Result<()> {
         let _ = writeln!(csv, "{t},{x},{z}");
     }
     if let Some(parent) = a.out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(|source| Error::Io {
+        std::fs::create_dir_all(parent).map_err(|source| Error::Write {
             path: parent.to_path_buf(),
             source,
         })?;

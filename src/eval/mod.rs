@@ -7,13 +7,14 @@ pub mod select;
 use crate::batch::{Item, Prepared};
 use crate::error::Result;
 use crate::model::Metrics;
+pub use select::Backend;
 
 /// Integrates a batch: every item over every road realisation of the prepared scenario. `Send`,
 /// so that a batch can run off the thread that owns the evaluator (Python's, with the GIL
 /// released).
 pub trait Evaluator: Send {
-    /// Backend name ("cpu" or "gpu").
-    fn backend(&self) -> &'static str;
+    /// Which backend runs the batches: [`Backend::Cpu`] or [`Backend::Gpu`], never `Auto`.
+    fn backend(&self) -> Backend;
     /// What runs the batch (CPU threads, or the adapter's name and type).
     fn device(&self) -> String;
     /// Metrics indexed `item * realisations + road`.

@@ -1,7 +1,9 @@
 //! What the tool writes: tables on stdout, and (for studies) files.
 
+pub mod checkpoint;
 pub mod figures;
 pub mod files;
+pub mod progress;
 pub mod report;
 pub mod table;
 

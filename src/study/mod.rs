@@ -1,8 +1,15 @@
-//! What the commands compute: one design evaluated per speed (`eval`), and the optimisation
-//! study (`run`).
+//! What the commands compute, in layers: bulk objectives that score a population in one call
+//! ([`objective`]), the executor that drives ask/tell optimisers over every speed ([`executor`]),
+//! the pure post-processing of per-road metrics ([`analysis`]), and the study that composes them
+//! ([`run`]); one design evaluated per speed for `eval` ([`single`]).
 
+pub mod analysis;
+pub mod executor;
+pub mod journal;
+pub mod objective;
 pub mod run;
 pub mod single;
+pub mod space;
 
 use run::ModelRun;
 
@@ -10,8 +17,12 @@ use run::ModelRun;
 /// intervals, and where the optimum sits on a bound.
 pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
     let mut notes = Vec::new();
+    if realisations == 1 && runs.iter().any(|r| r.method == crate::config::Method::Time) {
+        notes.push("one road realisation gives no confidence interval: no bootstrap, and no schedule is called resolved (use --roads, or several measured roads)".to_string());
+    }
     for r in runs {
-        let label = format!("{} {}", r.model.name(), r.objective);
+        let label = r.label();
+        let realisations = realisations_text(r, realisations);
         let flags: Vec<bool> = r.speeds.iter().filter_map(|s| s.resolved).collect();
         if !flags.is_empty() {
             let ok = flags.iter().filter(|&&f| f).count();
@@ -32,21 +43,20 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
                 if worst > 1e-4 { ": above 1e-4, use a smaller --dt" } else { "" }
             ));
         }
+        if let Some(note) = target_note(r, &label) {
+            notes.push(note);
+        }
         for gene in &r.genes {
             let at_bound: Vec<String> = r
                 .speeds
                 .iter()
-                .filter(|s| {
-                    let v = run::gene_value(&s.optimum, &gene.name);
-                    (v - gene.low).abs() < 1e-6 * gene.low
-                        || (v - gene.high).abs() < 1e-6 * gene.high
-                })
+                .filter(|s| gene.on_bound(s.optimum.get(gene.parameter)))
                 .map(|s| format!("{}", s.speed))
                 .collect();
             if !at_bound.is_empty() {
                 notes.push(format!(
                     "{label}: {}* is on a bound of [{}, {}] at {} m/s: the optimum may lie beyond it (widen the search bounds)",
-                    gene.name,
+                    gene.parameter.name(),
                     gene.low,
                     gene.high,
                     at_bound.join(", ")
@@ -67,4 +77,41 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
         }
     }
     notes
+}
+
+/// "8" or, where the speeds used different numbers (`--target-ci`), "up to 512".
+fn realisations_text(r: &ModelRun, fixed: usize) -> String {
+    let counts = r.speeds.iter().map(|s| s.realisations);
+    match (counts.clone().min(), counts.max()) {
+        (Some(lo), Some(hi)) if lo != hi => format!("up to {hi}"),
+        (Some(n), _) if n > 0 => n.to_string(),
+        _ => fixed.to_string(),
+    }
+}
+
+/// With `--target-ci`: per speed, the realisations used and whether the interval met the target.
+fn target_note(r: &ModelRun, label: &str) -> Option<String> {
+    let list = |met: bool| -> Vec<String> {
+        r.speeds
+            .iter()
+            .filter(|s| s.target_met == Some(met))
+            .map(|s| format!("{} m/s ({} roads)", s.speed, s.realisations))
+            .collect()
+    };
+    let (met, unmet) = (list(true), list(false));
+    if met.is_empty() && unmet.is_empty() {
+        return None;
+    }
+    let mut note = format!("{label}: target interval");
+    if !met.is_empty() {
+        note.push_str(&format!(" met at {}", met.join(", ")));
+    }
+    if !unmet.is_empty() {
+        note.push_str(&format!(
+            "{} NOT met at {} (--max-roads reached)",
+            if met.is_empty() { "" } else { ";" },
+            unmet.join(", ")
+        ));
+    }
+    Some(note)
 }
