@@ -36,6 +36,7 @@ pylog="$(mktemp)"
 trap 'rm -f "$log" "$pylog"' EXIT
 cargo test --release 2>&1 | tee "$log"
 cargo run --release --quiet -- bench --scale 1 --dt 1e-2 --backend auto
+if ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then scripts/gpu-check.sh --small; fi
 
 # The Python package.
 require_python=

@@ -285,7 +285,7 @@ pub fn frequency_domain(cfg: &Config, designs: &[Design], form: FreqSum) -> Resu
                 frequency_domain_summary(&cfg.vehicle, d, &psd, h, v, form, &cfg.weights)
             })
         })
-        .collect();
+        .collect::<Result<_>>()?;
     Ok(Evaluation {
         speeds: speeds.clone(),
         roads: 0,
