@@ -30,8 +30,10 @@ pub struct Phases {
     pub gpu_kernel_s: Option<f64>,
 }
 
-/// Integrates a batch: every item over every road realisation of the prepared scenario.
-pub trait Evaluator {
+/// Integrates a batch: every item over every road realisation of the prepared scenario. `Send`,
+/// so that a batch can run off the thread that owns the evaluator (Python's, with the GIL
+/// released).
+pub trait Evaluator: Send {
     /// Which backend runs the batches: [`Backend::Cpu`] or [`Backend::Gpu`], never `Auto`.
     fn backend(&self) -> Backend;
     /// What runs the batch (CPU threads, or the adapter's name and type).
@@ -41,5 +43,20 @@ pub trait Evaluator {
     /// The phases of the last batch, where the evaluator times them (the GPU path).
     fn phases(&self) -> Option<Phases> {
         None
+    }
+}
+
+/// Mesa's Vulkan drivers complain on every instance without a private runtime folder; give
+/// them one when the session has none. Call it early: before any GPU instance exists, and while
+/// no other thread reads the environment.
+pub fn ensure_runtime_dir() {
+    let ok = std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
+    if !ok {
+        let dir = std::env::temp_dir().join(format!("suspgpu-runtime-{}", std::process::id()));
+        if std::fs::create_dir_all(&dir).is_ok() {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+            std::env::set_var("XDG_RUNTIME_DIR", &dir);
+        }
     }
 }

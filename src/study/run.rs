@@ -290,7 +290,7 @@ fn searches(config: &Config, space: &[DesignGene], speed_ids: &[usize]) -> Resul
             };
             Ok(Search {
                 optimiser,
-                base: Design::default(),
+                base: config.vehicle.design(Design::default().ks),
                 space: space.to_vec(),
             })
         })
@@ -391,7 +391,7 @@ fn optimise(
 
     // The optimum and the classic design of each speed, on the same roads.
     let optima: Vec<Design> = best.iter().map(|b| b.0).collect();
-    let classic = Design::default().with_ks(goal.ks_classic);
+    let classic = config.vehicle.design(goal.ks_classic);
     let pairs: Vec<Item> = (0..speeds.len())
         .flat_map(|speed| [optima[speed], classic].map(|design| Item { design, speed }))
         .collect();
@@ -489,7 +489,7 @@ fn bootstrap(
     let items: Vec<Item> = (0..speeds)
         .flat_map(|speed| {
             ks.iter().map(move |&k| Item {
-                design: Design::default().with_ks(k),
+                design: config.vehicle.design(k),
                 speed,
             })
         })
