@@ -2,7 +2,7 @@ use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    suspgpu::eval::ensure_runtime_dir();
+    let _runtime_dir = suspgpu::eval::ensure_runtime_dir();
     let cli = suspgpu::cli::Cli::parse();
     match suspgpu::cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,

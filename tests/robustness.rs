@@ -171,3 +171,19 @@ fn sizes_that_cannot_fit_are_refused_up_front() {
         assert!(err.contains(says), "{args:?}: {err}");
     }
 }
+
+/// The private runtime folder a process makes for Mesa is gone when it exits.
+#[test]
+fn no_runtime_folder_is_left_behind() {
+    let tmp = std::env::temp_dir().join(format!("suspgpu-tmpdir-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args(["adapters"])
+        .env_remove("XDG_RUNTIME_DIR")
+        .env("TMPDIR", &tmp)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let left: Vec<_> = std::fs::read_dir(&tmp).unwrap().collect();
+    assert!(left.is_empty(), "left in the temporary folder: {left:?}");
+}

@@ -382,8 +382,9 @@ fn road<'py>(
 
 #[pymodule(name = "suspgpu")]
 fn suspgpu_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    // At import, before any adapter is opened.
-    suspgpu::eval::ensure_runtime_dir();
+    // At import, before any adapter is opened; the folder lives as long as the interpreter.
+    static RUNTIME_DIR: std::sync::OnceLock<Option<tempfile::TempDir>> = std::sync::OnceLock::new();
+    RUNTIME_DIR.get_or_init(suspgpu::eval::ensure_runtime_dir);
     m.add_class::<Evaluator>()?;
     m.add_class::<Results>()?;
     m.add_class::<PerRoad>()?;

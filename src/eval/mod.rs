@@ -47,16 +47,19 @@ pub trait Evaluator: Send {
 }
 
 /// Mesa's Vulkan drivers complain on every instance without a private runtime folder; give
-/// them one when the session has none. Call it early: before any GPU instance exists, and while
-/// no other thread reads the environment.
-pub fn ensure_runtime_dir() {
+/// them one (mode 0700) when the session has none. Call it early: before any GPU instance
+/// exists, and while no other thread reads the environment. The folder is removed when the
+/// returned guard drops: hold it for the process's life.
+#[must_use = "the runtime folder is removed when the guard drops"]
+pub fn ensure_runtime_dir() -> Option<tempfile::TempDir> {
     let ok = std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
-    if !ok {
-        let dir = std::env::temp_dir().join(format!("suspgpu-runtime-{}", std::process::id()));
-        if std::fs::create_dir_all(&dir).is_ok() {
-            use std::os::unix::fs::PermissionsExt;
-            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
-            std::env::set_var("XDG_RUNTIME_DIR", &dir);
-        }
+    if ok {
+        return None;
     }
+    let dir = tempfile::Builder::new()
+        .prefix("suspgpu-runtime-")
+        .tempdir()
+        .ok()?;
+    std::env::set_var("XDG_RUNTIME_DIR", dir.path());
+    Some(dir)
 }
