@@ -37,6 +37,8 @@ trap 'rm -f "$log" "$pylog"' EXIT
 cargo test --release 2>&1 | tee "$log"
 cargo run --release --quiet -- bench --scale 1 --dt 1e-2 --backend auto
 if ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then scripts/gpu-check.sh --small; fi
+# Shards on a real Slurm (installed and started here when root; required in CI).
+scripts/slurm-test.sh target/release/suspgpu
 
 # The Python package.
 require_python=
