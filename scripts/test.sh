@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Runs every test of suspgpu: installs the Vulkan software driver (lavapipe) when it is missing
 # and this shell may install packages, then the whole suite in the optimised test profile, then
-# the benchmark once at a tiny size so that it cannot rot, then the Python package: a virtual
-# environment in target/venv with maturin, numpy, pytest and pymoo from the package registry,
+# the benchmark once at a tiny size so that it cannot rot, the GPU check on lavapipe at a small
+# size, the shards of a small study on a one-node Slurm (Debian's slurm-wlm and munge, installed
+# and started when the shell is root), then the Python package: a virtual environment in
+# target/venv with maturin, numpy, pytest and pymoo from the package registry,
 # `pip install ./python`, and its pytest suite.
 #
-# In CI (CI=true) or with SUSPGPU_REQUIRE_PYTHON=1 a missing Python component fails the run;
-# elsewhere the Python part is skipped with a note.
+# In CI (CI=true) a missing Python or Slurm component fails the run (also with
+# SUSPGPU_REQUIRE_PYTHON=1 / SUSPGPU_REQUIRE_SLURM=1); elsewhere that part is skipped with a note.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
