@@ -1,10 +1,13 @@
 //! Figures, report.html, `suspgpu plot` and `suspgpu road`: the files exist, parse, carry the
 //! study's data, and the report is one self-contained page.
 
+mod common;
+
+use common::cli::run_within;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Output};
 use std::sync::OnceLock;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use suspgpu::config::RoadConfig;
 use suspgpu::model::objective::Summary;
 use suspgpu::model::road::{psd_estimate, Harmonics, PsdConvention, PsdMethod};
@@ -562,25 +565,6 @@ fn within<T: Send + 'static>(limit: Duration, f: impl FnOnce() -> T + Send + 'st
         Err(std::sync::mpsc::RecvTimeoutError::Timeout) => panic!("still running after {limit:?}"),
         Err(e) => panic!("panicked: {e}"),
     }
-}
-
-/// Runs `cmd`; still running after `limit` (a hang) fails the test.
-fn run_within(limit: Duration, cmd: &mut Command) -> Output {
-    let mut child = cmd
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{cmd:?} still running after {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().unwrap()
 }
 
 /// A panel of one series through `points` as given (no filtering), with `errors` and a band.

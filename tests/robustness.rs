@@ -1,26 +1,18 @@
 //! Bad and extreme input gets a clear message within seconds, never a hang; exit statuses tell
 //! bad input (2) from failures at run time (1).
 
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+mod common;
+
+use common::cli::run_within;
+use std::process::{Command, Output};
+use std::time::Duration;
 
 /// Runs suspgpu with `args`, failing the test if it takes longer than `limit`.
 fn within(limit: Duration, args: &[&str]) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if start.elapsed() > limit {
-            child.kill().unwrap();
-            panic!("suspgpu {} took more than {limit:?}", args.join(" "));
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().unwrap()
+    run_within(
+        limit,
+        Command::new(env!("CARGO_BIN_EXE_suspgpu")).args(args),
+    )
 }
 
 /// Extreme inputs of the linear model's frequency domain used to bisect without end: each is
