@@ -11,9 +11,8 @@ use super::args::{load_config, PhysicsArgs};
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::output::figures::{render, road_export_figure};
-use crate::output::files::write_atomic;
+use crate::output::files::{to_csv, write_atomic};
 use clap::Args;
-use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -27,6 +26,14 @@ pub struct RoadArgs {
     /// CSV file to write (t_s,x_m,z_m); the figure goes beside it as STEM.svg.
     #[arg(short, long, value_name = "FILE")]
     pub out: PathBuf,
+}
+
+/// One row of the exported road: time s, position m, height m.
+#[derive(serde::Serialize)]
+struct RoadRow {
+    t_s: f64,
+    x_m: f64,
+    z_m: f64,
 }
 
 pub fn run(a: RoadArgs) -> Result<()> {
@@ -43,12 +50,11 @@ pub fn run(a: RoadArgs) -> Result<()> {
     let trace = cfg
         .scenario(Model::Linear, roads.clone())?
         .road_trace(speed, a.realisation)?;
-    let rows = trace.t.len();
-    let mut csv = String::with_capacity(rows * 48);
-    csv.push_str("t_s,x_m,z_m\n");
-    for ((t, x), z) in trace.t.iter().zip(&trace.x).zip(&trace.z) {
-        let _ = writeln!(csv, "{t},{x},{z}");
-    }
+    let rows: Vec<RoadRow> = (trace.t.iter().zip(&trace.x).zip(&trace.z))
+        .map(|((&t_s, &x_m), &z_m)| RoadRow { t_s, x_m, z_m })
+        .collect();
+    let csv = to_csv(&rows);
+    let rows = rows.len();
     if let Some(parent) = a.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|source| Error::Write {
             path: parent.to_path_buf(),

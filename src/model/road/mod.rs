@@ -406,12 +406,22 @@ fn number(path: &Path, line: usize, field: &str, what: &str) -> Result<f64> {
 /// Data lines of a CSV file (1-based line number, fields); blank lines and lines starting with
 /// '#' are skipped, and a first line with no number in it is taken as a header (a first row
 /// with a typo among numbers is data, and is reported).
-fn csv_rows(text: &str) -> Vec<(usize, Vec<&str>)> {
-    let mut rows: Vec<(usize, Vec<&str>)> = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
-        .map(|(i, l)| (i + 1, l.split(',').collect()))
+fn csv_rows(text: &str) -> Vec<(usize, Vec<String>)> {
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .comment(Some(b'#'))
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let mut rows: Vec<(usize, Vec<String>)> = reader
+        .records()
+        // A record the reader cannot split (invalid UTF-8) has no fields to parse.
+        .filter_map(|r| r.ok())
+        .filter(|r| !(r.len() == 1 && r[0].is_empty()))
+        .map(|r| {
+            let line = r.position().map_or(0, |p| p.line() as usize);
+            (line, r.iter().map(String::from).collect())
+        })
         .collect();
     let header = rows
         .first()
@@ -476,8 +486,8 @@ pub fn read_profile(path: &Path) -> Result<RoadProfile> {
             ));
         }
         let fields = &fields[columns - 2..];
-        let x = number(path, line, fields[0], "x_m")?;
-        let z = number(path, line, fields[1], "z_m")?;
+        let x = number(path, line, &fields[0], "x_m")?;
+        let z = number(path, line, &fields[1], "z_m")?;
         if let Some(&(xp, _)) = points.last() {
             let gap = x - xp;
             if gap <= 0.0 || gap > 0.05 {
