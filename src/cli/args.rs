@@ -11,73 +11,119 @@ use std::path::PathBuf;
 #[derive(Debug, Clone, Args)]
 pub struct PhysicsArgs {
     /// TOML configuration file (`suspgpu config --default` prints one); flags override it.
-    #[arg(long, value_name = "FILE")]
+    #[arg(help_heading = "Setup", long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Speeds, m/s: start:end[:step] (step 5 by default) or a comma list.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(help_heading = "Setup", long, allow_hyphen_values = true)]
     pub speeds: Option<String>,
     /// Road class (ISO 8608 ladder A..H: S(Ω0) = 16e-6 m³ × 4^k).
-    #[arg(long, value_parser = parse_class)]
+    #[arg(help_heading = "Road", long, value_parser = parse_class)]
     pub class: Option<RoadClass>,
     /// PSD convention the class refers to.
-    #[arg(long, value_enum)]
+    #[arg(help_heading = "Road", long, value_enum)]
     pub psd: Option<PsdConvention>,
     /// Custom PSD: S(Ω0) in m³ (with --psd-omega0, --psd-n1, --psd-n2; unset ones from --psd).
-    #[arg(long, value_name = "M3", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "Road",
+        long,
+        value_name = "M3",
+        allow_hyphen_values = true
+    )]
     pub psd_s0: Option<f64>,
     /// Custom PSD: reference spatial frequency Ω0, cycles/m.
-    #[arg(long, value_name = "CYCLES_PER_M", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "Road",
+        long,
+        value_name = "CYCLES_PER_M",
+        allow_hyphen_values = true
+    )]
     pub psd_omega0: Option<f64>,
     /// Custom PSD: exponent below Ω0.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(help_heading = "Road", long, allow_hyphen_values = true)]
     pub psd_n1: Option<f64>,
     /// Custom PSD: exponent above Ω0.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(help_heading = "Road", long, allow_hyphen_values = true)]
     pub psd_n2: Option<f64>,
     /// Harmonic spacing ΔΩ, cycles/m.
-    #[arg(long, value_name = "CYCLES_PER_M", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "Road",
+        long,
+        value_name = "CYCLES_PER_M",
+        allow_hyphen_values = true
+    )]
     pub d_omega: Option<f64>,
     /// Number of road harmonics N.
-    #[arg(long)]
+    #[arg(help_heading = "Road", long)]
     pub harmonics: Option<usize>,
     /// Number of road realisations R (common to every design).
-    #[arg(long)]
+    #[arg(help_heading = "Road", long)]
     pub roads: Option<usize>,
     /// Seed of the road phases (ChaCha8, portable).
-    #[arg(long)]
+    #[arg(help_heading = "Road", long)]
     pub seed: Option<u64>,
     /// CSV of road phases (radians), one realisation per row, one column per harmonic.
-    #[arg(long, value_name = "FILE")]
+    #[arg(help_heading = "Road", long, value_name = "FILE")]
     pub road_phases: Option<PathBuf>,
     /// CSV of a measured road profile: x_m,z_m, or t_s,x_m,z_m as `road` writes (spacing up to 5 cm).
-    #[arg(long, value_name = "FILE")]
+    #[arg(help_heading = "Road", long, value_name = "FILE")]
     pub road_profile: Option<PathBuf>,
     /// Measured road length, m.
-    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "Road",
+        long,
+        value_name = "M",
+        allow_hyphen_values = true
+    )]
     pub length: Option<f64>,
     /// Road driven before measuring starts, m.
-    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "Road",
+        long,
+        value_name = "M",
+        allow_hyphen_values = true
+    )]
     pub warmup: Option<f64>,
     /// Largest time step, s (default: 1e-3 for exact-w, 2.5e-5 for rk4).
-    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "Integration",
+        long,
+        value_name = "S",
+        allow_hyphen_values = true
+    )]
     pub dt: Option<f64>,
     /// Time integrator.
-    #[arg(long, value_enum)]
+    #[arg(help_heading = "Integration", long, value_enum)]
     pub integrator: Option<Integrator>,
     /// Floating-point precision of the time-domain kernel.
-    #[arg(long, value_enum)]
+    #[arg(help_heading = "Integration", long, value_enum)]
     pub precision: Option<Precision>,
     /// Sprung mass m_s, kg.
-    #[arg(long, value_name = "KG", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "Vehicle",
+        long,
+        value_name = "KG",
+        allow_hyphen_values = true
+    )]
     pub sprung_mass: Option<f64>,
     /// Unsprung mass m_u, kg.
-    #[arg(long, value_name = "KG", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "Vehicle",
+        long,
+        value_name = "KG",
+        allow_hyphen_values = true
+    )]
     pub unsprung_mass: Option<f64>,
     /// Tyre stiffness k_t, N/m.
-    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "Vehicle",
+        long,
+        value_name = "N_PER_M",
+        allow_hyphen_values = true
+    )]
     pub tyre_stiffness: Option<f64>,
     /// Linear damping c, N s/m (linear model; a study's fixed and classic value).
     #[arg(
+        help_heading = "Vehicle",
         long = "c",
         visible_alias = "damping",
         value_name = "NS_PER_M",
@@ -87,7 +133,12 @@ pub struct PhysicsArgs {
     #[command(flatten)]
     pub damper: DamperArgs,
     /// Weights w1,w2 of J = w1 J1 + w2 J2.
-    #[arg(long, value_name = "W1,W2", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "Setup",
+        long,
+        value_name = "W1,W2",
+        allow_hyphen_values = true
+    )]
     pub weights: Option<String>,
 }
 
@@ -95,34 +146,74 @@ pub struct PhysicsArgs {
 #[derive(Debug, Clone, Default, Args)]
 pub struct DamperArgs {
     /// MR damper α, N/m.
-    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "MR damper",
+        long,
+        value_name = "N_PER_M",
+        allow_hyphen_values = true
+    )]
     pub damper_alpha: Option<f64>,
     /// MR damper c0 (viscous damping at large velocity), N s/m.
-    #[arg(long, value_name = "NS_PER_M", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "MR damper",
+        long,
+        value_name = "NS_PER_M",
+        allow_hyphen_values = true
+    )]
     pub damper_c0: Option<f64>,
     /// MR damper k0 (stiffness at large velocity), N/m.
-    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "MR damper",
+        long,
+        value_name = "N_PER_M",
+        allow_hyphen_values = true
+    )]
     pub damper_k0: Option<f64>,
     /// MR damper c1 (viscous damping at low velocity), N s/m.
-    #[arg(long, value_name = "NS_PER_M", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "MR damper",
+        long,
+        value_name = "NS_PER_M",
+        allow_hyphen_values = true
+    )]
     pub damper_c1: Option<f64>,
     /// MR damper k1 (accumulator stiffness), N/m.
-    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "MR damper",
+        long,
+        value_name = "N_PER_M",
+        allow_hyphen_values = true
+    )]
     pub damper_k1: Option<f64>,
     /// MR damper γ, m^-2.
-    #[arg(long, value_name = "PER_M2", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "MR damper",
+        long,
+        value_name = "PER_M2",
+        allow_hyphen_values = true
+    )]
     pub damper_gamma: Option<f64>,
     /// MR damper β, m^-2.
-    #[arg(long, value_name = "PER_M2", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "MR damper",
+        long,
+        value_name = "PER_M2",
+        allow_hyphen_values = true
+    )]
     pub damper_beta: Option<f64>,
     /// MR damper A (dimensionless).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(help_heading = "MR damper", long, allow_hyphen_values = true)]
     pub damper_a: Option<f64>,
     /// MR damper n (dimensionless; the integrators implement 2).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(help_heading = "MR damper", long, allow_hyphen_values = true)]
     pub damper_n: Option<f64>,
     /// MR damper x0 (initial accumulator displacement), m.
-    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    #[arg(
+        help_heading = "MR damper",
+        long,
+        value_name = "M",
+        allow_hyphen_values = true
+    )]
     pub damper_x0: Option<f64>,
 }
 
@@ -267,10 +358,10 @@ fn set<T>(slot: &mut T, value: Option<T>) {
 #[derive(Debug, Clone, Args)]
 pub struct BackendArgs {
     /// auto: a hardware GPU, else a software one (lavapipe), else the CPU; also SUSPGPU_BACKEND.
-    #[arg(long, value_enum)]
+    #[arg(help_heading = "Backend", long, value_enum)]
     pub backend: Option<crate::eval::select::Backend>,
     /// Use the GPU adapter whose name contains this (case-insensitive).
-    #[arg(long, value_name = "SUBSTRING")]
+    #[arg(help_heading = "Backend", long, value_name = "SUBSTRING")]
     pub adapter: Option<String>,
 }
 
