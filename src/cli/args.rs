@@ -14,8 +14,8 @@ pub struct PhysicsArgs {
     #[arg(help_heading = "Setup", long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Speeds, m/s: start:end[:step] (step 5 by default) or a comma list.
-    #[arg(help_heading = "Setup", long, allow_hyphen_values = true)]
-    pub speeds: Option<String>,
+    #[arg(help_heading = "Setup", long, allow_hyphen_values = true, value_parser = speeds_arg)]
+    pub speeds: Option<Speeds>,
     /// Road class (ISO 8608 ladder A..H: S(Ω0) = 16e-6 m³ × 4^k).
     #[arg(help_heading = "Road", long, value_parser = parse_class)]
     pub class: Option<RoadClass>,
@@ -138,8 +138,8 @@ pub struct PhysicsArgs {
         long,
         value_name = "W1,W2",
         allow_hyphen_values = true
-    )]
-    pub weights: Option<String>,
+    , value_parser = weights_arg)]
+    pub weights: Option<Weights>,
 }
 
 /// The MR damper's modified Bouc-Wen parameters in SI units, each over the config's damper.
@@ -245,6 +245,16 @@ impl DamperArgs {
     }
 }
 
+/// `--speeds`, parsed and checked as the configuration's speeds are.
+fn speeds_arg(s: &str) -> std::result::Result<Speeds, String> {
+    Speeds::parse(s).map_err(|e| e.to_string())
+}
+
+/// `--weights w1,w2`.
+fn weights_arg(s: &str) -> std::result::Result<Weights, String> {
+    parse_weights(s).map_err(|e| e.to_string())
+}
+
 fn parse_class(s: &str) -> std::result::Result<RoadClass, String> {
     RoadClass::parse(s).map_err(|e| e.to_string())
 }
@@ -294,7 +304,7 @@ impl PhysicsArgs {
     /// Applies the flags over `cfg`.
     pub fn apply(&self, cfg: &mut Config) -> Result<()> {
         if let Some(s) = &self.speeds {
-            cfg.speeds = Speeds::parse(s)?;
+            cfg.speeds = s.clone();
         }
         let road = &mut cfg.road;
         if let Some(c) = self.class {
@@ -341,8 +351,8 @@ impl PhysicsArgs {
         set(&mut cfg.vehicle.tyre_stiffness, self.tyre_stiffness);
         set(&mut cfg.vehicle.damping, self.damping);
         self.damper.apply(cfg)?;
-        if let Some(w) = &self.weights {
-            cfg.weights = parse_weights(w)?;
+        if let Some(w) = self.weights {
+            cfg.weights = w;
         }
         cfg.validate()
     }
