@@ -13,6 +13,13 @@ use std::sync::Arc;
 /// road length that would exhaust memory.
 const MAX_ROAD_SAMPLES: usize = 500_000_000;
 
+/// Most steps one trajectory may take (a guard against a speed, step or length that could not
+/// finish).
+const MAX_STEPS: f64 = 1e9;
+
+/// Most rows `road_trace` returns (24 bytes each).
+const MAX_TRACE_ROWS: u64 = 100_000_000;
+
 /// Everything the time-domain runs of a study share.
 #[derive(Clone, Debug)]
 pub struct Scenario {
@@ -87,6 +94,20 @@ impl Scenario {
         positive("road length", self.length, "m")?;
         crate::error::non_negative("warm-up length", self.warmup, "m")?;
         positive("dt", self.dt_max, "s")?;
+        for &v in &self.speeds {
+            let steps = (self.warmup + self.length) / v / self.dt_max;
+            if steps.is_nan() || steps > MAX_STEPS {
+                return Err(Error::invalid(
+                    "speed",
+                    format!("{v:?} m/s"),
+                    &format!(
+                        "{:?} m at dt {:?} s takes {steps:.3e} steps at this speed, at most {MAX_STEPS:e}: use a higher speed, a shorter road or a larger dt",
+                        self.warmup + self.length,
+                        self.dt_max
+                    ),
+                ));
+            }
+        }
         if self.roads.is_empty() {
             return Err(Error::invalid("roads", 0, "need at least 1 realisation"));
         }
@@ -133,6 +154,16 @@ impl Scenario {
             ));
         };
         let grid = self.grid(speed);
+        if grid.total_steps() >= MAX_TRACE_ROWS {
+            return Err(Error::invalid(
+                "dt",
+                self.dt_max,
+                &format!(
+                    "the trace would have {} rows, at most {MAX_TRACE_ROWS}: use a larger dt or a shorter road",
+                    grid.total_steps() + 1
+                ),
+            ));
+        }
         let t: Vec<f64> = (0..=grid.total_steps())
             .map(|k| k as f64 * grid.dt)
             .collect();

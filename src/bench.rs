@@ -14,15 +14,18 @@ use std::sync::Arc;
 pub const FLOPS_PER_STEP_RK4: f64 = 194.0;
 pub const FLOPS_PER_STEP_EXACT_W: f64 = 194.0 - 4.0 * 8.0 + 5.0 * 30.0;
 
+/// Largest `scale` whose roads fit the profiles' memory limit.
+pub const MAX_SCALE: usize = 1_000;
+
 /// W1, the benchmark workload: MR model, 50 values of k_s linearly spaced 5 000 to 40 000 N/m,
 /// speeds 10, 15, ..., 40 m/s, 8 × `scale` realisations (seed 1) of the paper's class A road,
 /// 100 m. With classic RK4 at dt = 1e-4 s and scale 1: 2 800 trajectories, 137.4 M steps.
 pub fn w1(scale: usize, integrator: Integrator, dt: f64) -> Result<(Prepared, Vec<Item>)> {
-    if scale == 0 || scale > 100_000 {
+    if scale == 0 || scale > MAX_SCALE {
         return Err(Error::invalid(
             "scale",
             scale,
-            "must be between 1 and 100000",
+            &format!("must be between 1 and {MAX_SCALE} (8 × scale road profiles within 4 GiB)"),
         ));
     }
     let psd = RoadPsd::new(PsdConvention::Paper, RoadClass::A);

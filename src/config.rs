@@ -158,7 +158,7 @@ impl RoadConfig {
                     count: phases[0].len(),
                     ..self.harmonics
                 };
-                check_road_memory(phases.len(), harmonics.count)?;
+                crate::model::road::check_profile_memory(phases.len(), harmonics.count)?;
                 Ok(RoadSet::from_phases(&psd, &harmonics, phases))
             }
             (None, Some(path)) => Ok(RoadSet::measured(read_profile(path)?)),
@@ -170,7 +170,6 @@ impl RoadConfig {
                         "must be between 1 and 1000000 realisations",
                     ));
                 }
-                check_road_memory(self.realisations, self.harmonics.count)?;
                 RoadSet::random(&psd, &self.harmonics, self.realisations, self.seed)
             }
         }
@@ -183,26 +182,6 @@ impl RoadConfig {
             ..self.harmonics
         }
     }
-}
-
-/// Most memory the road profiles may take, bytes: refused above, before anything is allocated.
-pub const ROAD_MEMORY_LIMIT: usize = 4 << 30;
-
-/// Refuses `realisations` profiles of `harmonics` harmonics that would not fit the limit.
-fn check_road_memory(realisations: usize, harmonics: usize) -> Result<()> {
-    let need = realisations as f64 * crate::model::road::profile_bytes(harmonics) as f64;
-    if need > ROAD_MEMORY_LIMIT as f64 {
-        return Err(Error::invalid(
-            "roads",
-            realisations,
-            &format!(
-                "{realisations} realisations of {harmonics} harmonics need {:.1} GB of road profiles, above the limit of {:.1} GB: use fewer roads or harmonics",
-                need / 1e9,
-                ROAD_MEMORY_LIMIT as f64 / 1e9
-            ),
-        ));
-    }
-    Ok(())
 }
 
 /// Time integration settings.

@@ -156,6 +156,36 @@ fn sizes_that_cannot_fit_are_refused_up_front() {
             "GB of road profiles",
         ),
         (vec!["eval", "--roads", "1000000"], "limit"),
+        (vec!["bench", "--scale", "10000"], "between 1 and 1000"),
+        (vec!["eval", "--d-omega", "1e308"], "at most 1000 cycles/m"),
+        (
+            vec![
+                "road",
+                "--speeds",
+                "10",
+                "--dt",
+                "1e-9",
+                "--out",
+                "/tmp/x.csv",
+            ],
+            "at most 1e9",
+        ),
+        (
+            vec![
+                "road",
+                "--speeds",
+                "10",
+                "--length",
+                "1e9",
+                "--out",
+                "/tmp/x.csv",
+            ],
+            "at most 1e9",
+        ),
+        (
+            vec!["road", "--speeds", "1e-308", "--out", "/tmp/x.csv"],
+            "steps at this speed",
+        ),
     ] {
         let o = within(Duration::from_secs(10), &args);
         let err = String::from_utf8_lossy(&o.stderr);

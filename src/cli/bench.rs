@@ -23,7 +23,7 @@ pub struct BenchArgs {
     pub backend: BackendArgs,
     #[arg(long, value_enum, default_value = "w1")]
     pub workload: Workload,
-    /// Multiplies the realisations (batch size grows linearly).
+    /// Multiplies the realisations (batch size grows linearly), 1..=1000.
     #[arg(long, default_value_t = 1)]
     pub scale: usize,
     /// Time integrator (default: the one users get).

@@ -138,6 +138,13 @@ impl Harmonics {
                 "must be between 1 and 1048576",
             ));
         }
+        if self.max_omega() > MAX_SPATIAL_FREQUENCY {
+            return Err(Error::invalid(
+                "road harmonics",
+                format!("{} × ΔΩ {:?} cycles/m", self.count, self.d_omega),
+                &format!("reach {:?} cycles/m: at most {MAX_SPATIAL_FREQUENCY} cycles/m (wavelengths of 1 mm)", self.max_omega()),
+            ));
+        }
         Ok(())
     }
 
@@ -184,6 +191,31 @@ fn inverse_fft(m: usize) -> std::sync::Arc<dyn rustfft::Fft<f64>> {
 }
 
 /// Grid points per period of a harmonic road (a power of two for the FFT).
+/// Highest spatial frequency a road may hold, cycles/m: wavelengths under 1 mm are texture, not
+/// road profile, and would need grids beyond any memory.
+pub const MAX_SPATIAL_FREQUENCY: f64 = 1000.0;
+
+/// Most memory the profiles of a set of realisations may take, bytes: refused above, before
+/// anything is allocated.
+pub const PROFILE_MEMORY_LIMIT: usize = 4 << 30;
+
+/// Refuses `realisations` profiles of `harmonics` harmonics that would not fit the limit.
+pub fn check_profile_memory(realisations: usize, harmonics: usize) -> Result<()> {
+    let need = realisations as f64 * profile_bytes(harmonics) as f64;
+    if need > PROFILE_MEMORY_LIMIT as f64 {
+        return Err(Error::invalid(
+            "roads",
+            realisations,
+            &format!(
+                "{realisations} realisations of {harmonics} harmonics need {:.1} GB of road profiles, above the limit of {:.1} GB: use fewer roads or harmonics",
+                need / 1e9,
+                PROFILE_MEMORY_LIMIT as f64 / 1e9
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Bytes one harmonic realisation of `count` harmonics holds (its profile grid).
 pub fn profile_bytes(count: usize) -> usize {
     grid_size(count) * std::mem::size_of::<[f64; 2]>()
@@ -343,6 +375,8 @@ impl RoadSet {
         if count == 0 {
             return Err(Error::invalid("roads", 0, "need at least 1 realisation"));
         }
+        harmonics.validate()?;
+        check_profile_memory(count, harmonics.count)?;
         let phases: Vec<Vec<f64>> = (0..count as u64)
             .map(|r| random_phases(seed, r, harmonics.count))
             .collect();
