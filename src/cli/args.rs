@@ -14,8 +14,8 @@ pub struct PhysicsArgs {
     #[arg(help_heading = "Setup", long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Speeds, m/s: start:end[:step] (step 5 by default) or a comma list.
-    #[arg(help_heading = "Setup", long, allow_hyphen_values = true, value_parser = speeds_arg)]
-    pub speeds: Option<Speeds>,
+    #[arg(help_heading = "Setup", long, allow_hyphen_values = true)]
+    pub speeds: Option<String>,
     /// Road class (ISO 8608 ladder A..H: S(Ω0) = 16e-6 m³ × 4^k).
     #[arg(help_heading = "Road", long, value_parser = parse_class)]
     pub class: Option<RoadClass>,
@@ -245,11 +245,6 @@ impl DamperArgs {
     }
 }
 
-/// `--speeds`, parsed and checked as the configuration's speeds are.
-fn speeds_arg(s: &str) -> std::result::Result<Speeds, String> {
-    Speeds::parse(s).map_err(|e| e.to_string())
-}
-
 /// `--weights w1,w2`.
 fn weights_arg(s: &str) -> std::result::Result<Weights, String> {
     parse_weights(s).map_err(|e| e.to_string())
@@ -304,7 +299,7 @@ impl PhysicsArgs {
     /// Applies the flags over `cfg`.
     pub fn apply(&self, cfg: &mut Config) -> Result<()> {
         if let Some(s) = &self.speeds {
-            cfg.speeds = s.clone();
+            cfg.speeds = Speeds::parse(s)?;
         }
         let road = &mut cfg.road;
         if let Some(c) = self.class {

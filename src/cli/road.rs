@@ -41,10 +41,7 @@ pub fn run(a: RoadArgs) -> Result<()> {
     if a.physics.speeds.is_none() || cfg.speeds.values.len() != 1 {
         return Err(Error::invalid(
             "speeds",
-            a.physics
-                .speeds
-                .as_ref()
-                .map_or("(none)", |s| s.text.as_str()),
+            a.physics.speeds.as_deref().unwrap_or("(none)"),
             "`suspgpu road` exports the road at exactly one speed, e.g. --speeds 10 (m/s)",
         ));
     }
