@@ -10,7 +10,7 @@ use crate::output::report::write_figures_and_report;
 use crate::output::table::study_table;
 use crate::study::merge::merge_runs;
 use clap::Args;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]
 pub struct MergeArgs {
@@ -84,14 +84,14 @@ pub fn run(a: MergeArgs) -> Result<()> {
             .map(|(_, p)| p.runs.clone())
             .collect::<Vec<_>>(),
     )?;
-    let first = &parts[0].1;
+    // The first shard's header (version, backend, start, realisations) stands for the study.
     let mut out = StudyOutput {
         command_line: std::env::args().collect(),
         config,
         wall_s: parts.iter().map(|(_, p)| p.wall_s).fold(0.0, f64::max),
         notes: Vec::new(),
         runs,
-        ..clone_header(first)
+        ..parts[0].1.clone()
     };
     out.notes = crate::study::notes(&out.runs, out.realisations);
     write_study(folder.staging(), &out)?;
@@ -99,32 +99,9 @@ pub fn run(a: MergeArgs) -> Result<()> {
     let files = folder.commit()?;
     super::emit(&study_table(&out))?;
     super::emit(&format!(
-        "merged {} shards into {}\n",
+        "merged {} shards into {} ({} files)\n",
         parts.len(),
-        show(&files, &a.out)
+        a.out.display(),
+        files.len()
     ))
-}
-
-/// The shard's fields that the merged study shares.
-fn clone_header(p: &StudyOutput) -> StudyOutput {
-    StudyOutput {
-        tool: p.tool.clone(),
-        version: p.version.clone(),
-        command_line: Vec::new(),
-        started: p.started.clone(),
-        partial: false,
-        backend: p.backend,
-        adapter: p.adapter.clone(),
-        backend_reason: p.backend_reason.clone(),
-        realisations: p.realisations,
-        damper_static_preload: p.damper_static_preload,
-        config: p.config.clone(),
-        wall_s: 0.0,
-        runs: Vec::new(),
-        notes: Vec::new(),
-    }
-}
-
-fn show(files: &[PathBuf], dir: &Path) -> String {
-    format!("{} ({} files)", dir.display(), files.len())
 }

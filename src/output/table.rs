@@ -92,9 +92,11 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
             run.wall_s
         );
         let extra = run.genes.get(1).map(|g| g.parameter);
+        // Realisations per speed, where --target-ci made them differ.
+        let adaptive = run.speeds.iter().any(|p| p.target_met.is_some());
         let _ = writeln!(
             s,
-            "{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}{}",
+            "{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}{}{}",
             "v [m/s]",
             "ks* [N/m]",
             "95% CI ks* [N/m]",
@@ -109,12 +111,8 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
             extra
                 .as_ref()
                 .map_or(String::new(), |e| format!(" {:>12}", e.name())),
+            if adaptive { "  roads target" } else { "" },
         );
-        // Realisations per speed, where --target-ci made them differ.
-        let adaptive = run.speeds.iter().any(|p| p.target_met.is_some());
-        if adaptive {
-            s.insert_str(s.trim_end().len(), "  roads target");
-        }
         for p in &run.speeds {
             let ci = p
                 .ks_ci
@@ -125,9 +123,19 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
                 Some(g) => format!(" {:>12.1}", p.optimum.get(g)),
                 None => String::new(),
             };
+            let target_v = match (adaptive, p.target_met) {
+                (true, Some(met)) => {
+                    format!(
+                        " {:>6} {:>6}",
+                        p.realisations,
+                        if met { "met" } else { "NOT" }
+                    )
+                }
+                _ => String::new(),
+            };
             let _ = writeln!(
                 s,
-                "{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8} {:>8}{}",
+                "{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8} {:>8}{}{}",
                 p.speed,
                 p.optimum.ks,
                 ci,
@@ -140,18 +148,9 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
                 p.improvement_stderr_pct
                     .map_or("-".to_string(), |e| format!("{e:.4}")),
                 p.evaluations,
-                extra_v
+                extra_v,
+                target_v
             );
-            if let (true, Some(met)) = (adaptive, p.target_met) {
-                s.insert_str(
-                    s.trim_end().len(),
-                    &format!(
-                        " {:>6} {:>6}",
-                        p.realisations,
-                        if met { "met" } else { "NOT" }
-                    ),
-                );
-            }
         }
     }
     for n in &out.notes {

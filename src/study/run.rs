@@ -186,19 +186,18 @@ fn to_target(
     let target = config.study.target_ci.unwrap_or(f64::INFINITY);
     let max_roads = config.study.max_roads;
     let mut done: Vec<Option<SpeedOptimum>> = vec![None; goal.speed_ids.len()];
-    let mut pending = goal.speed_ids.clone();
+    // Positions within the run's speeds (`goal.speed_ids`) still short of the target.
+    let mut pending: Vec<usize> = (0..goal.speed_ids.len()).collect();
     let mut round = config.clone();
     let mut last: Option<ModelRun> = None;
     let mut trajectories = 0;
     let mut accuracy: Option<AccuracyCheck> = None;
     while !pending.is_empty() {
-        round.speeds = config
-            .speeds
-            .subset(&positions(&goal.speed_ids, &pending))?;
+        round.speeds = config.speeds.subset(&pending)?;
         let roads = Arc::new(round.road.build()?);
         let prepared = round.scenario(goal.model, roads)?.prepare()?;
         let sub = Goal {
-            speed_ids: pending.clone(),
+            speed_ids: pending.iter().map(|&p| goal.speed_ids[p]).collect(),
             stage: Stage::Round,
             replay: Vec::new(),
             ..goal.clone()
@@ -213,17 +212,17 @@ fn to_target(
         accuracy = AccuracyCheck::worst(accuracy, run.accuracy.clone());
         let final_round = round.road.realisations >= max_roads;
         let mut unmet = Vec::new();
-        for (&i, s) in pending.iter().zip(&run.speeds) {
+        for (&p, s) in pending.iter().zip(&run.speeds) {
             let met = s
                 .ks_ci
                 .is_some_and(|ci| analysis::within(ci, s.optimum.ks, target));
             if met || final_round {
-                done[positions(&goal.speed_ids, &[i])[0]] = Some(SpeedOptimum {
+                done[p] = Some(SpeedOptimum {
                     target_met: Some(met),
                     ..s.clone()
                 });
             } else {
-                unmet.push(i);
+                unmet.push(p);
             }
         }
         pending = unmet;
@@ -240,13 +239,6 @@ fn to_target(
         wall_s: start.elapsed().as_secs_f64(),
         ..last
     })
-}
-
-/// Where each of `ids` sits in `all` (the rounds' speeds within the run's).
-fn positions(all: &[usize], ids: &[usize]) -> Vec<usize> {
-    ids.iter()
-        .map(|i| all.iter().position(|a| a == i).expect("a speed of the run"))
-        .collect()
 }
 
 /// Marks each speed's optimum as resolved by its interval or not (see [`analysis::resolved`]).
