@@ -3,6 +3,7 @@ pub mod bench;
 pub mod cli;
 pub mod config;
 pub mod designs;
+pub mod drive;
 pub mod error;
 pub mod eval;
 pub mod model;

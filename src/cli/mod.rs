@@ -3,6 +3,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod drive;
 pub mod eval;
 pub mod merge;
 pub mod plot;
@@ -42,6 +43,9 @@ pub enum Command {
     Plot(plot::PlotArgs),
     /// Export one road realisation at one speed as CSV (t_s,x_m,z_m), with its PSD figure.
     Road(Box<road::RoadArgs>),
+    /// Drive a study's stiffness schedule at a changing speed, against the best fixed k_s.
+    #[command(allow_negative_numbers = true)]
+    Drive(Box<drive::DriveArgs>),
     /// Join the output folders of a study's shards (`run --shard K/N`) into the whole study's.
     Merge(merge::MergeArgs),
     /// Print a shell completion script (e.g. `suspgpu completions bash > ~/.local/share/bash-completion/completions/suspgpu`).
@@ -86,6 +90,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Road(a) => road::run(*a),
+        Command::Drive(a) => drive::run(*a),
         Command::Merge(a) => merge::run(a),
         Command::Completions(a) => {
             let mut text = Vec::new();

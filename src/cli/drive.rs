@@ -1,0 +1,142 @@
+//! `suspgpu drive`: a study's stiffness schedule in a drive whose speed changes, against the
+//! best fixed and the classic k_s over the same drive and roads.
+
+use super::args::{load_config, PhysicsArgs};
+use crate::config::Config;
+use crate::drive::course::{trace, DriveSetup};
+use crate::drive::output::{drive_rows, table};
+use crate::drive::profile::SpeedProfile;
+use crate::drive::schedule::Schedule;
+use crate::drive::{objective_terms, scheduled_law};
+use crate::error::Result;
+use crate::model::Model;
+use crate::output::files::{to_csv, write_atomic, write_error};
+use clap::Args;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// Rows of the drive trace (its ends included).
+const TRACE_ROWS: u64 = 1000;
+
+#[derive(Debug, Clone, Args)]
+pub struct DriveArgs {
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// The study's schedule.csv (`suspgpu run` writes it): k_s against speed.
+    #[arg(long, value_name = "FILE")]
+    pub schedule: PathBuf,
+    /// The schedule's model to drive (default: the model of the file's first row).
+    #[arg(long, value_enum)]
+    pub model: Option<Model>,
+    /// ramp:V0:V1:T (from V0 to V1 m/s in T s) or a CSV file t_s,v_m_s (piecewise linear).
+    #[arg(long, value_name = "PROFILE", value_parser = speed_profile)]
+    pub speed_profile: SpeedProfile,
+    /// Time constant τ of the stiffness actuator dk/dt = (k_sched(v) - k) / τ, s (0: no lag).
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 0.5,
+        allow_hyphen_values = true
+    )]
+    pub actuator_tau: f64,
+    /// Folder for drive.csv and drive_trace.csv (created if needed).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+fn speed_profile(text: &str) -> std::result::Result<SpeedProfile, String> {
+    SpeedProfile::parse(text).map_err(|e| e.to_string())
+}
+
+/// What the drive tells the user about its inputs, before it runs.
+fn notes(a: &DriveArgs, cfg: &Config, setup: &DriveSetup, schedule: &Schedule) -> Vec<String> {
+    let mut notes = Vec::new();
+    let [lo, hi] = setup.course.motion.speed_range();
+    let [s_lo, s_hi] = schedule.speed_range();
+    if lo < s_lo || hi > s_hi {
+        notes.push(format!(
+            "the drive's speeds {lo}..{hi} m/s leave the schedule's {s_lo}..{s_hi} m/s: outside it k_s is held at the end rows' value"
+        ));
+    }
+    if !schedule.unused_columns.is_empty() {
+        notes.push(format!(
+            "the schedule's column(s) {} are not followed: the drive varies k_s only, the damping is the configuration's",
+            schedule.unused_columns.join(", ")
+        ));
+    }
+    let roads = &setup.scenario.roads;
+    if !roads.phases.is_empty() {
+        let period = 1.0 / cfg.road.harmonics.d_omega;
+        let reach = setup.course.reach();
+        if reach > period {
+            notes.push(format!(
+                "the harmonic road repeats every {period:.1} m (1/dOmega): the drive reads {reach:.1} m, {:.1} periods (--d-omega sets the period)",
+                reach / period
+            ));
+        }
+    }
+    let p = &a.physics;
+    for (flag, given) in [
+        ("--length", p.length.is_some()),
+        ("--speeds", p.speeds.is_some()),
+        ("--precision", p.precision.is_some()),
+    ] {
+        if given {
+            notes.push(format!(
+                "{flag} is not used: the speed profile sets the drive, which runs in f64"
+            ));
+        }
+    }
+    notes
+}
+
+pub fn run(a: DriveArgs) -> Result<()> {
+    let cfg = load_config(&a.physics)?;
+    let schedule = Schedule::read(&a.schedule, a.model)?;
+    let (weights, classic_ks) = objective_terms(&cfg, schedule.objective);
+    let roads = Arc::new(cfg.road.build()?);
+    let setup = DriveSetup::new(&cfg, schedule.model, roads, &a.speed_profile)?;
+    eprintln!(
+        "drive: {}, schedule {} ({} {}, {} speeds)",
+        a.speed_profile.describe(),
+        a.schedule.display(),
+        schedule.model.name(),
+        schedule.objective.name(),
+        schedule.speeds.len()
+    );
+    for note in notes(&a, &cfg, &setup, &schedule) {
+        eprintln!("note: {note}");
+    }
+    let design = cfg.vehicle.design(classic_ks);
+    let report = crate::drive::run(
+        &setup,
+        schedule,
+        a.actuator_tau,
+        &design,
+        cfg.search.ks_bounds,
+        classic_ks,
+        weights,
+    )?;
+    eprintln!(
+        "best fixed k_s: {} drives (log scan of the k_s bounds {:?} N/m, then Brent)",
+        report.evaluations, cfg.search.ks_bounds
+    );
+    super::emit(&table(&setup, &report))?;
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).map_err(write_error(dir))?;
+        let law = scheduled_law(&setup, &report.schedule, a.actuator_tau)?;
+        let files = [
+            ("drive.csv", to_csv(&drive_rows(&report))),
+            (
+                "drive_trace.csv",
+                to_csv(&trace(&setup.course, law, TRACE_ROWS)),
+            ),
+        ];
+        for (name, text) in files {
+            let path = dir.join(name);
+            write_atomic(&path, text.as_bytes())?;
+            eprintln!("wrote {}", path.display());
+        }
+    }
+    Ok(())
+}

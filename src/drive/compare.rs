@@ -1,0 +1,182 @@
+//! The scheduled drive against fixed stiffnesses on the same roads: the best fixed k_s (a log
+//! scan, refined by Brent's method on the mean J) and the classic one, with the schedule's
+//! paired gain over each.
+
+use super::actuator::StiffnessLaw;
+use super::course::DriveSetup;
+use crate::error::Result;
+use crate::model::objective::Summary;
+use crate::model::{Design, Metrics, Weights};
+use crate::optim::brent_min;
+use crate::study::analysis::{improvement_pct, log_scan, paired_gain_stderr};
+
+/// Points of the log scan that brackets the best fixed k_s: J(k_s) is unimodal over the bounds,
+/// so the scan only has to find the cell the minimum is in, and Brent's method refines it.
+const SCAN_POINTS: usize = 9;
+
+/// Brent's tolerance in ln k_s: k_s to 1e-4 relative.
+const LOG_KS_TOL: f64 = 1e-4;
+
+/// A fixed stiffness's drive.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FixedDrive {
+    /// k_s, N/m.
+    pub ks: f64,
+    /// One per road realisation.
+    pub metrics: Vec<Metrics>,
+}
+
+/// The best fixed k_s over the drive: the lowest mean J over `bounds` (N/m). Returns it with
+/// the number of drives the search took.
+pub fn best_fixed(
+    setup: &DriveSetup,
+    design: &Design,
+    bounds: [f64; 2],
+    weights: &Weights,
+) -> Result<(FixedDrive, usize)> {
+    let mean_j = |ks: f64| Summary::of(&fixed(setup, design, ks).metrics, weights).j;
+    let ks = log_scan(bounds[0], bounds[1], SCAN_POINTS);
+    let j: Vec<f64> = ks.iter().map(|&k| mean_j(k)).collect();
+    let best: usize = (0..j.len())
+        .min_by(|&a, &b| j[a].total_cmp(&j[b]))
+        .expect("a non-empty scan");
+    let (low, high) = (ks[best.saturating_sub(1)], ks[(best + 1).min(ks.len() - 1)]);
+    let (log_ks, _, evaluations) = brent_min(|x| mean_j(x.exp()), low.ln(), high.ln(), LOG_KS_TOL)?;
+    Ok((
+        fixed(setup, design, log_ks.exp()),
+        SCAN_POINTS + evaluations + 1,
+    ))
+}
+
+/// The drive at a fixed k_s (N/m).
+pub fn fixed(setup: &DriveSetup, design: &Design, ks: f64) -> FixedDrive {
+    FixedDrive {
+        ks,
+        metrics: setup.drive(StiffnessLaw::Fixed(ks), design),
+    }
+}
+
+/// The gain of one drive over another on the same roads.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gain {
+    /// (J_reference - J) / J_reference of the means, %.
+    pub pct: f64,
+    /// Its paired standard error over the realisations, % (None with one road or a failure).
+    pub stderr_pct: Option<f64>,
+    /// Its 95 % interval, gain ± t(0.975, R - 1) × standard error, %.
+    pub ci_pct: Option<[f64; 2]>,
+}
+
+impl Gain {
+    pub fn of(drive: &[Metrics], reference: &[Metrics], weights: &Weights) -> Self {
+        let pct = improvement_pct(
+            Summary::of(reference, weights).j,
+            Summary::of(drive, weights).j,
+        );
+        let stderr_pct = paired_gain_stderr(drive, reference, weights);
+        let ci_pct = stderr_pct.map(|se| {
+            let half = student_t_975(drive.len() - 1) * se;
+            [pct - half, pct + half]
+        });
+        Gain {
+            pct,
+            stderr_pct,
+            ci_pct,
+        }
+    }
+}
+
+/// The 0.975 quantile of Student's t with `dof` >= 1 degrees of freedom: closed forms for 1 and
+/// 2, else the Cornish-Fisher expansion about the normal quantile to 1/ν⁴ (error below 2e-4 at
+/// ν = 3, falling as ν⁻⁵).
+pub fn student_t_975(dof: usize) -> f64 {
+    let p = 0.975f64;
+    match dof {
+        0 => f64::NAN,
+        1 => (std::f64::consts::PI * (p - 0.5)).tan(),
+        2 => (2.0 * p - 1.0) * (2.0 / (4.0 * p * (1.0 - p))).sqrt(),
+        _ => {
+            let z = 1.959_963_984_540_054f64;
+            let n = dof as f64;
+            let z2 = z * z;
+            let g1 = z * (z2 + 1.0) / 4.0;
+            let g2 = z * ((5.0 * z2 + 16.0) * z2 + 3.0) / 96.0;
+            let g3 = z * (((3.0 * z2 + 19.0) * z2 + 17.0) * z2 - 15.0) / 384.0;
+            let g4 =
+                z * ((((79.0 * z2 + 776.0) * z2 + 1482.0) * z2 - 1920.0) * z2 - 945.0) / 92_160.0;
+            z + g1 / n + g2 / (n * n) + g3 / n.powi(3) + g4 / n.powi(4)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// P(T <= t) for ν degrees of freedom by Simpson's rule on the density (an independent
+    /// computation of the quantile's definition).
+    fn t_cdf(t: f64, nu: f64) -> f64 {
+        let ln_c = ln_gamma((nu + 1.0) / 2.0)
+            - ln_gamma(nu / 2.0)
+            - 0.5 * (nu * std::f64::consts::PI).ln();
+        let density = |x: f64| (ln_c - (nu + 1.0) / 2.0 * (1.0 + x * x / nu).ln()).exp();
+        let n = 20_000;
+        let h = t / n as f64;
+        let sum: f64 = (0..=n)
+            .map(|i| {
+                let w = if i == 0 || i == n {
+                    1.0
+                } else if i % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                w * density(i as f64 * h)
+            })
+            .sum();
+        0.5 + sum * h / 3.0
+    }
+
+    /// ln Γ(x) by Stirling's series after shifting x above 10.
+    fn ln_gamma(mut x: f64) -> f64 {
+        let mut shift = 0.0;
+        while x < 10.0 {
+            shift -= x.ln();
+            x += 1.0;
+        }
+        shift + (x - 0.5) * x.ln() - x + 0.5 * (2.0 * std::f64::consts::PI).ln() + 1.0 / (12.0 * x)
+            - 1.0 / (360.0 * x.powi(3))
+            + 1.0 / (1260.0 * x.powi(5))
+    }
+
+    #[test]
+    fn t_quantile_has_the_t_distribution_probability() {
+        for dof in [1, 2, 3, 4, 7, 15, 63] {
+            let q = student_t_975(dof);
+            let p = t_cdf(q, dof as f64);
+            assert!((p - 0.975).abs() < 5e-5, "ν {dof}: P(T <= {q}) = {p}");
+        }
+    }
+
+    #[test]
+    fn gain_is_paired_over_roads() {
+        let m = |j1: f64, j2: f64| Metrics {
+            j1,
+            j2,
+            ..Metrics::default()
+        };
+        let w = Weights {
+            comfort: 0.0,
+            road_holding: 1.0,
+        };
+        let reference = [m(0.0, 100.0), m(0.0, 200.0), m(0.0, 300.0)];
+        let drive = [m(0.0, 99.0), m(0.0, 197.0), m(0.0, 298.0)];
+        let g = Gain::of(&drive, &reference, &w);
+        // Mean J 200 vs 198; differences 1, 3, 2 with standard error sqrt(1 / 3).
+        assert!((g.pct - 1.0).abs() < 1e-12);
+        let se = (1.0f64 / 3.0).sqrt() / 200.0 * 100.0;
+        assert!((g.stderr_pct.unwrap() - se).abs() < 1e-12);
+        let ci = g.ci_pct.unwrap();
+        assert!((ci[1] - ci[0] - 2.0 * student_t_975(2) * se).abs() < 1e-12);
+    }
+}

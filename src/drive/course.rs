@@ -1,0 +1,189 @@
+//! One drive over every road realisation: the time grid of the speed profile, the road read in
+//! space at x(t), and the CPU kernel stepped with the k_s of each step.
+
+use super::actuator::StiffnessLaw;
+use super::profile::{Motion, SpeedProfile};
+use crate::batch::Scenario;
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::model::{Design, Metrics, Model, RoadProfile, RoadSet};
+use crate::sim::block::{at_rest, Accumulator, Grid};
+use crate::sim::kernel::{Lane, LinearRk4, MrExactW, MrRk4, Shared, Stepper};
+use crate::sim::Integrator;
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// The time grid of a drive and where the car is at each half node.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Course {
+    pub motion: Motion,
+    /// The evaluator's grid for the profile's duration T at the start speed v(0): dt = T /
+    /// ceil(T / dt_max), the warm-up driven at v(0) and rounded up to whole steps.
+    pub grid: Grid,
+    /// Distance driven in the warm-up, m: the measured drive starts there.
+    pub warm_distance: f64,
+}
+
+impl Course {
+    pub fn new(motion: Motion, grid: Grid) -> Self {
+        let warm_distance = motion.start_speed() * grid.warm_steps as f64 * grid.dt;
+        Course {
+            motion,
+            grid,
+            warm_distance,
+        }
+    }
+
+    /// Time of half node j, s, from the start of the measured drive (negative in the warm-up).
+    #[inline]
+    pub fn time(&self, j: u64) -> f64 {
+        (j as f64 * 0.5 - self.grid.warm_steps as f64) * self.grid.dt
+    }
+
+    /// Speed at half node j, m/s.
+    #[inline]
+    pub fn speed(&self, j: u64) -> f64 {
+        self.motion.speed(self.time(j))
+    }
+
+    /// Distance along the road at half node j, m.
+    #[inline]
+    pub fn position(&self, j: u64) -> f64 {
+        self.warm_distance + self.motion.distance(self.time(j))
+    }
+
+    /// How far along the road the drive reads, m.
+    pub fn reach(&self) -> f64 {
+        self.position(2 * self.grid.total_steps())
+    }
+}
+
+/// Everything a drive shares: the car, the damper, the roads, the integrator and the course.
+#[derive(Clone, Debug)]
+pub struct DriveSetup {
+    /// The scenario of the start speed: its grid is the drive's, its checks the evaluator's.
+    pub scenario: Scenario,
+    pub course: Course,
+}
+
+impl DriveSetup {
+    /// `model` on `roads` along `profile`, with the configuration's car, damper and integration.
+    pub fn new(
+        cfg: &Config,
+        model: Model,
+        roads: Arc<RoadSet>,
+        profile: &SpeedProfile,
+    ) -> Result<Self> {
+        let motion = Motion::new(profile);
+        let v0 = motion.start_speed();
+        let mut scenario = cfg.scenario(model, roads)?;
+        scenario.speeds = vec![v0];
+        scenario.length = v0 * motion.duration();
+        scenario.validate()?;
+        let course = Course::new(motion, scenario.grid(v0));
+        let reach = course.reach();
+        if let Some(p) = scenario.roads.profiles.iter().find(|p| p.length() < reach) {
+            return Err(Error::invalid(
+                "road length",
+                format!("{reach:.3} m (the warm-up and the drive)"),
+                &format!("the road profile is only {:.3} m long", p.length()),
+            ));
+        }
+        Ok(DriveSetup { scenario, course })
+    }
+
+    /// The metrics of `design` driven under `law` (which sets k_s), one per road realisation;
+    /// in f64 (a drive is a reference run, not a search over thousands of designs).
+    pub fn drive(&self, law: StiffnessLaw, design: &Design) -> Vec<Metrics> {
+        let sc = &self.scenario;
+        let back_tanh = sc.damper.beta > sc.damper.gamma;
+        match (sc.model, sc.integrator, back_tanh) {
+            (Model::Linear, _, _) => self.drive_with::<LinearRk4>(law, design),
+            (Model::Mr, Integrator::Rk4, _) => self.drive_with::<MrRk4>(law, design),
+            (Model::Mr, Integrator::ExactW, true) => self.drive_with::<MrExactW<true>>(law, design),
+            (Model::Mr, Integrator::ExactW, false) => {
+                self.drive_with::<MrExactW<false>>(law, design)
+            }
+        }
+    }
+
+    fn drive_with<S: Stepper>(&self, law: StiffnessLaw, design: &Design) -> Vec<Metrics> {
+        let sc = &self.scenario;
+        let shared = Shared::<f64>::new(&sc.car, &sc.damper);
+        let lane = Lane::<f64>::new(sc.model, &sc.damper, design);
+        sc.roads
+            .profiles
+            .par_iter()
+            .map(|road| trajectory(S::default(), &shared, lane, law, road, &self.course))
+            .collect()
+    }
+}
+
+/// One trajectory along the course on `road`: the loop of `sim::block::integrate_block` for one
+/// lane, with the road read at x(t) and k_s taken from the law at each step's middle.
+fn trajectory<S: Stepper>(
+    stepper: S,
+    sh: &Shared<f64>,
+    mut lane: Lane<f64>,
+    law: StiffnessLaw,
+    road: &RoadProfile,
+    course: &Course,
+) -> Metrics {
+    let grid = &course.grid;
+    let z = |j: u64| road.at(course.position(j));
+    let mut track = law.start(course.speed(0));
+    let mut z_start = z(0);
+    let mut st = at_rest(z_start);
+    let mut acc = Accumulator::<f64>::default();
+    for n in 0..grid.total_steps() {
+        let (mid, end) = (2 * n + 1, 2 * n + 2);
+        lane.ks = track.advance(course.speed(mid));
+        let z_end = z(end);
+        let (next, r) = stepper.step(sh, &lane, &st, [z_start, z(mid), z_end], grid.dt);
+        let wgt = grid.weight(n);
+        if wgt > 0.0 {
+            acc.add(sh, &r, st.zs - st.zu, wgt);
+        }
+        track.advance(course.speed(end));
+        st = next;
+        z_start = z_end;
+    }
+    lane.ks = track.k();
+    let r = stepper.rates(sh, &lane, &st, z_start);
+    acc.add(sh, &r, st.zs - st.zu, 0.5);
+    acc.metrics(grid, &st)
+}
+
+/// One row of the drive trace: what the schedule asks for and what the actuator gives.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct TraceRow {
+    pub t_s: f64,
+    pub v_m_s: f64,
+    pub ks_scheduled_n_per_m: f64,
+    pub ks_actual_n_per_m: f64,
+}
+
+/// The law's k_s at about `rows` evenly spaced nodes of the measured drive (its ends included).
+pub fn trace(course: &Course, law: StiffnessLaw, rows: u64) -> Vec<TraceRow> {
+    let grid = &course.grid;
+    let stride = grid.steps.div_ceil(rows.max(1)).max(1);
+    let mut track = law.start(course.speed(0));
+    let mut out = Vec::new();
+    for j in 0..=2 * grid.total_steps() {
+        if j > 0 {
+            track.advance(course.speed(j));
+        }
+        let node = j / 2;
+        let measured = node >= grid.warm_steps && j % 2 == 0;
+        let keep = (node - grid.warm_steps.min(node)) % stride == 0 || node == grid.total_steps();
+        if measured && keep {
+            out.push(TraceRow {
+                t_s: course.time(j),
+                v_m_s: course.speed(j),
+                ks_scheduled_n_per_m: track.target(),
+                ks_actual_n_per_m: track.k(),
+            });
+        }
+    }
+    out
+}
