@@ -86,26 +86,48 @@ impl Gain {
     }
 }
 
-/// The 0.975 quantile of Student's t with `dof` >= 1 degrees of freedom: closed forms for 1 and
-/// 2, else the Cornish-Fisher expansion about the normal quantile to 1/ν⁴ (error below 2e-4 at
-/// ν = 3, falling as ν⁻⁵).
+/// The 0.975 quantile of Student's t with `dof` >= 1 degrees of freedom: where the two-sided
+/// probability reaches 0.95, by bisection (to the last bit) on its closed form.
 pub fn student_t_975(dof: usize) -> f64 {
-    let p = 0.975f64;
-    match dof {
-        0 => f64::NAN,
-        1 => (std::f64::consts::PI * (p - 0.5)).tan(),
-        2 => (2.0 * p - 1.0) * (2.0 / (4.0 * p * (1.0 - p))).sqrt(),
-        _ => {
-            let z = 1.959_963_984_540_054f64;
-            let n = dof as f64;
-            let z2 = z * z;
-            let g1 = z * (z2 + 1.0) / 4.0;
-            let g2 = z * ((5.0 * z2 + 16.0) * z2 + 3.0) / 96.0;
-            let g3 = z * (((3.0 * z2 + 19.0) * z2 + 17.0) * z2 - 15.0) / 384.0;
-            let g4 =
-                z * ((((79.0 * z2 + 776.0) * z2 + 1482.0) * z2 - 1920.0) * z2 - 945.0) / 92_160.0;
-            z + g1 / n + g2 / (n * n) + g3 / n.powi(3) + g4 / n.powi(4)
+    if dof == 0 {
+        return f64::NAN;
+    }
+    // t(0.975, 1) = 12.7 is the largest.
+    let (mut lo, mut hi) = (0.0f64, 100.0f64);
+    while hi - lo > 1e-15 * hi {
+        let mid = 0.5 * (lo + hi);
+        if t_two_sided(mid, dof) < 0.95 {
+            lo = mid;
+        } else {
+            hi = mid;
         }
+    }
+    0.5 * (lo + hi)
+}
+
+/// P(|T| <= t) for Student's t with `dof` >= 1 degrees of freedom, in closed form (Abramowitz &
+/// Stegun 26.7.3-4) with θ = atan(t / √ν): odd ν, (2/π)(θ + sin θ cos θ Σ); even ν, sin θ Σ; the
+/// sums' terms grow by (2k)/(2k+1) cos²θ and (2k-1)/(2k) cos²θ.
+fn t_two_sided(t: f64, dof: usize) -> f64 {
+    let theta = (t / (dof as f64).sqrt()).atan();
+    let (sin, cos) = theta.sin_cos();
+    let c2 = cos * cos;
+    let series = |terms: usize, ratio: fn(f64) -> f64| {
+        let mut term = 1.0;
+        let mut sum = 0.0;
+        for k in 0..terms {
+            if k > 0 {
+                term *= ratio(k as f64) * c2;
+            }
+            sum += term;
+        }
+        sum
+    };
+    if dof % 2 == 1 {
+        let sum = series((dof - 1) / 2, |k| 2.0 * k / (2.0 * k + 1.0));
+        2.0 / std::f64::consts::PI * (theta + sin * cos * sum)
+    } else {
+        sin * series(dof / 2, |k| (2.0 * k - 1.0) / (2.0 * k))
     }
 }
 
@@ -154,7 +176,7 @@ mod tests {
         for dof in [1, 2, 3, 4, 7, 15, 63] {
             let q = student_t_975(dof);
             let p = t_cdf(q, dof as f64);
-            assert!((p - 0.975).abs() < 5e-5, "ν {dof}: P(T <= {q}) = {p}");
+            assert!((p - 0.975).abs() < 1e-8, "ν {dof}: P(T <= {q}) = {p}");
         }
     }
 

@@ -58,29 +58,49 @@ pub struct DriveRow {
     pub gain_ci_high_pct: Option<f64>,
 }
 
-/// The three drives of a report: design, fixed k_s, metrics, the schedule's gain over it.
-fn drives(r: &DriveReport) -> [(DriveDesign, Option<f64>, &[Metrics], Option<Gain>); 3] {
+/// One of the three drives of a report.
+struct Entry<'a> {
+    design: DriveDesign,
+    /// The fixed k_s, N/m (None: scheduled).
+    ks: Option<f64>,
+    metrics: &'a [Metrics],
+    /// The schedule's gain over this drive (None: the schedule itself).
+    gain: Option<Gain>,
+}
+
+fn drives(r: &DriveReport) -> [Entry<'_>; 3] {
     [
-        (DriveDesign::Scheduled, None, &r.scheduled, None),
-        (
-            DriveDesign::BestFixed,
-            Some(r.best_fixed.ks),
-            &r.best_fixed.metrics,
-            Some(r.gain_over_best),
-        ),
-        (
-            DriveDesign::Classic,
-            Some(r.classic.ks),
-            &r.classic.metrics,
-            Some(r.gain_over_classic),
-        ),
+        Entry {
+            design: DriveDesign::Scheduled,
+            ks: None,
+            metrics: &r.scheduled,
+            gain: None,
+        },
+        Entry {
+            design: DriveDesign::BestFixed,
+            ks: Some(r.best_fixed.ks),
+            metrics: &r.best_fixed.metrics,
+            gain: Some(r.gain_over_best),
+        },
+        Entry {
+            design: DriveDesign::Classic,
+            ks: Some(r.classic.ks),
+            metrics: &r.classic.metrics,
+            gain: Some(r.gain_over_classic),
+        },
     ]
 }
 
 /// Every row of drive.csv: per design, its realisations, then its summary.
 pub fn drive_rows(r: &DriveReport) -> Vec<DriveRow> {
     let mut rows = Vec::new();
-    for (design, ks, metrics, gain) in drives(r) {
+    for Entry {
+        design,
+        ks,
+        metrics,
+        gain,
+    } in drives(r)
+    {
         for (i, m) in metrics.iter().enumerate() {
             rows.push(DriveRow {
                 design,
@@ -166,7 +186,13 @@ pub fn table(setup: &DriveSetup, r: &DriveReport) -> String {
         "lift-off [%]",
         "failed"
     );
-    for (design, ks, metrics, _) in drives(r) {
+    for Entry {
+        design,
+        ks,
+        metrics,
+        ..
+    } in drives(r)
+    {
         let s = Summary::of(metrics, w);
         let ks = ks.map_or("schedule".to_string(), |k| format!("{k:.1}"));
         out += &format!(

@@ -62,9 +62,8 @@ impl Schedule {
                     format!("expected a schedule row model,objective,speed_m_s,ks_n_per_m: {e}"),
                 )
             })?;
-            if !(row.speed_m_s.is_finite() && row.speed_m_s > 0.0)
-                || !(row.ks_n_per_m.is_finite() && row.ks_n_per_m > 0.0)
-            {
+            let positive = |x: f64| x.is_finite() && x > 0.0;
+            if !(positive(row.speed_m_s) && positive(row.ks_n_per_m)) {
                 return Err(parse(
                     line,
                     format!(
