@@ -39,6 +39,10 @@ pub struct DriveArgs {
         allow_hyphen_values = true
     )]
     pub actuator_tau: f64,
+    /// Bounds of the search for the best fixed k_s, N/m: the study's (default: the
+    /// configuration's).
+    #[arg(long, value_name = "MIN:MAX", allow_hyphen_values = true, value_parser = super::run::ks_bounds)]
+    pub ks_bounds: Option<[f64; 2]>,
     /// Folder for drive.csv and drive_trace.csv (created if needed).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -107,19 +111,20 @@ pub fn run(a: DriveArgs) -> Result<()> {
     for note in notes(&a, &cfg, &setup, &schedule) {
         eprintln!("note: {note}");
     }
+    let bounds = a.ks_bounds.unwrap_or(cfg.search.ks_bounds);
     let design = cfg.vehicle.design(classic_ks);
     let report = crate::drive::run(
         &setup,
         schedule,
         a.actuator_tau,
         &design,
-        cfg.search.ks_bounds,
+        bounds,
         classic_ks,
         weights,
     )?;
     eprintln!(
         "best fixed k_s: {} drives (log scan of the k_s bounds {:?} N/m, then Brent)",
-        report.evaluations, cfg.search.ks_bounds
+        report.evaluations, bounds
     );
     super::emit(&table(&setup, &report))?;
     if let Some(dir) = &a.out {

@@ -178,7 +178,7 @@ fn shard(text: &str, shards: Option<usize>) -> Result<Shard> {
 }
 
 /// `--ks-bounds MIN:MAX`.
-fn ks_bounds(text: &str) -> std::result::Result<[f64; 2], String> {
+pub(crate) fn ks_bounds(text: &str) -> std::result::Result<[f64; 2], String> {
     let bad = || "use MIN:MAX in N/m with finite numbers, MIN < MAX".to_string();
     let (a, b) = text.split_once(':').ok_or_else(bad)?;
     let a: f64 = a.trim().parse().map_err(|_| bad())?;

@@ -163,20 +163,22 @@ pub struct TraceRow {
     pub ks_actual_n_per_m: f64,
 }
 
-/// The law's k_s at about `rows` evenly spaced nodes of the measured drive (its ends included).
+/// The law's k_s at the measured nodes n = warm-up + i · stride of the drive, about `rows` of
+/// them, and at its last node.
 pub fn trace(course: &Course, law: StiffnessLaw, rows: u64) -> Vec<TraceRow> {
     let grid = &course.grid;
     let stride = grid.steps.div_ceil(rows.max(1)).max(1);
+    let kept = |node: u64| {
+        node >= grid.warm_steps
+            && ((node - grid.warm_steps) % stride == 0 || node == grid.total_steps())
+    };
     let mut track = law.start(course.speed(0));
     let mut out = Vec::new();
     for j in 0..=2 * grid.total_steps() {
         if j > 0 {
             track.advance(course.speed(j));
         }
-        let node = j / 2;
-        let measured = node >= grid.warm_steps && j % 2 == 0;
-        let keep = (node - grid.warm_steps.min(node)) % stride == 0 || node == grid.total_steps();
-        if measured && keep {
+        if j % 2 == 0 && kept(j / 2) {
             out.push(TraceRow {
                 t_s: course.time(j),
                 v_m_s: course.speed(j),
