@@ -69,7 +69,8 @@ fn assert_close(what: &str, a: &[Metrics], b: &[Metrics], tol: f64) {
 
 /// At a constant speed the drive is the evaluator's run: the same grid (dt = T / ceil(T /
 /// dt_max), the warm-up in whole steps), the same roads, the same kernel; only the road's
-/// abscissae are computed differently (x_w + v t against k v dt / 2), which moves J by rounding.
+/// abscissae are computed differently (x_w + v t against k v dt / 2) and the evaluator's vector
+/// units fuse multiply-adds, which moves J by rounding (2.4e-16 relative measured here).
 #[test]
 fn constant_speed_gives_the_evaluators_results() {
     let (v, length) = (20.0, 40.0);

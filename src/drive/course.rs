@@ -170,7 +170,7 @@ pub fn trace(course: &Course, law: StiffnessLaw, rows: u64) -> Vec<TraceRow> {
     let stride = grid.steps.div_ceil(rows.max(1)).max(1);
     let kept = |node: u64| {
         node >= grid.warm_steps
-            && ((node - grid.warm_steps) % stride == 0 || node == grid.total_steps())
+            && ((node - grid.warm_steps).is_multiple_of(stride) || node == grid.total_steps())
     };
     let mut track = law.start(course.speed(0));
     let mut out = Vec::new();
@@ -178,7 +178,7 @@ pub fn trace(course: &Course, law: StiffnessLaw, rows: u64) -> Vec<TraceRow> {
         if j > 0 {
             track.advance(course.speed(j));
         }
-        if j % 2 == 0 && kept(j / 2) {
+        if j.is_multiple_of(2) && kept(j / 2) {
             out.push(TraceRow {
                 t_s: course.time(j),
                 v_m_s: course.speed(j),
