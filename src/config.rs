@@ -11,6 +11,7 @@ use crate::model::{
 };
 use crate::optim::{BrentConfig, GaConfig, OptimizerKind};
 use crate::sim::{Integrator, Precision};
+use crate::study::constraints::Constraints;
 use crate::study::space::DesignGene;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -226,6 +227,8 @@ pub struct Config {
     pub speeds: Speeds,
     pub search: SearchConfig,
     pub study: StudyConfig,
+    /// Limits every optimum must keep (`[constraints]`).
+    pub constraints: Constraints,
 }
 
 /// Which parameters the optimiser varies.
@@ -558,7 +561,21 @@ impl Config {
             crate::error::positive(name, v, "N/m")?;
         }
         self.validate_target()?;
+        self.validate_constraints()?;
         crate::error::positive("dt", self.integration.dt_max(), "s")
+    }
+
+    /// Brent's search sees only the cost, so it cannot keep a limit: constraints need the GA.
+    fn validate_constraints(&self) -> Result<()> {
+        self.constraints.validate()?;
+        if self.search.optimizer == OptimizerKind::Brent && !self.constraints.is_empty() {
+            return Err(Error::invalid(
+                "optimizer",
+                "brent",
+                "cannot keep --max-travel-rms, --max-travel-peak or --max-lift-off (it searches on the cost alone): use --optimizer ga",
+            ));
+        }
+        Ok(())
     }
 
     /// `target_ci` needs what it adds rounds of: random roads, an interval (stiffness genome,

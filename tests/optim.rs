@@ -2,13 +2,18 @@
 //! reproducibility, elitism, no repeated asks, failed costs, validation.
 
 use suspgpu::optim::{
-    brent_min, minimize, AskTell, Brent, BrentConfig, Ga, GaConfig, Gene, GenerationRecord,
+    brent_min, minimize, AskTell, Brent, BrentConfig, Fitness, Ga, GaConfig, Gene, GenerationRecord,
 };
 
 const SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
 
 fn gene(name: &str, low: f64, high: f64) -> Gene {
     Gene::new(name, low, high).unwrap()
+}
+
+/// Unconstrained costs as the optimisers are told them.
+fn feasible(costs: &[f64]) -> Vec<Fitness> {
+    costs.iter().map(|&c| Fitness::from(c)).collect()
 }
 
 /// Each genome evaluated by `f` alone, as a batch evaluator would.
@@ -138,10 +143,10 @@ fn run_counting_asks(config: &GaConfig, kept: usize) -> Vec<GenerationRecord> {
             let key: Vec<u64> = genome.iter().map(|x| x.to_bits()).collect();
             assert!(asked_before.insert(key), "{genome:?} asked twice");
         }
-        ga.tell(&batch(f)(&asked)).unwrap();
+        ga.tell(&feasible(&batch(f)(&asked))).unwrap();
     }
     assert_eq!(ga.evaluations(), asked_before.len());
-    assert_eq!(ga.best().1, ga.history().last().unwrap().best);
+    assert_eq!(ga.best().1.cost, ga.history().last().unwrap().best);
     ga.history().to_vec()
 }
 
@@ -183,7 +188,7 @@ fn duplicates_are_asked_once_and_asking_again_repeats_the_ask() {
     let asked = ga.ask();
     assert_eq!(asked, vec![vec![1.0], vec![2.0], vec![3.0]]);
     assert_eq!(ga.ask(), asked);
-    ga.tell(&[1.0, 2.0, 3.0]).unwrap();
+    ga.tell(&feasible(&[1.0, 2.0, 3.0])).unwrap();
     // Mean over the population, duplicates included: (3 × 1 + 2 × 2 + 3) / 6.
     assert_eq!(ga.history()[0].mean, 10.0 / 6.0);
     assert_eq!(ga.history()[0].evaluations, 3);
@@ -196,15 +201,15 @@ fn wrong_cost_count_is_an_error_and_the_ask_stays_open() {
     assert!(ga.tell(&[]).is_err(), "tell before ask");
     let asked = ga.ask();
     let err = ga
-        .tell(&vec![0.0; asked.len() - 1])
+        .tell(&feasible(&vec![0.0; asked.len() - 1]))
         .unwrap_err()
         .to_string();
     assert!(err.contains(&asked.len().to_string()), "{err}");
-    ga.tell(&vec![0.0; asked.len()]).unwrap();
+    ga.tell(&feasible(&vec![0.0; asked.len()])).unwrap();
     let mut brent = Brent::new(&genes, &BrentConfig::default()).unwrap();
     brent.ask();
-    assert!(brent.tell(&[1.0, 2.0]).is_err());
-    brent.tell(&[1.0]).unwrap();
+    assert!(brent.tell(&feasible(&[1.0, 2.0])).is_err());
+    brent.tell(&feasible(&[1.0])).unwrap();
 }
 
 // Failed evaluations.
@@ -223,7 +228,7 @@ fn nan_costs_count_as_infinite() {
         let ga = run_ga(&genes, &GaConfig::default(), seed, f);
         let (x, cost) = ga.best();
         assert!(
-            (x[0] - 3.0).abs() < 1e-8 && cost.is_finite(),
+            (x[0] - 3.0).abs() < 1e-8 && cost.cost.is_finite(),
             "seed {seed}: {x:?}"
         );
         assert!(ga
@@ -233,8 +238,8 @@ fn nan_costs_count_as_infinite() {
     }
     let mut ga = Ga::seeded(&genes, &GaConfig::default(), 0).unwrap();
     let asked = ga.ask();
-    ga.tell(&vec![f64::NAN; asked.len()]).unwrap();
-    assert_eq!(ga.best().1, f64::INFINITY);
+    ga.tell(&feasible(&vec![f64::NAN; asked.len()])).unwrap();
+    assert_eq!(ga.best().1, Fitness::FAILED);
     assert_eq!(ga.history()[0].best, f64::INFINITY);
     assert_eq!(ga.history()[0].mean, f64::INFINITY);
 
@@ -424,9 +429,9 @@ fn ga_resolution_serves_nearby_genomes_from_the_cache() {
         assert!(cells.is_disjoint(&told), "a known cell asked again");
         told.extend(cells);
         let costs: Vec<f64> = asked.iter().map(|x| (x[0] - 0.3).powi(2)).collect();
-        ga.tell(&costs).unwrap();
+        ga.tell(&feasible(&costs)).unwrap();
     }
-    let (x, cost) = ga.best();
+    let (x, Fitness { cost, .. }) = ga.best();
     assert!((x[0] - 0.3).abs() <= 1e-3, "{x:?}");
     assert_eq!(
         cost,

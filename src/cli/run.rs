@@ -83,6 +83,31 @@ pub struct RunArgs {
     #[arg(long, help_heading = "Genetic algorithm",
           help = with_default("Stop after this many generations without improvement", d().search.ga.stall_generations))]
     pub stall_generations: Option<usize>,
+    /// Largest RMS suspension travel of an optimum, m.
+    #[arg(
+        long,
+        value_name = "M",
+        allow_hyphen_values = true,
+        help_heading = "Constraints"
+    )]
+    pub max_travel_rms: Option<f64>,
+    /// Largest peak suspension travel (rattle space) of an optimum, m (frequency domain: 3 × the
+    /// RMS travel, the Gaussian level |x| exceeds 0.27 % of the time).
+    #[arg(
+        long,
+        value_name = "M",
+        allow_hyphen_values = true,
+        help_heading = "Constraints"
+    )]
+    pub max_travel_peak: Option<f64>,
+    /// Largest fraction of time the dynamic tyre load may exceed the static wheel load, in (0, 1].
+    #[arg(
+        long,
+        value_name = "F",
+        allow_hyphen_values = true,
+        help_heading = "Constraints"
+    )]
+    pub max_lift_off: Option<f64>,
     /// Keep the GA's best as it is: no local refinement by Brent's method on the same roads.
     #[arg(long, help_heading = "Genetic algorithm")]
     pub no_polish: bool,
@@ -222,6 +247,16 @@ impl RunArgs {
             cfg.study.target_ci = self.target_ci;
         }
         set(&mut cfg.study.max_roads, self.max_roads);
+        let limits = &mut cfg.constraints;
+        for (slot, flag) in [
+            (&mut limits.max_travel_rms, self.max_travel_rms),
+            (&mut limits.max_travel_peak, self.max_travel_peak),
+            (&mut limits.max_lift_off, self.max_lift_off),
+        ] {
+            if flag.is_some() {
+                *slot = flag;
+            }
+        }
         if self.no_polish {
             cfg.search.polish = false;
         }

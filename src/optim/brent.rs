@@ -4,9 +4,13 @@
 //!
 //! Like `fminbnd` it never evaluates a bound while searching; when it converges against a bound
 //! that never moved, it asks that bound once more, so a minimum on a bound is reported exactly.
+//!
+//! It searches on the cost alone; its best is the best point told by [`Fitness`]'s order, so
+//! under constraints it reports the best feasible (or least violating) point it saw, which
+//! without constraints is the bracket's best point.
 
 use super::{
-    check_told, mean_finite, minimize, sanitize, validate_genes, AskTell, Gene, GenerationRecord,
+    check_told, mean_finite, minimize, validate_genes, AskTell, Fitness, Gene, GenerationRecord,
 };
 use crate::error::{positive, Error, Result};
 use serde::{Deserialize, Serialize};
@@ -204,6 +208,15 @@ enum Next {
     Bound(f64),
 }
 
+impl Next {
+    /// The point asked.
+    fn point(self) -> f64 {
+        match self {
+            Next::First(u) | Next::Step(u, _) | Next::Bound(u) => u,
+        }
+    }
+}
+
 /// Brent's method as an ask/tell state machine over one gene.
 #[derive(Clone, Debug)]
 pub struct Brent {
@@ -216,6 +229,8 @@ pub struct Brent {
     /// `None` when done.
     next: Option<Next>,
     asked: bool,
+    /// The best point told, by fitness (a tie goes to the later point, as the bracket's does).
+    best: Option<(f64, Fitness)>,
     history: Vec<GenerationRecord>,
 }
 
@@ -238,6 +253,7 @@ impl Brent {
             bracket: None,
             next: Some(Next::First(first_point(gene))),
             asked: false,
+            best: None,
             history: Vec::new(),
         })
     }
@@ -281,20 +297,22 @@ fn first_point(gene: &Gene) -> f64 {
 
 impl AskTell for Brent {
     fn ask(&mut self) -> Vec<Vec<f64>> {
-        let point = match self.next {
-            Some(Next::First(u) | Next::Step(u, _) | Next::Bound(u)) => u,
-            None => return Vec::new(),
+        let Some(next) = self.next else {
+            return Vec::new();
         };
         self.asked = true;
-        vec![vec![point]]
+        vec![vec![next.point()]]
     }
 
-    fn tell(&mut self, costs: &[f64]) -> Result<()> {
+    fn tell(&mut self, fitness: &[Fitness]) -> Result<()> {
         let Some(told) = self.next.filter(|_| self.asked) else {
-            return check_told(None, costs.len());
+            return check_told(None, fitness.len());
         };
-        check_told(Some(1), costs.len())?;
-        let fu = sanitize(costs[0]);
+        check_told(Some(1), fitness.len())?;
+        let fu = fitness[0].cost;
+        if self.best.is_none_or(|(_, best)| fitness[0] <= best) {
+            self.best = Some((told.point(), fitness[0]));
+        }
         let bracket = self.advance(told, fu);
         self.asked = false;
         self.bracket = Some(bracket);
@@ -308,10 +326,10 @@ impl AskTell for Brent {
         Ok(())
     }
 
-    fn best(&self) -> (Vec<f64>, f64) {
-        match self.bracket {
-            Some(bracket) => (vec![bracket.x], bracket.fx),
-            None => (vec![first_point(&self.gene)], f64::INFINITY),
+    fn best(&self) -> (Vec<f64>, Fitness) {
+        match self.best {
+            Some((x, fitness)) => (vec![x], fitness),
+            None => (vec![first_point(&self.gene)], Fitness::FAILED),
         }
     }
 
@@ -346,8 +364,10 @@ pub fn brent_min(
         ..BrentConfig::default()
     };
     let mut brent = Brent::new(&[Gene::new("x", low, high)?], &config)?;
-    let (x, fx) = minimize(&mut brent, |asked| asked.iter().map(|g| f(g[0])).collect())?;
-    Ok((x[0], fx, brent.evaluations()))
+    let (x, fx) = minimize(&mut brent, |asked| {
+        asked.iter().map(|g| f(g[0])).collect::<Vec<f64>>()
+    })?;
+    Ok((x[0], fx.cost, brent.evaluations()))
 }
 
 #[cfg(test)]

@@ -13,8 +13,11 @@
 //! repeated children and children closer to a known genome than the resolution are never asked
 //! again: such a child is replaced by the known genome of its cell (resolution 0: bit for bit).
 //! The cost must be a deterministic function of the genome, as it is with common random numbers.
+//!
+//! Under constraints the individuals rank by [`Fitness`] (Deb's feasibility rules) wherever they
+//! would rank by cost: elites, tournaments, migrants, the best and the stall rule.
 
-use super::{check_told, mean_finite, sanitize, validate_genes, AskTell, Gene, GenerationRecord};
+use super::{check_told, mean_finite, validate_genes, AskTell, Fitness, Gene, GenerationRecord};
 use crate::error::{non_negative, Error, Result};
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -188,11 +191,11 @@ fn fraction(name: &str, value: f64) -> Result<()> {
 #[derive(Clone, Debug, PartialEq)]
 struct Scored {
     genome: Vec<f64>,
-    cost: f64,
+    fitness: Fitness,
 }
 
-fn by_cost(a: &Scored, b: &Scored) -> Ordering {
-    a.cost.total_cmp(&b.cost)
+fn by_fitness(a: &Scored, b: &Scored) -> Ordering {
+    a.fitness.cmp(&b.fitness)
 }
 
 /// The GA as an ask/tell state machine: each tell scores the generation asked and breeds the next.
@@ -203,14 +206,14 @@ pub struct Ga {
     rng: ChaCha8Rng,
     /// The generation awaiting its costs, island by island.
     population: Vec<Vec<Vec<f64>>>,
-    /// Every cost told, with the genome it was told for, by cell (a BTreeMap: no
+    /// Every fitness told, with the genome it was told for, by cell (a BTreeMap: no
     /// iteration-order randomness).
-    known: BTreeMap<Vec<u64>, (Vec<f64>, f64)>,
+    known: BTreeMap<Vec<u64>, (Vec<f64>, Fitness)>,
     /// The genomes of the open ask.
     asked: Option<Vec<Vec<f64>>>,
-    best: (Vec<f64>, f64),
-    /// Best cost at the last generation that counted as progress.
-    stall_reference: f64,
+    best: (Vec<f64>, Fitness),
+    /// Best fitness at the last generation that counted as progress.
+    stall_reference: Fitness,
     stall: usize,
     history: Vec<GenerationRecord>,
     evaluations: usize,
@@ -232,14 +235,14 @@ impl Ga {
             .collect();
         let population = into_islands(flat, config.islands);
         Ok(Ga {
-            best: (population[0][0].clone(), f64::INFINITY),
+            best: (population[0][0].clone(), Fitness::FAILED),
             config: config.clone(),
             genes: genes.to_vec(),
             rng,
             population,
             known: BTreeMap::new(),
             asked: None,
-            stall_reference: f64::INFINITY,
+            stall_reference: Fitness::FAILED,
             stall: 0,
             history: Vec::new(),
             evaluations: 0,
@@ -315,11 +318,11 @@ impl Ga {
                 let mut scored: Vec<Scored> = island
                     .into_iter()
                     .map(|genome| Scored {
-                        cost: self.known[&self.key(&genome)].1,
+                        fitness: self.known[&self.key(&genome)].1,
                         genome,
                     })
                     .collect();
-                scored.sort_by(by_cost);
+                scored.sort_by(by_fitness);
                 scored
             })
             .collect()
@@ -331,21 +334,21 @@ impl Ga {
         let best = islands
             .iter()
             .filter_map(|island| island.first())
-            .min_by(|a, b| by_cost(a, b))
+            .min_by(|a, b| by_fitness(a, b))
             .expect("islands are never empty");
-        if best.cost < self.best.1 {
-            self.best = (best.genome.clone(), best.cost);
+        if best.fitness < self.best.1 {
+            self.best = (best.genome.clone(), best.fitness);
         }
-        if improved(best.cost, self.stall_reference, self.config.tolerance) {
-            self.stall_reference = best.cost;
+        if improved(best.fitness, self.stall_reference, self.config.tolerance) {
+            self.stall_reference = best.fitness;
             self.stall = 0;
         } else {
             self.stall += 1;
         }
         self.history.push(GenerationRecord {
             generation,
-            best: best.cost,
-            mean: mean_finite(islands.iter().flatten().map(|m| m.cost)),
+            best: best.fitness.cost,
+            mean: mean_finite(islands.iter().flatten().map(|m| m.fitness.cost)),
             evaluations: self.evaluations,
         });
         self.done =
@@ -403,13 +406,12 @@ impl AskTell for Ga {
         asked
     }
 
-    fn tell(&mut self, costs: &[f64]) -> Result<()> {
-        check_told(self.asked.as_ref().map(Vec::len), costs.len())?;
-        for (genome, &cost) in self.asked.take().into_iter().flatten().zip(costs) {
-            self.known
-                .insert(self.key(&genome), (genome, sanitize(cost)));
+    fn tell(&mut self, told: &[Fitness]) -> Result<()> {
+        check_told(self.asked.as_ref().map(Vec::len), told.len())?;
+        for (genome, &fitness) in self.asked.take().into_iter().flatten().zip(told) {
+            self.known.insert(self.key(&genome), (genome, fitness));
         }
-        self.evaluations += costs.len();
+        self.evaluations += told.len();
         let islands = self.score();
         self.record(&islands);
         if !self.done {
@@ -418,7 +420,7 @@ impl AskTell for Ga {
         Ok(())
     }
 
-    fn best(&self) -> (Vec<f64>, f64) {
+    fn best(&self) -> (Vec<f64>, Fitness) {
         self.best.clone()
     }
 
@@ -439,13 +441,17 @@ impl AskTell for Ga {
     }
 }
 
-/// Progress for the stall rule: a drop of more than `tolerance` relative to the reference (any
-/// finite cost improves on +inf).
-fn improved(cost: f64, reference: f64, tolerance: f64) -> bool {
-    if reference.is_finite() {
-        cost < reference - tolerance * reference.abs()
-    } else {
-        cost < reference
+/// Progress for the stall rule: becoming feasible, or a drop of more than `tolerance` relative
+/// to the reference in the cost (both feasible) or in the violation (both infeasible); anything
+/// evaluated improves on a failure.
+fn improved(best: Fitness, reference: Fitness, tolerance: f64) -> bool {
+    let drop = |x: f64, reference: f64| x < reference - tolerance * reference.abs();
+    match (best.is_feasible(), reference.is_feasible()) {
+        _ if reference == Fitness::FAILED => best < reference,
+        (true, true) => drop(best.cost, reference.cost),
+        (true, false) => true,
+        (false, true) => false,
+        (false, false) => drop(best.violation, reference.violation),
     }
 }
 
@@ -461,7 +467,7 @@ fn migrate(islands: &mut [Vec<Scored>], count: usize) {
         let to = &mut islands[(from + 1) % ring];
         to.truncate(to.len() - count);
         to.extend(group);
-        to.sort_by(by_cost);
+        to.sort_by(by_fitness);
     }
 }
 
@@ -577,7 +583,7 @@ mod tests {
             .iter()
             .map(|&c| Scored {
                 genome: vec![c],
-                cost: c,
+                fitness: Fitness::from(c),
             })
             .collect()
     }
@@ -649,7 +655,7 @@ mod tests {
             .unwrap();
         let step = |ga: &mut Ga| {
             let asked = ga.ask();
-            let costs: Vec<f64> = asked.iter().map(|g| g[0] * g[0]).collect();
+            let costs: Vec<Fitness> = asked.iter().map(|g| Fitness::from(g[0] * g[0])).collect();
             ga.tell(&costs).unwrap();
         };
         for _ in 0..3 {

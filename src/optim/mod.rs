@@ -2,13 +2,16 @@
 //!
 //! The study runs one optimiser per vehicle speed in lockstep and packs every speed's genomes into
 //! one batch evaluation per generation, so an optimiser never calls a cost function: it says what
-//! it needs ([`AskTell::ask`]), is told the costs ([`AskTell::tell`]), and the driver owns the loop
-//! ([`minimize`] is the plain one).
+//! it needs ([`AskTell::ask`]), is told the fitness of each genome ([`AskTell::tell`]: its cost
+//! and how far it violates the constraints), and the driver owns the loop ([`minimize`] is the
+//! plain one).
 
 pub mod brent;
+mod fitness;
 pub mod ga;
 
 pub use brent::{brent_min, Brent, BrentConfig};
+pub use fitness::Fitness;
 pub use ga::{Ga, GaConfig};
 
 use crate::error::{Error, Result};
@@ -91,16 +94,18 @@ pub struct GenerationRecord {
     pub evaluations: usize,
 }
 
-/// An optimiser driven from outside: ask for genomes, evaluate them in one batch, tell the costs.
+/// An optimiser driven from outside: ask for genomes, evaluate them in one batch, tell their
+/// fitness.
 pub trait AskTell {
     /// Genomes (physical units, within bounds) that need a cost now, each asked once. Asking again
     /// before telling returns the same genomes. Empty when done, or when every genome of the
     /// generation already has a known cost (then `tell(&[])` moves on).
     fn ask(&mut self) -> Vec<Vec<f64>>;
-    /// Costs of the last ask, in its order. NaN counts as +inf (a failed evaluation).
-    fn tell(&mut self, costs: &[f64]) -> Result<()>;
-    /// Best genome and cost so far (cost +inf before anything finite is told).
-    fn best(&self) -> (Vec<f64>, f64);
+    /// Fitness of the last ask, in its order.
+    fn tell(&mut self, told: &[Fitness]) -> Result<()>;
+    /// Best genome and its fitness so far, by [`Fitness`]'s order ([`Fitness::FAILED`] before
+    /// anything is told).
+    fn best(&self) -> (Vec<f64>, Fitness);
     fn is_done(&self) -> bool;
     /// Generations told so far.
     fn generation(&self) -> usize;
@@ -109,26 +114,19 @@ pub trait AskTell {
     fn history(&self) -> &[GenerationRecord];
 }
 
-/// Runs `opt` to the end, evaluating each ask with one call of `f`; returns the best genome and
-/// cost. Fails only if `f` returns the wrong number of costs.
-pub fn minimize<O: AskTell + ?Sized>(
+/// Runs `opt` to the end, evaluating each ask with one call of `f` (plain costs, or
+/// [`Fitness`] under constraints); returns the best genome and its fitness. Fails only if `f`
+/// returns the wrong number of values.
+pub fn minimize<O: AskTell + ?Sized, F: Into<Fitness>>(
     opt: &mut O,
-    mut f: impl FnMut(&[Vec<f64>]) -> Vec<f64>,
-) -> Result<(Vec<f64>, f64)> {
+    mut f: impl FnMut(&[Vec<f64>]) -> Vec<F>,
+) -> Result<(Vec<f64>, Fitness)> {
     while !opt.is_done() {
         let genomes = opt.ask();
-        opt.tell(&f(&genomes))?;
+        let told: Vec<Fitness> = f(&genomes).into_iter().map(Into::into).collect();
+        opt.tell(&told)?;
     }
     Ok(opt.best())
-}
-
-/// A failed evaluation (NaN) ranks with +inf and never reaches a comparison.
-fn sanitize(cost: f64) -> f64 {
-    if cost.is_nan() {
-        f64::INFINITY
-    } else {
-        cost
-    }
 }
 
 /// Checks that `told` costs answer an open ask of `asked` genomes (`None`: no ask is open).
@@ -166,7 +164,7 @@ mod tests {
 
     #[test]
     fn mean_ignores_failed_costs() {
-        let costs = [1.0, f64::INFINITY, 3.0, sanitize(f64::NAN)];
+        let costs = [1.0, f64::INFINITY, 3.0, Fitness::from(f64::NAN).cost];
         assert_eq!(mean_finite(costs.into_iter()), 2.0);
         assert_eq!(mean_finite([f64::INFINITY].into_iter()), f64::INFINITY);
     }

@@ -5,6 +5,7 @@
 use super::files::write_atomic;
 use crate::config::Config;
 use crate::error::{Error, Result};
+use crate::optim::Fitness;
 use crate::study::executor::{Observer, Stage};
 use crate::study::journal::Journal;
 use crate::study::run::ModelRun;
@@ -107,7 +108,7 @@ impl Observer for Checkpointer {
         self.recording = stage == Stage::Search;
     }
 
-    fn generation(&mut self, _: usize, _: &[f64], told: &[Vec<f64>]) -> Result<()> {
+    fn generation(&mut self, _: usize, _: &[f64], told: &[Vec<Fitness>]) -> Result<()> {
         if self.recording {
             self.checkpoint.journal.told(told);
             self.since_save += 1;

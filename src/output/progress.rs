@@ -3,6 +3,7 @@
 //! (bootstrap scan, half-step check), cleared when done; drawn only on a terminal.
 
 use crate::error::Result;
+use crate::optim::Fitness;
 use crate::study::executor::{Observer, Stage};
 use crate::study::run::ModelRun;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -56,7 +57,7 @@ impl Observer for ProgressLine {
         self.bar = Some(bar);
     }
 
-    fn generation(&mut self, step: usize, best: &[f64], _: &[Vec<f64>]) -> Result<()> {
+    fn generation(&mut self, step: usize, best: &[f64], _: &[Vec<Fitness>]) -> Result<()> {
         if let Some(bar) = &self.bar {
             let lo = best.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = best.iter().copied().fold(f64::NEG_INFINITY, f64::max);

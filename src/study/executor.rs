@@ -2,14 +2,14 @@
 //! asks of a generation into ONE bulk evaluation, and tells observers how it goes. It owns the
 //! loop; the optimisers own their state and their stopping rules.
 
+use super::constraints::Constraints;
 use super::objective::BulkObjective;
 use super::run::ModelRun;
 use super::space::{design_from, DesignGene};
 use crate::batch::Item;
 use crate::error::{Error, Result};
-use crate::model::objective::Summary;
 use crate::model::{Design, Weights};
-use crate::optim::AskTell;
+use crate::optim::{AskTell, Fitness};
 
 /// What a stage of a study runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,9 +32,9 @@ pub trait Observer {
     /// A stage starts: `label` says what runs; `limit` is the most steps it can take (it may
     /// stop sooner, e.g. a GA on stall), None when unknown.
     fn stage(&mut self, stage: Stage, label: &str, limit: Option<usize>);
-    /// A generation was told: the step reached, the best J (N) held at each speed, and the
-    /// costs each speed's optimiser was told (empty where it was done).
-    fn generation(&mut self, step: usize, best: &[f64], told: &[Vec<f64>]) -> Result<()>;
+    /// A generation was told: the step reached, the best J (N) held at each speed, and what
+    /// each speed's optimiser was told (empty where it was done).
+    fn generation(&mut self, step: usize, best: &[f64], told: &[Vec<Fitness>]) -> Result<()>;
     /// The stage is done.
     fn done(&mut self);
     /// A model × objective run is complete.
@@ -46,7 +46,7 @@ pub struct Unobserved;
 
 impl Observer for Unobserved {
     fn stage(&mut self, _: Stage, _: &str, _: Option<usize>) {}
-    fn generation(&mut self, _: usize, _: &[f64], _: &[Vec<f64>]) -> Result<()> {
+    fn generation(&mut self, _: usize, _: &[f64], _: &[Vec<Fitness>]) -> Result<()> {
         Ok(())
     }
     fn done(&mut self) {}
@@ -63,7 +63,7 @@ impl Observer for Both<'_> {
         self.0.stage(stage, label, limit);
         self.1.stage(stage, label, limit);
     }
-    fn generation(&mut self, step: usize, best: &[f64], told: &[Vec<f64>]) -> Result<()> {
+    fn generation(&mut self, step: usize, best: &[f64], told: &[Vec<Fitness>]) -> Result<()> {
         self.0.generation(step, best, told)?;
         self.1.generation(step, best, told)
     }
@@ -74,16 +74,6 @@ impl Observer for Both<'_> {
     fn finished(&mut self, run: &ModelRun) -> Result<()> {
         self.0.finished(run)?;
         self.1.finished(run)
-    }
-}
-
-/// The optimiser's cost of a summary: J, or +inf if any realisation failed (J over a subset of
-/// the roads would not compare with the others').
-pub fn cost(s: &Summary) -> f64 {
-    if s.failed > 0 {
-        f64::INFINITY
-    } else {
-        s.j
     }
 }
 
@@ -101,16 +91,17 @@ impl Search {
         design_from(self.base, &self.space, x)
     }
 
-    /// The best design found so far and its cost.
-    pub fn best(&self) -> (Design, f64) {
-        let (x, cost) = self.optimiser.best();
-        (self.design(&x), cost)
+    /// The best design found so far and its fitness.
+    pub fn best(&self) -> (Design, Fitness) {
+        let (x, fitness) = self.optimiser.best();
+        (self.design(&x), fitness)
     }
 }
 
-/// One search per speed (index = `Item::speed`).
+/// One search per speed (index = `Item::speed`), all under the same constraints.
 pub struct Executor {
     pub searches: Vec<Search>,
+    pub constraints: Constraints,
 }
 
 impl Executor {
@@ -136,28 +127,35 @@ impl Executor {
             } else {
                 objective.evaluate(&items, weights)?.summaries
             };
-            let mut costs = summaries.iter().map(cost);
-            let told: Vec<Vec<f64>> = asks
+            let method = objective.method();
+            let mut fitness = summaries
                 .iter()
-                .map(|a| costs.by_ref().take(a.len()).collect())
+                .map(|s| self.constraints.fitness(s, method));
+            let told: Vec<Vec<Fitness>> = asks
+                .iter()
+                .map(|a| fitness.by_ref().take(a.len()).collect())
                 .collect();
             for (s, c) in self.searches.iter_mut().zip(&told) {
                 if !s.optimiser.is_done() {
                     s.optimiser.tell(c)?;
                 }
             }
-            let best: Vec<f64> = self.searches.iter().map(|s| s.optimiser.best().1).collect();
+            let best: Vec<f64> = self
+                .searches
+                .iter()
+                .map(|s| s.optimiser.best().1.cost)
+                .collect();
             let step = self.searches.iter().map(|s| s.optimiser.generation()).max();
             observer.generation(step.unwrap_or(0), &best, &told)?;
         }
         Ok(())
     }
 
-    /// Tells the optimisers the costs of earlier generations (`told[generation][speed]`, as
+    /// Tells the optimisers the fitness of earlier generations (`told[generation][speed]`, as
     /// observed) without evaluating anything: the optimisers are deterministic given their
-    /// seeds and costs, so this restores their state bit for bit. A recorded generation that
-    /// does not answer what is asked (another configuration) is an error.
-    pub fn replay(&mut self, told: &[Vec<Vec<f64>>]) -> Result<()> {
+    /// seeds and what they are told, so this restores their state bit for bit. A recorded
+    /// generation that does not answer what is asked (another configuration) is an error.
+    pub fn replay(&mut self, told: &[Vec<Vec<Fitness>>]) -> Result<()> {
         let mismatch = |what: String| {
             Error::invalid(
                 "checkpoint",

@@ -1,25 +1,25 @@
 //! What a study has done so far, enough to resume it: the runs it has completed and, of the run
-//! in progress, every cost its optimisers were told. The optimisers are deterministic given
-//! their seeds and the costs told, so replaying the costs restores them bit for bit, random
+//! in progress, every fitness its optimisers were told. The optimisers are deterministic given
+//! their seeds and what they were told, so replaying it restores them bit for bit, random
 //! generators included, without storing their internals.
 
 use super::run::ModelRun;
-use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use crate::optim::Fitness;
+use serde::{Deserialize, Serialize};
 
 /// A study's progress.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Journal {
     /// Runs complete, in study order (model by model, objective by objective).
     pub runs: Vec<ModelRun>,
-    /// Of the next run: `told[generation][speed]`, the costs its optimisers were told (+inf for
-    /// a failed design; JSON writes it as null).
-    #[serde(serialize_with = "costs_out", deserialize_with = "costs_in")]
-    pub told: Vec<Vec<Vec<f64>>>,
+    /// Of the next run: `told[generation][speed]`, what its optimisers were told (a cost, a
+    /// cost with its violation, or null for a failed design).
+    pub told: Vec<Vec<Vec<Fitness>>>,
 }
 
 impl Journal {
     /// Records a generation of the run in progress.
-    pub fn told(&mut self, generation: &[Vec<f64>]) {
+    pub fn told(&mut self, generation: &[Vec<Fitness>]) {
         self.told.push(generation.to_vec());
     }
 
@@ -28,35 +28,4 @@ impl Journal {
         self.runs.push(run.clone());
         self.told.clear();
     }
-}
-
-type Costs = Vec<Vec<Vec<Option<f64>>>>;
-
-fn costs_out<S: Serializer>(told: &[Vec<Vec<f64>>], s: S) -> Result<S::Ok, S::Error> {
-    let finite = |c: &f64| c.is_finite().then_some(*c);
-    let v: Costs = told
-        .iter()
-        .map(|g| {
-            g.iter()
-                .map(|speed| speed.iter().map(finite).collect())
-                .collect()
-        })
-        .collect();
-    v.serialize(s)
-}
-
-fn costs_in<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Vec<Vec<f64>>>, D::Error> {
-    let v = Costs::deserialize(d)?;
-    Ok(v.into_iter()
-        .map(|g| {
-            g.into_iter()
-                .map(|speed| {
-                    speed
-                        .into_iter()
-                        .map(|c| c.unwrap_or(f64::INFINITY))
-                        .collect()
-                })
-                .collect()
-        })
-        .collect())
 }

@@ -4,6 +4,7 @@
 //! ([`run`]); one design evaluated per speed for `eval` ([`single`]).
 
 pub mod analysis;
+pub mod constraints;
 pub mod executor;
 pub mod journal;
 pub mod merge;

@@ -8,6 +8,7 @@
 //! [`analysis`] turns the per-road metrics into the results.
 
 use super::analysis::{self, Interval};
+use super::constraints::Feasibility;
 use super::executor::{Executor, Observer, Search, Stage};
 use super::journal::Journal;
 use super::objective::{AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, TimeDomain};
@@ -18,7 +19,7 @@ use crate::error::Result;
 use crate::eval::Evaluator;
 use crate::model::objective::Summary;
 use crate::model::{Design, Model, Objective, RoadSet, Weights};
-use crate::optim::{AskTell, Brent, BrentConfig, Ga, GenerationRecord, OptimizerKind};
+use crate::optim::{AskTell, Brent, BrentConfig, Fitness, Ga, GenerationRecord, OptimizerKind};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -62,6 +63,10 @@ pub struct SpeedOptimum {
     /// With `--target-ci`: whether the interval of k_s* came within the target.
     #[serde(default)]
     pub target_met: Option<bool>,
+    /// How the optimum stands against the constraints (None without constraints). Where no
+    /// design is feasible the optimum is the least-violating design found.
+    #[serde(default)]
+    pub feasibility: Option<Feasibility>,
     /// Designs whose cost was asked for at this speed (the GA's and the polish's).
     pub evaluations: usize,
     pub generations: usize,
@@ -262,8 +267,9 @@ struct Goal {
     speed_ids: Vec<usize>,
     /// What the optimisers' stage is ([`Stage::Search`] or a [`Stage::Round`]).
     stage: Stage,
-    /// Costs of earlier generations to replay before searching (a resumed run).
-    replay: Vec<Vec<Vec<f64>>>,
+    /// What the optimisers were told in earlier generations, replayed before searching (a
+    /// resumed run).
+    replay: Vec<Vec<Vec<Fitness>>>,
 }
 
 /// One search per speed over the whole design space, as configured (speed i seeds the GA with
@@ -292,15 +298,16 @@ fn searches(config: &Config, space: &[DesignGene], speed_ids: &[usize]) -> Resul
 /// Half-width of the polish's bracket around the GA's best, as a fraction of the gene's width.
 const POLISH_BRACKET: f64 = 0.02;
 
-/// The GA's best design and cost per speed, refined on the same roads: for each gene in turn,
+/// The GA's best design and fitness per speed, refined on the same roads: for each gene in turn,
 /// one Brent search per speed (all speeds in one batch per step) in a bracket of
 /// ±[`POLISH_BRACKET`] of the gene's width around the best, the other genes fixed, to the GA's
-/// resolution. A result replaces the best only where its cost is lower. Returns the designs
-/// asked per speed.
+/// resolution. A result replaces the best only where its fitness is better (feasible and lower,
+/// or less violating where the best is infeasible), so the polish never leaves the feasible
+/// set. Returns the designs asked per speed.
 fn polish(
     config: &Config,
     space: &[DesignGene],
-    best: &mut [(Design, f64)],
+    best: &mut [(Design, Fitness)],
     bulk: &mut dyn BulkObjective,
     weights: &Weights,
     observer: &mut dyn Observer,
@@ -324,6 +331,7 @@ fn polish(
                     })
                 })
                 .collect::<Result<_>>()?,
+            constraints: config.constraints,
         };
         observer.stage(
             Stage::Polish,
@@ -367,13 +375,14 @@ fn optimise(
     let space = config.search.genes(goal.model)?;
     let mut executor = Executor {
         searches: searches(config, &space, &goal.speed_ids)?,
+        constraints: config.constraints,
     };
     executor.replay(&goal.replay)?;
     bulk.replayed(goal.replay.iter().flatten().map(Vec::len).sum());
     observer.stage(goal.stage, &label, Some(generation_limit(config)));
     executor.run(bulk, &goal.weights, observer)?;
     observer.done();
-    let mut best: Vec<(Design, f64)> = executor.searches.iter().map(Search::best).collect();
+    let mut best: Vec<(Design, Fitness)> = executor.searches.iter().map(Search::best).collect();
     let polish_evaluations = match config.search.polish {
         true if config.search.optimizer == OptimizerKind::Ga => {
             polish(config, &space, &mut best, bulk, &goal.weights, observer)?
@@ -388,7 +397,8 @@ fn optimise(
         .flat_map(|speed| [optima[speed], classic].map(|design| Item { design, speed }))
         .collect();
     let scores = bulk.evaluate(&pairs, &goal.weights)?;
-    let time_domain = bulk.method() == Method::Time;
+    let method = bulk.method();
+    let time_domain = method == Method::Time;
     let intervals = if time_domain && config.search.genome == Genome::Stiffness {
         observer.stage(Stage::Bootstrap, &format!("{label}: bootstrap scan"), None);
         let ci = bootstrap(config, &space[0], &goal.weights, &goal.speed_ids, bulk)?;
@@ -412,6 +422,7 @@ fn optimise(
                 scores.summaries[2 * s + 1].clone(),
             );
             let o = &executor.searches[s].optimiser;
+            let feasibility = config.constraints.assess(&opt, method);
             SpeedOptimum {
                 speed: speeds[s],
                 optimum: optima[s],
@@ -429,6 +440,7 @@ fn optimise(
                 resolved: None,
                 realisations: scores.per_road.as_ref().map_or(0, |p| p.roads),
                 target_met: None,
+                feasibility,
                 evaluations: o.evaluations() + polish_evaluations[s],
                 generations: o.generation(),
                 history: o.history().to_vec(),
