@@ -439,3 +439,68 @@ fn ga_resolution_serves_nearby_genomes_from_the_cache() {
         "the cost is the best genome's own"
     );
 }
+
+// Constraints (Deb's feasibility rules).
+
+/// min (x − 3)² subject to x <= 2 on [0, 10]: the optimum is the bound of the feasible set,
+/// x = 2, though every infeasible x in (2, 4) costs less.
+#[test]
+fn ga_under_a_constraint_finds_the_feasible_minimum_on_its_boundary() {
+    let genes = [gene("x", 0.0, 10.0)];
+    for seed in SEEDS {
+        let mut ga = Ga::seeded(&genes, &GaConfig::default(), seed).unwrap();
+        let (x, fitness) = minimize(&mut ga, |asked: &[Vec<f64>]| {
+            asked
+                .iter()
+                .map(|g| Fitness::new((g[0] - 3.0).powi(2), (g[0] / 2.0 - 1.0).max(0.0)))
+                .collect::<Vec<_>>()
+        })
+        .unwrap();
+        assert!(fitness.is_feasible(), "seed {seed}: {fitness:?}");
+        assert!((x[0] - 2.0).abs() < 1e-3, "seed {seed}: {x:?}");
+        assert_eq!(fitness.cost, (x[0] - 3.0).powi(2));
+    }
+}
+
+/// x + 1 <= 0.5 cannot hold on [0, 10]: the GA ends at the least violation, x = 0, whatever
+/// the cost says (it favours x = 10).
+#[test]
+fn ga_with_nothing_feasible_ends_at_the_least_violation() {
+    let genes = [gene("x", 0.0, 10.0)];
+    let mut ga = Ga::seeded(&genes, &GaConfig::default(), 1).unwrap();
+    let (x, fitness) = minimize(&mut ga, |asked: &[Vec<f64>]| {
+        asked
+            .iter()
+            .map(|g| Fitness::new(-g[0], (g[0] + 1.0) / 0.5 - 1.0))
+            .collect::<Vec<_>>()
+    })
+    .unwrap();
+    assert!(!fitness.is_feasible());
+    assert_eq!(x, vec![0.0]);
+    assert_eq!(fitness.violation, 1.0);
+}
+
+/// Brent searches on the cost (towards the infeasible x = 3 under x <= 2.9); its best is the
+/// best point told by feasibility rules.
+#[test]
+fn brent_reports_its_best_feasible_point() {
+    let genes = [gene("x", 0.0, 10.0)];
+    let mut brent = Brent::new(&genes, &BrentConfig::default()).unwrap();
+    let mut told = Vec::new();
+    let (x, fitness) = minimize(&mut brent, |asked: &[Vec<f64>]| {
+        told.push(asked[0][0]);
+        vec![Fitness::new(
+            (asked[0][0] - 3.0).powi(2),
+            (asked[0][0] / 2.9 - 1.0).max(0.0),
+        )]
+    })
+    .unwrap();
+    let want = told
+        .iter()
+        .copied()
+        .filter(|&x| x <= 2.9)
+        .min_by(|a, b| (a - 3.0).abs().total_cmp(&(b - 3.0).abs()))
+        .expect("a feasible point was told");
+    assert_eq!(x, vec![want]);
+    assert!(fitness.is_feasible() && want < 2.9);
+}

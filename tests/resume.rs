@@ -6,8 +6,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// A study long enough to be interrupted: no resolution cache, so every generation integrates.
-fn study_args(dir: &Path, config: &Path) -> Vec<String> {
+/// A study long enough to be interrupted: no resolution cache, so every generation integrates;
+/// `extra` flags on top.
+fn study_args(dir: &Path, config: &Path, extra: &[&str]) -> Vec<String> {
     let mut args: Vec<String> = [
         "run",
         "--model",
@@ -36,6 +37,7 @@ fn study_args(dir: &Path, config: &Path) -> Vec<String> {
     args.push(config.display().to_string());
     args.push("--out".into());
     args.push(dir.display().to_string());
+    args.extend(extra.iter().map(|a| a.to_string()));
     args
 }
 
@@ -66,9 +68,9 @@ fn runs(dir: &Path) -> (serde_json::Value, bool) {
 }
 
 /// Starts the study, waits for its first checkpoint, sends `signal`; returns the exit code.
-fn interrupt(dir: &Path, config: &Path, signal: &str) -> i32 {
+fn interrupt(dir: &Path, config: &Path, signal: &str, extra: &[&str]) -> i32 {
     let mut child = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
-        .args(study_args(dir, config))
+        .args(study_args(dir, config, extra))
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -89,12 +91,13 @@ fn interrupt(dir: &Path, config: &Path, signal: &str) -> i32 {
     child.wait().unwrap().code().expect("exited, not killed")
 }
 
-#[test]
-fn an_interrupted_study_resumes_to_the_uninterrupted_results() {
-    let config = config_file("int");
-    let whole = scratch("whole");
+/// Runs the study whole, then interrupted and resumed, with `extra` flags; returns the runs of
+/// results.json, asserting both agree.
+fn resumes_to_the_uninterrupted_results(name: &str, extra: &[&str]) -> serde_json::Value {
+    let config = config_file(&format!("{name}-int"));
+    let whole = scratch(&format!("{name}-whole"));
     let status = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
-        .args(study_args(&whole, &config))
+        .args(study_args(&whole, &config, extra))
         .output()
         .unwrap();
     assert!(
@@ -107,8 +110,8 @@ fn an_interrupted_study_resumes_to_the_uninterrupted_results() {
         "a complete study keeps no checkpoint"
     );
 
-    let dir = scratch("interrupted");
-    assert_eq!(interrupt(&dir, &config, "-INT"), 130);
+    let dir = scratch(&format!("{name}-interrupted"));
+    assert_eq!(interrupt(&dir, &config, "-INT", extra), 130);
     assert!(dir.join("checkpoint.json").exists());
     let (_, partial) = runs(&dir);
     assert!(
@@ -135,13 +138,31 @@ fn an_interrupted_study_resumes_to_the_uninterrupted_results() {
         runs(&whole).0,
         "resumed results differ from the uninterrupted run"
     );
+    got
+}
+
+#[test]
+fn an_interrupted_study_resumes_to_the_uninterrupted_results() {
+    resumes_to_the_uninterrupted_results("plain", &[]);
+}
+
+/// Under a peak-travel limit near the classic design's (about 8 mm on these roads) the journal
+/// holds violations too, and replaying them restores the optimisers bit for bit.
+#[test]
+fn a_constrained_study_resumes_to_the_uninterrupted_results() {
+    let runs = resumes_to_the_uninterrupted_results("limits", &["--max-travel-peak", "0.008"]);
+    let speeds = runs[0]["speeds"].as_array().unwrap();
+    assert!(
+        speeds.iter().all(|s| s["feasibility"].is_object()),
+        "{runs}"
+    );
 }
 
 #[test]
 fn sigterm_exits_143_with_a_checkpoint() {
     let config = config_file("term-config");
     let dir = scratch("term");
-    assert_eq!(interrupt(&dir, &config, "-TERM"), 143);
+    assert_eq!(interrupt(&dir, &config, "-TERM", &[]), 143);
     assert!(dir.join("checkpoint.json").exists());
     let resume_with_flags = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
         .args(["run", "--roads", "5", "--resume"])

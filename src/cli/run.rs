@@ -355,6 +355,9 @@ pub fn run(a: RunArgs) -> Result<()> {
         notes: Vec::new(),
     };
     out.notes = crate::study::notes(&out.runs, roads.len());
+    for line in crate::study::infeasible_notes(&out.runs) {
+        eprintln!("warning: {line}");
+    }
     if partial.is_some() {
         out.notes.insert(0, format!("PARTIAL: the study was interrupted; these are its complete runs; continue with `suspgpu run --resume {}`", dir.display()));
     }

@@ -138,6 +138,13 @@ pub struct ResultRow {
     pub realisations: usize,
     /// With --target-ci: whether the interval of k_s* met the target.
     pub target_met: Option<bool>,
+    /// Under constraints: whether the optimum keeps every limit (false: the least-violating
+    /// design found, no design was feasible).
+    pub feasible: Option<bool>,
+    /// Under constraints: Σ max(0, g/limit − 1) of the optimum.
+    pub violation: Option<f64>,
+    /// Under constraints: the limits reached or exceeded, `+`-joined.
+    pub active_constraints: Option<String>,
 }
 
 /// Every row of results.csv.
@@ -171,6 +178,9 @@ pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
                 method: run.method,
                 realisations: p.realisations,
                 target_met: p.target_met,
+                feasible: p.feasibility.as_ref().map(|f| f.feasible),
+                violation: p.feasibility.as_ref().map(|f| f.violation),
+                active_constraints: p.feasibility.as_ref().map(|f| f.active_names()),
             })
         })
         .collect()

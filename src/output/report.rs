@@ -142,6 +142,7 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
         "J classic [N]",
         "gain [%]",
         "resolved",
+        "feasible (active limits)",
     ] {
         let _ = write!(h, "<th>{}</th>", escape(c));
     }
@@ -167,6 +168,13 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
                 sig(s.classic.j, 5),
                 sig(s.improvement_pct, 3),
                 resolved.to_string(),
+                s.feasibility.as_ref().map_or("–".to_string(), |f| {
+                    format!(
+                        "{} ({})",
+                        if f.feasible { "yes" } else { "NO" },
+                        f.active_names()
+                    )
+                }),
             ];
             h.push_str("<tr>");
             for (i, c) in cells.iter().enumerate() {

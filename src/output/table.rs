@@ -94,9 +94,10 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
         let extra = run.genes.get(1).map(|g| g.parameter);
         // Realisations per speed, where --target-ci made them differ.
         let adaptive = run.speeds.iter().any(|p| p.target_met.is_some());
+        let constrained = !run.constraints.is_empty();
         let _ = writeln!(
             s,
-            "{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}{}{}",
+            "{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}{}{}{}",
             "v [m/s]",
             "ks* [N/m]",
             "95% CI ks* [N/m]",
@@ -112,6 +113,7 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
                 .as_ref()
                 .map_or(String::new(), |e| format!(" {:>12}", e.name())),
             if adaptive { "  roads target" } else { "" },
+            if constrained { "  feasible active" } else { "" },
         );
         for p in &run.speeds {
             let ci = p
@@ -133,9 +135,16 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
                 }
                 _ => String::new(),
             };
+            let feasibility_v = p.feasibility.as_ref().map_or(String::new(), |f| {
+                format!(
+                    " {:>9} {}",
+                    if f.feasible { "yes" } else { "NO" },
+                    f.active_names()
+                )
+            });
             let _ = writeln!(
                 s,
-                "{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8} {:>8}{}{}",
+                "{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8} {:>8}{}{}{}",
                 p.speed,
                 p.optimum.ks,
                 ci,
@@ -149,7 +158,8 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
                     .map_or("-".to_string(), |e| format!("{e:.4}")),
                 p.evaluations,
                 extra_v,
-                target_v
+                target_v,
+                feasibility_v
             );
         }
     }

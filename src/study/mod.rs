@@ -48,6 +48,7 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
         if let Some(note) = target_note(r, &label) {
             notes.push(note);
         }
+        notes.extend(constraint_notes(r, &label));
         for gene in &r.genes {
             let at_bound: Vec<String> = r
                 .speeds
@@ -78,6 +79,68 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
             ));
         }
     }
+    notes
+}
+
+/// Where no design met the limits: one line per run naming the speeds, the least-violating
+/// design reported in place of an optimum. Empty without constraints or when all are feasible.
+pub fn infeasible_notes(runs: &[ModelRun]) -> Vec<String> {
+    runs.iter()
+        .filter_map(|r| {
+            let at: Vec<String> = r
+                .speeds
+                .iter()
+                .filter_map(|s| {
+                    let f = s.feasibility.as_ref()?;
+                    (!f.feasible).then(|| format!("{} m/s (violation {:.3e})", s.speed, f.violation))
+                })
+                .collect();
+            (!at.is_empty()).then(|| {
+                format!(
+                    "{}: NO feasible design at {}: the least-violating design found is reported instead of an optimum",
+                    r.label(),
+                    at.join(", ")
+                )
+            })
+        })
+        .collect()
+}
+
+/// Under constraints: which limits are active where, that the frequency domain's peak travel
+/// and lift-off are Gaussian-tail estimates, and where no design is feasible.
+fn constraint_notes(r: &ModelRun, label: &str) -> Vec<String> {
+    use constraints::Constraint;
+    let limits = r.constraints.limits();
+    if limits.is_empty() {
+        return Vec::new();
+    }
+    let mut notes = Vec::new();
+    for (c, limit) in &limits {
+        let at: Vec<String> = r
+            .speeds
+            .iter()
+            .filter(|s| s.feasibility.as_ref().is_some_and(|f| f.active.contains(c)))
+            .map(|s| format!("{}", s.speed))
+            .collect();
+        if !at.is_empty() {
+            notes.push(format!(
+                "{label}: the limit {} <= {limit} is active (within {} % of it, or exceeded) at {} m/s",
+                c.name(),
+                100.0 * constraints::ACTIVE_TOLERANCE,
+                at.join(", ")
+            ));
+        }
+    }
+    let gaussian = limits
+        .iter()
+        .any(|(c, _)| matches!(c, Constraint::TravelPeak | Constraint::LiftOff));
+    if r.method == crate::config::Method::Freq && gaussian {
+        notes.push(format!(
+            "{label}: in the frequency domain the peak travel and the lift-off fraction are Gaussian-tail estimates: the peak is {} × the RMS travel (|x| exceeds it 0.27 % of the time), lift-off is P(tyre load > static wheel load)",
+            constraints::GAUSSIAN_PEAK_SIGMAS
+        ));
+    }
+    notes.extend(infeasible_notes(std::slice::from_ref(r)));
     notes
 }
 

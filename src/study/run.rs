@@ -8,7 +8,7 @@
 //! [`analysis`] turns the per-road metrics into the results.
 
 use super::analysis::{self, Interval};
-use super::constraints::Feasibility;
+use super::constraints::{Constraints, Feasibility};
 use super::executor::{Executor, Observer, Search, Stage};
 use super::journal::Journal;
 use super::objective::{AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, TimeDomain};
@@ -82,6 +82,9 @@ pub struct ModelRun {
     pub method: Method,
     pub genes: Vec<DesignGene>,
     pub speeds: Vec<SpeedOptimum>,
+    /// The limits the optima were held to.
+    #[serde(default)]
+    pub constraints: Constraints,
     /// Trajectories integrated (time domain), including the bootstrap scan and the check.
     pub trajectories: u64,
     /// The optima re-run at half the step (time domain): the estimated integration error.
@@ -473,6 +476,7 @@ fn optimise(
         method: bulk.method(),
         genes: space,
         speeds: out,
+        constraints: config.constraints,
         trajectories: bulk.trajectories(),
         accuracy,
         wall_s: start.elapsed().as_secs_f64(),
