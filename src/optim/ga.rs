@@ -171,7 +171,7 @@ impl GaConfig {
     }
 }
 
-fn at_least(name: &str, value: usize, min: usize) -> Result<()> {
+pub(super) fn at_least(name: &str, value: usize, min: usize) -> Result<()> {
     if value >= min {
         Ok(())
     } else {
@@ -179,7 +179,7 @@ fn at_least(name: &str, value: usize, min: usize) -> Result<()> {
     }
 }
 
-fn fraction(name: &str, value: f64) -> Result<()> {
+pub(super) fn fraction(name: &str, value: f64) -> Result<()> {
     if (0.0..=1.0).contains(&value) {
         Ok(())
     } else {
@@ -532,7 +532,7 @@ fn mutate(parent: &[f64], sigma: f64, genes: &[Gene], rng: &mut impl RngCore) ->
 }
 
 /// Uniform on [0, 1) from 53 random bits (as the road phases: the same on every platform).
-fn unit(rng: &mut impl RngCore) -> f64 {
+pub(super) fn unit(rng: &mut impl RngCore) -> f64 {
     (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 

@@ -9,10 +9,12 @@
 pub mod brent;
 mod fitness;
 pub mod ga;
+pub mod nsga2;
 
 pub use brent::{brent_min, Brent, BrentConfig};
 pub use fitness::Fitness;
 pub use ga::{Ga, GaConfig};
+pub use nsga2::{Nsga2, Nsga2Config, ParetoFitness};
 
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};

@@ -1,0 +1,176 @@
+//! NSGA-II against problems with analytic Pareto fronts: ZDT1 (Zitzler, Deb & Thiele 2000) and a
+//! one-gene two-objective problem, with and without a constraint; and its contracts.
+
+use suspgpu::optim::nsga2::Point;
+use suspgpu::optim::{Gene, Nsga2, Nsga2Config, ParetoFitness};
+
+fn run(
+    genes: &[Gene],
+    config: &Nsga2Config,
+    seed: u64,
+    f: impl Fn(&[f64]) -> ParetoFitness,
+) -> Nsga2 {
+    let mut nsga = Nsga2::seeded(genes, config, seed).unwrap();
+    while !nsga.is_done() {
+        let asked = nsga.ask();
+        let told: Vec<ParetoFitness> = asked.iter().map(|g| f(g)).collect();
+        nsga.tell(&told).unwrap();
+    }
+    nsga
+}
+
+/// ZDT1 with `n` genes in [0, 1]: f1 = x1, f2 = g (1 − √(f1/g)), g = 1 + 9 Σ_{i>1} x_i/(n−1);
+/// the front is g = 1: f2 = 1 − √f1, f1 in [0, 1].
+fn zdt1(x: &[f64]) -> ParetoFitness {
+    let n = x.len() as f64;
+    let g = 1.0 + 9.0 * x[1..].iter().sum::<f64>() / (n - 1.0);
+    ParetoFitness::new(vec![x[0], g * (1.0 - (x[0] / g).sqrt())], 0.0)
+}
+
+/// After 250 generations the front's mean distance in f2 from f2 = 1 − √f1 is below 2e-3 and
+/// its largest below 5e-2 (a point off the front stays non-dominated while no population point
+/// lies just left of it), and the front covers f1 in [0.02, 0.98].
+#[test]
+fn zdt1_front_lies_on_the_analytic_front_and_spans_it() {
+    let genes: Vec<Gene> = (0..10)
+        .map(|i| Gene::new(&format!("x{i}"), 0.0, 1.0).unwrap())
+        .collect();
+    let config = Nsga2Config {
+        population: 100,
+        generations: 250,
+        ..Nsga2Config::default()
+    };
+    for seed in [1, 2] {
+        let front = run(&genes, &config, seed, zdt1).front();
+        assert!(front.len() >= 50, "seed {seed}: {} points", front.len());
+        let off: Vec<f64> = front
+            .iter()
+            .map(|p| {
+                let [f1, f2] = [p.fitness.objectives[0], p.fitness.objectives[1]];
+                (f2 - (1.0 - f1.sqrt())).abs()
+            })
+            .collect();
+        let mean = off.iter().sum::<f64>() / off.len() as f64;
+        let worst = off.iter().copied().fold(0.0, f64::max);
+        assert!(
+            mean < 2e-3 && worst < 5e-2,
+            "seed {seed}: mean {mean}, worst {worst}"
+        );
+        let f1 = front.iter().map(|p| p.fitness.objectives[0]);
+        assert!(f1.clone().fold(f64::INFINITY, f64::min) < 0.02);
+        assert!(f1.fold(0.0, f64::max) > 0.98);
+    }
+}
+
+/// f1 = x², f2 = (x − 2)² on [−5, 5]: the Pareto set is x in [0, 2] (below 0 or above 2 both
+/// objectives can improve together). With x <= `limit` as a constraint it is [0, limit].
+fn two_parabolas(limit: f64) -> impl Fn(&[f64]) -> ParetoFitness {
+    move |x: &[f64]| {
+        ParetoFitness::new(
+            vec![x[0] * x[0], (x[0] - 2.0).powi(2)],
+            (x[0] - limit).max(0.0),
+        )
+    }
+}
+
+fn front_genes(front: &[Point]) -> Vec<f64> {
+    let mut x: Vec<f64> = front.iter().map(|p| p.genome[0]).collect();
+    x.sort_by(f64::total_cmp);
+    x
+}
+
+/// The front's genes lie in the Pareto set (to 1e-3 of its length: a point just outside it is
+/// non-dominated until the population holds the end itself), cover it end to end (within 2 %
+/// of its length) and leave no gap wider than 10 % of it.
+fn assert_covers(x: &[f64], low: f64, high: f64) {
+    let length = high - low;
+    let slack = 1e-3 * length;
+    assert!(
+        x.iter().all(|&v| v >= low - slack && v <= high + slack),
+        "{x:?}"
+    );
+    assert!(
+        x[0] - low < 0.02 * length && high - x[x.len() - 1] < 0.02 * length,
+        "{x:?}"
+    );
+    let widest = x.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+    assert!(widest < 0.1 * length, "gap {widest}");
+}
+
+#[test]
+fn one_gene_front_is_the_analytic_pareto_set() {
+    let genes = [Gene::new("x", -5.0, 5.0).unwrap()];
+    let config = Nsga2Config {
+        population: 60,
+        generations: 60,
+        ..Nsga2Config::default()
+    };
+    let nsga = run(&genes, &config, 3, two_parabolas(f64::INFINITY));
+    assert_covers(&front_genes(&nsga.front()), 0.0, 2.0);
+}
+
+#[test]
+fn constrained_front_is_the_feasible_part_of_the_pareto_set() {
+    let genes = [Gene::new("x", -5.0, 5.0).unwrap()];
+    let config = Nsga2Config {
+        population: 60,
+        generations: 60,
+        ..Nsga2Config::default()
+    };
+    let nsga = run(&genes, &config, 4, two_parabolas(1.0));
+    let front = nsga.front();
+    assert!(front.iter().all(|p| p.fitness.is_feasible()));
+    assert_covers(&front_genes(&front), 0.0, 1.0);
+}
+
+/// Nothing feasible (x <= −6 on [−5, 5]): the front is the least-violating design, near x = −5
+/// (within 1e-3 of the width: the bounded operators approach a bound without reaching it).
+#[test]
+fn infeasible_problem_fronts_the_least_violating_design() {
+    let genes = [Gene::new("x", -5.0, 5.0).unwrap()];
+    let config = Nsga2Config {
+        population: 20,
+        generations: 30,
+        ..Nsga2Config::default()
+    };
+    let front = run(&genes, &config, 5, two_parabolas(-6.0)).front();
+    assert!(
+        front
+            .iter()
+            .all(|p| p.genome == front[0].genome && p.genome[0] < -4.99),
+        "{front:?}"
+    );
+}
+
+#[test]
+fn same_seed_same_front_bit_for_bit_and_tell_is_checked() {
+    let genes = [Gene::new("x", -5.0, 5.0).unwrap()];
+    let config = Nsga2Config {
+        population: 20,
+        generations: 10,
+        ..Nsga2Config::default()
+    };
+    let a = run(&genes, &config, 9, two_parabolas(1.0)).front();
+    let b = run(&genes, &config, 9, two_parabolas(1.0)).front();
+    assert_eq!(a, b);
+    assert_ne!(a, run(&genes, &config, 10, two_parabolas(1.0)).front());
+
+    let mut nsga = Nsga2::seeded(&genes, &config, 0).unwrap();
+    assert!(nsga.tell(&[]).is_err(), "tell before ask");
+    let asked = nsga.ask();
+    assert_eq!(nsga.ask(), asked);
+    let one = ParetoFitness::new(vec![1.0, 2.0], 0.0);
+    assert!(nsga.tell(&vec![one.clone(); asked.len() - 1]).is_err());
+    let mut mixed = vec![one; asked.len()];
+    mixed[3] = ParetoFitness::new(vec![1.0], 0.0);
+    assert!(nsga.tell(&mixed).is_err(), "objective counts differ");
+    assert!(Nsga2::seeded(
+        &genes,
+        &Nsga2Config {
+            population: 2,
+            ..config
+        },
+        0
+    )
+    .is_err());
+}
