@@ -9,9 +9,10 @@ use crate::model::road::{read_phases, read_profile, Harmonics, PsdConvention};
 use crate::model::{
     BoucWen, Model, Objective, Parameter, QuarterCar, RoadClass, RoadPsd, RoadSet, Weights,
 };
-use crate::optim::{BrentConfig, GaConfig, OptimizerKind};
+use crate::optim::{BrentConfig, GaConfig, Nsga2Config, OptimizerKind};
 use crate::sim::{Integrator, Precision};
 use crate::study::constraints::Constraints;
+use crate::study::pareto::ParetoObjective;
 use crate::study::space::DesignGene;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -257,6 +258,8 @@ pub struct SearchConfig {
     pub seed: u64,
     pub ga: GaConfig,
     pub brent: BrentConfig,
+    /// NSGA-II settings of a Pareto study.
+    pub nsga2: Nsga2Config,
     /// Bootstrap resamples of the realisations for the confidence interval of the optimum.
     pub bootstrap: usize,
     /// Stiffness values of the scan that the bootstrap re-optimises on (log-spaced in bounds).
@@ -284,6 +287,7 @@ impl Default for SearchConfig {
                 ..GaConfig::default()
             },
             brent: BrentConfig::default(),
+            nsga2: Nsga2Config::default(),
             bootstrap: 200,
             scan_points: 41,
             polish: true,
@@ -319,6 +323,7 @@ impl SearchConfig {
         self.genes(Model::Mr)?;
         self.ga.validate()?;
         self.brent.validate()?;
+        self.nsga2.validate()?;
         if self.optimizer == OptimizerKind::Brent && self.genome != Genome::Stiffness {
             return Err(Error::invalid(
                 "optimizer",
@@ -377,6 +382,9 @@ pub enum Objectives {
     All,
     /// The configured `weights`.
     Custom,
+    /// Pareto fronts of two objectives (`--pareto-objectives`) by NSGA-II, beside the mixed
+    /// optimum.
+    Pareto,
 }
 
 /// The classic stiffness each objective is compared with, N/m (the paper's Table 1).
@@ -441,6 +449,8 @@ pub struct StudyConfig {
     pub checkpoint_every: usize,
     /// Run only this share of the study's units (`suspgpu merge` joins the shards).
     pub shard: Option<Shard>,
+    /// The two objectives of a Pareto study's fronts.
+    pub pareto_objectives: [ParetoObjective; 2],
 }
 
 /// Shard `index` of `count`: the units (model × objective × speed, in study order) whose
@@ -497,6 +507,7 @@ impl Default for StudyConfig {
             max_roads: 512,
             checkpoint_every: 5,
             shard: None,
+            pareto_objectives: [ParetoObjective::J1, ParetoObjective::J2],
         }
     }
 }
@@ -518,6 +529,8 @@ impl StudyConfig {
             Objectives::Tyre => vec![tyre],
             Objectives::All => vec![mixed, comfort, tyre],
             Objectives::Custom => vec![(Objective::Custom, *custom, c.custom)],
+            // The fronts come with the paper's weighted optimum.
+            Objectives::Pareto => vec![mixed],
         }
     }
 
@@ -562,7 +575,28 @@ impl Config {
         }
         self.validate_target()?;
         self.validate_constraints()?;
+        self.validate_pareto()?;
         crate::error::positive("dt", self.integration.dt_max(), "s")
+    }
+
+    /// A front needs two different objectives, and no shards (they split a weighted study).
+    fn validate_pareto(&self) -> Result<()> {
+        let [a, b] = self.study.pareto_objectives;
+        if a == b {
+            return Err(Error::invalid(
+                "pareto-objectives",
+                format!("{},{}", a.name(), b.name()),
+                "must be two different objectives",
+            ));
+        }
+        if self.study.objective == Objectives::Pareto && self.study.shard.is_some() {
+            return Err(Error::invalid(
+                "shard",
+                "with --objective pareto",
+                "a Pareto study runs unsharded",
+            ));
+        }
+        Ok(())
     }
 
     /// Brent's search sees only the cost, so it cannot keep a limit: constraints need the GA.

@@ -174,3 +174,132 @@ fn same_seed_same_front_bit_for_bit_and_tell_is_checked() {
     )
     .is_err());
 }
+
+// The study's fronts against a dense scan of the linear model in the frequency domain.
+
+mod study {
+    use std::sync::Arc;
+    use suspgpu::config::{Config, Models, Objectives, Speeds};
+    use suspgpu::eval::cpu::CpuEvaluator;
+    use suspgpu::model::frequency::FreqSum;
+    use suspgpu::sim::Precision;
+    use suspgpu::study::executor::Unobserved;
+    use suspgpu::study::journal::Journal;
+    use suspgpu::study::pareto::{run_fronts, ParetoRun};
+    use suspgpu::study::run::run_study;
+    use suspgpu::study::single::frequency_domain_summary;
+
+    fn fronts(cfg: &Config) -> Vec<ParetoRun> {
+        cfg.validate().unwrap();
+        let roads = Arc::new(cfg.road.build().unwrap());
+        let mut cpu = CpuEvaluator::new(Precision::F32);
+        let weighted = run_study(
+            cfg,
+            roads.clone(),
+            &mut cpu,
+            &mut Unobserved,
+            &Journal::default(),
+        )
+        .unwrap();
+        run_fronts(cfg, &roads, &mut cpu, &weighted).unwrap()
+    }
+
+    /// (J1, J2) of the linear model at k_s, computed directly.
+    fn j1_j2(cfg: &Config, speed: f64, ks: f64) -> [f64; 2] {
+        let s = frequency_domain_summary(
+            &cfg.vehicle,
+            &cfg.vehicle.design(ks),
+            &cfg.road.spectrum(),
+            &cfg.road.harmonics,
+            speed,
+            FreqSum::Continuous,
+            &cfg.weights,
+        )
+        .unwrap();
+        [s.j1, s.j2]
+    }
+
+    fn dominates(a: [f64; 2], b: [f64; 2], tol: f64) -> bool {
+        a[0] < b[0] * (1.0 - tol) && a[1] < b[1] * (1.0 - tol)
+    }
+
+    /// The measure, 1e-3 relative: every non-dominated point of a 4 001-point scan of k_s whose
+    /// J1 lies within the front's J1 range has its J2 within 1e-3 of the front's (interpolated
+    /// linearly in J1); the front spans the scan's non-dominated J1 range to 1e-3; no front point
+    /// is dominated by a scan point by more than 1e-3 in both objectives; and the weighted
+    /// optimum's J is the front's lowest 0.15 J1 + 0.85 J2 to 1e-3.
+    #[test]
+    fn linear_front_agrees_with_a_dense_scan_of_the_stiffness() {
+        let mut cfg = Config {
+            speeds: Speeds::parse("10,30").unwrap(),
+            ..Config::default()
+        };
+        cfg.study.models = Models::Linear;
+        cfg.study.objective = Objectives::Pareto;
+        let runs = fronts(&cfg);
+        assert_eq!(runs.len(), 1);
+        let tol = 1e-3;
+        let [lo, hi] = cfg.search.ks_bounds;
+        for s in &runs[0].speeds {
+            let scan: Vec<[f64; 2]> = (0..4001)
+                .map(|i| j1_j2(&cfg, s.speed, lo * (hi / lo).powf(i as f64 / 4000.0)))
+                .collect();
+            let non_dominated: Vec<[f64; 2]> = scan
+                .iter()
+                .copied()
+                .filter(|&p| !scan.iter().any(|&q| dominates(q, p, 0.0)))
+                .collect();
+            let front: Vec<[f64; 2]> = s
+                .front
+                .iter()
+                .map(|p| [p.summary.j1, p.summary.j2])
+                .collect();
+            assert!(front.len() >= 50, "{} points", front.len());
+            assert!(
+                front.windows(2).all(|w| w[0][0] <= w[1][0]),
+                "ordered by J1"
+            );
+            let (f_lo, f_hi) = (front[0][0], front[front.len() - 1][0]);
+            let s_lo = non_dominated
+                .iter()
+                .map(|p| p[0])
+                .fold(f64::INFINITY, f64::min);
+            let s_hi = non_dominated.iter().map(|p| p[0]).fold(0.0, f64::max);
+            assert!(
+                f_lo <= s_lo * (1.0 + tol) && f_hi >= s_hi * (1.0 - tol),
+                "span {f_lo}..{f_hi} vs {s_lo}..{s_hi}"
+            );
+            for p in non_dominated
+                .iter()
+                .filter(|p| p[0] >= f_lo && p[0] <= f_hi)
+            {
+                let k = front.partition_point(|f| f[0] < p[0]).max(1);
+                let (a, b) = (front[k - 1], front[k]);
+                let j2 = if b[0] > a[0] {
+                    a[1] + (b[1] - a[1]) * (p[0] - a[0]) / (b[0] - a[0])
+                } else {
+                    a[1].min(b[1])
+                };
+                assert!(
+                    (p[1] / j2 - 1.0).abs() < tol,
+                    "v {}: scan {p:?} vs front J2 {j2}",
+                    s.speed
+                );
+            }
+            for f in &front {
+                assert!(
+                    !scan.iter().any(|&q| dominates(q, *f, tol)),
+                    "v {}: {f:?} dominated",
+                    s.speed
+                );
+            }
+            let weighted = |p: [f64; 2]| 0.15 * p[0] + 0.85 * p[1];
+            let best_on_front = front
+                .iter()
+                .map(|&p| weighted(p))
+                .fold(f64::INFINITY, f64::min);
+            assert!((s.weighted.summary.j / best_on_front - 1.0).abs() < tol);
+            assert!(s.front.iter().all(|p| p.feasible) && s.weighted.feasible);
+        }
+    }
+}

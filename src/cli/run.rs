@@ -5,12 +5,15 @@ use crate::config::{Config, Genome, Method, Models, Objectives, Shard};
 use crate::error::{Error, Result};
 use crate::optim::OptimizerKind;
 use crate::output::checkpoint::{Checkpoint, Checkpointer};
-use crate::output::files::{default_out_dir, write_error, write_study, StudyOutput};
+use crate::output::files::{
+    default_out_dir, pareto_rows, to_csv, write_atomic, write_error, write_study, StudyOutput,
+};
 use crate::output::folder::RunFolder;
 use crate::output::progress::ProgressLine;
 use crate::output::table::study_table;
 use crate::study::executor::Both;
 use crate::study::journal::Journal;
+use crate::study::pareto::{run_fronts, summary_lines, ParetoObjective};
 use crate::study::run::run_study;
 use clap::Args;
 use signal_hook::consts::{SIGINT, SIGTERM};
@@ -83,6 +86,16 @@ pub struct RunArgs {
     #[arg(long, help_heading = "Genetic algorithm",
           help = with_default("Stop after this many generations without improvement", d().search.ga.stall_generations))]
     pub stall_generations: Option<usize>,
+    /// The two objectives of the Pareto fronts (`--objective pareto`) [default: J1,J2].
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        num_args = 1,
+        value_name = "A,B",
+        help_heading = "Study"
+    )]
+    pub pareto_objectives: Option<Vec<ParetoObjective>>,
     /// Largest RMS suspension travel of an optimum, m.
     #[arg(
         long,
@@ -247,6 +260,16 @@ impl RunArgs {
             cfg.study.target_ci = self.target_ci;
         }
         set(&mut cfg.study.max_roads, self.max_roads);
+        if let Some(list) = &self.pareto_objectives {
+            cfg.study.pareto_objectives = <[ParetoObjective; 2]>::try_from(list.as_slice())
+                .map_err(|_| {
+                    Error::invalid(
+                        "pareto-objectives",
+                        list.iter().map(|o| o.name()).collect::<Vec<_>>().join(","),
+                        "give two objectives, e.g. J1,J2",
+                    )
+                })?;
+        }
         let limits = &mut cfg.constraints;
         for (slot, flag) in [
             (&mut limits.max_travel_rms, self.max_travel_rms),
@@ -363,12 +386,23 @@ pub fn run(a: RunArgs) -> Result<()> {
     }
     out.wall_s = start.elapsed().as_secs_f64();
     write_study(folder.staging(), &out)?;
+    let fronts = match (cfg.study.objective, &partial) {
+        (Objectives::Pareto, None) => run_fronts(&cfg, &roads, evaluator.as_mut(), &out.runs)?,
+        _ => Vec::new(),
+    };
+    if !fronts.is_empty() {
+        let path = folder.staging().join("pareto.csv");
+        write_atomic(&path, to_csv(&pareto_rows(&fronts)).as_bytes())?;
+    }
     let written = crate::output::report::write_figures_and_report(folder.staging(), &out)?;
     for s in &written.skipped {
         eprintln!("note: {s}");
     }
     let files = folder.commit()?;
     super::emit(&study_table(&out))?;
+    for line in summary_lines(&fronts) {
+        super::emit(&format!("pareto: {line}\n"))?;
+    }
     super::emit(&format!(
         "wrote {}\n",
         files

@@ -282,3 +282,52 @@ pub fn write_study(dir: &Path, out: &StudyOutput) -> Result<Vec<PathBuf>> {
         })
         .collect()
 }
+
+/// One row of pareto.csv: a point of a front, or the weighted optimum or classic design beside
+/// it.
+#[derive(Debug, Serialize, Deserialize, PartialEq)]
+pub struct ParetoRow {
+    pub model: Model,
+    pub speed_m_s: f64,
+    /// `front`, `weighted` (the paper's weighted optimum) or `classic`.
+    pub point: String,
+    pub ks_n_per_m: f64,
+    pub c_ns_per_m: f64,
+    pub damper_scale: f64,
+    #[serde(rename = "J1_n")]
+    pub j1_n: f64,
+    #[serde(rename = "J2_n")]
+    pub j2_n: f64,
+    pub travel_rms_m: f64,
+    pub feasible: bool,
+}
+
+/// Every row of pareto.csv: per model and speed, the front then the two marked designs.
+pub fn pareto_rows(runs: &[crate::study::pareto::ParetoRun]) -> Vec<ParetoRow> {
+    let row =
+        |model: Model, speed: f64, point: &str, p: &crate::study::pareto::FrontPoint| ParetoRow {
+            model,
+            speed_m_s: speed,
+            point: point.to_string(),
+            ks_n_per_m: p.design.ks,
+            c_ns_per_m: p.design.damping,
+            damper_scale: p.design.damper_scale,
+            j1_n: p.summary.j1,
+            j2_n: p.summary.j2,
+            travel_rms_m: p.summary.travel_rms,
+            feasible: p.feasible,
+        };
+    runs.iter()
+        .flat_map(|r| {
+            r.speeds.iter().flat_map(move |s| {
+                s.front
+                    .iter()
+                    .map(move |p| row(r.model, s.speed, "front", p))
+                    .chain([
+                        row(r.model, s.speed, "weighted", &s.weighted),
+                        row(r.model, s.speed, "classic", &s.classic),
+                    ])
+            })
+        })
+        .collect()
+}

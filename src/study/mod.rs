@@ -9,6 +9,7 @@ pub mod executor;
 pub mod journal;
 pub mod merge;
 pub mod objective;
+pub mod pareto;
 pub mod run;
 pub mod single;
 pub mod space;

@@ -160,24 +160,26 @@ pub fn run_study(
                         observer,
                     )?
                 }
-                Method::Freq => optimise(
-                    &sub,
-                    &goal,
-                    &mut FrequencyDomain {
-                        car: &sub.vehicle,
-                        psd: sub.road.spectrum(),
-                        harmonics: sub.road.harmonics_used(&roads),
-                        form: sub.study.freq_sum,
-                        speeds: &sub.speeds.values,
-                    },
-                    observer,
-                )?,
+                Method::Freq => {
+                    optimise(&sub, &goal, &mut frequency_domain(&sub, &roads), observer)?
+                }
             };
             observer.finished(&run)?;
             runs.push(run);
         }
     }
     Ok(runs)
+}
+
+/// The linear model of `config` in the frequency domain, on the harmonic grid of `roads`.
+pub fn frequency_domain<'a>(config: &'a Config, roads: &RoadSet) -> FrequencyDomain<'a> {
+    FrequencyDomain {
+        car: &config.vehicle,
+        psd: config.road.spectrum(),
+        harmonics: config.road.harmonics_used(roads),
+        form: config.study.freq_sum,
+        speeds: &config.speeds.values,
+    }
 }
 
 /// `--target-ci`: the time-domain run in rounds, each with twice the realisations of the one
