@@ -303,3 +303,60 @@ mod study {
         }
     }
 }
+
+/// The command writes pareto.csv whose marked rows are the weighted study's results.csv rows
+/// (same roads), one summary line per speed giving the front's size as pareto.csv holds it, the
+/// figure and the report's section; a repeated objective is refused.
+#[test]
+fn pareto_run_writes_fronts_beside_the_weighted_results() {
+    use suspgpu::output::files::{ParetoRow, ResultRow};
+    let dir = std::env::temp_dir().join(format!("suspgpu-pareto-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+            .args(["run", "--model", "linear", "--speeds", "10,30", "--quiet"])
+            .args(["--objective", "pareto", "--backend", "cpu", "--out"])
+            .arg(&dir)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = run(&["--max-travel-rms", "1"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let rows: Vec<ParetoRow> = csv::Reader::from_path(dir.join("pareto.csv"))
+        .unwrap()
+        .deserialize()
+        .map(|r| r.unwrap())
+        .collect();
+    let results: Vec<ResultRow> = csv::Reader::from_path(dir.join("results.csv"))
+        .unwrap()
+        .deserialize()
+        .map(|r| r.unwrap())
+        .collect();
+    for r in &results {
+        let at = |point: &'static str| {
+            rows.iter()
+                .filter(move |p| p.speed_m_s == r.speed_m_s && p.point == point)
+        };
+        let weighted: Vec<&ParetoRow> = at("weighted").collect();
+        assert_eq!(weighted.len(), 1);
+        assert_eq!((weighted[0].j1_n, weighted[0].j2_n), (r.j1_n, r.j2_n));
+        assert_eq!(at("classic").next().unwrap().j2_n, r.j2_classic_n);
+        let n = at("front").count();
+        assert!(at("front").all(|p| p.feasible));
+        let line = format!("linear {} m/s: front of {n} points", r.speed_m_s);
+        assert!(stdout.contains(&line), "{line} not in {stdout}");
+    }
+    assert!(dir.join("pareto_linear.svg").exists());
+    let report = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(report.contains("<h2>Pareto fronts</h2>") && report.contains("pareto_linear.svg"));
+    let refused = run(&["--pareto-objectives", "J1,J1", "--force"]);
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("two different objectives"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -89,6 +89,7 @@ pub fn run(a: MergeArgs) -> Result<()> {
         command_line: std::env::args().collect(),
         config,
         wall_s: parts.iter().map(|(_, p)| p.wall_s).fold(0.0, f64::max),
+        pareto: Vec::new(),
         notes: Vec::new(),
         runs,
         ..parts[0].1.clone()

@@ -375,6 +375,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         config: cfg.clone(),
         wall_s: 0.0,
         runs,
+        pareto: Vec::new(),
         notes: Vec::new(),
     };
     out.notes = crate::study::notes(&out.runs, roads.len());
@@ -384,23 +385,20 @@ pub fn run(a: RunArgs) -> Result<()> {
     if partial.is_some() {
         out.notes.insert(0, format!("PARTIAL: the study was interrupted; these are its complete runs; continue with `suspgpu run --resume {}`", dir.display()));
     }
+    if let (Objectives::Pareto, None) = (cfg.study.objective, &partial) {
+        out.pareto = run_fronts(&cfg, &roads, evaluator.as_mut(), &out.runs)?;
+        let path = folder.staging().join("pareto.csv");
+        write_atomic(&path, to_csv(&pareto_rows(&out.pareto)).as_bytes())?;
+    }
     out.wall_s = start.elapsed().as_secs_f64();
     write_study(folder.staging(), &out)?;
-    let fronts = match (cfg.study.objective, &partial) {
-        (Objectives::Pareto, None) => run_fronts(&cfg, &roads, evaluator.as_mut(), &out.runs)?,
-        _ => Vec::new(),
-    };
-    if !fronts.is_empty() {
-        let path = folder.staging().join("pareto.csv");
-        write_atomic(&path, to_csv(&pareto_rows(&fronts)).as_bytes())?;
-    }
     let written = crate::output::report::write_figures_and_report(folder.staging(), &out)?;
     for s in &written.skipped {
         eprintln!("note: {s}");
     }
     let files = folder.commit()?;
     super::emit(&study_table(&out))?;
-    for line in summary_lines(&fronts) {
+    for line in summary_lines(&out.pareto) {
         super::emit(&format!("pareto: {line}\n"))?;
     }
     super::emit(&format!(

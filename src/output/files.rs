@@ -41,6 +41,9 @@ pub struct StudyOutput {
     pub config: Config,
     pub wall_s: f64,
     pub runs: Vec<ModelRun>,
+    /// `--objective pareto`: the fronts, per model.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pareto: Vec<crate::study::pareto::ParetoRun>,
     /// Statements the run makes about its own results (resolution of the schedule).
     pub notes: Vec<String>,
 }

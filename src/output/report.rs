@@ -186,6 +186,15 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
     }
     h.push_str("</table>\n");
 
+    // Pareto fronts.
+    if !out.pareto.is_empty() {
+        h.push_str("<h2>Pareto fronts</h2>\n<p>NSGA-II per speed, on the roads of the weighted study; pareto.csv holds every point.</p>\n<ul>\n");
+        for line in crate::study::pareto::summary_lines(&out.pareto) {
+            let _ = writeln!(h, "<li>{}</li>", escape(&line));
+        }
+        h.push_str("</ul>\n");
+    }
+
     // Figures.
     h.push_str("<h2>Figures</h2>\n");
     for f in figs {

@@ -13,15 +13,18 @@
 //! | ks_opt.svg | optimal k_s vs speed, linear dashed, MR solid, 95 % interval shaded | Fig. 3 |
 //! | j_linear.svg, j_mr.svg | per objective: J at the optimum and at the classic k_s vs speed, ± 1 s.e., and the gain in %, ± 1 paired s.e. | Fig. 4, 5 |
 //! | j1_j2_mr.svg | the same for J1 of the comfort run and J2 of the tyre run, MR model | Fig. 6 |
+//! | pareto_linear.svg, pareto_mr.svg | `--objective pareto`: one front per speed, the weighted optimum and the classic design marked | |
 //! | convergence.svg | best and mean J per generation over the final best, log axis, one line per speed, one panel per run | |
 
 mod axis;
 mod data;
+mod pareto;
 mod render;
 mod road;
 mod study;
 
 pub use data::{color_hex, Axis, Band, Figure, Panel, Rendered, Rgb, Series, Stroke};
+pub use pareto::pareto_figures;
 pub use render::{render, write_figures};
 pub use road::{
     profile_series, psd_panel, road_export_figure, road_profiles_figure, road_psd_figure,

@@ -34,6 +34,7 @@ pub fn study_figures(out: &StudyOutput) -> (Vec<Figure>, Vec<String>) {
     figs.extend(j_figure(out, Model::Mr));
     figs.extend(j1_j2_figure(out));
     figs.extend(convergence_figure(out));
+    figs.extend(super::pareto_figures(out));
     (figs, skipped)
 }
 
