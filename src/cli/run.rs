@@ -5,12 +5,15 @@ use crate::config::{Config, Genome, Method, Models, Objectives, Shard};
 use crate::error::{Error, Result};
 use crate::optim::OptimizerKind;
 use crate::output::checkpoint::{Checkpoint, Checkpointer};
-use crate::output::files::{default_out_dir, write_error, write_study, StudyOutput};
+use crate::output::files::{
+    default_out_dir, pareto_rows, to_csv, write_atomic, write_error, write_study, StudyOutput,
+};
 use crate::output::folder::RunFolder;
 use crate::output::progress::ProgressLine;
 use crate::output::table::study_table;
 use crate::study::executor::Both;
 use crate::study::journal::Journal;
+use crate::study::pareto::{run_fronts, summary_lines, ParetoObjective};
 use crate::study::run::run_study;
 use clap::Args;
 use signal_hook::consts::{SIGINT, SIGTERM};
@@ -83,6 +86,41 @@ pub struct RunArgs {
     #[arg(long, help_heading = "Genetic algorithm",
           help = with_default("Stop after this many generations without improvement", d().search.ga.stall_generations))]
     pub stall_generations: Option<usize>,
+    /// The two objectives of the Pareto fronts (`--objective pareto`) [default: J1,J2].
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        num_args = 1,
+        value_name = "A,B",
+        help_heading = "Study"
+    )]
+    pub pareto_objectives: Option<Vec<ParetoObjective>>,
+    /// Largest RMS suspension travel of an optimum, m.
+    #[arg(
+        long,
+        value_name = "M",
+        allow_hyphen_values = true,
+        help_heading = "Constraints"
+    )]
+    pub max_travel_rms: Option<f64>,
+    /// Largest peak suspension travel (rattle space) of an optimum, m (frequency domain: 3 × the
+    /// RMS travel, the Gaussian level |x| exceeds 0.27 % of the time).
+    #[arg(
+        long,
+        value_name = "M",
+        allow_hyphen_values = true,
+        help_heading = "Constraints"
+    )]
+    pub max_travel_peak: Option<f64>,
+    /// Largest fraction of time the dynamic tyre load may exceed the static wheel load, in (0, 1].
+    #[arg(
+        long,
+        value_name = "F",
+        allow_hyphen_values = true,
+        help_heading = "Constraints"
+    )]
+    pub max_lift_off: Option<f64>,
     /// Keep the GA's best as it is: no local refinement by Brent's method on the same roads.
     #[arg(long, help_heading = "Genetic algorithm")]
     pub no_polish: bool,
@@ -222,6 +260,26 @@ impl RunArgs {
             cfg.study.target_ci = self.target_ci;
         }
         set(&mut cfg.study.max_roads, self.max_roads);
+        if let Some(list) = &self.pareto_objectives {
+            cfg.study.pareto_objectives = <[ParetoObjective; 2]>::try_from(list.as_slice())
+                .map_err(|_| {
+                    Error::invalid(
+                        "pareto-objectives",
+                        list.iter().map(|o| o.name()).collect::<Vec<_>>().join(","),
+                        "give two objectives, e.g. J1,J2",
+                    )
+                })?;
+        }
+        let limits = &mut cfg.constraints;
+        for (slot, flag) in [
+            (&mut limits.max_travel_rms, self.max_travel_rms),
+            (&mut limits.max_travel_peak, self.max_travel_peak),
+            (&mut limits.max_lift_off, self.max_lift_off),
+        ] {
+            if flag.is_some() {
+                *slot = flag;
+            }
+        }
         if self.no_polish {
             cfg.search.polish = false;
         }
@@ -317,11 +375,20 @@ pub fn run(a: RunArgs) -> Result<()> {
         config: cfg.clone(),
         wall_s: 0.0,
         runs,
+        pareto: Vec::new(),
         notes: Vec::new(),
     };
     out.notes = crate::study::notes(&out.runs, roads.len());
+    for line in crate::study::infeasible_notes(&out.runs) {
+        eprintln!("warning: {line}");
+    }
     if partial.is_some() {
         out.notes.insert(0, format!("PARTIAL: the study was interrupted; these are its complete runs; continue with `suspgpu run --resume {}`", dir.display()));
+    }
+    if let (Objectives::Pareto, None) = (cfg.study.objective, &partial) {
+        out.pareto = run_fronts(&cfg, &roads, evaluator.as_mut(), &out.runs)?;
+        let path = folder.staging().join("pareto.csv");
+        write_atomic(&path, to_csv(&pareto_rows(&out.pareto)).as_bytes())?;
     }
     out.wall_s = start.elapsed().as_secs_f64();
     write_study(folder.staging(), &out)?;
@@ -331,6 +398,9 @@ pub fn run(a: RunArgs) -> Result<()> {
     }
     let files = folder.commit()?;
     super::emit(&study_table(&out))?;
+    for line in summary_lines(&out.pareto) {
+        super::emit(&format!("pareto: {line}\n"))?;
+    }
     super::emit(&format!(
         "wrote {}\n",
         files

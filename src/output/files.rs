@@ -41,6 +41,9 @@ pub struct StudyOutput {
     pub config: Config,
     pub wall_s: f64,
     pub runs: Vec<ModelRun>,
+    /// `--objective pareto`: the fronts, per model.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pareto: Vec<crate::study::pareto::ParetoRun>,
     /// Statements the run makes about its own results (resolution of the schedule).
     pub notes: Vec<String>,
 }
@@ -138,6 +141,13 @@ pub struct ResultRow {
     pub realisations: usize,
     /// With --target-ci: whether the interval of k_s* met the target.
     pub target_met: Option<bool>,
+    /// Under constraints: whether the optimum keeps every limit (false: the least-violating
+    /// design found, no design was feasible).
+    pub feasible: Option<bool>,
+    /// Under constraints: Σ max(0, g/limit − 1) of the optimum.
+    pub violation: Option<f64>,
+    /// Under constraints: the limits reached or exceeded, `+`-joined.
+    pub active_constraints: Option<String>,
 }
 
 /// Every row of results.csv.
@@ -171,6 +181,9 @@ pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
                 method: run.method,
                 realisations: p.realisations,
                 target_met: p.target_met,
+                feasible: p.feasibility.as_ref().map(|f| f.feasible),
+                violation: p.feasibility.as_ref().map(|f| f.violation),
+                active_constraints: p.feasibility.as_ref().map(|f| f.active_names()),
             })
         })
         .collect()
@@ -269,6 +282,55 @@ pub fn write_study(dir: &Path, out: &StudyOutput) -> Result<Vec<PathBuf>> {
             let path = dir.join(name);
             write_atomic(&path, text.as_bytes())?;
             Ok(path)
+        })
+        .collect()
+}
+
+/// One row of pareto.csv: a point of a front, or the weighted optimum or classic design beside
+/// it.
+#[derive(Debug, Serialize, Deserialize, PartialEq)]
+pub struct ParetoRow {
+    pub model: Model,
+    pub speed_m_s: f64,
+    /// `front`, `weighted` (the paper's weighted optimum) or `classic`.
+    pub point: String,
+    pub ks_n_per_m: f64,
+    pub c_ns_per_m: f64,
+    pub damper_scale: f64,
+    #[serde(rename = "J1_n")]
+    pub j1_n: f64,
+    #[serde(rename = "J2_n")]
+    pub j2_n: f64,
+    pub travel_rms_m: f64,
+    pub feasible: bool,
+}
+
+/// Every row of pareto.csv: per model and speed, the front then the two marked designs.
+pub fn pareto_rows(runs: &[crate::study::pareto::ParetoRun]) -> Vec<ParetoRow> {
+    let row =
+        |model: Model, speed: f64, point: &str, p: &crate::study::pareto::FrontPoint| ParetoRow {
+            model,
+            speed_m_s: speed,
+            point: point.to_string(),
+            ks_n_per_m: p.design.ks,
+            c_ns_per_m: p.design.damping,
+            damper_scale: p.design.damper_scale,
+            j1_n: p.summary.j1,
+            j2_n: p.summary.j2,
+            travel_rms_m: p.summary.travel_rms,
+            feasible: p.feasible,
+        };
+    runs.iter()
+        .flat_map(|r| {
+            r.speeds.iter().flat_map(move |s| {
+                s.front
+                    .iter()
+                    .map(move |p| row(r.model, s.speed, "front", p))
+                    .chain([
+                        row(r.model, s.speed, "weighted", &s.weighted),
+                        row(r.model, s.speed, "classic", &s.classic),
+                    ])
+            })
         })
         .collect()
 }

@@ -142,6 +142,7 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
         "J classic [N]",
         "gain [%]",
         "resolved",
+        "feasible (active limits)",
     ] {
         let _ = write!(h, "<th>{}</th>", escape(c));
     }
@@ -167,6 +168,13 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
                 sig(s.classic.j, 5),
                 sig(s.improvement_pct, 3),
                 resolved.to_string(),
+                s.feasibility.as_ref().map_or("–".to_string(), |f| {
+                    format!(
+                        "{} ({})",
+                        if f.feasible { "yes" } else { "NO" },
+                        f.active_names()
+                    )
+                }),
             ];
             h.push_str("<tr>");
             for (i, c) in cells.iter().enumerate() {
@@ -177,6 +185,15 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
         }
     }
     h.push_str("</table>\n");
+
+    // Pareto fronts.
+    if !out.pareto.is_empty() {
+        h.push_str("<h2>Pareto fronts</h2>\n<p>NSGA-II per speed, on the roads of the weighted study; pareto.csv holds every point.</p>\n<ul>\n");
+        for line in crate::study::pareto::summary_lines(&out.pareto) {
+            let _ = writeln!(h, "<li>{}</li>", escape(&line));
+        }
+        h.push_str("</ul>\n");
+    }
 
     // Figures.
     h.push_str("<h2>Figures</h2>\n");
