@@ -67,9 +67,31 @@ struct Lane {
     y_k0: f32,
 }
 
-// One trajectory: its design, its speed's grid (block.rs `Grid`) and where its road is.
+// kernel.rs `WkSection<f32>`: one section of the discrete ISO 2631-1 Wk cascade.
+struct WkSection {
+    d1: f32,
+    a2: f32,
+    a3: f32,
+    m0: f32,
+    m1: f32,
+    m2: f32,
+}
+
+// kernel.rs `Weighting<f32>`: the cascade for one grid's step.
+struct Weighting {
+    sections: array<WkSection, 4>,
+}
+
+// kernel.rs `WkState<f32>`: the cascade's integrator states (ic1, ic2) per section.
+struct WkState {
+    ic: array<array<f32, 2>, 4>,
+}
+
+// One trajectory: its design, the Wk cascade and grid of its speed (block.rs `Grid`) and where
+// its road is.
 struct Trajectory {
     lane: Lane,
+    wk: Weighting,
     // Step h, s.
     h: f32,
     // Index of z_r(0) in `road`; z_r at t = k h / 2 is road[road + k], k = 0..=2 total.
@@ -102,6 +124,7 @@ struct Rates {
 // block.rs `Accumulator<f32>`: compensated sums [sum, compensation].
 struct Accumulator {
     sprung: array<f32, 2>,
+    weighted: array<f32, 2>,
     tyre: array<f32, 2>,
     travel: array<f32, 2>,
     peak: f32,
@@ -112,6 +135,7 @@ struct Accumulator {
 struct Track {
     state: State,
     acc: Accumulator,
+    wk_state: WkState,
     steps: u32,
     _pad: u32,
 }
@@ -347,6 +371,21 @@ fn step(ln: Lane, s: State, zr: array<f32, 3>, h: f32) -> Step {
     return rk4(ln, s, zr, h);
 }
 
+// kernel.rs `weigh`: one sample through the Wk cascade; returns the weighted sample.
+fn weigh(wk: Weighting, state: ptr<function, WkState>, input: f32) -> f32 {
+    var v0 = input;
+    for (var i = 0u; i < 4u; i = i + 1u) {
+        let sec = wk.sections[i];
+        let ic = (*state).ic[i];
+        let v3 = v0 - ic[1];
+        let v1 = sec.a2 * v3 + (-sec.d1 * ic[0] + ic[0]);
+        let v2 = sec.a3 * v3 + (sec.a2 * ic[0] + ic[1]);
+        (*state).ic[i] = array<f32, 2>(v1 * 2.0 - ic[0], v2 * 2.0 - ic[1]);
+        v0 = sec.m2 * v2 + (sec.m1 * v1 + sec.m0 * v0);
+    }
+    return v0;
+}
+
 // ---------------------------------------------------------------------------------------------
 // block.rs
 
@@ -373,10 +412,12 @@ fn kahan(acc: array<f32, 2>, value: f32) -> array<f32, 2> {
     return array<f32, 2>(t, (t - acc[0]) - y);
 }
 
-// `Accumulator::add`: adds node rates `r` with trapezoid weight `wgt` > 0.
-fn add(acc: Accumulator, r: Rates, travel: f32, wgt: f32) -> Accumulator {
+// `Accumulator::add`: adds node rates `r`, the weighted force and the travel with trapezoid
+// weight `wgt` > 0.
+fn add(acc: Accumulator, r: Rates, weighted: f32, travel: f32, wgt: f32) -> Accumulator {
     var out = acc;
     out.sprung = kahan(acc.sprung, wgt * r.sprung_force * r.sprung_force);
+    out.weighted = kahan(acc.weighted, wgt * weighted * weighted);
     out.tyre = kahan(acc.tyre, wgt * r.tyre_load * r.tyre_load);
     out.travel = kahan(acc.travel, wgt * travel * travel);
     out.peak = max(acc.peak, abs(travel));
@@ -412,6 +453,8 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
         st = at_rest(road[tr.road]);
     }
     var acc = track.acc;
+    // Zero at rest: the host clears every track before the first dispatch.
+    var wk_state = track.wk_state;
     var n = start;
     // Each step's end sample is the next step's start: read it once.
     var zr_start = road[tr.road + 2u * n];
@@ -425,18 +468,21 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
         let wgt = weight(tr, n);
         let s = st;
         let next = step(tr.lane, s, zr, h);
+        let weighted = weigh(tr.wk, &wk_state, next.r.sprung_force);
         if (wgt > 0.0) {
-            acc = add(acc, next.r, s.zs - s.zu, wgt);
+            acc = add(acc, next.r, weighted, s.zs - s.zu, wgt);
         }
         st = next.next;
         n = n + 1u;
     }
     if (n == tr.total) {
         let r = rates(tr.lane, st, road[tr.road + 2u * tr.total]);
-        acc = add(acc, r, st.zs - st.zu, 0.5);
+        let weighted = weigh(tr.wk, &wk_state, r.sprung_force);
+        acc = add(acc, r, weighted, st.zs - st.zu, 0.5);
     }
     track.state = st;
     track.acc = acc;
+    track.wk_state = wk_state;
     track.steps = n;
     tracks[i] = track;
 }

@@ -502,11 +502,17 @@ impl StudyConfig {
     /// (objective, weights, classic k_s) of each objective to run.
     pub fn objectives(&self, custom: &Weights) -> Vec<(Objective, Weights, f64)> {
         let c = &self.classic;
+        // Every objective measures J1 as the configured weights do.
         let one = |w1: f64, w2: f64| Weights {
             comfort: w1,
             road_holding: w2,
+            ..*custom
         };
-        let mixed = (Objective::Mixed, Weights::default(), c.mixed);
+        let paper = Weights {
+            comfort_measure: custom.comfort_measure,
+            ..Weights::default()
+        };
+        let mixed = (Objective::Mixed, paper, c.mixed);
         let comfort = (Objective::Comfort, one(1.0, 0.0), c.comfort);
         let tyre = (Objective::Tyre, one(0.0, 1.0), c.tyre);
         match self.objective {

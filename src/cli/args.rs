@@ -2,6 +2,7 @@
 
 use crate::config::{Config, Speeds};
 use crate::error::{Error, Result};
+use crate::model::objective::Comfort;
 use crate::model::road::{Harmonics, PsdConvention};
 use crate::model::{RoadClass, RoadPsd, Weights};
 use crate::sim::{Integrator, Precision};
@@ -140,6 +141,10 @@ pub struct PhysicsArgs {
         allow_hyphen_values = true
     , value_parser = weights_arg)]
     pub weights: Option<Weights>,
+    /// What J1 measures: raw, the paper's RMS of m_s z̈_s; wk, m_s a_w with ISO 2631-1's
+    /// Wk-weighted RMS acceleration a_w (both N, so the weights keep their meaning).
+    #[arg(help_heading = "Setup", long, value_name = "MEASURE")]
+    pub comfort: Option<Comfort>,
 }
 
 /// The MR damper's modified Bouc-Wen parameters in SI units, each over the config's damper.
@@ -265,6 +270,7 @@ pub fn parse_weights(text: &str) -> Result<Weights> {
     let weights = Weights {
         comfort: w(parts[0])?,
         road_holding: w(parts[1])?,
+        ..Weights::default()
     };
     weights.validate()?;
     Ok(weights)
@@ -347,8 +353,10 @@ impl PhysicsArgs {
         set(&mut cfg.vehicle.damping, self.damping);
         self.damper.apply(cfg)?;
         if let Some(w) = self.weights {
-            cfg.weights = w;
+            cfg.weights.comfort = w.comfort;
+            cfg.weights.road_holding = w.road_holding;
         }
+        set(&mut cfg.weights.comfort_measure, self.comfort);
         cfg.validate()
     }
 }

@@ -1,6 +1,7 @@
 //! The linear quarter car in the frequency domain (paper eq. 9, MODEL.md §4): the variance of a
 //! response is ∫ |H(2π v Ω)|² S(Ω) dΩ, Ω in cycles/m; its RMS is the square root.
 
+use super::iso2631;
 use super::road::{Harmonics, RoadPsd};
 use super::{Design, QuarterCar};
 use nalgebra::Complex;
@@ -31,6 +32,8 @@ pub struct LinearResponse {
 pub struct Gains {
     /// Sprung-mass force m_s z̈_s per road height, (N/m)².
     pub sprung: f64,
+    /// The same after the ISO 2631-1 Wk weighting, |Wk|² times `sprung`, (N/m)².
+    pub weighted: f64,
     /// Tyre load k_t (z_u - z_r) per road height, (N/m)².
     pub tyre: f64,
     /// Suspension travel per road height (dimensionless)².
@@ -41,13 +44,14 @@ impl Gains {
     fn scaled(self, s: f64) -> Gains {
         Gains {
             sprung: self.sprung * s,
+            weighted: self.weighted * s,
             tyre: self.tyre * s,
             travel: self.travel * s,
         }
     }
     /// Self, if every variance is a finite number.
     fn finite(self) -> Option<Gains> {
-        [self.sprung, self.tyre, self.travel]
+        [self.sprung, self.weighted, self.tyre, self.travel]
             .iter()
             .all(|v| v.is_finite())
             .then_some(self)
@@ -56,6 +60,7 @@ impl Gains {
     fn add(self, o: Gains) -> Gains {
         Gains {
             sprung: self.sprung + o.sprung,
+            weighted: self.weighted + o.weighted,
             tyre: self.tyre + o.tyre,
             travel: self.travel + o.travel,
         }
@@ -86,8 +91,10 @@ impl LinearResponse {
         // m_s z̈_s = -(k_s x + c ẋ) = -K X.
         let sprung = k * x;
         let tyre = (zu - 1.0) * self.kt;
+        let wk = iso2631::wk_gain(omega / (2.0 * std::f64::consts::PI));
         Gains {
             sprung: sprung.norm_sqr(),
+            weighted: sprung.norm_sqr() * wk * wk,
             tyre: tyre.norm_sqr(),
             travel: x.norm_sqr(),
         }
@@ -229,6 +236,7 @@ fn adaptive(
     let ok = |x: f64, y: f64, t: f64| (x - y).abs() <= t;
     if depth >= 20
         || (ok(fine.sprung, coarse.sprung, tol.sprung)
+            && ok(fine.weighted, coarse.weighted, tol.weighted)
             && ok(fine.tyre, coarse.tyre, tol.tyre)
             && ok(fine.travel, coarse.travel, tol.travel))
     {

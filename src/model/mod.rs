@@ -2,6 +2,7 @@
 
 pub mod damper;
 pub mod frequency;
+pub mod iso2631;
 pub mod objective;
 pub mod road;
 pub mod vehicle;

@@ -29,7 +29,36 @@ impl Objective {
     }
 }
 
-/// Weights of J = w1 J1 + w2 J2.
+/// What J1, the ride-comfort term, measures. Both are forces (N), so the weights w1, w2 keep
+/// their meaning whichever is chosen.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Comfort {
+    /// The paper's RMS of m_s z̈_s.
+    #[default]
+    Raw,
+    /// m_s a_w: the sprung mass times ISO 2631-1's Wk-weighted RMS acceleration.
+    Wk,
+}
+
+impl Comfort {
+    /// J1 under this measure, from the raw and the Wk-weighted RMS sprung-mass force (N).
+    pub fn pick(self, raw: f64, weighted: f64) -> f64 {
+        match self {
+            Comfort::Raw => raw,
+            Comfort::Wk => weighted,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Comfort::Raw => "raw",
+            Comfort::Wk => "wk",
+        }
+    }
+}
+
+/// Weights of J = w1 J1 + w2 J2, and what J1 measures.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Weights {
@@ -37,6 +66,8 @@ pub struct Weights {
     pub comfort: f64,
     /// w2, on road holding J2 (RMS tyre dynamic load).
     pub road_holding: f64,
+    /// What J1 is: the raw or the Wk-weighted sprung-mass force.
+    pub comfort_measure: Comfort,
 }
 
 impl Default for Weights {
@@ -45,6 +76,7 @@ impl Default for Weights {
         Weights {
             comfort: 0.15,
             road_holding: 0.85,
+            comfort_measure: Comfort::Raw,
         }
     }
 }
@@ -66,6 +98,16 @@ impl Weights {
     pub fn combine(&self, j1: f64, j2: f64) -> f64 {
         self.comfort * j1 + self.road_holding * j2
     }
+
+    /// J1 of one trajectory under [`Weights::comfort_measure`], N.
+    pub fn j1(&self, m: &Metrics) -> f64 {
+        self.comfort_measure.pick(m.j1, m.j1_wk)
+    }
+
+    /// J of one trajectory, N.
+    pub fn of(&self, m: &Metrics) -> f64 {
+        self.combine(self.j1(m), m.j2)
+    }
 }
 
 /// What one trajectory measured, over the measured part of the run (after any warm-up).
@@ -75,6 +117,12 @@ pub struct Metrics {
     pub j1: f64,
     /// RMS tyre dynamic load k_t (z_u - z_r), N.
     pub j2: f64,
+    /// RMS of the Wk-weighted m_s z̈_s, N (= m_s a_w): J1 under [`Comfort::Wk`].
+    #[serde(default)]
+    pub j1_wk: f64,
+    /// ISO 2631-1 a_w: RMS of the Wk-weighted z̈_s, m/s² (trapezoid rule, as J1).
+    #[serde(default)]
+    pub a_w: f64,
     /// RMS suspension travel x = z_s - z_u, m.
     pub travel_rms: f64,
     /// Peak |x|, m.
@@ -94,7 +142,7 @@ pub struct Summary {
     /// w1 E[J1] + w2 E[J2], N.
     #[serde(rename = "J", deserialize_with = "crate::serde_float::inf_if_null")]
     pub j: f64,
-    /// E[J1], N.
+    /// E[J1], N: of the raw or the weighted force, as the weights' comfort measure says.
     #[serde(rename = "J1", deserialize_with = "crate::serde_float::inf_if_null")]
     pub j1: f64,
     /// E[J2], N.
@@ -103,6 +151,9 @@ pub struct Summary {
     /// Standard error of J over the realisations, N (0 with one realisation).
     #[serde(rename = "J_stderr")]
     pub j_stderr: f64,
+    /// E[a_w], ISO 2631-1's weighted RMS acceleration, m/s².
+    #[serde(default, deserialize_with = "crate::serde_float::inf_if_null")]
+    pub a_w: f64,
     /// Mean RMS suspension travel, m.
     pub travel_rms: f64,
     /// Largest |x| over all realisations, m.
@@ -124,16 +175,19 @@ impl Summary {
                 j: f64::INFINITY,
                 j1: f64::INFINITY,
                 j2: f64::INFINITY,
+                a_w: f64::INFINITY,
                 failed,
                 ..Summary::default()
             };
         }
         let field = |f: fn(&Metrics) -> f64| ok.iter().map(|m| f(m)).collect::<Vec<f64>>();
-        let j_road: Vec<f64> = ok.iter().map(|m| weights.combine(m.j1, m.j2)).collect();
+        let j_road: Vec<f64> = ok.iter().map(|m| weights.of(m)).collect();
+        let j1_road: Vec<f64> = ok.iter().map(|m| weights.j1(m)).collect();
         Summary {
             j: stats::mean(&j_road),
-            j1: stats::mean(&field(|m| m.j1)),
+            j1: stats::mean(&j1_road),
             j2: stats::mean(&field(|m| m.j2)),
+            a_w: stats::mean(&field(|m| m.a_w)),
             j_stderr: stats::standard_error(&j_road),
             travel_rms: stats::mean(&field(|m| m.travel_rms)),
             travel_peak: ok.iter().map(|m| m.travel_peak).fold(0.0, f64::max),

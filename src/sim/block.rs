@@ -2,7 +2,7 @@
 //! one trajectory, and where the lanes share a road realisation each road sample is read once
 //! per block.
 
-use super::kernel::{Lane, Rates, Shared, State, Stepper};
+use super::kernel::{weigh, Lane, Rates, Shared, State, Stepper, Weighting, WkState};
 use super::simd::Pack;
 use super::wgsl::wgsl_struct;
 use super::Real;
@@ -48,6 +48,8 @@ wgsl_struct! {
     #[derive(Clone, Copy, Debug, Default)]
     pub struct Accumulator<P> {
         pub sprung: [P; 2],
+        /// Of the Wk-weighted sprung-mass force m_s z̈_s, N².
+        pub weighted: [P; 2],
         pub tyre: [P; 2],
         pub travel: [P; 2],
         pub peak: P,
@@ -68,6 +70,7 @@ impl<P: Pack> Accumulator<P> {
         let z = P::splat(P::Scalar::zero());
         Accumulator {
             sprung: [z; 2],
+            weighted: [z; 2],
             tyre: [z; 2],
             travel: [z; 2],
             peak: z,
@@ -75,12 +78,21 @@ impl<P: Pack> Accumulator<P> {
         }
     }
 
-    /// Adds node rates `r` with trapezoid weight `wgt` > 0. A NaN travel makes the peak NaN, so
-    /// the trajectory is reported as failed.
+    /// Adds node rates `r`, the node's Wk-weighted m_s z̈_s `weighted` (N) and its travel (m)
+    /// with trapezoid weight `wgt` > 0. A NaN travel makes the peak NaN, so the trajectory is
+    /// reported as failed.
     #[inline(always)]
-    pub fn add(&mut self, sh: &Shared<P::Scalar>, r: &Rates<P>, travel: P, wgt: P::Scalar) {
+    pub fn add(
+        &mut self,
+        sh: &Shared<P::Scalar>,
+        r: &Rates<P>,
+        weighted: P,
+        travel: P,
+        wgt: P::Scalar,
+    ) {
         let w = P::splat(wgt);
         kahan(&mut self.sprung, w * r.sprung_force * r.sprung_force);
+        kahan(&mut self.weighted, w * weighted * weighted);
         kahan(&mut self.tyre, w * r.tyre_load * r.tyre_load);
         kahan(&mut self.travel, w * travel * travel);
         self.peak = self.peak.max(travel.abs());
@@ -93,6 +105,7 @@ impl<P: Pack> Accumulator<P> {
         let pair = |a: &[P; 2]| [a[0].lane(l), a[1].lane(l)];
         Accumulator {
             sprung: pair(&self.sprung),
+            weighted: pair(&self.weighted),
             tyre: pair(&self.tyre),
             travel: pair(&self.travel),
             peak: self.peak.lane(l),
@@ -102,12 +115,14 @@ impl<P: Pack> Accumulator<P> {
 }
 
 impl<T: Real> Accumulator<T> {
-    /// The metrics of a finished trajectory of `grid`.
-    pub fn metrics(&self, grid: &Grid, end: &State<T>) -> Metrics {
+    /// The metrics of a finished trajectory of `grid`; m_s (kg) turns the weighted force into
+    /// a_w.
+    pub fn metrics(&self, grid: &Grid, end: &State<T>, sprung_mass: f64) -> Metrics {
         let n = grid.steps as f64;
         let rms = |s: &[T; 2]| (s[0].to_f64() / n).sqrt();
         let finite = [
             self.sprung[0],
+            self.weighted[0],
             self.tyre[0],
             self.travel[0],
             end.zs,
@@ -119,6 +134,8 @@ impl<T: Real> Accumulator<T> {
         let peak = self.peak.to_f64();
         Metrics {
             j1: rms(&self.sprung),
+            j1_wk: rms(&self.weighted),
+            a_w: rms(&self.weighted) / sprung_mass,
             j2: rms(&self.tyre),
             travel_rms: rms(&self.travel),
             travel_peak: peak,
@@ -178,7 +195,9 @@ impl<'a, P: Pack> BlockRoads<'a, P> {
 
 /// Integrates one pack of trajectories over `grid`: lane l has the design `lanes[l]` and reads
 /// its road `roads[l]`, which holds z_r at every half step (2 · total steps + 1 samples, m).
-/// Both slices hold exactly `P::LANES` entries.
+/// Both slices hold exactly `P::LANES` entries. m_s z̈_s, the force J1 reads, runs through the
+/// Wk cascade at every node, the warm-up's included, from rest (Wk is linear: the weighted force
+/// is m_s times the weighted z̈_s, and one multiply per node less).
 #[inline(always)]
 pub fn integrate_block<P: Pack, S: Stepper>(
     stepper: S,
@@ -202,20 +221,27 @@ pub fn integrate_block<P: Pack, S: Stepper>(
     let mut z_start = block_roads.at(0);
     let mut st = at_rest(z_start);
     let mut acc = Accumulator::<P>::zero();
+    let wk = Weighting::<P::Scalar>::new(grid.dt);
+    let mut wk_state = WkState::<P>::at_rest();
     for n in 0..total {
         let z_mid = block_roads.at(2 * n + 1);
         let z_end = block_roads.at(2 * n + 2);
         let (next, r) = stepper.step(sh, &ln, &st, [z_start, z_mid, z_end], h);
+        let weighted = weigh(&wk, &mut wk_state, r.sprung_force);
         let wgt = grid.weight(n as u64);
         if wgt > 0.0 {
-            acc.add(sh, &r, st.zs - st.zu, P::Scalar::of(wgt));
+            acc.add(sh, &r, weighted, st.zs - st.zu, P::Scalar::of(wgt));
         }
         st = next;
         z_start = z_end;
     }
     let r = stepper.rates(sh, &ln, &st, z_start);
-    acc.add(sh, &r, st.zs - st.zu, P::Scalar::of(0.5));
+    let weighted = weigh(&wk, &mut wk_state, r.sprung_force);
+    acc.add(sh, &r, weighted, st.zs - st.zu, P::Scalar::of(0.5));
     (0..P::LANES)
-        .map(|l| acc.lane(l).metrics(grid, &st.lane(l)))
+        .map(|l| {
+            acc.lane(l)
+                .metrics(grid, &st.lane(l), sh.sprung_mass.to_f64())
+        })
         .collect()
 }

@@ -8,7 +8,7 @@
 use super::simd::{exp_nonpos, Pack};
 use super::wgsl::wgsl_struct;
 use super::Real;
-use crate::model::{BoucWen, Design, Model, QuarterCar};
+use crate::model::{iso2631, BoucWen, Design, Model, QuarterCar};
 use num_traits::{Float, One, Zero};
 
 wgsl_struct! {
@@ -82,6 +82,39 @@ wgsl_struct! {
     }
 }
 
+wgsl_struct! {
+    /// One section of the discrete Wk weighting in the kernel's float type: the coefficients of
+    /// [`crate::model::iso2631::DigitalSection`] (its doc has the update).
+    #[derive(Clone, Copy, Debug, Default)]
+    pub struct WkSection<T> {
+        pub d1: T,
+        pub a2: T,
+        pub a3: T,
+        pub m0: T,
+        pub m1: T,
+        pub m2: T,
+    }
+}
+
+wgsl_struct! {
+    /// The discrete ISO 2631-1 Wk cascade for one grid's step, computed in f64 and cast once.
+    /// Per grid, not in [`Shared`]: the step T / ceil(T / dt_max) differs between the speeds of
+    /// one batch, and coefficients for dt_max would shift every frequency by up to 1/N.
+    #[derive(Clone, Copy, Debug, Default)]
+    pub struct Weighting<T> {
+        pub sections: [WkSection<T>; 4],
+    }
+}
+
+wgsl_struct! {
+    /// State of the Wk cascade: the two trapezoidal integrator states (ic1, ic2) per section,
+    /// zero at rest.
+    #[derive(Clone, Copy, Debug, Default)]
+    pub struct WkState<P> {
+        pub ic: [[P; 2]; 4],
+    }
+}
+
 /// Time derivatives of the state, plus what the metrics read at a node.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Rates<P> {
@@ -131,6 +164,54 @@ impl<T: Real> Shared<T> {
             _pad: T::zero(),
         }
     }
+}
+
+impl<T: Real> Weighting<T> {
+    /// The cascade for step `dt` (s).
+    pub fn new(dt: f64) -> Self {
+        Weighting {
+            sections: iso2631::wk_digital(dt).map(|d| WkSection {
+                d1: T::of(d.d1),
+                a2: T::of(d.a2),
+                a3: T::of(d.a3),
+                m0: T::of(d.m0),
+                m1: T::of(d.m1),
+                m2: T::of(d.m2),
+            }),
+        }
+    }
+}
+
+impl<P: Pack> WkState<P> {
+    pub fn at_rest() -> Self {
+        WkState {
+            ic: [[all(P::Scalar::zero()); 2]; 4],
+        }
+    }
+
+    /// Lane l of a pack of states.
+    pub fn lane(&self, l: usize) -> WkState<P::Scalar> {
+        WkState {
+            ic: self.ic.map(|[a, b]| [a.lane(l), b.lane(l)]),
+        }
+    }
+}
+
+/// One sample through the Wk cascade (any unit: the cascade is linear): returns the weighted
+/// sample and advances the state. 10 operations per section (see `DigitalSection`).
+#[inline(always)]
+pub fn weigh<P: Pack>(wk: &Weighting<P::Scalar>, state: &mut WkState<P>, input: P) -> P {
+    let two = all::<P>(P::Scalar::of(2.0));
+    let mut v0 = input;
+    for (sec, ic) in wk.sections.iter().zip(state.ic.iter_mut()) {
+        let v3 = v0 - ic[1];
+        let v1 = all::<P>(sec.a2).mul_add(v3, all::<P>(-sec.d1).mul_add(ic[0], ic[0]));
+        let v2 = all::<P>(sec.a3).mul_add(v3, all::<P>(sec.a2).mul_add(ic[0], ic[1]));
+        ic[0] = v1.mul_add(two, -ic[0]);
+        ic[1] = v2.mul_add(two, -ic[1]);
+        v0 = all::<P>(sec.m2).mul_add(v2, all::<P>(sec.m1).mul_add(v1, all::<P>(sec.m0) * v0));
+    }
+    v0
 }
 
 impl<T: Real> Lane<T> {

@@ -95,8 +95,9 @@ pub fn time_domain(
         .collect())
 }
 
-/// The linear model's metrics at speed v from the road PSD (paper eq. 9). Travel peak is not
-/// defined for a Gaussian process and is reported as 0; lift-off is the Gaussian tail.
+/// The linear model's metrics at speed v from the road PSD (paper eq. 9); a_w from the Wk-weighted
+/// sprung-mass force, a_w² = ∫ |Wk|² |H_sprung|² S dΩ / m_s². Travel peak is not defined for a
+/// Gaussian process and is reported as 0; lift-off is the Gaussian tail.
 pub fn frequency_domain_summary(
     car: &QuarterCar,
     design: &Design,
@@ -123,11 +124,14 @@ pub fn frequency_domain_summary(
             &format!("{e}: the inputs are out of the range the frequency domain can evaluate"),
         )
     })?;
-    let (j1, j2) = (v.sprung.sqrt(), v.tyre.sqrt());
+    let j1_wk = v.weighted.sqrt();
+    let j1 = weights.comfort_measure.pick(v.sprung.sqrt(), j1_wk);
+    let j2 = v.tyre.sqrt();
     Ok(Summary {
         j: weights.combine(j1, j2),
         j1,
         j2,
+        a_w: j1_wk / car.sprung_mass,
         j_stderr: 0.0,
         travel_rms: v.travel.sqrt(),
         travel_peak: 0.0,

@@ -25,6 +25,8 @@ wgsl_struct! {
     #[derive(Clone, Copy, Debug)]
     pub struct Trajectory {
         pub lane: kernel::Lane<f32>,
+        /// The Wk cascade for this trajectory's step.
+        pub wk: kernel::Weighting<f32>,
         /// Step, s.
         pub h: f32,
         /// Index of z_r(0) in the bound road page.
@@ -43,6 +45,8 @@ wgsl_struct! {
     pub struct Track {
         pub state: kernel::State<f32>,
         pub acc: Accumulator<f32>,
+        /// The Wk cascade's state.
+        pub wk_state: kernel::WkState<f32>,
         /// Steps done so far (checked against the expected total after the run).
         pub steps: u32,
         pub _pad: u32,
@@ -55,6 +59,9 @@ pub fn table() -> Vec<StructLayout> {
         kernel::Shared::<f32>::layout(),
         Control::layout(),
         kernel::Lane::<f32>::layout(),
+        kernel::WkSection::<f32>::layout(),
+        kernel::Weighting::<f32>::layout(),
+        kernel::WkState::<f32>::layout(),
         Trajectory::layout(),
         kernel::State::<f32>::layout(),
         Accumulator::<f32>::layout(),

@@ -925,10 +925,11 @@ impl GpuEvaluator {
                         expected
                     )));
                 }
-                let mut m = track.acc.metrics(grid, &track.state);
+                let mut m = track.acc.metrics(grid, &track.state, prepared.scenario.car.sprung_mass);
                 m.steps = track.steps as u64;
                 let a = &track.acc;
-                Ok((m, a.sprung[1] != 0.0 || a.tyre[1] != 0.0 || a.travel[1] != 0.0))
+                let compensated = [a.sprung, a.weighted, a.tyre, a.travel];
+                Ok((m, compensated.iter().any(|s| s[1] != 0.0)))
             })
             .collect::<Result<_>>()?;
         for (&(m, _), &(index, _)) in reduced.iter().zip(&sb.outputs) {

@@ -145,6 +145,12 @@ pub fn sub_batches(
         .iter()
         .map(|it| kernel::Lane::new(sc.model, &sc.damper, &it.design))
         .collect();
+    // One cascade per grid: its coefficients depend on the step.
+    let weightings: Vec<kernel::Weighting<f32>> = prepared
+        .grids
+        .iter()
+        .map(|g| kernel::Weighting::new(g.dt))
+        .collect();
     let mut out: Vec<SubBatch> = Vec::new();
     let mut first = 0usize;
     for (p, tables) in roads.pages.iter().enumerate() {
@@ -156,6 +162,7 @@ pub fn sub_batches(
                 let total = grid.total_steps() as u32;
                 cur.trajectories.push(layout::Trajectory {
                     lane: lanes[i],
+                    wk: weightings[speed],
                     h: grid.dt as f32,
                     road: offset,
                     total,
