@@ -242,8 +242,21 @@ fn against_cpu(what: &str, g: &mut GpuEvaluator, p: &Prepared, its: &[Item]) -> 
     // f32 against f64 at the same step: the accuracy bound of the f32 path.
     let j1_64 = max_rel(&got, &f64s, |m| m.j1);
     let j2_64 = max_rel(&got, &f64s, |m| m.j2);
+    // The ISO 2631-1 a_w: the Wk cascade on both backends, held to J1's tolerances.
+    let aw = max_rel(&got, &f32s, |m| m.a_w);
+    let aw_64 = max_rel(&got, &f64s, |m| m.a_w);
     eprintln!(
-        "{what}: gpu vs cpu f32: J1 {j1:.2e} J2 {j2:.2e} travel_rms {tr:.2e} peak {pk:.2e} lift {lift:.1e}; vs cpu f64: J1 {j1_64:.2e} J2 {j2_64:.2e}"
+        "{what}: gpu vs cpu f32: J1 {j1:.2e} J2 {j2:.2e} a_w {aw:.2e} travel_rms {tr:.2e} peak {pk:.2e} lift {lift:.1e}; vs cpu f64: J1 {j1_64:.2e} J2 {j2_64:.2e} a_w {aw_64:.2e}"
+    );
+    for (path, ms) in [("GPU", &got), ("CPU f32", &f32s), ("CPU f64", &f64s)] {
+        assert!(
+            ms.iter().all(|m| m.a_w.is_finite() && m.a_w > 0.0),
+            "{what}, {path}: a_w not a positive number"
+        );
+    }
+    assert!(
+        aw <= 1e-5 && aw_64 <= 1e-4,
+        "{what}: a_w GPU vs CPU f32 {aw:e}, vs f64 {aw_64:e}"
     );
     assert!(
         j1 <= 1e-5 && j2 <= 1e-5,
