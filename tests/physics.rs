@@ -81,7 +81,7 @@ fn band_integral_approaches_the_lyapunov_solution_for_white_road_velocity() {
                     suspgpu::model::frequency::Gains {
                         sprung: a,
                         tyre: b,
-                        travel: 0.0,
+                        ..Default::default()
                     }
                 },
                 1e-5,

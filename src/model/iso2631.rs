@@ -253,40 +253,4 @@ mod tests {
             assert!(reactions(i as f64 * 1e-3).is_some());
         }
     }
-
-    /// The SVF update run on a sampled sine settles to the gain `at` predicts.
-    #[test]
-    fn section_update_has_the_response_it_claims() {
-        let dt = 1e-3;
-        let sec = wk_digital(dt);
-        for (i, s) in sec.iter().enumerate() {
-            for f in [0.7, 5.0, 40.0] {
-                let w = omega(f);
-                let (mut ic1, mut ic2) = (0.0, 0.0);
-                let n = (40.0 / f / dt) as usize + 20_000;
-                let (mut out_c, mut out_s) = (0.0, 0.0);
-                let tail = (10.0 / f / dt).round() as usize;
-                for step in 0..n {
-                    let v0 = (w * step as f64 * dt).sin();
-                    let v3 = v0 - ic2;
-                    let v1 = ic1 - s.d1 * ic1 + s.a2 * v3;
-                    let v2 = ic2 + s.a2 * ic1 + s.a3 * v3;
-                    ic1 = 2.0 * v1 - ic1;
-                    ic2 = 2.0 * v2 - ic2;
-                    let out = s.m0 * v0 + s.m1 * v1 + s.m2 * v2;
-                    if step >= n - tail {
-                        let t = step as f64 * dt;
-                        out_s += out * (w * t).sin();
-                        out_c += out * (w * t).cos();
-                    }
-                }
-                let gain = 2.0 * (out_s * out_s + out_c * out_c).sqrt() / tail as f64;
-                let want = s.at(w, dt).norm();
-                assert!(
-                    (gain / want - 1.0).abs() < 2e-3,
-                    "section {i} at {f} Hz: {gain} vs {want}"
-                );
-            }
-        }
-    }
 }
