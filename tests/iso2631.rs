@@ -191,3 +191,81 @@ fn time_domain_a_w_of_the_linear_model_matches_the_frequency_domain() {
         }
     }
 }
+
+/// `--comfort wk` makes J1 the sprung mass times a_w, in a study's results.csv (optimum and
+/// classic design, linear model in the frequency domain and MR model in the time domain) and in
+/// `eval`; the default keeps the paper's raw J1, which differs. The reaction columns are the
+/// reaction of the a_w column.
+#[test]
+fn comfort_wk_makes_j1_the_sprung_mass_times_a_w() {
+    use common::cli::{json, num, ok, results, Scratch};
+    use suspgpu::model::iso2631::reaction_text;
+    use suspgpu::output::files::ResultRow;
+    let ms = QuarterCar::default().sprung_mass;
+    let study = |comfort: &str| -> Vec<ResultRow> {
+        let dir = Scratch::new(&format!("comfort-{comfort}"));
+        let out = dir.path("study");
+        ok(&[
+            "run",
+            "--comfort",
+            comfort,
+            "--speeds",
+            "10,30",
+            "--roads",
+            "2",
+            "--length",
+            "20",
+            "--population",
+            "6",
+            "--generations",
+            "2",
+            "--quiet",
+            "--backend",
+            "cpu",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        csv::Reader::from_path(out.join("results.csv"))
+            .unwrap()
+            .deserialize()
+            .collect::<Result<_, _>>()
+            .unwrap()
+    };
+    let close = |a: f64, b: f64| (a / b - 1.0).abs() < 1e-12;
+    let wk = study("wk");
+    assert_eq!(wk.len(), 4, "linear and MR at two speeds");
+    for r in &wk {
+        for (j1, a_w, reaction) in [
+            (r.j1_n, r.a_w_m_s2, &r.reaction),
+            (r.j1_classic_n, r.a_w_classic_m_s2, &r.reaction_classic),
+        ] {
+            assert!(a_w.is_finite() && a_w > 0.0, "{r:?}");
+            assert!(
+                close(j1, ms * a_w),
+                "J1 {j1} != m_s a_w {}: {r:?}",
+                ms * a_w
+            );
+            assert_eq!(*reaction, reaction_text(a_w));
+        }
+    }
+    for r in study("raw") {
+        assert!(r.a_w_m_s2.is_finite() && r.a_w_m_s2 > 0.0, "{r:?}");
+        assert!(
+            (r.j1_n / (ms * r.a_w_m_s2) - 1.0).abs() > 1e-3,
+            "raw J1 should not be m_s a_w: {r:?}"
+        );
+    }
+    let v = json(&ok(&[
+        "eval",
+        "--model",
+        "linear",
+        "--comfort",
+        "wk",
+        "--speeds",
+        "10:40",
+        "--json",
+    ]));
+    for r in results(&v) {
+        assert!(close(num(r, "J1"), ms * num(r, "a_w")), "{r}");
+    }
+}

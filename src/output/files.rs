@@ -7,6 +7,7 @@
 
 use crate::config::{Config, Method};
 use crate::error::{Error, Result};
+use crate::model::iso2631::reaction_text;
 use crate::model::{Model, Objective, Parameter};
 use crate::study::run::ModelRun;
 use serde::{Deserialize, Serialize};
@@ -120,6 +121,9 @@ pub struct ResultRow {
     pub j_stderr_n: f64,
     pub travel_rms_m: f64,
     pub lift_off_fraction: f64,
+    /// ISO 2631-1 a_w of the optimum, m/s², and its comfort reaction(s).
+    pub a_w_m_s2: f64,
+    pub reaction: String,
     pub ks_classic_n_per_m: f64,
     #[serde(rename = "J_classic_n")]
     pub j_classic_n: f64,
@@ -127,6 +131,8 @@ pub struct ResultRow {
     pub j1_classic_n: f64,
     #[serde(rename = "J2_classic_n")]
     pub j2_classic_n: f64,
+    pub a_w_classic_m_s2: f64,
+    pub reaction_classic: String,
     pub improvement_pct: f64,
     pub improvement_stderr_pct: Option<f64>,
     pub ks_ci_low_n_per_m: Option<f64>,
@@ -158,10 +164,14 @@ pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
                 j_stderr_n: p.opt.j_stderr,
                 travel_rms_m: p.opt.travel_rms,
                 lift_off_fraction: p.opt.lift_off_fraction,
+                a_w_m_s2: p.opt.a_w,
+                reaction: reaction_text(p.opt.a_w),
                 ks_classic_n_per_m: p.ks_classic,
                 j_classic_n: p.classic.j,
                 j1_classic_n: p.classic.j1,
                 j2_classic_n: p.classic.j2,
+                a_w_classic_m_s2: p.classic.a_w,
+                reaction_classic: reaction_text(p.classic.a_w),
                 improvement_pct: p.improvement_pct,
                 improvement_stderr_pct: p.improvement_stderr_pct,
                 ks_ci_low_n_per_m: p.ks_ci.map(|c| c[0]),

@@ -4,6 +4,7 @@
 //! self-closed, so the page is well-formed XML as well as HTML5.
 
 use crate::error::Result;
+use crate::model::iso2631::reaction_text;
 use crate::output::figures::{self, Rendered};
 use crate::output::files::{write_atomic, StudyOutput};
 use std::fmt::Write as _;
@@ -142,6 +143,8 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
         "J classic [N]",
         "gain [%]",
         "resolved",
+        "a_w* [m/s²] (ISO 2631-1)",
+        "a_w classic [m/s²]",
     ] {
         let _ = write!(h, "<th>{}</th>", escape(c));
     }
@@ -167,6 +170,8 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
                 sig(s.classic.j, 5),
                 sig(s.improvement_pct, 3),
                 resolved.to_string(),
+                with_reaction(s.opt.a_w),
+                with_reaction(s.classic.a_w),
             ];
             h.push_str("<tr>");
             for (i, c) in cells.iter().enumerate() {
@@ -200,4 +205,9 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
         escape(&toml)
     );
     h
+}
+
+/// a_w (m/s²) with its ISO 2631-1 comfort reaction, e.g. "0.412 (a little uncomfortable)".
+fn with_reaction(a_w: f64) -> String {
+    format!("{} ({})", sig(a_w, 3), reaction_text(a_w))
 }

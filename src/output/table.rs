@@ -1,5 +1,6 @@
 //! Readable tables for stdout.
 
+use crate::model::iso2631::reaction_text;
 use crate::model::{Model, Parameter};
 use crate::study::single::{AccuracyCheck, SpeedResult};
 use serde::Serialize;
@@ -25,7 +26,7 @@ pub fn eval_table(r: &EvalReport) -> String {
     let _ = writeln!(s, "model {}, {} ({})", r.model.name(), r.backend, r.device);
     let _ = writeln!(
         s,
-        "{:>7} {:>9} {:>10} {:>10} {:>10} {:>9} {:>10} {:>9} {:>9} {:>9} {:>8}",
+        "{:>7} {:>9} {:>10} {:>10} {:>10} {:>9} {:>10} {:>9} {:>9} {:>9} {:>8}  {}",
         "v [m/s]",
         "ks [N/m]",
         "J [N]",
@@ -36,13 +37,14 @@ pub fn eval_table(r: &EvalReport) -> String {
         "x pk[mm]",
         "lift [%]",
         "dt [s]",
-        "failed"
+        "failed",
+        "a_w [m/s²] (ISO 2631-1 reaction)"
     );
     for x in &r.results {
         let m = &x.summary;
         let _ = writeln!(
             s,
-            "{:>7.2} {:>9.1} {:>10.4} {:>10.4} {:>10.4} {:>9.4} {:>10.4} {:>9.3} {:>9.4} {:>9} {:>8}",
+            "{:>7.2} {:>9.1} {:>10.4} {:>10.4} {:>10.4} {:>9.4} {:>10.4} {:>9.3} {:>9.4} {:>9} {:>8}  {:.4} ({})",
             x.speed,
             x.ks,
             m.j,
@@ -53,7 +55,9 @@ pub fn eval_table(r: &EvalReport) -> String {
             m.travel_peak * 1e3,
             m.lift_off_fraction * 100.0,
             x.dt.map_or("-".into(), |d| format!("{d:.2e}")),
-            m.failed
+            m.failed,
+            m.a_w,
+            reaction_text(m.a_w)
         );
     }
     if let Some(p) = r.damper_static_preload {
@@ -83,11 +87,12 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
     for run in &out.runs {
         let _ = writeln!(
             s,
-            "\n{} model, {} objective (w1 {}, w2 {}), {} domain, {:.1} s",
+            "\n{} model, {} objective (w1 {}, w2 {}, J1 {}), {} domain, {:.1} s",
             run.model.name(),
             run.objective.name(),
             run.weights.comfort,
             run.weights.road_holding,
+            run.weights.comfort_measure.name(),
             run.method.name(),
             run.wall_s
         );
@@ -96,7 +101,7 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
         let adaptive = run.speeds.iter().any(|p| p.target_met.is_some());
         let _ = writeln!(
             s,
-            "{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}{}{}",
+            "{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}{}{}  {}",
             "v [m/s]",
             "ks* [N/m]",
             "95% CI ks* [N/m]",
@@ -112,6 +117,7 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
                 .as_ref()
                 .map_or(String::new(), |e| format!(" {:>12}", e.name())),
             if adaptive { "  roads target" } else { "" },
+            "a_w* / a_w cl. [m/s²] (ISO 2631-1 reactions)",
         );
         for p in &run.speeds {
             let ci = p
@@ -135,7 +141,7 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
             };
             let _ = writeln!(
                 s,
-                "{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8} {:>8}{}{}",
+                "{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8} {:>8}{}{}  {:.4} / {:.4} ({} / {})",
                 p.speed,
                 p.optimum.ks,
                 ci,
@@ -149,7 +155,11 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
                     .map_or("-".to_string(), |e| format!("{e:.4}")),
                 p.evaluations,
                 extra_v,
-                target_v
+                target_v,
+                p.opt.a_w,
+                p.classic.a_w,
+                reaction_text(p.opt.a_w),
+                reaction_text(p.classic.a_w)
             );
         }
     }
