@@ -101,8 +101,8 @@ impl Metric {
 
     fn of_road(self, m: &Metrics, w: &Weights) -> f64 {
         match self {
-            Metric::J => w.combine(m.j1, m.j2),
-            Metric::J1 => m.j1,
+            Metric::J => w.of(m),
+            Metric::J1 => w.j1(m),
             Metric::J2 => m.j2,
             Metric::TravelRms => m.travel_rms,
             Metric::TravelPeak => m.travel_peak,

@@ -221,7 +221,7 @@ pub fn reactions(a_w: f64) -> Option<(Reaction, Reaction)> {
     };
     let mut inside = Reaction::ALL.iter().filter(holds);
     let first = *inside.next()?;
-    Some((first, *inside.last().unwrap_or(&first)))
+    Some((first, *inside.next_back().unwrap_or(&first)))
 }
 
 /// The reaction range as text: "fairly uncomfortable" or

@@ -26,7 +26,7 @@ pub fn eval_table(r: &EvalReport) -> String {
     let _ = writeln!(s, "model {}, {} ({})", r.model.name(), r.backend, r.device);
     let _ = writeln!(
         s,
-        "{:>7} {:>9} {:>10} {:>10} {:>10} {:>9} {:>10} {:>9} {:>9} {:>9} {:>8}  {}",
+        "{:>7} {:>9} {:>10} {:>10} {:>10} {:>9} {:>10} {:>9} {:>9} {:>9} {:>8}  a_w [m/s²] (ISO 2631-1 reaction)",
         "v [m/s]",
         "ks [N/m]",
         "J [N]",
@@ -37,8 +37,7 @@ pub fn eval_table(r: &EvalReport) -> String {
         "x pk[mm]",
         "lift [%]",
         "dt [s]",
-        "failed",
-        "a_w [m/s²] (ISO 2631-1 reaction)"
+        "failed"
     );
     for x in &r.results {
         let m = &x.summary;
@@ -101,7 +100,7 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
         let adaptive = run.speeds.iter().any(|p| p.target_met.is_some());
         let _ = writeln!(
             s,
-            "{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}{}{}  {}",
+            "{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}{}{}  a_w* / a_w cl. [m/s²] (ISO 2631-1 reactions)",
             "v [m/s]",
             "ks* [N/m]",
             "95% CI ks* [N/m]",
@@ -117,7 +116,6 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
                 .as_ref()
                 .map_or(String::new(), |e| format!(" {:>12}", e.name())),
             if adaptive { "  roads target" } else { "" },
-            "a_w* / a_w cl. [m/s²] (ISO 2631-1 reactions)",
         );
         for p in &run.speeds {
             let ci = p

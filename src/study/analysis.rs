@@ -19,7 +19,7 @@ pub fn paired_gain_stderr(opt: &[Metrics], classic: &[Metrics], w: &Weights) -> 
     if opt.len() < 2 || opt.iter().chain(classic).any(|x| x.failed) {
         return None;
     }
-    let j = |x: &Metrics| w.combine(x.j1, x.j2);
+    let j = |x: &Metrics| w.of(x);
     let d: Vec<f64> = opt.iter().zip(classic).map(|(o, c)| j(c) - j(o)).collect();
     let j_classic = stats::mean(&classic.iter().map(j).collect::<Vec<f64>>());
     Some(stats::standard_error(&d) / j_classic * 100.0)
