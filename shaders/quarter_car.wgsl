@@ -371,19 +371,31 @@ fn step(ln: Lane, s: State, zr: array<f32, 3>, h: f32) -> Step {
     return rk4(ln, s, zr, h);
 }
 
-// kernel.rs `weigh`: one sample through the Wk cascade; returns the weighted sample.
+// One section of kernel.rs `weigh`: its output and its updated states.
+struct SectionStep {
+    out: f32,
+    ic: array<f32, 2>,
+}
+
+// The trapezoidal SVF update of one section from states `ic`.
+fn wk_section(sec: WkSection, ic: array<f32, 2>, v0: f32) -> SectionStep {
+    let v3 = v0 - ic[1];
+    let v1 = sec.a2 * v3 + (-sec.d1 * ic[0] + ic[0]);
+    let v2 = sec.a3 * v3 + (sec.a2 * ic[0] + ic[1]);
+    let next = array<f32, 2>(v1 * 2.0 - ic[0], v2 * 2.0 - ic[1]);
+    return SectionStep(sec.m2 * v2 + (sec.m1 * v1 + sec.m0 * v0), next);
+}
+
+// kernel.rs `weigh`: one sample through the Wk cascade; returns the weighted sample. Written
+// out, not as a loop: llvmpipe cuts a shader's loops after 65 535 iterations in all, and this
+// runs inside the step loop.
 fn weigh(wk: Weighting, state: ptr<function, WkState>, input: f32) -> f32 {
-    var v0 = input;
-    for (var i = 0u; i < 4u; i = i + 1u) {
-        let sec = wk.sections[i];
-        let ic = (*state).ic[i];
-        let v3 = v0 - ic[1];
-        let v1 = sec.a2 * v3 + (-sec.d1 * ic[0] + ic[0]);
-        let v2 = sec.a3 * v3 + (sec.a2 * ic[0] + ic[1]);
-        (*state).ic[i] = array<f32, 2>(v1 * 2.0 - ic[0], v2 * 2.0 - ic[1]);
-        v0 = sec.m2 * v2 + (sec.m1 * v1 + sec.m0 * v0);
-    }
-    return v0;
+    let s0 = wk_section(wk.sections[0], (*state).ic[0], input);
+    let s1 = wk_section(wk.sections[1], (*state).ic[1], s0.out);
+    let s2 = wk_section(wk.sections[2], (*state).ic[2], s1.out);
+    let s3 = wk_section(wk.sections[3], (*state).ic[3], s2.out);
+    *state = WkState(array<array<f32, 2>, 4>(s0.ic, s1.ic, s2.ic, s3.ic));
+    return s3.out;
 }
 
 // ---------------------------------------------------------------------------------------------

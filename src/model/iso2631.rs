@@ -9,7 +9,6 @@
 //! which is what gives Table 3's |Wk(1 Hz)| = 0.482.
 
 use nalgebra::Complex;
-use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, SQRT_2};
 
 /// One analog second-order section H(s) = (b0 + b1 s + b2 s²) / (a0 + a1 s + a2 s²), s in rad/s.
@@ -164,8 +163,7 @@ pub fn wk_digital_gain(f_hz: f64, dt: f64) -> f64 {
 }
 
 /// The comfort reactions of ISO 2631-1 Annex C to a weighted RMS acceleration a_w.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Reaction {
     NotUncomfortable,
     ALittleUncomfortable,

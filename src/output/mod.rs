@@ -16,7 +16,7 @@ const SECTION_NOTES: &[(&str, &str)] = &[
     ("[road]", "Road: psd = \"paper\" (Omega0 = 1/(2 pi), n1 = 2, n2 = 1.5) or \"iso8608\" (n0 = 0.1, w = 2); class A..H.\n# custom = { s0 = 16e-6, omega0 = 0.159, n1 = 2.0, n2 = 1.5 } replaces psd and class.\n# length and warmup in m; phases_file / profile_file import CSV roads."),
     ("[road.harmonics]", "Harmonics: d_omega in cycles/m, count N (257 covers 2.83 cycles/m)."),
     ("[integration]", "integrator = \"exact-w\" (default, dt 1e-3 s) or \"rk4\" (dt 2.5e-5 s); dt = ... sets the largest step in s; precision f32 or f64."),
-    ("[weights]", "J = comfort * J1 + road_holding * J2 (eval, and the study's custom objective)."),
+    ("[weights]", "J = comfort * J1 + road_holding * J2 (eval, and the study's custom objective);\n# comfort_measure = \"raw\" (J1 = RMS m_s z''_s, the paper's) or \"wk\" (J1 = m_s a_w, ISO 2631-1)."),
     ("[search]", "Optimiser: \"ga\" or \"brent\"; genome \"stiffness\" or \"stiffness-damping\"; bounds N/m, N s/m, scale."),
     ("[search.ga]", "Genetic algorithm (the paper: population 50, 100 generations, crossover 0.8, migration 0.2)."),
     ("[search.brent]", "Bracketing search; xtol in N/m (default 1e-4 of the bounds' width)."),
