@@ -115,8 +115,8 @@ impl<P: Pack> Accumulator<P> {
 }
 
 impl<T: Real> Accumulator<T> {
-    /// The metrics of a finished trajectory of `grid`; m_s (kg) turns the weighted force into
-    /// a_w.
+    /// The metrics of a finished trajectory of `grid`; m_s (kg, as the kernel holds it) turns
+    /// the weighted force into a_w.
     pub fn metrics(&self, grid: &Grid, end: &State<T>, sprung_mass: f64) -> Metrics {
         let n = grid.steps as f64;
         let rms = |s: &[T; 2]| (s[0].to_f64() / n).sqrt();

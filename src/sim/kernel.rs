@@ -97,7 +97,8 @@ wgsl_struct! {
 }
 
 wgsl_struct! {
-    /// The discrete ISO 2631-1 Wk cascade for one grid's step, computed in f64 and cast once.
+    /// The discrete ISO 2631-1 Wk cascade for one grid's step, computed in f64 and cast (once
+    /// per CPU block, once per speed for the GPU).
     /// Per grid, not in [`Shared`]: the step T / ceil(T / dt_max) differs between the speeds of
     /// one batch, and coefficients for dt_max would shift every frequency by up to 1/N.
     #[derive(Clone, Copy, Debug, Default)]
@@ -186,13 +187,6 @@ impl<P: Pack> WkState<P> {
     pub fn at_rest() -> Self {
         WkState {
             ic: [[all(P::Scalar::zero()); 2]; 4],
-        }
-    }
-
-    /// Lane l of a pack of states.
-    pub fn lane(&self, l: usize) -> WkState<P::Scalar> {
-        WkState {
-            ic: self.ic.map(|[a, b]| [a.lane(l), b.lane(l)]),
         }
     }
 }

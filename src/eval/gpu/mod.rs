@@ -905,6 +905,9 @@ impl GpuEvaluator {
         out: &mut [Metrics],
     ) -> Result<usize> {
         let roads_n = prepared.realisations();
+        // m_s as the f32 kernel holds it, so that a_w is the CPU twin's (block.rs divides by
+        // `Shared::sprung_mass`).
+        let sprung_mass = f64::from(prepared.scenario.car.sprung_mass as f32);
         let extra = u64::from(self.config.fault == Some(Fault::ExpectExtraStep));
         let reduced: Vec<(Metrics, bool)> = tracks
             .par_iter()
@@ -925,7 +928,7 @@ impl GpuEvaluator {
                         expected
                     )));
                 }
-                let mut m = track.acc.metrics(grid, &track.state, prepared.scenario.car.sprung_mass);
+                let mut m = track.acc.metrics(grid, &track.state, sprung_mass);
                 m.steps = track.steps as u64;
                 let a = &track.acc;
                 let compensated = [a.sprung, a.weighted, a.tyre, a.travel];
