@@ -190,6 +190,7 @@ mod tests {
         let w = Weights {
             comfort: 0.0,
             road_holding: 1.0,
+            ..Weights::default()
         };
         let reference = [m(0.0, 100.0), m(0.0, 200.0), m(0.0, 300.0)];
         let drive = [m(0.0, 99.0), m(0.0, 197.0), m(0.0, 298.0)];

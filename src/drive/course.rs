@@ -8,7 +8,9 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::model::{Design, Metrics, Model, RoadProfile, RoadSet};
 use crate::sim::block::{at_rest, Accumulator, Grid};
-use crate::sim::kernel::{Lane, LinearRk4, MrExactW, MrRk4, Shared, Stepper};
+use crate::sim::kernel::{
+    weigh, Lane, LinearRk4, MrExactW, MrRk4, Shared, Stepper, Weighting, WkState,
+};
 use crate::sim::Integrator;
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -135,14 +137,17 @@ fn trajectory<S: Stepper>(
     let mut z_start = z(0);
     let mut st = at_rest(z_start);
     let mut acc = Accumulator::<f64>::default();
+    let wk = Weighting::<f64>::new(grid.dt);
+    let mut wk_state = WkState::<f64>::at_rest();
     for n in 0..grid.total_steps() {
         let (mid, end) = (2 * n + 1, 2 * n + 2);
         lane.ks = track.advance(course.speed(mid));
         let z_end = z(end);
         let (next, r) = stepper.step(sh, &lane, &st, [z_start, z(mid), z_end], grid.dt);
+        let weighted = weigh(&wk, &mut wk_state, r.sprung_force);
         let wgt = grid.weight(n);
         if wgt > 0.0 {
-            acc.add(sh, &r, st.zs - st.zu, wgt);
+            acc.add(sh, &r, weighted, st.zs - st.zu, wgt);
         }
         track.advance(course.speed(end));
         st = next;
@@ -150,8 +155,9 @@ fn trajectory<S: Stepper>(
     }
     lane.ks = track.k();
     let r = stepper.rates(sh, &lane, &st, z_start);
-    acc.add(sh, &r, st.zs - st.zu, 0.5);
-    acc.metrics(grid, &st)
+    let weighted = weigh(&wk, &mut wk_state, r.sprung_force);
+    acc.add(sh, &r, weighted, st.zs - st.zu, 0.5);
+    acc.metrics(grid, &st, sh.sprung_mass)
 }
 
 /// One row of the drive trace: what the schedule asks for and what the actuator gives.

@@ -31,6 +31,10 @@ pub enum ParetoObjective {
     #[value(name = "travel_rms")]
     #[serde(rename = "travel_rms")]
     TravelRms,
+    /// ISO 2631-1 frequency-weighted RMS body acceleration a_w, m/s².
+    #[value(name = "a_w")]
+    #[serde(rename = "a_w")]
+    AW,
 }
 
 impl ParetoObjective {
@@ -39,6 +43,7 @@ impl ParetoObjective {
             ParetoObjective::J1 => "J1",
             ParetoObjective::J2 => "J2",
             ParetoObjective::TravelRms => "travel_rms",
+            ParetoObjective::AW => "a_w",
         }
     }
 
@@ -48,6 +53,7 @@ impl ParetoObjective {
             ParetoObjective::J1 => "J1_n",
             ParetoObjective::J2 => "J2_n",
             ParetoObjective::TravelRms => "travel_rms_m",
+            ParetoObjective::AW => "a_w_m_s2",
         }
     }
 
@@ -56,6 +62,7 @@ impl ParetoObjective {
             ParetoObjective::J1 => s.j1,
             ParetoObjective::J2 => s.j2,
             ParetoObjective::TravelRms => s.travel_rms,
+            ParetoObjective::AW => s.a_w,
         }
     }
 }

@@ -416,7 +416,7 @@ fn optimise(
         scores.per_road.as_ref().map_or(Vec::new(), |p| {
             p.item(i)
                 .iter()
-                .map(|m| (!m.failed).then(|| goal.weights.combine(m.j1, m.j2)))
+                .map(|m| (!m.failed).then(|| goal.weights.of(m)))
                 .collect()
         })
     };
@@ -531,7 +531,7 @@ fn scan_table(per_road: &PerRoad, first: usize, n: usize, weights: &Weights) -> 
                     if m.failed {
                         f64::INFINITY
                     } else {
-                        weights.combine(m.j1, m.j2)
+                        weights.of(m)
                     }
                 })
                 .collect()

@@ -16,6 +16,7 @@ fn axis(objective: ParetoObjective) -> Axis {
         ParetoObjective::J1 => "J1, RMS sprung-mass force [N]",
         ParetoObjective::J2 => "J2, RMS tyre dynamic load [N]",
         ParetoObjective::TravelRms => "RMS suspension travel [m]",
+        ParetoObjective::AW => "a_w, ISO 2631-1 weighted RMS acceleration [m/s²]",
     })
 }
 
