@@ -3,15 +3,45 @@
 //! realisation. Results are indexed `item * realisations + road`.
 
 use crate::error::{positive, Error, Result};
-use crate::model::{BoucWen, Design, Model, QuarterCar, RoadSet};
+use crate::eval::Evaluator;
+use crate::model::{BoucWen, Design, Metrics, Model, QuarterCar, RoadSet};
 use crate::sim::block::Grid;
 use crate::sim::Integrator;
 use rayon::prelude::*;
 use std::sync::Arc;
 
-/// Most road samples a prepared scenario may hold (8 bytes each): a guard against a step or
-/// road length that would exhaust memory.
+/// Most road samples one [`Scenario::prepare`] may hold (8 bytes each): a guard against a step
+/// or road length that would exhaust memory. Studies, benches and `eval --designs` prepare
+/// in chunks of [`TABLE_MEMORY`] instead.
 const MAX_ROAD_SAMPLES: usize = 500_000_000;
+
+/// Most memory the road tables of one prepared chunk may take, bytes: roads that do not fit
+/// are prepared and evaluated chunk by chunk, so that memory stays bounded whatever their
+/// number (the tables of 10^5 roads at 20 m/s over 100 m are 8 GB).
+pub const TABLE_MEMORY: usize = 1 << 30;
+
+/// Most memory the per-road metrics of one batch may take, bytes (56 a trajectory): they are
+/// all kept, for the means, the bootstrap and the paired standard errors.
+pub const RESULT_MEMORY: usize = 3 << 29;
+
+/// Refuses a batch of `items` × `roads` trajectories whose per-road metrics (`copies` sets of
+/// them at once) would not fit [`RESULT_MEMORY`]; `what` names the batch.
+pub fn check_results(items: usize, roads: usize, copies: usize, what: &str) -> Result<()> {
+    let need = items as f64 * roads as f64 * copies as f64 * std::mem::size_of::<Metrics>() as f64;
+    if need > RESULT_MEMORY as f64 {
+        return Err(Error::invalid(
+            "roads",
+            roads,
+            &format!(
+                "{what}: {items} items × {roads} roads{} of per-road metrics need {:.2} GB, above the limit of {:.2} GB: use fewer roads, speeds or items",
+                if copies > 1 { format!(" × {copies}") } else { String::new() },
+                need / 1e9,
+                RESULT_MEMORY as f64 / 1e9
+            ),
+        ));
+    }
+    Ok(())
+}
 
 /// Most steps one trajectory may take (a guard against a speed, step or length that could not
 /// finish).
@@ -58,8 +88,9 @@ pub struct Item {
     pub speed: usize,
 }
 
-/// A scenario with its time grids and its roads sampled at every half step, per speed and
-/// realisation: built once, read by every item of every batch, never changed.
+/// A scenario with its time grids and its roads (all, or a chunk of consecutive ones) sampled
+/// at every half step, per speed and realisation: built once, read by every item of every
+/// batch, never changed.
 #[derive(Debug)]
 pub struct Prepared {
     /// Unique per `prepare` call: evaluators key their caches (uploaded road tables) on it.
@@ -67,9 +98,23 @@ pub struct Prepared {
     pub scenario: Scenario,
     /// Time grid per speed.
     pub grids: Vec<Grid>,
-    /// z_r (m) at t = k dt / 2, k = 0..=2·total steps, as `[speed][road]`; private so that
-    /// nothing changes them behind the `id` caches are keyed on.
+    /// z_r (m) at t = k dt / 2, k = 0..=2·total steps, as `[speed][road]` (road counted from
+    /// the chunk's first); private so that nothing changes them behind the `id` caches are
+    /// keyed on.
     samples: Vec<Vec<Vec<f64>>>,
+}
+
+/// A scenario ready to evaluate over all its roads: prepared once and kept when its tables fit
+/// the budget, else prepared chunk by chunk at every batch (the profiles rebuilt from their
+/// phases), with the same per-road results in the same order.
+#[derive(Debug)]
+pub struct Chunked {
+    scenario: Scenario,
+    grids: Vec<Grid>,
+    /// Realisations per chunk (the last may hold fewer).
+    chunk: usize,
+    /// The only chunk, when every road fits one.
+    whole: Option<Prepared>,
 }
 
 impl Scenario {
@@ -112,14 +157,12 @@ impl Scenario {
             return Err(Error::invalid("roads", 0, "need at least 1 realisation"));
         }
         let need = self.warmup + self.length;
-        for p in &self.roads.profiles {
-            if p.length() < need {
-                return Err(Error::invalid(
-                    "road length",
-                    need,
-                    &format!("the road profile is only {:.3} m long", p.length()),
-                ));
-            }
+        if self.roads.length() < need {
+            return Err(Error::invalid(
+                "road length",
+                need,
+                &format!("the road profile is only {:.3} m long", self.roads.length()),
+            ));
         }
         Ok(())
     }
@@ -142,7 +185,7 @@ impl Scenario {
     pub fn road_trace(&self, speed: f64, index: usize) -> Result<RoadTrace> {
         self.validate()?;
         positive("speed", speed, "m/s")?;
-        let Some(profile) = self.roads.profiles.get(index) else {
+        let Some(profile) = self.roads.profile(index) else {
             return Err(Error::invalid(
                 "realisation",
                 index,
@@ -177,8 +220,9 @@ impl Scenario {
         })
     }
 
-    /// Validates the scenario, builds its grids and samples its roads.
-    pub fn prepare(self) -> Result<Prepared> {
+    /// Validates the scenario and builds its grids, checking that the roads reach as far as
+    /// they are read.
+    fn checked_grids(&self) -> Result<Vec<Grid>> {
         self.validate()?;
         let grids: Vec<Grid> = self.speeds.iter().map(|&v| self.grid(v)).collect();
         // The warm-up is rounded up to whole steps: the run reads the road that far.
@@ -188,47 +232,173 @@ impl Scenario {
             .zip(&grids)
             .map(|(&v, g)| v * g.dt * g.total_steps() as f64)
             .fold(0.0, f64::max);
-        if let Some(p) = self.roads.profiles.iter().find(|p| p.length() < reach) {
+        if self.roads.length() < reach {
             return Err(Error::invalid(
                 "road length",
                 format!("{reach:.3} m (warm-up, rounded to whole steps, plus measured length)"),
-                &format!("the road profile is only {:.3} m long", p.length()),
+                &format!("the road profile is only {:.3} m long", self.roads.length()),
             ));
         }
-        let count: f64 = grids
-            .iter()
-            .map(|g| (2 * g.total_steps() + 1) as f64 * self.roads.len() as f64)
-            .sum();
+        Ok(grids)
+    }
+
+    /// Validates the scenario, builds its grids and samples all its roads at once.
+    pub fn prepare(self) -> Result<Prepared> {
+        let grids = self.checked_grids()?;
+        let count = samples_per_road(&grids) * self.roads.len() as f64;
         if count > MAX_ROAD_SAMPLES as f64 {
             return Err(Error::invalid(
                 "dt",
                 self.dt_max,
                 &format!(
-                    "the runs would need {count:.3e} road samples (at most {MAX_ROAD_SAMPLES}): use a larger dt, fewer roads or a shorter road"
+                    "the runs would need {count:.3e} road samples, above the limit of {MAX_ROAD_SAMPLES}: use a larger dt, fewer roads or a shorter road"
                 ),
             ));
         }
-        // Every (speed, road) table in one parallel pass.
         let roads = self.roads.len();
-        let mut tables: Vec<Vec<f64>> = (0..grids.len() * roads)
-            .into_par_iter()
-            .map(|t| {
-                let (speed, road) = (t / roads, t % roads);
-                let g = &grids[speed];
-                let half = self.speeds[speed] * g.dt / 2.0;
-                self.roads.profiles[road].sample_uniform(half, 2 * g.total_steps() as usize + 1)
-            })
-            .collect();
-        let samples = (0..grids.len())
-            .map(|_| tables.drain(..roads).collect())
-            .collect();
-        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-        Ok(Prepared {
-            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+        Ok(self.prepare_roads(grids, 0, roads))
+    }
+
+    /// Bytes of road tables one realisation needs at every speed.
+    pub fn table_bytes_per_road(&self) -> Result<f64> {
+        Ok(samples_per_road(&self.checked_grids()?) * 8.0)
+    }
+
+    /// Realisations per chunk whose tables fit `budget` bytes (all of them when they fit);
+    /// refused when one realisation alone does not fit.
+    pub fn roads_per_chunk(&self, budget: usize) -> Result<usize> {
+        let per_road = self.table_bytes_per_road()?;
+        if per_road > budget as f64 {
+            return Err(Error::invalid(
+                "dt",
+                self.dt_max,
+                &format!(
+                    "one realisation's road tables at these speeds need {:.2} GB, above the limit of {:.2} GB a chunk: use a larger dt, fewer speeds or a shorter road",
+                    per_road / 1e9,
+                    budget as f64 / 1e9
+                ),
+            ));
+        }
+        Ok(((budget as f64 / per_road) as usize).clamp(1, self.roads.len()))
+    }
+
+    /// The scenario over all its roads in chunks whose tables fit `budget` bytes (one,
+    /// prepared now, when all fit).
+    pub fn chunked(self, budget: usize) -> Result<Chunked> {
+        let chunk = self.roads_per_chunk(budget)?;
+        let grids = self.checked_grids()?;
+        let roads = self.roads.len();
+        let whole = (chunk == roads).then(|| self.prepare_roads(grids.clone(), 0, roads));
+        Ok(Chunked {
             scenario: self,
             grids,
-            samples,
+            chunk,
+            whole,
         })
+    }
+
+    /// Roads `first..first + count` sampled on `grids` (this scenario's): each profile is
+    /// built once, sampled at every speed and dropped, in parallel over the roads.
+    fn prepare_roads(&self, grids: Vec<Grid>, first: usize, count: usize) -> Prepared {
+        let per_road: Vec<Vec<Vec<f64>>> = (first..first + count)
+            .into_par_iter()
+            .map(|road| {
+                let profile = self.roads.profile(road).expect("a road of the set");
+                grids
+                    .par_iter()
+                    .zip(&self.speeds)
+                    .map(|(g, &v)| {
+                        profile.sample_uniform(v * g.dt / 2.0, 2 * g.total_steps() as usize + 1)
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut samples: Vec<Vec<Vec<f64>>> = vec![Vec::with_capacity(count); grids.len()];
+        for tables in per_road {
+            for (speed, table) in samples.iter_mut().zip(tables) {
+                speed.push(table);
+            }
+        }
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        Prepared {
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+            scenario: self.clone(),
+            grids,
+            samples,
+        }
+    }
+}
+
+/// Half-step samples one road needs over `grids`.
+fn samples_per_road(grids: &[Grid]) -> f64 {
+    grids.iter().map(|g| (2 * g.total_steps() + 1) as f64).sum()
+}
+
+/// Trajectory-steps of `items` over `roads` realisations on `grids` (the throughput unit).
+fn trajectory_steps(grids: &[Grid], roads: usize, items: &[Item]) -> u64 {
+    items
+        .iter()
+        .map(|it| grids[it.speed].total_steps())
+        .sum::<u64>()
+        * roads as u64
+}
+
+impl Chunked {
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// Time grid per speed.
+    pub fn grids(&self) -> &[Grid] {
+        &self.grids
+    }
+
+    pub fn realisations(&self) -> usize {
+        self.scenario.roads.len()
+    }
+
+    /// How many chunks a batch prepares (1: prepared once, kept).
+    pub fn chunks(&self) -> usize {
+        self.realisations().div_ceil(self.chunk)
+    }
+
+    /// Trajectory-steps a batch of `items` integrates.
+    pub fn trajectory_steps(&self, items: &[Item]) -> u64 {
+        trajectory_steps(&self.grids, self.realisations(), items)
+    }
+
+    /// Every item over every road on `evaluator`, indexed `item * realisations + road`, as
+    /// one batch per chunk (refused up front when the metrics would not fit).
+    pub fn evaluate(&self, evaluator: &mut dyn Evaluator, items: &[Item]) -> Result<Vec<Metrics>> {
+        let roads = self.realisations();
+        check_results(items.len(), roads, 1, "the batch")?;
+        if let Some(whole) = &self.whole {
+            return evaluator.evaluate(whole, items);
+        }
+        let mut out = vec![Metrics::default(); items.len() * roads];
+        for first in (0..roads).step_by(self.chunk) {
+            let count = self.chunk.min(roads - first);
+            let part = self
+                .scenario
+                .prepare_roads(self.grids.clone(), first, count);
+            let metrics = evaluator.evaluate(&part, items)?;
+            for (item, m) in metrics.chunks(count).enumerate() {
+                out[item * roads + first..][..count].copy_from_slice(m);
+            }
+        }
+        Ok(out)
+    }
+}
+
+impl From<Prepared> for Chunked {
+    /// A scenario prepared whole, as its only chunk.
+    fn from(whole: Prepared) -> Self {
+        Chunked {
+            scenario: whole.scenario.clone(),
+            grids: whole.grids.clone(),
+            chunk: whole.realisations().max(1),
+            whole: Some(whole),
+        }
     }
 }
 
@@ -238,8 +408,9 @@ impl Prepared {
         &self.samples
     }
 
+    /// Realisations prepared (the chunk's).
     pub fn realisations(&self) -> usize {
-        self.scenario.roads.len()
+        self.samples.first().map_or(0, Vec::len)
     }
 
     /// Checks the items of a batch against the scenario.
@@ -259,10 +430,112 @@ impl Prepared {
 
     /// Trajectory-steps a batch of `items` integrates (the throughput unit).
     pub fn trajectory_steps(&self, items: &[Item]) -> u64 {
-        items
+        trajectory_steps(&self.grids, self.realisations(), items)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::cpu::CpuEvaluator;
+    use crate::model::road::{Harmonics, PsdConvention};
+    use crate::model::{RoadClass, RoadPsd};
+    use crate::sim::Precision;
+
+    /// Two speeds, `roads` paper class-C roads over 20 m.
+    fn scenario(roads: usize) -> Scenario {
+        let psd = RoadPsd::new(PsdConvention::Paper, RoadClass::C);
+        Scenario {
+            model: Model::Mr,
+            car: QuarterCar::default(),
+            damper: BoucWen::default(),
+            speeds: vec![10.0, 25.0],
+            roads: Arc::new(RoadSet::random(&psd, &Harmonics::default(), roads, 5).unwrap()),
+            length: 20.0,
+            warmup: 0.0,
+            integrator: Integrator::ExactW,
+            dt_max: 1e-3,
+        }
+    }
+
+    fn items() -> Vec<Item> {
+        [12_000.0, 30_000.0]
             .iter()
-            .map(|it| self.grids[it.speed].total_steps())
-            .sum::<u64>()
-            * self.realisations() as u64
+            .flat_map(|&ks| {
+                (0..2).map(move |speed| Item {
+                    design: Design::default().with_ks(ks),
+                    speed,
+                })
+            })
+            .collect()
+    }
+
+    /// Roads evaluated in chunks (a budget of two roads' tables, so 3 chunks of 5 roads) give
+    /// the per-road metrics of the whole set prepared at once, bit for bit and in order.
+    #[test]
+    fn chunked_roads_give_the_unchunked_metrics_bit_for_bit() {
+        let s = scenario(5);
+        let per_road = s.table_bytes_per_road().unwrap();
+        let chunked = s.clone().chunked(2 * per_road as usize + 1).unwrap();
+        assert_eq!(chunked.chunks(), 3);
+        let items = items();
+        let mut cpu = CpuEvaluator::new(Precision::F64);
+        let got = chunked.evaluate(&mut cpu, &items).unwrap();
+        let whole = s.prepare().unwrap();
+        let want = cpu.evaluate(&whole, &items).unwrap();
+        assert_eq!(got.len(), items.len() * 5);
+        assert!(want
+            .iter()
+            .all(|m| !m.failed && m.j1.is_finite() && m.j2 > 0.0));
+        for (k, (a, b)) in got.iter().zip(&want).enumerate() {
+            assert_eq!(
+                (
+                    a.j1.to_bits(),
+                    a.j2.to_bits(),
+                    a.travel_peak.to_bits(),
+                    a.steps
+                ),
+                (
+                    b.j1.to_bits(),
+                    b.j2.to_bits(),
+                    b.travel_peak.to_bits(),
+                    b.steps
+                ),
+                "item {} road {}",
+                k / 5,
+                k % 5
+            );
+        }
+        assert_eq!(got, want);
+    }
+
+    /// A budget that holds every road prepares them once (the fast path); one that holds no
+    /// single road is refused with the estimate and the limit.
+    #[test]
+    fn the_budget_decides_chunks_and_refuses_a_road_that_cannot_fit() {
+        let s = scenario(4);
+        let per_road = s.table_bytes_per_road().unwrap();
+        // 2 · (ceil(2 s / 1 ms) + ceil(0.8 s / 1 ms)) + 2 half-step samples, 8 B each.
+        assert_eq!(per_road, 8.0 * (2.0 * (2000.0 + 800.0) + 2.0));
+        let all = s.clone().chunked(TABLE_MEMORY).unwrap();
+        assert_eq!(all.chunks(), 1);
+        assert!(all.whole.is_some());
+        let err = s.chunked(per_road as usize - 1).unwrap_err().to_string();
+        assert!(err.contains("GB") && err.contains("limit"), "{err}");
+    }
+
+    /// Per-road metrics beyond the limit are refused with the estimate, before any run.
+    #[test]
+    fn results_beyond_the_limit_are_refused_with_the_estimate() {
+        let items = RESULT_MEMORY / std::mem::size_of::<Metrics>() / 1000;
+        assert!(check_results(items, 1000, 1, "a batch").is_ok());
+        let err = check_results(items + 1, 1000, 1, "a batch")
+            .unwrap_err()
+            .to_string();
+        let limit = format!(
+            "GB, above the limit of {:.2} GB",
+            RESULT_MEMORY as f64 / 1e9
+        );
+        assert!(err.contains(&limit), "{err}");
     }
 }

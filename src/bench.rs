@@ -1,6 +1,6 @@
 //! Throughput workloads: the batches `suspgpu bench` and `cargo bench` time.
 
-use crate::batch::{Item, Prepared, Scenario};
+use crate::batch::{check_results, Item, Prepared, Scenario};
 use crate::error::{Error, Result};
 use crate::eval::cpu::VectorUnits;
 use crate::model::road::{Harmonics, PsdConvention};
@@ -14,24 +14,33 @@ use std::sync::Arc;
 pub const FLOPS_PER_STEP_RK4: f64 = 194.0;
 pub const FLOPS_PER_STEP_EXACT_W: f64 = 194.0 - 4.0 * 8.0 + 5.0 * 30.0;
 
-/// Largest `scale` whose roads fit the profiles' memory limit.
-pub const MAX_SCALE: usize = 1_000;
+/// Largest `scale`: the per-road metrics of 350 items × 8 × scale roads (56 B each) stay
+/// within [`crate::batch::RESULT_MEMORY`]; the road tables are prepared in chunks.
+pub const MAX_SCALE: usize = 10_000;
+
+/// W1 prepared whole (its tables must fit [`Scenario::prepare`]'s limit): see [`w1_scenario`].
+pub fn w1(scale: usize, integrator: Integrator, dt: f64) -> Result<(Prepared, Vec<Item>)> {
+    let (scenario, items) = w1_scenario(scale, integrator, dt)?;
+    Ok((scenario.prepare()?, items))
+}
 
 /// W1, the benchmark workload: MR model, 50 values of k_s linearly spaced 5 000 to 40 000 N/m,
 /// speeds 10, 15, ..., 40 m/s, 8 × `scale` realisations (seed 1) of the paper's class A road,
 /// 100 m. With classic RK4 at dt = 1e-4 s and scale 1: 2 800 trajectories, 137.4 M steps.
-pub fn w1(scale: usize, integrator: Integrator, dt: f64) -> Result<(Prepared, Vec<Item>)> {
+pub fn w1_scenario(scale: usize, integrator: Integrator, dt: f64) -> Result<(Scenario, Vec<Item>)> {
     if scale == 0 || scale > MAX_SCALE {
         return Err(Error::invalid(
             "scale",
             scale,
-            &format!("must be between 1 and {MAX_SCALE} (8 × scale road profiles within 4 GiB)"),
+            &format!(
+                "must be between 1 and {MAX_SCALE} (the per-road metrics of 350 items × 8 × scale roads within the limit)"
+            ),
         ));
     }
     let psd = RoadPsd::new(PsdConvention::Paper, RoadClass::A);
     let roads = Arc::new(RoadSet::random(&psd, &Harmonics::default(), 8 * scale, 1)?);
     let speeds: Vec<f64> = (0..7).map(|i| 10.0 + 5.0 * i as f64).collect();
-    let prepared = Scenario {
+    let scenario = Scenario {
         model: Model::Mr,
         car: QuarterCar::default(),
         damper: BoucWen::default(),
@@ -41,9 +50,8 @@ pub fn w1(scale: usize, integrator: Integrator, dt: f64) -> Result<(Prepared, Ve
         warmup: 0.0,
         integrator,
         dt_max: dt,
-    }
-    .prepare()?;
-    let items = (0..7)
+    };
+    let items: Vec<Item> = (0..7)
         .flat_map(|speed| {
             (0..50).map(move |k| Item {
                 design: Design::default().with_ks(5_000.0 + 35_000.0 * k as f64 / 49.0),
@@ -51,7 +59,8 @@ pub fn w1(scale: usize, integrator: Integrator, dt: f64) -> Result<(Prepared, Ve
             })
         })
         .collect();
-    Ok((prepared, items))
+    check_results(items.len(), 8 * scale, 1, "W1")?;
+    Ok((scenario, items))
 }
 
 /// Nominal peak of the CPU path, GFLOP/s: threads × lanes per vector register × 2 (an FMA is

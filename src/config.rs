@@ -158,7 +158,7 @@ impl RoadConfig {
                     count: phases[0].len(),
                     ..self.harmonics
                 };
-                crate::model::road::check_profile_memory(phases.len(), harmonics.count)?;
+                crate::model::road::check_phases_memory(phases.len(), harmonics.count)?;
                 Ok(RoadSet::from_phases(&psd, &harmonics, phases))
             }
             (None, Some(path)) => Ok(RoadSet::measured(read_profile(path)?)),
@@ -177,10 +177,7 @@ impl RoadConfig {
 
     /// The harmonic grid the roads use (the phase file sets the count).
     pub fn harmonics_used(&self, roads: &RoadSet) -> Harmonics {
-        Harmonics {
-            count: roads.phases.first().map_or(self.harmonics.count, Vec::len),
-            ..self.harmonics
-        }
+        roads.harmonics().unwrap_or(self.harmonics)
     }
 }
 

@@ -1,10 +1,11 @@
 //! Batch evaluation of any set of designs, for any optimiser or design table: the scenario
-//! (roads sampled per speed) is prepared once and the evaluator (GPU buffers, compiled
-//! pipelines) kept, so each call is one batch of designs × speeds × roads, split into chunks
-//! that bound the working memory. `suspgpu eval --designs` and the Python package are thin
+//! (roads sampled per speed) is prepared once, or chunk by chunk when its road tables exceed
+//! [`TABLE_MEMORY`], and the evaluator (GPU buffers, compiled pipelines) kept, so each call is
+//! one batch of designs × speeds × roads, split into chunks of designs that bound the working
+//! memory; the per-road results are refused up front beyond [`crate::batch::RESULT_MEMORY`]. `suspgpu eval --designs` and the Python package are thin
 //! layers over [`DesignEvaluator`] and [`frequency_domain`].
 
-use crate::batch::{Item, Prepared};
+use crate::batch::{check_results, Chunked, Item, TABLE_MEMORY};
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::eval::select::Backend;
@@ -22,13 +23,9 @@ use std::sync::Arc;
 /// large enough to keep every GPU lane busy.
 const CHUNK_TRAJECTORIES: usize = 1 << 19;
 
-/// Most (design, speed, road) results one call returns (56 B each): a guard against an
-/// allocation the machine cannot make.
-const MAX_RESULTS: usize = 50_000_000;
-
 /// The time-domain evaluator of a fixed scenario, for batches of designs.
 pub struct DesignEvaluator {
-    prepared: Prepared,
+    prepared: Chunked,
     evaluator: Box<dyn Evaluator>,
     weights: Weights,
     backend_line: String,
@@ -194,7 +191,7 @@ impl DesignEvaluator {
     ) -> Result<Self> {
         cfg.validate()?;
         let roads = Arc::new(cfg.road.build()?);
-        let prepared = cfg.scenario(model, roads)?.prepare()?;
+        let prepared = cfg.scenario(model, roads)?.chunked(TABLE_MEMORY)?;
         let (evaluator, backend_line) =
             crate::eval::select::open(backend, adapter, cfg.integration.precision)?;
         Ok(DesignEvaluator {
@@ -222,7 +219,7 @@ impl DesignEvaluator {
 
     /// Vehicle speeds, m/s.
     pub fn speeds(&self) -> &[f64] {
-        &self.prepared.scenario.speeds
+        &self.prepared.scenario().speeds
     }
 
     /// Road realisations.
@@ -236,16 +233,12 @@ impl DesignEvaluator {
         validate(designs)?;
         let (speeds, roads) = (self.speeds().len(), self.roads());
         let per_design = speeds * roads;
-        if designs.len().saturating_mul(per_design) > MAX_RESULTS {
-            return Err(Error::invalid(
-                "designs",
-                designs.len(),
-                &format!(
-                    "{} designs × {speeds} speeds × {roads} roads exceed {MAX_RESULTS} trajectories in one call: evaluate them in parts",
-                    designs.len()
-                ),
-            ));
-        }
+        check_results(
+            designs.len().saturating_mul(speeds),
+            roads,
+            1,
+            "the designs at every speed (evaluate them in parts)",
+        )?;
         let chunk = (CHUNK_TRAJECTORIES / per_design).max(1);
         let mut per_road = Vec::with_capacity(designs.len() * per_design);
         for part in designs.chunks(chunk) {
@@ -253,7 +246,7 @@ impl DesignEvaluator {
                 .iter()
                 .flat_map(|&design| (0..speeds).map(move |speed| Item { design, speed }))
                 .collect();
-            per_road.extend(self.evaluator.evaluate(&self.prepared, &items)?);
+            per_road.extend(self.prepared.evaluate(&mut *self.evaluator, &items)?);
         }
         let summaries = per_road
             .chunks(roads)

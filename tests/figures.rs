@@ -745,11 +745,11 @@ fn welch_estimate_of_a_measured_road_follows_the_target() {
     // A harmonic road put on a 5 mm grid as if measured (no phases): Welch over 400 m.
     let psd = RoadPsd::new(PsdConvention::Paper, RoadClass::C);
     let h = Harmonics::default();
-    let set = RoadSet::random(&psd, &h, 1, 7).unwrap();
+    let set = RoadSet::random(&psd, &h, 1, 7).unwrap().profiles(0, 1);
     let points: Vec<(f64, f64)> = (0..=80_000)
         .map(|j| {
             let x = j as f64 * 0.005;
-            (x, set.profiles[0].at(x))
+            (x, set[0].at(x))
         })
         .collect();
     let measured = RoadProfile::from_measured(&points).unwrap();
@@ -787,11 +787,12 @@ fn road_profiles_are_class_a_and_c_at_10_m_s() {
             1,
             road.seed,
         )
-        .unwrap();
+        .unwrap()
+        .profiles(0, 1);
         let (t_end, _) = *s.points.last().unwrap();
         assert!((t_end - road.length / figures::PAPER_FIG2_SPEED).abs() < 1e-12);
         for &(t, z) in s.points.iter().step_by(97) {
-            assert!((z - 1e3 * set.profiles[0].at(figures::PAPER_FIG2_SPEED * t)).abs() < 1e-9);
+            assert!((z - 1e3 * set[0].at(figures::PAPER_FIG2_SPEED * t)).abs() < 1e-9);
         }
     }
 }
@@ -933,12 +934,14 @@ fn road_exports_one_realisation_at_one_speed() {
     // 100 m at 10 m/s on the default 1 ms grid.
     assert_eq!(rows.len(), 10_001);
     let road = RoadConfig::default();
-    let set = RoadSet::random(&road.spectrum(), &road.harmonics, 1, road.seed).unwrap();
+    let set = RoadSet::random(&road.spectrum(), &road.harmonics, 1, road.seed)
+        .unwrap()
+        .profiles(0, 1);
     for (k, r) in rows.iter().enumerate() {
         assert_eq!(r[1], 10.0 * r[0], "x = v t");
         assert!((r[0] - k as f64 * 1e-3).abs() < 1e-12);
         if k % 250 == 0 {
-            assert_eq!(r[2], set.profiles[0].at(r[1]), "the study's realisation 0");
+            assert_eq!(r[2], set[0].at(r[1]), "the study's realisation 0");
         }
     }
     assert!((rows.last().unwrap()[1] - road.length).abs() < 1e-9);

@@ -309,7 +309,7 @@ fn rk4_past_its_stability_limit_is_caught_by_the_half_step_check() {
     let items = items(&[16_000.0], 1);
     let check = suspgpu::study::single::check_accuracy(
         &mut CpuEvaluator::new(Precision::F64),
-        &prepare(sc),
+        &prepare(sc).into(),
         &items,
         4,
     )
@@ -450,7 +450,7 @@ fn generated_profile_has_the_target_psd() {
     let psd = RoadPsd::new(PsdConvention::Iso8608, RoadClass::C);
     let h = Harmonics::default();
     let set = RoadSet::random(&psd, &h, 1, 3).unwrap();
-    let road = &set.profiles[0];
+    let road = &set.profiles(0, 1)[0];
     let m = 4096;
     let period = 1.0 / h.d_omega;
     let z: Vec<f64> = (0..m)

@@ -1,7 +1,8 @@
 //! `suspgpu bench`: trajectory-steps per second on a standard workload.
 
 use super::args::BackendArgs;
-use crate::bench::{cpu_peak_gflops, w1, FLOPS_PER_STEP_EXACT_W, FLOPS_PER_STEP_RK4};
+use crate::batch::{check_results, Chunked, Item, TABLE_MEMORY};
+use crate::bench::{cpu_peak_gflops, w1_scenario, FLOPS_PER_STEP_EXACT_W, FLOPS_PER_STEP_RK4};
 use crate::error::Result;
 use crate::eval::cpu::{CpuEvaluator, VectorUnits};
 use crate::eval::{Evaluator, Phases};
@@ -23,7 +24,8 @@ pub struct BenchArgs {
     pub backend: BackendArgs,
     #[arg(long, value_enum, default_value = "w1")]
     pub workload: Workload,
-    /// Multiplies the realisations (batch size grows linearly), 1..=1000.
+    /// Multiplies the realisations (batch size grows linearly), 1..=10000; roads whose tables
+    /// exceed 1 GiB are prepared in chunks within the timed batch.
     #[arg(long, default_value_t = 1)]
     pub scale: usize,
     /// Time integrator (default: the one users get).
@@ -55,6 +57,8 @@ struct BenchReport {
     precision: Precision,
     trajectories: usize,
     steps: u64,
+    /// Chunks the roads are prepared in (1: once, before timing; more: within each batch).
+    road_chunks: usize,
     wall_s: f64,
     prepare_s: f64,
     /// End to end: the whole `evaluate`.
@@ -84,22 +88,28 @@ struct CpuComparison {
     max_rel_j2: f64,
 }
 
-/// Runs one untimed batch (shader compilation and buffer set-up happen once per evaluator),
-/// then `repeat` timed ones: the results, the best wall time and that run's phases.
+/// On the GPU one untimed batch first (shader compilation and buffer set-up happen once per
+/// evaluator; the CPU path has nothing to warm), then `repeat` timed ones: the results (of
+/// the first: every run gives the same), the best wall time and that run's phases.
 fn time(
     e: &mut dyn Evaluator,
-    prepared: &crate::batch::Prepared,
-    items: &[crate::batch::Item],
+    prepared: &Chunked,
+    items: &[Item],
     repeat: usize,
 ) -> Result<(Vec<Metrics>, f64, Option<Phases>)> {
-    let mut out = e.evaluate(prepared, items)?;
-    let (mut wall_s, mut phases) = (f64::INFINITY, None);
-    for _ in 0..repeat.max(1) {
+    if e.backend() == crate::eval::Backend::Gpu {
+        prepared.evaluate(e, items)?;
+    }
+    let (mut out, mut wall_s, mut phases) = (Vec::new(), f64::INFINITY, None);
+    for run in 0..repeat.max(1) {
         let t = Instant::now();
-        out = e.evaluate(prepared, items)?;
+        let metrics = prepared.evaluate(e, items)?;
         let s = t.elapsed().as_secs_f64();
         if s < wall_s {
             (wall_s, phases) = (s, e.phases());
+        }
+        if run == 0 {
+            out = metrics;
         }
     }
     Ok((out, wall_s, phases))
@@ -122,7 +132,16 @@ fn max_rel(a: &[Metrics], b: &[Metrics], f: fn(&Metrics) -> f64) -> f64 {
 pub fn run(a: BenchArgs) -> Result<()> {
     let dt = a.dt.unwrap_or_else(|| a.integrator.default_dt());
     let start = Instant::now();
-    let (prepared, items) = w1(a.scale, a.integrator, dt)?;
+    let (scenario, items) = w1_scenario(a.scale, a.integrator, dt)?;
+    // Held at once: the results, a later repeat's, and the CPU's for --compare-cpu.
+    let copies = 1 + usize::from(a.repeat > 1) + usize::from(a.compare_cpu);
+    check_results(
+        items.len(),
+        scenario.roads.len(),
+        copies,
+        "W1 with --repeat/--compare-cpu",
+    )?;
+    let prepared = scenario.chunked(TABLE_MEMORY)?;
     let prepare_s = start.elapsed().as_secs_f64();
     let (mut evaluator, line) = a.backend.open(a.precision)?;
     eprintln!("{line}");
@@ -170,6 +189,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         precision: a.precision,
         trajectories: items.len() * prepared.realisations(),
         steps,
+        road_chunks: prepared.chunks(),
         wall_s,
         prepare_s,
         traj_steps_per_s: rate,
@@ -189,9 +209,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
             (Some(f), Some(p)) => format!(" ({:.0} % of a nominal FMA peak of {p:.0})", 100.0 * f),
             _ => String::new(),
         };
+        let preparation = match r.road_chunks {
+            1 => format!("road preparation {prepare_s:.3} s"),
+            n => format!("roads prepared within it, in {n} chunks"),
+        };
         let mut text = format!(
-            "W1 x{} on {} ({}): {} trajectories, {:.4e} trajectory-steps, {} dt {:.1e} {:?}\n  batch wall time {:.3} s (road preparation {:.3} s)\n  {:.3e} trajectory-steps/s end to end, {:.1} GFLOP/s{of_peak}\n",
-            a.scale, r.backend, r.adapter, r.trajectories, steps as f64, r.integrator, dt, a.precision, wall_s, prepare_s, rate, r.gflops
+            "W1 x{} on {} ({}): {} trajectories, {:.4e} trajectory-steps, {} dt {:.1e} {:?}\n  batch wall time {:.3} s ({preparation})\n  {:.3e} trajectory-steps/s end to end, {:.1} GFLOP/s{of_peak}\n",
+            a.scale, r.backend, r.adapter, r.trajectories, steps as f64, r.integrator, dt, a.precision, wall_s, rate, r.gflops
         );
         if let (Some((k, timer)), Some(p)) = (kernel, phases) {
             text += &format!(

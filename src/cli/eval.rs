@@ -183,7 +183,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
                     .collect();
                 Some(single::check_accuracy(
                     evaluator.as_mut(),
-                    &prepared,
+                    &prepared.into(),
                     &items,
                     16,
                 )?)

@@ -277,6 +277,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     let (dir, checkpoint) = study(&a, SystemTime::now())?;
     let cfg = checkpoint.config.clone();
     let roads = Arc::new(cfg.road.build()?);
+    crate::study::objective::memory_plan(&cfg, &roads)?;
     let folder = RunFolder::open(&dir, a.resume.is_some(), a.force)?;
     let (mut evaluator, reason) = a.backend.open(cfg.integration.precision)?;
     if !a.quiet {

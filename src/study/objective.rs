@@ -4,15 +4,70 @@
 //! The executor and the post-processing see only this trait.
 
 use super::single::frequency_domain_summary;
-use crate::batch::{Item, Prepared, Scenario};
-use crate::config::Method;
+use crate::batch::{check_results, Chunked, Item, Scenario, TABLE_MEMORY};
+use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
 use crate::model::frequency::FreqSum;
 use crate::model::objective::Summary;
 use crate::model::road::Harmonics;
-use crate::model::{Metrics, QuarterCar, RoadPsd, Weights};
+use crate::model::{Metrics, QuarterCar, RoadPsd, RoadSet, Weights};
+use crate::optim::OptimizerKind;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// What a study's time-domain runs hold at most, estimated before any of them runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MemoryPlan {
+    /// Road chunks per batch (1: prepared once and kept).
+    pub chunks: usize,
+    /// Road tables of one chunk, bytes (at most [`TABLE_MEMORY`]; twice the realisations'
+    /// share in the half-step check, which has as many bytes a chunk).
+    pub table_bytes: f64,
+    /// Per-road metrics of the largest batch, bytes (at most [`crate::batch::RESULT_MEMORY`]).
+    pub result_bytes: f64,
+}
+
+/// The memory of `config`'s time-domain runs on `roads` (with a target interval, on up to its
+/// `max_roads`), refused with the estimate and the limit when a batch's per-road metrics or
+/// one realisation's tables (at half the step, for the check) would not fit. None when no run
+/// integrates in time.
+pub fn memory_plan(config: &Config, roads: &Arc<RoadSet>) -> Result<Option<MemoryPlan>> {
+    let Some(model) =
+        (config.study.models.list().into_iter()).find(|&m| config.study.method(m) == Method::Time)
+    else {
+        return Ok(None);
+    };
+    let scenario = config.scenario(model, roads.clone())?;
+    let fine = Scenario {
+        dt_max: scenario.dt_max / 2.0,
+        ..scenario.clone()
+    };
+    fine.roads_per_chunk(TABLE_MEMORY)?;
+    let chunk = scenario.roads_per_chunk(TABLE_MEMORY)?;
+    let realisations = match config.study.target_ci {
+        Some(_) => config.study.max_roads.max(roads.len()),
+        None => roads.len(),
+    };
+    // Per speed: a generation (the GA's population), the bootstrap's scan of k_s, or the
+    // optimum beside the classic design.
+    let search = &config.search;
+    let population = match search.optimizer {
+        OptimizerKind::Ga => search.ga.population,
+        OptimizerKind::Brent => 1,
+    };
+    let scan = match search.genome {
+        Genome::Stiffness => search.scan_points,
+        Genome::StiffnessDamping => 0,
+    };
+    let items = config.speeds.values.len() * population.max(scan).max(2);
+    check_results(items, realisations, 1, "the study's largest batch")?;
+    Ok(Some(MemoryPlan {
+        chunks: realisations.div_ceil(chunk),
+        table_bytes: chunk as f64 * scenario.table_bytes_per_road()?,
+        result_bytes: (items * realisations * std::mem::size_of::<Metrics>()) as f64,
+    }))
+}
 
 /// Per-realisation metrics of a batch, indexed `item * roads + road`.
 #[derive(Clone, Debug)]
@@ -52,15 +107,16 @@ pub trait BulkObjective {
     fn replayed(&mut self, items: usize);
 }
 
-/// The time domain: items integrated over the prepared realisations.
+/// The time domain: items integrated over the realisations, chunk by chunk when their road
+/// tables do not fit [`TABLE_MEMORY`] at once.
 pub struct TimeDomain<'a> {
     evaluator: &'a mut dyn Evaluator,
-    prepared: &'a Prepared,
+    prepared: &'a Chunked,
     trajectories: u64,
 }
 
 impl<'a> TimeDomain<'a> {
-    pub fn new(evaluator: &'a mut dyn Evaluator, prepared: &'a Prepared) -> Self {
+    pub fn new(evaluator: &'a mut dyn Evaluator, prepared: &'a Chunked) -> Self {
         TimeDomain {
             evaluator,
             prepared,
@@ -75,7 +131,7 @@ impl BulkObjective for TimeDomain<'_> {
     }
 
     fn evaluate(&mut self, items: &[Item], weights: &Weights) -> Result<Scores> {
-        let metrics = self.evaluator.evaluate(self.prepared, items)?;
+        let metrics = self.prepared.evaluate(&mut *self.evaluator, items)?;
         self.trajectories += metrics.len() as u64;
         let per_road = PerRoad {
             roads: self.prepared.realisations(),
@@ -191,20 +247,20 @@ impl AccuracyCheck {
 /// every road). A failed trajectory is counted, never compared; a NaN change propagates.
 pub fn check_accuracy(
     evaluator: &mut dyn Evaluator,
-    coarse: &Prepared,
+    coarse: &Chunked,
     items: &[Item],
     sample: usize,
 ) -> Result<AccuracyCheck> {
-    let scenario = &coarse.scenario;
+    let scenario = coarse.scenario();
     let stride = items.len().div_ceil(sample.max(1)).max(1);
     let picked: Vec<Item> = items.iter().step_by(stride).copied().collect();
     let fine = Scenario {
         dt_max: scenario.dt_max / 2.0,
         ..scenario.clone()
     }
-    .prepare()?;
-    let a = evaluator.evaluate(coarse, &picked)?;
-    let b = evaluator.evaluate(&fine, &picked)?;
+    .chunked(TABLE_MEMORY)?;
+    let a = coarse.evaluate(evaluator, &picked)?;
+    let b = fine.evaluate(evaluator, &picked)?;
     let mut check = AccuracyCheck {
         trajectories: a.len(),
         max_rel_change_j1: 0.0,

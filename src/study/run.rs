@@ -12,7 +12,7 @@ use super::executor::{Executor, Observer, Search, Stage};
 use super::journal::Journal;
 use super::objective::{AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, TimeDomain};
 use super::space::{genes, DesignGene};
-use crate::batch::{Item, Prepared};
+use crate::batch::{Chunked, Item, TABLE_MEMORY};
 use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
@@ -108,7 +108,7 @@ pub fn run_study(
     let mut unit = 0;
     for model in config.study.models.list() {
         let method = config.study.method(model);
-        let mut prepared: Option<(Vec<usize>, Prepared)> = None;
+        let mut prepared: Option<(Vec<usize>, Chunked)> = None;
         for &(objective, weights, ks_classic) in &objectives {
             let ids = config
                 .study
@@ -142,7 +142,7 @@ pub fn run_study(
                 Method::Time => {
                     if prepared.as_ref().is_none_or(|(p, _)| *p != goal.speed_ids) {
                         let scenario = sub.scenario(model, roads.clone())?;
-                        prepared = Some((goal.speed_ids.clone(), scenario.prepare()?));
+                        prepared = Some((goal.speed_ids.clone(), scenario.chunked(TABLE_MEMORY)?));
                     }
                     let (_, p) = prepared.as_ref().expect("prepared above");
                     optimise(
@@ -195,7 +195,7 @@ fn to_target(
     while !pending.is_empty() {
         round.speeds = config.speeds.subset(&pending)?;
         let roads = Arc::new(round.road.build()?);
-        let prepared = round.scenario(goal.model, roads)?.prepare()?;
+        let prepared = round.scenario(goal.model, roads)?.chunked(TABLE_MEMORY)?;
         let sub = Goal {
             speed_ids: pending.iter().map(|&p| goal.speed_ids[p]).collect(),
             stage: Stage::Round,

@@ -15,6 +15,7 @@ use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rustfft::num_complex::Complex;
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -190,26 +191,25 @@ fn inverse_fft(m: usize) -> std::sync::Arc<dyn rustfft::Fft<f64>> {
     planner.plan_fft_inverse(m)
 }
 
-/// Grid points per period of a harmonic road (a power of two for the FFT).
 /// Highest spatial frequency a road may hold, cycles/m: wavelengths under 1 mm are texture, not
 /// road profile, and would need grids beyond any memory.
 pub const MAX_SPATIAL_FREQUENCY: f64 = 1000.0;
 
-/// Most memory the profiles of a set of realisations may take, bytes: refused above, before
-/// anything is allocated.
-pub const PROFILE_MEMORY_LIMIT: usize = 4 << 30;
+/// Most memory the phases of a phase file may take once read, bytes (8 a phase; the profiles
+/// are built from them one realisation at a time).
+pub const PHASES_MEMORY_LIMIT: usize = 1 << 30;
 
-/// Refuses `realisations` profiles of `harmonics` harmonics that would not fit the limit.
-pub fn check_profile_memory(realisations: usize, harmonics: usize) -> Result<()> {
-    let need = realisations as f64 * profile_bytes(harmonics) as f64;
-    if need > PROFILE_MEMORY_LIMIT as f64 {
+/// Refuses a phase file of `realisations` rows of `harmonics` phases that would not fit.
+pub fn check_phases_memory(realisations: usize, harmonics: usize) -> Result<()> {
+    let need = realisations as f64 * harmonics as f64 * 8.0;
+    if need > PHASES_MEMORY_LIMIT as f64 {
         return Err(Error::invalid(
-            "roads",
-            realisations,
+            "road phases",
+            format!("{realisations} rows of {harmonics}"),
             &format!(
-                "{realisations} realisations of {harmonics} harmonics need {:.1} GB of road profiles, above the limit of {:.1} GB: use fewer roads or harmonics",
+                "they need {:.2} GB, above the limit of {:.2} GB: use fewer rows or harmonics",
                 need / 1e9,
-                PROFILE_MEMORY_LIMIT as f64 / 1e9
+                PHASES_MEMORY_LIMIT as f64 / 1e9
             ),
         ));
     }
@@ -221,6 +221,7 @@ pub fn profile_bytes(count: usize) -> usize {
     grid_size(count) * std::mem::size_of::<[f64; 2]>()
 }
 
+/// Grid points per period of a harmonic road (a power of two for the FFT).
 fn grid_size(count: usize) -> usize {
     // At least 64 points per shortest wavelength, and at least 2^15 points.
     (64 * count).next_power_of_two().max(1 << 15)
@@ -362,11 +363,26 @@ impl RoadProfile {
 }
 
 /// The realisations a study drives on (common random numbers: every candidate gets the same).
+/// Harmonic realisations are built when read, from their phases, so that a set of 10^6 roads
+/// costs no memory until a chunk of it is prepared (a profile is 512 KiB at the default
+/// harmonics).
 #[derive(Clone, Debug)]
-pub struct RoadSet {
-    pub profiles: Vec<RoadProfile>,
-    /// Phases per realisation, when the roads are harmonic (for export and PSD checks).
-    pub phases: Vec<Vec<f64>>,
+pub enum RoadSet {
+    /// `count` realisations with the phases [`random_phases`]`(seed, index)`.
+    Random {
+        psd: RoadPsd,
+        harmonics: Harmonics,
+        count: usize,
+        seed: u64,
+    },
+    /// Realisations with given phases (one row per realisation, one phase per harmonic).
+    Phases {
+        psd: RoadPsd,
+        harmonics: Harmonics,
+        phases: Vec<Vec<f64>>,
+    },
+    /// One measured road.
+    Measured(RoadProfile),
 }
 
 impl RoadSet {
@@ -376,37 +392,93 @@ impl RoadSet {
             return Err(Error::invalid("roads", 0, "need at least 1 realisation"));
         }
         harmonics.validate()?;
-        check_profile_memory(count, harmonics.count)?;
-        let phases: Vec<Vec<f64>> = (0..count as u64)
-            .map(|r| random_phases(seed, r, harmonics.count))
-            .collect();
-        Ok(Self::from_phases(psd, harmonics, phases))
+        Ok(RoadSet::Random {
+            psd: *psd,
+            harmonics: *harmonics,
+            count,
+            seed,
+        })
     }
 
     /// Realisations with given phases (one row per realisation).
     pub fn from_phases(psd: &RoadPsd, harmonics: &Harmonics, phases: Vec<Vec<f64>>) -> Self {
-        use rayon::prelude::*;
-        let profiles = phases
-            .par_iter()
-            .map(|p| RoadProfile::from_harmonics(psd, harmonics, p))
-            .collect();
-        RoadSet { profiles, phases }
+        RoadSet::Phases {
+            psd: *psd,
+            harmonics: *harmonics,
+            phases,
+        }
     }
 
     /// One measured road.
     pub fn measured(profile: RoadProfile) -> Self {
-        RoadSet {
-            profiles: vec![profile],
-            phases: Vec::new(),
-        }
+        RoadSet::Measured(profile)
     }
 
     pub fn len(&self) -> usize {
-        self.profiles.len()
+        match self {
+            RoadSet::Random { count, .. } => *count,
+            RoadSet::Phases { phases, .. } => phases.len(),
+            RoadSet::Measured(_) => 1,
+        }
     }
 
     pub fn is_empty(&self) -> bool {
-        self.profiles.is_empty()
+        self.len() == 0
+    }
+
+    /// The harmonic grid of harmonic roads; None for a measured road.
+    pub fn harmonics(&self) -> Option<Harmonics> {
+        match self {
+            RoadSet::Random { harmonics, .. } | RoadSet::Phases { harmonics, .. } => {
+                Some(*harmonics)
+            }
+            RoadSet::Measured(_) => None,
+        }
+    }
+
+    /// The phases of realisation `index` of a harmonic road (None for a measured one or past
+    /// the end).
+    pub fn phases(&self, index: usize) -> Option<Vec<f64>> {
+        match self {
+            RoadSet::Random {
+                harmonics,
+                count,
+                seed,
+                ..
+            } => (index < *count).then(|| random_phases(*seed, index as u64, harmonics.count)),
+            RoadSet::Phases { phases, .. } => phases.get(index).cloned(),
+            RoadSet::Measured(_) => None,
+        }
+    }
+
+    /// Realisation `index` (None past the end): built from its phases for a harmonic road.
+    pub fn profile(&self, index: usize) -> Option<Cow<'_, RoadProfile>> {
+        match self {
+            RoadSet::Random { psd, harmonics, .. } | RoadSet::Phases { psd, harmonics, .. } => {
+                let phases = self.phases(index)?;
+                Some(Cow::Owned(RoadProfile::from_harmonics(
+                    psd, harmonics, &phases,
+                )))
+            }
+            RoadSet::Measured(p) => (index == 0).then_some(Cow::Borrowed(p)),
+        }
+    }
+
+    /// Realisations `first..first + count` (in parallel), clamped to the set.
+    pub fn profiles(&self, first: usize, count: usize) -> Vec<RoadProfile> {
+        use rayon::prelude::*;
+        (first..(first + count).min(self.len()))
+            .into_par_iter()
+            .filter_map(|i| self.profile(i).map(Cow::into_owned))
+            .collect()
+    }
+
+    /// The shortest realisation, m (infinite for harmonic roads, which are periodic).
+    pub fn length(&self) -> f64 {
+        match self {
+            RoadSet::Measured(p) => p.length(),
+            _ => f64::INFINITY,
+        }
     }
 }
 

@@ -16,6 +16,9 @@ pub const PAPER_FIG2_CLASSES: [RoadClass; 2] = [RoadClass::A, RoadClass::C];
 const SAMPLES_PER_WAVELENGTH: f64 = 8.0;
 /// Most points a drawn profile holds (the SVG stays small; a panel is ~700 px wide).
 const MAX_PROFILE_POINTS: usize = 4000;
+/// Most realisations the study's PSD figure averages: more change nothing visible, and a
+/// study of 10^6 roads would rebuild them all (0.5 ms each) for every plot.
+pub const PSD_FIGURE_REALISATIONS: usize = 64;
 
 /// z_r [mm] against time t [s] at `speed` over x in [0, length], sampled every `dx` m (at most
 /// `MAX_PROFILE_POINTS` points).
@@ -42,7 +45,12 @@ pub fn road_profiles_figure(road: &RoadConfig) -> Result<Figure> {
         series.push(
             Series::line(
                 format!("class {class:?}, S(Ω0) = {:.0} × 10⁻⁶ m³", psd.s0 * 1e6),
-                profile_series(&set.profiles[0], speed, road.length, dx),
+                profile_series(
+                    &set.profile(0).expect("a set of one realisation"),
+                    speed,
+                    road.length,
+                    dx,
+                ),
                 color,
             )
             .width(1),
@@ -124,28 +132,39 @@ pub fn psd_panel(
 
 /// The harmonics the roads were generated from; None for a measured road.
 fn harmonics_of(road: &RoadConfig, roads: &RoadSet) -> Option<Harmonics> {
-    (!roads.phases.is_empty()).then(|| road.harmonics_used(roads))
+    roads.harmonics().map(|_| road.harmonics_used(roads))
 }
 
-/// The study's roads: their PSD against the configured spectrum.
+/// The study's roads: the PSD of the first [`PSD_FIGURE_REALISATIONS`] against the configured
+/// spectrum (only those are built).
 pub fn road_psd_figure(road: &RoadConfig, roads: &RoadSet) -> Figure {
+    let shown = roads.profiles(0, PSD_FIGURE_REALISATIONS);
+    let which = match shown.len() == roads.len() {
+        true => format!(
+            "the study's {} road realisation{}",
+            roads.len(),
+            if roads.len() == 1 { "" } else { "s" }
+        ),
+        false => format!(
+            "the first {} of the study's {} road realisations",
+            shown.len(),
+            roads.len()
+        ),
+    };
     Figure::new(
         "road_psd.svg",
-        format!(
-            "PSD of the study's {} road realisation{} against the target",
-            roads.len(),
-            if roads.len() == 1 { "" } else { "s" },
-        ),
+        format!("PSD of {which} against the target"),
         vec![psd_panel(
             psd_name(road),
             road,
-            &roads.profiles,
+            &shown,
             harmonics_of(road, roads).as_ref(),
         )],
     )
 }
 
-/// `suspgpu road`'s figure: the exported profile against time, and its PSD.
+/// `suspgpu road`'s figure: the exported profile against time, and its PSD; `index` is a
+/// realisation of `roads`.
 pub fn road_export_figure(
     file: &str,
     road: &RoadConfig,
@@ -154,7 +173,9 @@ pub fn road_export_figure(
     speed: f64,
     length: f64,
 ) -> Figure {
-    let profile = &roads.profiles[index];
+    let profile = roads
+        .profile(index)
+        .expect("a realisation of the set (road_trace checked the index)");
     let harmonics = harmonics_of(road, roads);
     let dx = match &harmonics {
         Some(h) => 1.0 / (SAMPLES_PER_WAVELENGTH * h.max_omega()),
@@ -175,7 +196,7 @@ pub fn road_export_figure(
                 bands: Vec::new(),
                 series: vec![Series::line(
                     format!("realisation {index}"),
-                    profile_series(profile, speed, length, dx),
+                    profile_series(&profile, speed, length, dx),
                     BLUE,
                 )
                 .width(1)],
@@ -183,7 +204,7 @@ pub fn road_export_figure(
             psd_panel(
                 "its PSD against the target".into(),
                 road,
-                std::slice::from_ref(profile),
+                std::slice::from_ref(&*profile),
                 harmonics.as_ref(),
             ),
         ],
