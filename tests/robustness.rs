@@ -151,12 +151,13 @@ fn sizes_that_cannot_fit_are_refused_up_front() {
         ),
         (vec!["run", "--population", "1000000000"], "at most"),
         (vec!["run", "--bootstrap", "1000000000"], "at most"),
+        (vec!["run", "--roads", "1000000"], "GB, above the limit of"),
+        (vec!["eval", "--roads", "1000000"], "above the limit"),
+        (vec!["bench", "--scale", "10001"], "between 1 and 10000"),
         (
-            vec!["run", "--model", "mr", "--roads", "100000"],
-            "GB of road profiles",
+            vec!["bench", "--scale", "10000", "--compare-cpu"],
+            "GB, above the limit of",
         ),
-        (vec!["eval", "--roads", "1000000"], "limit"),
-        (vec!["bench", "--scale", "10000"], "between 1 and 1000"),
         (vec!["eval", "--d-omega", "1e308"], "at most 1000 cycles/m"),
         (
             vec![
@@ -208,4 +209,87 @@ fn no_runtime_folder_is_left_behind() {
     assert!(o.status.success());
     let left: Vec<_> = std::fs::read_dir(&tmp).unwrap().collect();
     assert!(left.is_empty(), "left in the temporary folder: {left:?}");
+}
+
+/// `eval --designs` estimates the per-road metrics of the whole table before it runs: 2 000
+/// designs × 7 speeds × 20 000 roads are refused with the estimate and the limit.
+#[test]
+fn a_design_table_too_large_for_memory_is_refused_up_front() {
+    let dir = std::env::temp_dir().join(format!("suspgpu-designs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let table = dir.join("designs.csv");
+    let rows: String = (0..2000).map(|i| format!("{}\n", 10_000 + i)).collect();
+    std::fs::write(&table, format!("ks\n{rows}")).unwrap();
+    let o = within(
+        Duration::from_secs(10),
+        &[
+            "eval",
+            "--backend",
+            "cpu",
+            "--model",
+            "mr",
+            "--roads",
+            "20000",
+            "--designs",
+            table.to_str().unwrap(),
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("GB, above the limit of"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A study whose road tables exceed one chunk (700 roads of 100 m at 1 m/s: 1.6 MB each,
+/// 671 to a chunk) runs end to end in chunks: every road has its J, and the reported mean is
+/// the mean of those J.
+#[test]
+fn a_study_in_road_chunks_runs_end_to_end() {
+    let dir = std::env::temp_dir().join(format!("suspgpu-chunks-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let roads = 700;
+    let o = within(
+        Duration::from_secs(300),
+        &[
+            "run",
+            "--backend",
+            "cpu",
+            "--quiet",
+            "--model",
+            "mr",
+            "--speeds",
+            "1",
+            "--roads",
+            &roads.to_string(),
+            "--genome",
+            "stiffness-damping",
+            "--no-polish",
+            "--population",
+            "4",
+            "--generations",
+            "0",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let text = std::fs::read_to_string(dir.join("results.json")).unwrap();
+    let results: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(results["realisations"], roads);
+    let speed = &results["runs"][0]["speeds"][0];
+    let j: Vec<f64> = speed["opt_j_per_road"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().expect("a finite J on every road"))
+        .collect();
+    assert_eq!(j.len(), roads);
+    let mean = j.iter().sum::<f64>() / roads as f64;
+    let reported = speed["opt"]["J"].as_f64().unwrap();
+    assert!(
+        mean > 0.0 && ((reported - mean) / mean).abs() < 1e-12,
+        "{reported} vs {mean}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -285,3 +285,87 @@ pub fn check_accuracy(
     }
     Ok(check)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Speeds;
+    use crate::eval::cpu::CpuEvaluator;
+    use crate::model::Model;
+    use crate::sim::Precision;
+
+    /// A 30 m study of 4 roads at two speeds.
+    fn config() -> Config {
+        let mut c = Config::default();
+        c.road.realisations = 4;
+        c.road.length = 30.0;
+        c.speeds = Speeds::parse("15,30").unwrap();
+        c
+    }
+
+    /// The objective over roads in chunks (a budget of one road's tables: 4 chunks) scores
+    /// a population as over the roads prepared whole: the same per-road metrics, in order,
+    /// and so the same means.
+    #[test]
+    fn the_time_domain_in_chunks_scores_as_unchunked() {
+        let c = config();
+        let roads = Arc::new(c.road.build().unwrap());
+        let scenario = c.scenario(Model::Mr, roads).unwrap();
+        let per_road = scenario.table_bytes_per_road().unwrap() as usize;
+        let chunked = scenario.clone().chunked(per_road).unwrap();
+        let whole = scenario.chunked(TABLE_MEMORY).unwrap();
+        assert_eq!((chunked.chunks(), whole.chunks()), (4, 1));
+        let designs = [9_000.0, 21_000.0, 35_000.0].map(|ks| c.vehicle.design(ks));
+        let items: Vec<Item> = designs
+            .iter()
+            .flat_map(|&design| (0..2).map(move |speed| Item { design, speed }))
+            .collect();
+        let mut cpu = CpuEvaluator::new(Precision::F64);
+        let a = TimeDomain::new(&mut cpu, &chunked)
+            .evaluate(&items, &c.weights)
+            .unwrap();
+        let mut cpu = CpuEvaluator::new(Precision::F64);
+        let b = TimeDomain::new(&mut cpu, &whole)
+            .evaluate(&items, &c.weights)
+            .unwrap();
+        let (pa, pb) = (a.per_road.unwrap(), b.per_road.unwrap());
+        assert_eq!(pa.metrics.len(), items.len() * 4);
+        assert!(pb
+            .metrics
+            .iter()
+            .all(|m| !m.failed && m.j1 > 0.0 && m.j2 > 0.0));
+        assert_eq!(pa.metrics, pb.metrics);
+        assert!(a.summaries.iter().all(|s| s.j.is_finite()));
+        assert_eq!(a.summaries, b.summaries);
+    }
+
+    /// `--roads 100000 --speeds 20 --population 8` fits: its tables come in chunks of at most
+    /// TABLE_MEMORY, counted here from the grid (100 m at 20 m/s, dt 1 ms: 5000 steps,
+    /// 10 001 half-step samples of 8 B a road), and its largest batch is the bootstrap's scan.
+    #[test]
+    fn a_study_of_100000_roads_is_planned_in_chunks_within_the_limits() {
+        let mut c = Config::default();
+        c.road.realisations = 100_000;
+        c.speeds = Speeds::parse("20").unwrap();
+        c.search.ga.population = 8;
+        let roads = Arc::new(c.road.build().unwrap());
+        let plan = memory_plan(&c, &roads)
+            .unwrap()
+            .expect("the MR model runs in time");
+        let steps = (c.road.length / 20.0 / c.integration.dt_max()).ceil();
+        let per_road = 8.0 * (2.0 * steps + 1.0);
+        let per_chunk = (TABLE_MEMORY as f64 / per_road).floor();
+        assert_eq!(plan.chunks, (100_000.0 / per_chunk).ceil() as usize);
+        assert!(plan.chunks > 1);
+        assert_eq!(plan.table_bytes, per_chunk * per_road);
+        assert!(plan.table_bytes <= TABLE_MEMORY as f64);
+        let scan = c.search.scan_points as f64;
+        assert_eq!(plan.result_bytes, scan * 100_000.0 * 56.0);
+        // Ten times the roads at five speeds would not fit: refused with the estimate.
+        c.road.realisations = 1_000_000;
+        c.speeds = Speeds::parse("10:30").unwrap();
+        let roads = Arc::new(c.road.build().unwrap());
+        let err = memory_plan(&c, &roads).unwrap_err().to_string();
+        assert!(err.contains("GB, above the limit"), "{err}");
+    }
+}
