@@ -267,7 +267,7 @@ fn a_study_in_road_chunks_runs_end_to_end() {
             "--population",
             "4",
             "--generations",
-            "0",
+            "1",
             "--out",
             dir.to_str().unwrap(),
         ],
