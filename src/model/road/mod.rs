@@ -176,7 +176,7 @@ pub fn random_phases(seed: u64, index: u64, count: usize) -> Vec<f64> {
 pub struct RoadProfile {
     spacing: f64,
     /// Per grid point, (z, dz/dx · spacing): the Hermite data of a cell sit in two adjacent
-    /// 16-byte entries (16 bytes a point: at 10^3 realisations the profiles are GBs).
+    /// 16-byte entries (16 bytes a point, 512 KiB a realisation at the default harmonics: built when read).
     points: Vec<[f64; 2]>,
     periodic: bool,
 }
@@ -214,11 +214,6 @@ pub fn check_phases_memory(realisations: usize, harmonics: usize) -> Result<()> 
         ));
     }
     Ok(())
-}
-
-/// Bytes one harmonic realisation of `count` harmonics holds (its profile grid).
-pub fn profile_bytes(count: usize) -> usize {
-    grid_size(count) * std::mem::size_of::<[f64; 2]>()
 }
 
 /// Grid points per period of a harmonic road (a power of two for the FFT).
