@@ -176,7 +176,7 @@ pub fn random_phases(seed: u64, index: u64, count: usize) -> Vec<f64> {
 pub struct RoadProfile {
     spacing: f64,
     /// Per grid point, (z, dz/dx · spacing): the Hermite data of a cell sit in two adjacent
-    /// 16-byte entries (16 bytes a point, 512 KiB a realisation at the default harmonics: built when read).
+    /// 16-byte entries (512 KiB a realisation at the default harmonics: built when read).
     points: Vec<[f64; 2]>,
     periodic: bool,
 }
@@ -611,4 +611,30 @@ pub fn read_profile(path: &Path) -> Result<RoadProfile> {
         ));
     }
     RoadProfile::from_measured(&points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A random set builds realisation i when read, as the same phases given row by row
+    /// build it; a window past the end is clamped, and no profile exists past the end.
+    #[test]
+    fn random_roads_built_when_read_equal_their_phases_given() {
+        let psd = RoadPsd::new(PsdConvention::Paper, RoadClass::B);
+        let h = Harmonics {
+            count: 40,
+            ..Harmonics::default()
+        };
+        let set = RoadSet::random(&psd, &h, 5, 9).unwrap();
+        let phases: Vec<Vec<f64>> = (0..5).map(|i| random_phases(9, i, 40)).collect();
+        let given = RoadSet::from_phases(&psd, &h, phases);
+        let window = set.profiles(3, 10);
+        assert_eq!(window.len(), 2);
+        assert_eq!(window, given.profiles(3, 2));
+        let z = window[1].at(12.3);
+        assert!(z.is_finite() && z != 0.0);
+        assert_eq!(z, given.profile(4).unwrap().at(12.3));
+        assert!(set.profile(5).is_none() && set.phases(5).is_none());
+    }
 }
