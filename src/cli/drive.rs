@@ -9,7 +9,7 @@ use crate::drive::profile::SpeedProfile;
 use crate::drive::schedule::Schedule;
 use crate::drive::{objective_terms, scheduled_law};
 use crate::error::Result;
-use crate::model::Model;
+use crate::model::{Model, RoadSet};
 use crate::output::files::{to_csv, write_atomic, write_error};
 use clap::Args;
 use std::path::PathBuf;
@@ -69,7 +69,7 @@ fn notes(a: &DriveArgs, cfg: &Config, setup: &DriveSetup, schedule: &Schedule) -
         ));
     }
     let roads = &setup.scenario.roads;
-    if !roads.phases.is_empty() {
+    if !matches!(**roads, RoadSet::Measured(_)) {
         let period = 1.0 / cfg.road.harmonics.d_omega;
         let reach = setup.course.reach();
         if reach > period {

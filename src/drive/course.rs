@@ -84,11 +84,12 @@ impl DriveSetup {
         scenario.validate()?;
         let course = Course::new(motion, scenario.grid(v0));
         let reach = course.reach();
-        if let Some(p) = scenario.roads.profiles.iter().find(|p| p.length() < reach) {
+        let shortest = scenario.roads.length();
+        if shortest < reach {
             return Err(Error::invalid(
                 "road length",
                 format!("{reach:.3} m (the warm-up and the drive)"),
-                &format!("the road profile is only {:.3} m long", p.length()),
+                &format!("the road profile is only {shortest:.3} m long"),
             ));
         }
         Ok(DriveSetup { scenario, course })
@@ -113,10 +114,12 @@ impl DriveSetup {
         let sc = &self.scenario;
         let shared = Shared::<f64>::new(&sc.car, &sc.damper);
         let lane = Lane::<f64>::new(sc.model, &sc.damper, design);
-        sc.roads
-            .profiles
-            .par_iter()
-            .map(|road| trajectory(S::default(), &shared, lane, law, road, &self.course))
+        (0..sc.roads.len())
+            .into_par_iter()
+            .map(|i| {
+                let road = sc.roads.profile(i).expect("index within the road set");
+                trajectory(S::default(), &shared, lane, law, &road, &self.course)
+            })
             .collect()
     }
 }

@@ -8,7 +8,7 @@ use super::constraints::Constraints;
 use super::objective::{BulkObjective, TimeDomain};
 use super::run::{frequency_domain, ModelRun};
 use super::space::{design_from, genes, DesignGene};
-use crate::batch::Item;
+use crate::batch::{Item, TABLE_MEMORY};
 use crate::config::{Config, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
@@ -126,7 +126,9 @@ pub fn run_fronts(
         .map(|w| match w.method {
             Method::Freq => fronts(config, w, &mut frequency_domain(config, roads)),
             Method::Time => {
-                let prepared = config.scenario(w.model, roads.clone())?.prepare()?;
+                let prepared = config
+                    .scenario(w.model, roads.clone())?
+                    .chunked(TABLE_MEMORY)?;
                 fronts(config, w, &mut TimeDomain::new(&mut *evaluator, &prepared))
             }
         })
