@@ -18,11 +18,11 @@ const MAX_ROAD_SAMPLES: usize = 500_000_000;
 /// Most memory the road tables of one prepared chunk may take, bytes: roads that do not fit
 /// are prepared and evaluated chunk by chunk, so that memory stays bounded whatever their
 /// number (the tables of 10^5 roads at 20 m/s over 100 m are 8 GB).
-pub const TABLE_MEMORY: usize = 1 << 30;
+pub const TABLE_MEMORY: usize = 1 << 29;
 
-/// Most memory the per-road metrics of one batch may take, bytes (56 a trajectory): they are
+/// Most memory the per-road metrics of one batch may take, bytes (72 a trajectory): they are
 /// all kept, for the means, the bootstrap and the paired standard errors.
-pub const RESULT_MEMORY: usize = 3 << 29;
+pub const RESULT_MEMORY: usize = 1 << 31;
 
 /// Refuses a batch of `items` × `roads` trajectories whose per-road metrics (`copies` sets of
 /// them at once) would not fit [`RESULT_MEMORY`]; `what` names the batch.

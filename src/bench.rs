@@ -14,7 +14,7 @@ use std::sync::Arc;
 pub const FLOPS_PER_STEP_RK4: f64 = 194.0;
 pub const FLOPS_PER_STEP_EXACT_W: f64 = 194.0 - 4.0 * 8.0 + 5.0 * 30.0;
 
-/// Largest `scale`: the per-road metrics of 350 items × 8 × scale roads (56 B each) stay
+/// Largest `scale`: the per-road metrics of 350 items × 8 × scale roads (72 B each) stay
 /// within [`crate::batch::RESULT_MEMORY`]; the road tables are prepared in chunks.
 pub const MAX_SCALE: usize = 10_000;
 

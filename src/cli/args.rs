@@ -57,7 +57,7 @@ pub struct PhysicsArgs {
     #[arg(help_heading = "Road", long)]
     pub harmonics: Option<usize>,
     /// Number of road realisations R (common to every design), 1..=1000000; a batch's per-road
-    /// metrics (56 B a trajectory) must fit 1.5 GiB, the roads' tables are taken in 1 GiB chunks.
+    /// metrics (72 B a trajectory) must fit 2 GiB, the roads' tables are taken in 512 MiB chunks.
     #[arg(help_heading = "Road", long)]
     pub roads: Option<usize>,
     /// Seed of the road phases (ChaCha8, portable).

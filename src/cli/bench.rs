@@ -25,7 +25,7 @@ pub struct BenchArgs {
     #[arg(long, value_enum, default_value = "w1")]
     pub workload: Workload,
     /// Multiplies the realisations (batch size grows linearly), 1..=10000; roads whose tables
-    /// exceed 1 GiB are prepared in chunks within the timed batch.
+    /// exceed 512 MiB are prepared in chunks within the timed batch.
     #[arg(long, default_value_t = 1)]
     pub scale: usize,
     /// Time integrator (default: the one users get).

@@ -24,7 +24,14 @@ fn is_result_file(name: &str) -> bool {
 pub struct RunFolder {
     target: PathBuf,
     staging: tempfile::TempDir,
+    /// Held locked while the run lives: a staging folder whose lock can be taken belongs to a
+    /// run that died (killed outright), and the next run into the folder removes it.
+    _lock: std::fs::File,
 }
+
+/// Prefix of the staging folders, and the lock file in each.
+const STAGING_PREFIX: &str = ".suspgpu-staging-";
+const STAGING_LOCK: &str = ".lock";
 
 impl RunFolder {
     /// Makes `target` (or takes it when it is empty, holds only this study's checkpoint when
@@ -42,13 +49,18 @@ impl RunFolder {
             Ok(_) => refuse_other_runs(target, resuming, force)?,
             Err(_) => std::fs::create_dir_all(target).map_err(write_error(target))?,
         }
+        remove_dead_staging(target);
         let staging = tempfile::Builder::new()
-            .prefix(".suspgpu-staging-")
+            .prefix(STAGING_PREFIX)
             .tempdir_in(target)
             .map_err(write_error(target))?;
+        let lock_path = staging.path().join(STAGING_LOCK);
+        let lock = std::fs::File::create(&lock_path).map_err(write_error(&lock_path))?;
+        lock.lock().map_err(write_error(&lock_path))?;
         Ok(RunFolder {
             target: target.to_path_buf(),
             staging,
+            _lock: lock,
         })
     }
 
@@ -80,6 +92,24 @@ impl RunFolder {
     }
 }
 
+/// Removes the staging folders in `target` that no live run holds (left by a run killed
+/// outright): best effort, a folder that cannot be removed stays and is ignored as before.
+fn remove_dead_staging(target: &Path) {
+    let Ok(entries) = std::fs::read_dir(target) else {
+        return;
+    };
+    for dir in entries.filter_map(|e| e.ok()).filter(|e| {
+        e.file_type().is_ok_and(|t| t.is_dir())
+            && e.file_name().to_string_lossy().starts_with(STAGING_PREFIX)
+    }) {
+        let held =
+            std::fs::File::open(dir.path().join(STAGING_LOCK)).is_ok_and(|f| f.try_lock().is_err());
+        if !held {
+            let _ = std::fs::remove_dir_all(dir.path());
+        }
+    }
+}
+
 /// The result files directly in `dir`.
 fn result_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let entries = std::fs::read_dir(dir).map_err(write_error(dir))?;
@@ -99,7 +129,7 @@ fn refuse_other_runs(target: &Path, resuming: bool, force: bool) -> Result<()> {
         .map_err(write_error(target))?
         .filter_map(|e| e.ok())
         .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| !n.starts_with(".suspgpu-staging-"))
+        .filter(|n| !n.starts_with(STAGING_PREFIX))
         .collect();
     let foreign: Vec<&String> = entries.iter().filter(|n| !is_result_file(n)).collect();
     if let Some(name) = foreign.first() {
@@ -117,4 +147,28 @@ fn refuse_other_runs(target: &Path, resuming: bool, force: bool) -> Result<()> {
         target.display(),
         "holds another run's results: use --force to replace them, or another --out",
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run killed outright leaves its staging folder; the next run into the folder removes
+    /// it, and never a staging folder a live run holds.
+    #[test]
+    fn staging_of_dead_runs_is_removed_and_of_live_ones_kept() {
+        let out = tempfile::tempdir().unwrap();
+        let dead = out.path().join(format!("{STAGING_PREFIX}dead"));
+        std::fs::create_dir(&dead).unwrap();
+        std::fs::write(dead.join(STAGING_LOCK), "").unwrap();
+        std::fs::write(dead.join("results.csv"), "partial").unwrap();
+        let live = RunFolder::open(out.path(), false, false).unwrap();
+        assert!(!dead.exists(), "the dead run's staging folder stays");
+        let other = RunFolder::open(out.path(), false, true).unwrap();
+        assert!(
+            live.staging().is_dir(),
+            "a live run's staging folder was removed"
+        );
+        assert_ne!(live.staging(), other.staging());
+    }
 }

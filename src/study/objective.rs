@@ -360,7 +360,10 @@ mod tests {
         assert_eq!(plan.table_bytes, per_chunk * per_road);
         assert!(plan.table_bytes <= TABLE_MEMORY as f64);
         let scan = c.search.scan_points as f64;
-        assert_eq!(plan.result_bytes, scan * 100_000.0 * 56.0);
+        assert_eq!(
+            plan.result_bytes,
+            scan * 100_000.0 * std::mem::size_of::<Metrics>() as f64
+        );
         // Ten times the roads at five speeds would not fit: refused with the estimate.
         c.road.realisations = 1_000_000;
         c.speeds = Speeds::parse("10:30").unwrap();
