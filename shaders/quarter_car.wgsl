@@ -22,6 +22,10 @@ override STEPPER: u32 = 1u;
 // kernel.rs `BACK_TANH`: whether the "back" branch of the exact w flow is a tanh (β > γ,
 // `w_back_rate > 0`) rather than linear (β = γ). The host sets it per pipeline.
 override BACK_TANH: bool = false;
+// Which damper of kernel.rs: 0 = FixedDamper, else SpencerDamper under the control law of
+// control.rs 1 = Passive, 2 = Skyhook, 3 = SkyhookContinuous, 4 = Groundhook, 5 = Hybrid
+// (`ControlLaw::ALL`). A pipeline constant like STEPPER.
+override LAW: u32 = 0u;
 
 // kernel.rs `Shared<f32>`: parameters every trajectory of a batch shares.
 struct Shared {
@@ -44,6 +48,14 @@ struct Shared {
     w_back_rate: f32,
     inv_w_back_limit: f32,
     inv_w_back_rate: f32,
+    alpha_a: f32,
+    alpha_b: f32,
+    c0_a: f32,
+    c0_b: f32,
+    c1_a: f32,
+    c1_b: f32,
+    eta: f32,
+    v_max: f32,
     // Pads the uniform to a multiple of 16 bytes.
     _pad: f32,
 }
@@ -65,6 +77,9 @@ struct Lane {
     ks: f32,
     damping: f32,
     y_k0: f32,
+    voltage: f32,
+    gain: f32,
+    blend: f32,
 }
 
 // kernel.rs `WkSection<f32>`: one section of the discrete ISO 2631-1 Wk cascade.
@@ -111,6 +126,7 @@ struct State {
     vu: f32,
     y: f32,
     w: f32,
+    coil: f32,
 }
 
 // kernel.rs `Rates<f32>`.
@@ -190,11 +206,91 @@ fn rates_linear(ln: Lane, s: State, zr: f32) -> Rates {
             (spring_damper - tyre) * sh.inv_unsprung_mass,
             0.0,
             0.0,
+            0.0,
         ),
         0.0,
         -spring_damper,
         tyre,
     );
+}
+
+// kernel.rs `Coefficients`: of ẏ = y_alpha w + y_c0 ẋ + y_k0 (x - y) and F = c1 ẏ + k1 x.
+struct Coefficients {
+    y_alpha: f32,
+    y_c0: f32,
+    y_k0: f32,
+    c1: f32,
+}
+
+// `Coefficients::fixed`: the paper's fixed damper.
+fn coefficients_fixed(ln: Lane) -> Coefficients {
+    return Coefficients(sh.y_alpha, sh.y_c0, ln.y_k0, ln.damping);
+}
+
+// `Coefficients::spencer`: Spencer's damper at coil state `coil` (divisions, as kernel.rs).
+fn coefficients_spencer(ln: Lane, coil: f32) -> Coefficients {
+    let alpha = sh.alpha_b * coil + sh.alpha_a;
+    let c0 = sh.c0_b * coil + sh.c0_a;
+    let c1 = sh.c1_b * coil + sh.c1_a;
+    let sum = c0 + c1;
+    return Coefficients(alpha / sum, c0 / sum, ln.y_k0 / sum, ln.damping * c1);
+}
+
+// control.rs: whether a force along `demand` opposes the stroke rate.
+fn producible(demand: f32, xd: f32) -> bool {
+    return 0.0 < demand * xd;
+}
+
+// control.rs `on_off`.
+fn on_off(demand: f32, xd: f32) -> f32 {
+    return select(0.0, sh.v_max, producible(demand, xd));
+}
+
+// control.rs `continuous`.
+fn continuous(ln: Lane, demand: f32, xd: f32) -> f32 {
+    let v = min(ln.gain * abs(demand), sh.v_max);
+    return select(0.0, v, producible(demand, xd));
+}
+
+// control.rs `Law::command` of the pipeline's law: the command voltage v (V).
+fn command(ln: Lane, s: State) -> f32 {
+    let xd = s.vs - s.vu;
+    if (LAW == 1u) {
+        return min(max(ln.voltage, 0.0), sh.v_max);
+    }
+    if (LAW == 2u) {
+        return on_off(s.vs, xd);
+    }
+    if (LAW == 3u) {
+        return continuous(ln, s.vs, xd);
+    }
+    if (LAW == 4u) {
+        return on_off(-s.vu, xd);
+    }
+    let demand = ln.blend * s.vs - (1.0 - ln.blend) * s.vu;
+    return continuous(ln, demand, xd);
+}
+
+// `Damper::field`: the coefficients and the coil rate η (v - u_c).
+struct Field {
+    k: Coefficients,
+    coil_rate: f32,
+}
+
+fn field(ln: Lane, s: State) -> Field {
+    if (LAW == 0u) {
+        return Field(coefficients_fixed(ln), 0.0);
+    }
+    return Field(coefficients_spencer(ln, s.coil), sh.eta * (command(ln, s) - s.coil));
+}
+
+// `Damper::settle`: the coil at its command.
+fn settle(ln: Lane, s: State) -> State {
+    var out = s;
+    if (LAW != 0u) {
+        out.coil = command(ln, s);
+    }
+    return out;
 }
 
 // kernel.rs returns the tuple (ẏ, u, F).
@@ -205,10 +301,10 @@ struct Damper {
 }
 
 // The MR damper's internal rates for stroke x, ẋ; F = c1 ẏ + k1 x.
-fn damper_rates(ln: Lane, x: f32, xd: f32, y: f32, w: f32) -> Damper {
-    let yd = sh.y_alpha * w + (sh.y_c0 * xd + ln.y_k0 * (x - y));
+fn damper_rates(k: Coefficients, x: f32, xd: f32, y: f32, w: f32) -> Damper {
+    let yd = k.y_alpha * w + (k.y_c0 * xd + k.y_k0 * (x - y));
     let u = xd - yd;
-    return Damper(yd, u, ln.damping * yd + sh.k1 * x);
+    return Damper(yd, u, k.c1 * yd + sh.k1 * x);
 }
 
 // ẇ = -γ|u| w|w| - β u w² + A u (n = 2).
@@ -221,7 +317,8 @@ fn w_rate(u: f32, w: f32) -> f32 {
 fn rates_mr(ln: Lane, s: State, zr: f32) -> Rates {
     let x = s.zs - s.zu;
     let xd = s.vs - s.vu;
-    let dmp = damper_rates(ln, x, xd, s.y, s.w);
+    let fld = field(ln, s);
+    let dmp = damper_rates(fld.k, x, xd, s.y, s.w);
     let suspension = ln.ks * x + dmp.force;
     let tyre = sh.tyre_stiffness * (s.zu - zr);
     return Rates(
@@ -232,6 +329,7 @@ fn rates_mr(ln: Lane, s: State, zr: f32) -> Rates {
             (suspension - tyre) * sh.inv_unsprung_mass,
             dmp.yd,
             w_rate(dmp.u, s.w),
+            fld.coil_rate,
         ),
         dmp.u,
         -suspension,
@@ -298,6 +396,7 @@ fn euler(s: State, d: State, h: f32) -> State {
         d.vu * h + s.vu,
         d.y * h + s.y,
         d.w * h + s.w,
+        d.coil * h + s.coil,
     );
 }
 
@@ -315,6 +414,7 @@ fn combine(k1: State, k2: State, k3: State, k4: State) -> State {
         rk4_sum(k1.vu, k2.vu, k3.vu, k4.vu),
         rk4_sum(k1.y, k2.y, k3.y, k4.y),
         rk4_sum(k1.w, k2.w, k3.w, k4.w),
+        rk4_sum(k1.coil, k2.coil, k3.coil, k4.coil),
     );
 }
 
@@ -427,9 +527,9 @@ fn add(acc: Accumulator, r: Rates, weighted: f32, travel: f32, wgt: f32) -> Accu
     return out;
 }
 
-// `at_rest`: z_s = z_u = z_r(0), x = y = w = 0, velocities 0.
+// `at_rest`: z_s = z_u = z_r(0), x = y = w = 0, velocities 0, coil 0.
 fn at_rest(zr0: f32) -> State {
-    return State(zr0, 0.0, zr0, 0.0, 0.0, 0.0);
+    return State(zr0, 0.0, zr0, 0.0, 0.0, 0.0, 0.0);
 }
 
 // `integrate_block` for one trajectory, resumable: steps n = steps..min(steps + K, total),
@@ -450,7 +550,7 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
     let h = tr.h;
     var st = track.state;
     if (start == 0u) {
-        st = at_rest(road[tr.road]);
+        st = settle(tr.lane, at_rest(road[tr.road]));
     }
     var acc = track.acc;
     // Zero at rest: the host clears every track before the first dispatch.

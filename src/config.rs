@@ -7,7 +7,8 @@ use crate::model::damper::PaperBoucWen;
 use crate::model::frequency::FreqSum;
 use crate::model::road::{read_phases, read_profile, Harmonics, PsdConvention};
 use crate::model::{
-    BoucWen, Model, Objective, Parameter, QuarterCar, RoadClass, RoadPsd, RoadSet, Weights,
+    BoucWen, ControlLaw, Model, Objective, Parameter, QuarterCar, RoadClass, RoadPsd, RoadSet,
+    Spencer, Weights,
 };
 use crate::optim::{BrentConfig, GaConfig, OptimizerKind};
 use crate::sim::{Integrator, Precision};
@@ -219,6 +220,11 @@ pub struct Config {
     pub damper: Option<BoucWen>,
     /// Bouc-Wen parameters in the paper's per-cm units (converted once, here).
     pub damper_paper: Option<PaperBoucWen>,
+    /// The field-dependent damper the MR model uses under a control law, SI units.
+    pub spencer: Spencer,
+    /// The semi-active control law of the MR model's Spencer damper; None: the paper's fixed
+    /// damper.
+    pub control: Option<ControlLaw>,
     pub road: RoadConfig,
     pub integration: IntegrationConfig,
     /// Weights of J for `eval` and for a study's custom objective.
@@ -236,6 +242,8 @@ pub enum Genome {
     Stiffness,
     /// k_s with the damping: c for the linear model, the damper force scale for the MR model.
     StiffnessDamping,
+    /// k_s with the control law's gains (MR model under `--control`).
+    StiffnessControl,
 }
 
 /// The optimiser and the design space.
@@ -250,6 +258,12 @@ pub struct SearchConfig {
     pub damping_bounds: [f64; 2],
     /// Bounds of the MR damper force scale.
     pub damper_scale_bounds: [f64; 2],
+    /// Bounds of the passive law's voltage, V (within [0, v_max]).
+    pub voltage_bounds: [f64; 2],
+    /// Bounds of the continuous laws' gain, V s/m.
+    pub control_gain_bounds: [f64; 2],
+    /// Bounds of the hybrid law's blend σ (within [0, 1]).
+    pub blend_bounds: [f64; 2],
     /// Seed of the optimiser (speed i uses seed + i).
     pub seed: u64,
     pub ga: GaConfig,
@@ -270,6 +284,9 @@ impl Default for SearchConfig {
             ks_bounds: [4_000.0, 60_000.0],
             damping_bounds: [300.0, 6_000.0],
             damper_scale_bounds: [0.25, 4.0],
+            voltage_bounds: [0.0, 2.25],
+            control_gain_bounds: [0.0, 500.0],
+            blend_bounds: [0.0, 1.0],
             seed: 1,
             // With common random numbers J is a smooth deterministic function of the genes: the
             // best J is within 1e-6 of its final value after at most 5 generations on the
@@ -289,16 +306,56 @@ impl Default for SearchConfig {
 }
 
 impl SearchConfig {
-    /// The design parameters of `model`'s genome with their bounds.
-    pub fn genes(&self, model: Model) -> Result<Vec<DesignGene>> {
+    /// The design parameters of `model`'s genome under the control law `control` with their
+    /// bounds.
+    pub fn genes(&self, model: Model, control: Option<ControlLaw>) -> Result<Vec<DesignGene>> {
         let mut genes = vec![DesignGene::new(Parameter::Stiffness, self.ks_bounds)?];
-        if self.genome == Genome::StiffnessDamping {
-            genes.push(match model {
-                Model::Linear => DesignGene::new(Parameter::Damping, self.damping_bounds)?,
-                Model::Mr => DesignGene::new(Parameter::DamperScale, self.damper_scale_bounds)?,
-            });
+        match (self.genome, model, control) {
+            (Genome::Stiffness, _, _) => {}
+            (Genome::StiffnessDamping, Model::Linear, _) => {
+                genes.push(DesignGene::new(Parameter::Damping, self.damping_bounds)?)
+            }
+            (Genome::StiffnessDamping, Model::Mr, _) => genes.push(DesignGene::new(
+                Parameter::DamperScale,
+                self.damper_scale_bounds,
+            )?),
+            (Genome::StiffnessControl, Model::Mr, Some(law)) => {
+                for &p in law.gains() {
+                    genes.push(DesignGene::new(p, self.control_bounds(p))?);
+                }
+            }
+            (Genome::StiffnessControl, _, _) => {
+                return Err(Error::invalid(
+                    "genome",
+                    "stiffness-control",
+                    "needs the MR model under a control law: --model mr --control LAW",
+                ))
+            }
         }
-        if genes.iter().any(|g| g.low <= 0.0) {
+        for (name, [low, high], range) in [
+            ("voltage bounds", self.voltage_bounds, [0.0, f64::INFINITY]),
+            (
+                "control gain bounds",
+                self.control_gain_bounds,
+                [0.0, f64::INFINITY],
+            ),
+            ("blend bounds", self.blend_bounds, [0.0, 1.0]),
+        ] {
+            if !(low >= range[0] && high <= range[1] && low < high) {
+                return Err(Error::invalid(
+                    name,
+                    format!("[{low}, {high}]"),
+                    &format!("must be within [{}, {}] with min < max", range[0], range[1]),
+                ));
+            }
+        }
+        let positive = |p: Parameter| {
+            matches!(
+                p,
+                Parameter::Stiffness | Parameter::Damping | Parameter::DamperScale
+            )
+        };
+        if genes.iter().any(|g| positive(g.parameter) && g.low <= 0.0) {
             return Err(Error::invalid(
                 "search bounds",
                 format!(
@@ -311,9 +368,18 @@ impl SearchConfig {
         Ok(genes)
     }
 
+    /// The bounds of a control gain.
+    fn control_bounds(&self, p: Parameter) -> [f64; 2] {
+        match p {
+            Parameter::Voltage => self.voltage_bounds,
+            Parameter::Blend => self.blend_bounds,
+            _ => self.control_gain_bounds,
+        }
+    }
+
     pub fn validate(&self) -> Result<()> {
-        self.genes(Model::Linear)?;
-        self.genes(Model::Mr)?;
+        self.genes(Model::Linear, None)?;
+        self.genes(Model::Mr, None)?;
         self.ga.validate()?;
         self.brent.validate()?;
         if self.optimizer == OptimizerKind::Brent && self.genome != Genome::Stiffness {
@@ -554,6 +620,18 @@ impl Config {
         self.damper()?.validate()?;
         self.weights.validate()?;
         self.search.validate()?;
+        if let Some(law) = self.control {
+            self.spencer.validate()?;
+            self.genes(Model::Mr)?;
+            let [_, v_high] = self.search.voltage_bounds;
+            if law == ControlLaw::Passive && v_high > self.spencer.v_max {
+                return Err(Error::invalid(
+                    "voltage bounds",
+                    v_high,
+                    &format!("must stay within v_max = {} V", self.spencer.v_max),
+                ));
+            }
+        }
         let c = &self.study.classic;
         for (name, v) in [
             ("classic mixed", c.mixed),
@@ -607,12 +685,29 @@ impl Config {
         })
     }
 
+    /// The design parameters `model`'s genome varies, with their bounds.
+    pub fn genes(&self, model: Model) -> Result<Vec<DesignGene>> {
+        let control = (model == Model::Mr).then_some(self.control).flatten();
+        self.search.genes(model, control)
+    }
+
+    /// The MR model's damper: Spencer's under the control law, else the fixed one.
+    pub fn mr_damper(&self) -> Result<BoucWen> {
+        match self.control {
+            Some(law) => Ok(self.spencer.damper(law)),
+            None => self.damper(),
+        }
+    }
+
     /// The time-domain scenario of `model` on `roads`.
     pub fn scenario(&self, model: Model, roads: Arc<RoadSet>) -> Result<Scenario> {
         Ok(Scenario {
             model,
             car: self.vehicle.clone(),
-            damper: self.damper()?,
+            damper: match model {
+                Model::Linear => self.damper()?,
+                Model::Mr => self.mr_damper()?,
+            },
             speeds: self.speeds.values.clone(),
             roads,
             length: self.road.length,

@@ -66,6 +66,7 @@ fn band_integral_approaches_the_lyapunov_solution_for_white_road_velocity() {
             ks,
             damping: c,
             damper_scale: 1.0,
+            ..Design::default()
         };
         let (var1, var2) = lyapunov_variances(&car, &d, s0, v);
         let resp = LinearResponse::new(&car, &d);

@@ -133,6 +133,10 @@ pub struct PhysicsArgs {
     pub damping: Option<f64>,
     #[command(flatten)]
     pub damper: DamperArgs,
+    /// Semi-active control law of the MR model: Spencer et al.'s field-dependent damper
+    /// (`[spencer]`) commanded by this law instead of the paper's fixed damper.
+    #[arg(help_heading = "MR damper", long, value_enum, value_name = "LAW")]
+    pub control: Option<crate::model::ControlLaw>,
     /// Weights w1,w2 of J = w1 J1 + w2 J2.
     #[arg(
         help_heading = "Setup",
@@ -352,6 +356,9 @@ impl PhysicsArgs {
         set(&mut cfg.vehicle.tyre_stiffness, self.tyre_stiffness);
         set(&mut cfg.vehicle.damping, self.damping);
         self.damper.apply(cfg)?;
+        if self.control.is_some() {
+            cfg.control = self.control;
+        }
         if let Some(w) = self.weights {
             cfg.weights.comfort = w.comfort;
             cfg.weights.road_holding = w.road_holding;

@@ -313,7 +313,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         adapter: evaluator.device(),
         backend_reason: reason,
         realisations: roads.len(),
-        damper_static_preload: Some(cfg.damper()?.static_preload()),
+        damper_static_preload: Some(cfg.mr_damper()?.static_preload()),
         config: cfg.clone(),
         wall_s: 0.0,
         runs,

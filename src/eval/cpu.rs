@@ -6,9 +6,12 @@
 use super::Evaluator;
 use crate::batch::{Item, Prepared};
 use crate::error::{Error, Result};
-use crate::model::{Metrics, Model};
+use crate::model::{ControlLaw, Metrics, Model};
 use crate::sim::block::{integrate_block, Grid};
-use crate::sim::kernel::{Lane, LinearRk4, MrExactW, MrRk4, Shared, Stepper};
+use crate::sim::control;
+use crate::sim::kernel::{
+    Damper, FixedDamper, Lane, LinearRk4, MrExactW, MrRk4, Shared, SpencerDamper, Stepper,
+};
 use crate::sim::simd::{Lanes, Pack, Two};
 use crate::sim::{Integrator, Precision, Real};
 use rayon::prelude::*;
@@ -106,17 +109,39 @@ impl Evaluator for CpuEvaluator {
     fn evaluate(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>> {
         prepared.check_items(items)?;
         let sc = &prepared.scenario;
-        let back_tanh = sc.damper.beta > sc.damper.gamma;
-        Ok(match (sc.model, sc.integrator, back_tanh) {
-            (Model::Linear, _, _) => self.by_units::<LinearRk4>(prepared, items),
-            (Model::Mr, Integrator::Rk4, _) => self.by_units::<MrRk4>(prepared, items),
-            (Model::Mr, Integrator::ExactW, true) => {
-                self.by_units::<MrExactW<true>>(prepared, items)
+        let law = sc.damper.semiactive.map(|f| f.law);
+        Ok(match (sc.model, law) {
+            (Model::Linear, _) => self.by_units::<LinearRk4>(prepared, items),
+            (Model::Mr, None) => self.mr::<FixedDamper>(prepared, items),
+            (Model::Mr, Some(ControlLaw::Passive)) => {
+                self.mr::<SpencerDamper<control::Passive>>(prepared, items)
             }
-            (Model::Mr, Integrator::ExactW, false) => {
-                self.by_units::<MrExactW<false>>(prepared, items)
+            (Model::Mr, Some(ControlLaw::Skyhook)) => {
+                self.mr::<SpencerDamper<control::Skyhook>>(prepared, items)
+            }
+            (Model::Mr, Some(ControlLaw::SkyhookContinuous)) => {
+                self.mr::<SpencerDamper<control::SkyhookContinuous>>(prepared, items)
+            }
+            (Model::Mr, Some(ControlLaw::Groundhook)) => {
+                self.mr::<SpencerDamper<control::Groundhook>>(prepared, items)
+            }
+            (Model::Mr, Some(ControlLaw::Hybrid)) => {
+                self.mr::<SpencerDamper<control::Hybrid>>(prepared, items)
             }
         })
+    }
+}
+
+impl CpuEvaluator {
+    /// The MR model's stepper for damper `D`: the integrator, and for exact-w whether β > γ.
+    fn mr<D: Damper>(&self, prepared: &Prepared, items: &[Item]) -> Vec<Metrics> {
+        let sc = &prepared.scenario;
+        let back_tanh = sc.damper.beta > sc.damper.gamma;
+        match (sc.integrator, back_tanh) {
+            (Integrator::Rk4, _) => self.by_units::<MrRk4<D>>(prepared, items),
+            (Integrator::ExactW, true) => self.by_units::<MrExactW<true, D>>(prepared, items),
+            (Integrator::ExactW, false) => self.by_units::<MrExactW<false, D>>(prepared, items),
+        }
     }
 }
 

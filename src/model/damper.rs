@@ -3,6 +3,7 @@
 //! Inside the program every parameter is SI. The paper publishes them per cm; [`BoucWen::from_paper_units`]
 //! converts once, at the edge.
 
+use super::spencer::Semiactive;
 use crate::error::{non_negative, positive, Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -30,6 +31,11 @@ pub struct BoucWen {
     pub n: f64,
     /// x0, m: initial accumulator displacement (a static preload k1 x0 only).
     pub x0: f64,
+    /// The field dependence and control law of a Spencer damper (then α, c0, c1 are its
+    /// zero-field values); None for the paper's fixed damper. Set from `[spencer]` and
+    /// `--control`, never read from `[damper]`.
+    #[serde(skip)]
+    pub semiactive: Option<Semiactive>,
 }
 
 impl Default for BoucWen {
@@ -95,6 +101,7 @@ impl BoucWen {
             a: p.a,
             n: p.n,
             x0: p.x0 * 0.01,
+            semiactive: None,
         }
     }
 
@@ -117,7 +124,9 @@ impl BoucWen {
         if !self.x0.is_finite() {
             return Err(Error::invalid("damper x0", self.x0, "must be finite (m)"));
         }
-        Ok(())
+        self.semiactive
+            .as_ref()
+            .map_or(Ok(()), Semiactive::validate)
     }
 
     /// Checks what the exact w update needs: β + γ > 0 and β >= γ (so that w stays bounded

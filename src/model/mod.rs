@@ -5,11 +5,13 @@ pub mod frequency;
 pub mod iso2631;
 pub mod objective;
 pub mod road;
+pub mod spencer;
 pub mod vehicle;
 
 pub use damper::BoucWen;
 pub use objective::{Metrics, Objective, Weights};
 pub use road::{RoadClass, RoadProfile, RoadPsd, RoadSet};
+pub use spencer::{ControlLaw, Spencer};
 pub use vehicle::{Design, Model, Parameter, QuarterCar};
 
 /// Standard gravity, m/s^2 (for the static wheel load).

@@ -61,7 +61,7 @@ impl QuarterCar {
         Design {
             ks,
             damping: self.damping,
-            damper_scale: 1.0,
+            ..Design::default()
         }
     }
 
@@ -80,6 +80,12 @@ pub struct Design {
     pub damping: f64,
     /// Factor on the MR damper's α, c0 and c1 (MR model only; 1 = the published damper).
     pub damper_scale: f64,
+    /// Command voltage v of the passive control law, V (a Spencer damper only).
+    pub voltage: f64,
+    /// Gain G of the continuous laws, V s/m: volts per m/s of the demand velocity.
+    pub control_gain: f64,
+    /// Blend σ of the hybrid law: 1 is skyhook, 0 groundhook.
+    pub blend: f64,
 }
 
 impl Default for Design {
@@ -88,6 +94,9 @@ impl Default for Design {
             ks: 16_000.0,
             damping: 1_425.0,
             damper_scale: 1.0,
+            voltage: 0.0,
+            control_gain: 50.0,
+            blend: 0.5,
         }
     }
 }
@@ -96,7 +105,13 @@ impl Design {
     pub fn validate(&self) -> Result<()> {
         positive("ks", self.ks, "N/m")?;
         crate::error::non_negative("c", self.damping, "N s/m")?;
-        positive("damper_scale", self.damper_scale, "(dimensionless)")
+        positive("damper_scale", self.damper_scale, "(dimensionless)")?;
+        crate::error::non_negative("voltage", self.voltage, "V")?;
+        crate::error::non_negative("control_gain", self.control_gain, "V s/m")?;
+        if !(0.0..=1.0).contains(&self.blend) {
+            return Err(Error::invalid("blend", self.blend, "must be in [0, 1]"));
+        }
+        Ok(())
     }
 
     /// A design with another stiffness.
@@ -110,6 +125,9 @@ impl Design {
             Parameter::Stiffness => self.ks,
             Parameter::Damping => self.damping,
             Parameter::DamperScale => self.damper_scale,
+            Parameter::Voltage => self.voltage,
+            Parameter::ControlGain => self.control_gain,
+            Parameter::Blend => self.blend,
         }
     }
 
@@ -119,6 +137,9 @@ impl Design {
             Parameter::Stiffness => &mut self.ks,
             Parameter::Damping => &mut self.damping,
             Parameter::DamperScale => &mut self.damper_scale,
+            Parameter::Voltage => &mut self.voltage,
+            Parameter::ControlGain => &mut self.control_gain,
+            Parameter::Blend => &mut self.blend,
         } = value;
         self
     }
@@ -136,6 +157,15 @@ pub enum Parameter {
     /// Factor on the MR damper's α, c0 and c1.
     #[serde(rename = "damper_scale")]
     DamperScale,
+    /// Command voltage of the passive control law, V.
+    #[serde(rename = "voltage")]
+    Voltage,
+    /// Gain of the continuous control laws, V s/m.
+    #[serde(rename = "control_gain")]
+    ControlGain,
+    /// Blend σ of the hybrid law.
+    #[serde(rename = "blend")]
+    Blend,
 }
 
 impl Parameter {
@@ -145,6 +175,9 @@ impl Parameter {
             Parameter::Stiffness => "ks",
             Parameter::Damping => "c",
             Parameter::DamperScale => "damper_scale",
+            Parameter::Voltage => "voltage",
+            Parameter::ControlGain => "control_gain",
+            Parameter::Blend => "blend",
         }
     }
 
@@ -154,6 +187,9 @@ impl Parameter {
             Parameter::Stiffness => "ks_n_per_m",
             Parameter::Damping => "c_ns_per_m",
             Parameter::DamperScale => "damper_scale",
+            Parameter::Voltage => "voltage_v",
+            Parameter::ControlGain => "control_gain_v_s_per_m",
+            Parameter::Blend => "blend",
         }
     }
 }

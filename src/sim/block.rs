@@ -146,7 +146,8 @@ impl<T: Real> Accumulator<T> {
     }
 }
 
-/// The state at rest on the road: z_s = z_u = z_r(0), x = y = w = 0, velocities 0.
+/// The state at rest on the road: z_s = z_u = z_r(0), x = y = w = 0, velocities 0, coil 0
+/// (a stepper's `settle` sets it to its command).
 pub fn at_rest<P: Pack>(zr0: P) -> State<P> {
     let zero = P::splat(P::Scalar::zero());
     State {
@@ -156,6 +157,7 @@ pub fn at_rest<P: Pack>(zr0: P) -> State<P> {
         vu: zero,
         y: zero,
         w: zero,
+        coil: zero,
     }
 }
 
@@ -219,7 +221,7 @@ pub fn integrate_block<P: Pack, S: Stepper>(
     let ln = Lane::<P>::pack(|l| lanes[l]);
     let h = P::Scalar::of(grid.dt);
     let mut z_start = block_roads.at(0);
-    let mut st = at_rest(z_start);
+    let mut st = stepper.settle(sh, &ln, at_rest(z_start));
     let mut acc = Accumulator::<P>::zero();
     let wk = Weighting::<P::Scalar>::new(grid.dt);
     let mut wk_state = WkState::<P>::at_rest();

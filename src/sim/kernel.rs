@@ -5,11 +5,14 @@
 //! over a [`Pack`] of trajectories (one trajectory is the pack `f32` or `f64`); parameters the
 //! batch shares stay scalars in [`Shared`].
 
+use super::control::Law;
 use super::simd::{exp_nonpos, Pack};
 use super::wgsl::wgsl_struct;
 use super::Real;
+use crate::model::spencer::Semiactive;
 use crate::model::{iso2631, BoucWen, Design, Model, QuarterCar};
 use num_traits::{Float, One, Zero};
+use std::marker::PhantomData;
 
 wgsl_struct! {
     /// Parameters every trajectory of a batch shares, in the kernel's float type; the shader's
@@ -51,6 +54,16 @@ wgsl_struct! {
         /// Their reciprocals (0 where β = γ): the step multiplies, divisions cost more.
         pub inv_w_back_limit: T,
         pub inv_w_back_rate: T,
+        /// Spencer damper (0 for the fixed one): α = αa + αb u_c (N/m, N/(m V)), c0 and c1
+        /// likewise (N s/m, N s/(m V)), the coil rate η (1/s) and the largest voltage (V).
+        pub alpha_a: T,
+        pub alpha_b: T,
+        pub c0_a: T,
+        pub c0_b: T,
+        pub c1_a: T,
+        pub c1_b: T,
+        pub eta: T,
+        pub v_max: T,
         /// 0: pads the uniform to a multiple of 16 bytes.
         pub _pad: T,
     }
@@ -64,13 +77,21 @@ wgsl_struct! {
         pub ks: P,
         /// Linear model: c (N s/m). MR model: the scaled c1 (N s/m).
         pub damping: P,
-        /// MR model: k0 / (c0 + c1) with the scaled c0, c1, 1/s.
+        /// MR model: k0 / (c0 + c1) with the scaled c0, c1, 1/s. Spencer damper: k0 / σ_d
+        /// (N/m; the kernel divides by c0(u_c) + c1(u_c)), and `damping` is σ_d.
         pub y_k0: P,
+        /// Passive law's command voltage, V.
+        pub voltage: P,
+        /// Continuous laws' gain G, V s/m.
+        pub gain: P,
+        /// Hybrid law's blend σ.
+        pub blend: P,
     }
 }
 
 wgsl_struct! {
-    /// State of one trajectory: positions m, velocities m/s; y (m) and w (m) are the damper's.
+    /// State of one trajectory: positions m, velocities m/s; y (m) and w (m) are the damper's,
+    /// `coil` its coil state u_c (V; 0 for the fixed damper).
     #[derive(Clone, Copy, Debug, Default, PartialEq)]
     pub struct State<P> {
         pub zs: P,
@@ -79,6 +100,7 @@ wgsl_struct! {
         pub vu: P,
         pub y: P,
         pub w: P,
+        pub coil: P,
     }
 }
 
@@ -133,6 +155,8 @@ impl<T: Real> Shared<T> {
         let sum = damper.c0 + damper.c1;
         let (bp, bm) = (damper.beta + damper.gamma, damper.beta - damper.gamma);
         let back = bm.max(0.0);
+        let field = damper.semiactive;
+        let slope = |f: fn(&Semiactive) -> f64| c(field.as_ref().map_or(0.0, f));
         Shared {
             inv_sprung_mass: c(1.0 / car.sprung_mass),
             inv_unsprung_mass: c(1.0 / car.unsprung_mass),
@@ -161,6 +185,14 @@ impl<T: Real> Shared<T> {
             } else {
                 0.0
             }),
+            alpha_a: c(damper.alpha),
+            alpha_b: slope(|f| f.alpha_b),
+            c0_a: c(damper.c0),
+            c0_b: slope(|f| f.c0_b),
+            c1_a: c(damper.c1),
+            c1_b: slope(|f| f.c1_b),
+            eta: slope(|f| f.eta),
+            v_max: slope(|f| f.v_max),
             _pad: T::zero(),
         }
     }
@@ -216,20 +248,19 @@ pub fn weigh<P: Pack>(wk: &Weighting<P::Scalar>, state: &mut WkState<P>, input: 
 
 impl<T: Real> Lane<T> {
     pub fn new(model: Model, damper: &BoucWen, design: &Design) -> Self {
-        match model {
-            Model::Linear => Lane {
-                ks: T::of(design.ks),
-                damping: T::of(design.damping),
-                y_k0: T::zero(),
-            },
-            Model::Mr => {
-                let s = design.damper_scale;
-                Lane {
-                    ks: T::of(design.ks),
-                    damping: T::of(s * damper.c1),
-                    y_k0: T::of(damper.k0 / (s * (damper.c0 + damper.c1))),
-                }
-            }
+        let s = design.damper_scale;
+        let (damping, y_k0) = match (model, damper.semiactive) {
+            (Model::Linear, _) => (design.damping, 0.0),
+            (Model::Mr, None) => (s * damper.c1, damper.k0 / (s * (damper.c0 + damper.c1))),
+            (Model::Mr, Some(_)) => (s, damper.k0 / s),
+        };
+        Lane {
+            ks: T::of(design.ks),
+            damping: T::of(damping),
+            y_k0: T::of(y_k0),
+            voltage: T::of(design.voltage),
+            gain: T::of(design.control_gain),
+            blend: T::of(design.blend),
         }
     }
 }
@@ -241,6 +272,9 @@ impl<P: Pack> Lane<P> {
             ks: P::from_fn(|l| lane(l).ks),
             damping: P::from_fn(|l| lane(l).damping),
             y_k0: P::from_fn(|l| lane(l).y_k0),
+            voltage: P::from_fn(|l| lane(l).voltage),
+            gain: P::from_fn(|l| lane(l).gain),
+            blend: P::from_fn(|l| lane(l).blend),
         }
     }
 }
@@ -255,6 +289,7 @@ impl<P: Pack> State<P> {
             vu: self.vu.lane(l),
             y: self.y.lane(l),
             w: self.w.lane(l),
+            coil: self.coil.lane(l),
         }
     }
 }
@@ -286,10 +321,55 @@ pub fn rates_linear<P: Pack>(
             vu: (spring_damper - tyre) * all(sh.inv_unsprung_mass),
             y: zero,
             w: zero,
+            coil: zero,
         },
         slip: zero,
         sprung_force: -spring_damper,
         tyre_load: tyre,
+    }
+}
+
+/// The coefficients of ẏ = y_alpha w + y_c0 ẋ + y_k0 (x - y) and of F = c1 ẏ + k1 x: fixed
+/// for the paper's damper, functions of the coil state for Spencer's.
+#[derive(Clone, Copy, Debug)]
+pub struct Coefficients<P> {
+    /// α / (c0 + c1), 1/s.
+    pub y_alpha: P,
+    /// c0 / (c0 + c1).
+    pub y_c0: P,
+    /// k0 / (c0 + c1), 1/s.
+    pub y_k0: P,
+    /// The scaled c1, N s/m.
+    pub c1: P,
+}
+
+impl<P: Pack> Coefficients<P> {
+    /// The paper's fixed damper.
+    #[inline(always)]
+    pub fn fixed(sh: &Shared<P::Scalar>, ln: &Lane<P>) -> Self {
+        Coefficients {
+            y_alpha: all(sh.y_alpha),
+            y_c0: all(sh.y_c0),
+            y_k0: ln.y_k0,
+            c1: ln.damping,
+        }
+    }
+
+    /// Spencer's damper at coil state `coil` (V): α, c0, c1 linear in it. The quotients are
+    /// divisions, not products with 1 / (c0 + c1), so that a settled coil gives the fixed
+    /// damper of the same α, c0, c1 bit for bit.
+    #[inline(always)]
+    pub fn spencer(sh: &Shared<P::Scalar>, ln: &Lane<P>, coil: P) -> Self {
+        let alpha = all::<P>(sh.alpha_b).mul_add(coil, all(sh.alpha_a));
+        let c0 = all::<P>(sh.c0_b).mul_add(coil, all(sh.c0_a));
+        let c1 = all::<P>(sh.c1_b).mul_add(coil, all(sh.c1_a));
+        let sum = c0 + c1;
+        Coefficients {
+            y_alpha: alpha / sum,
+            y_c0: c0 / sum,
+            y_k0: ln.y_k0 / sum,
+            c1: ln.damping * c1,
+        }
     }
 }
 
@@ -298,15 +378,57 @@ pub fn rates_linear<P: Pack>(
 #[inline(always)]
 pub fn damper_rates<P: Pack>(
     sh: &Shared<P::Scalar>,
-    ln: &Lane<P>,
+    k: &Coefficients<P>,
     x: P,
     xd: P,
     y: P,
     w: P,
 ) -> (P, P, P) {
-    let yd = all::<P>(sh.y_alpha).mul_add(w, all::<P>(sh.y_c0).mul_add(xd, ln.y_k0 * (x - y)));
+    let yd = k.y_alpha.mul_add(w, k.y_c0.mul_add(xd, k.y_k0 * (x - y)));
     let u = xd - yd;
-    (yd, u, ln.damping.mul_add(yd, all::<P>(sh.k1) * x))
+    (yd, u, k.c1.mul_add(yd, all::<P>(sh.k1) * x))
+}
+
+/// Which MR damper a stepper integrates: its coefficients and coil rate at a state. A type,
+/// so that the choice is made per pipeline and nothing branches per step.
+pub trait Damper: Copy + Default + Send + Sync + 'static {
+    /// The coefficients at state `s` and the coil rate u̇_c (V/s).
+    fn field<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>) -> (Coefficients<P>, P);
+    /// The state at rest with the coil settled at its command there.
+    #[inline(always)]
+    fn settle<P: Pack>(_sh: &Shared<P::Scalar>, _ln: &Lane<P>, s: State<P>) -> State<P> {
+        s
+    }
+}
+
+/// The paper's damper at its one field: the coil state stays 0.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FixedDamper;
+
+/// Spencer's damper under the control law `L`: u̇_c = η (v − u_c), v = `L::command`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SpencerDamper<L>(PhantomData<L>);
+
+impl Damper for FixedDamper {
+    #[inline(always)]
+    fn field<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, _s: &State<P>) -> (Coefficients<P>, P) {
+        (Coefficients::fixed(sh, ln), all(P::Scalar::zero()))
+    }
+}
+
+impl<L: Law> Damper for SpencerDamper<L> {
+    #[inline(always)]
+    fn field<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>) -> (Coefficients<P>, P) {
+        let coil_rate = all::<P>(sh.eta) * (L::command(sh, ln, s) - s.coil);
+        (Coefficients::spencer(sh, ln, s.coil), coil_rate)
+    }
+    #[inline(always)]
+    fn settle<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
+        State {
+            coil: L::command(sh, ln, &s),
+            ..s
+        }
+    }
 }
 
 /// ẇ = -γ|u| w|w| - β u w² + A u (n = 2).
@@ -316,12 +438,18 @@ pub fn w_rate<P: Pack>(sh: &Shared<P::Scalar>, u: P, w: P) -> P {
     all::<P>(sh.a).mul_add(u, -hysteresis)
 }
 
-/// MR model: spring k_s in parallel with the modified Bouc-Wen damper.
+/// MR model: spring k_s in parallel with the modified Bouc-Wen damper `D`.
 #[inline(always)]
-pub fn rates_mr<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>, zr: P) -> Rates<P> {
+pub fn rates_mr<P: Pack, D: Damper>(
+    sh: &Shared<P::Scalar>,
+    ln: &Lane<P>,
+    s: &State<P>,
+    zr: P,
+) -> Rates<P> {
     let x = s.zs - s.zu;
     let xd = s.vs - s.vu;
-    let (yd, u, force) = damper_rates(sh, ln, x, xd, s.y, s.w);
+    let (k, coil_rate) = D::field(sh, ln, s);
+    let (yd, u, force) = damper_rates(sh, &k, x, xd, s.y, s.w);
     let suspension = ln.ks.mul_add(x, force);
     let tyre = all::<P>(sh.tyre_stiffness) * (s.zu - zr);
     Rates {
@@ -332,6 +460,7 @@ pub fn rates_mr<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>, zr:
             vu: (suspension - tyre) * all(sh.inv_unsprung_mass),
             y: yd,
             w: w_rate(sh, u, s.w),
+            coil: coil_rate,
         },
         slip: u,
         sprung_force: -suspension,
@@ -437,6 +566,7 @@ fn euler<P: Pack>(s: &State<P>, d: &State<P>, h: P::Scalar) -> State<P> {
         vu: d.vu.mul_add(h, s.vu),
         y: d.y.mul_add(h, s.y),
         w: d.w.mul_add(h, s.w),
+        coil: d.coil.mul_add(h, s.coil),
     }
 }
 
@@ -456,6 +586,7 @@ fn combine<P: Pack>(k1: &State<P>, k2: &State<P>, k3: &State<P>, k4: &State<P>) 
         vu: rk4_sum(k1.vu, k2.vu, k3.vu, k4.vu),
         y: rk4_sum(k1.y, k2.y, k3.y, k4.y),
         w: rk4_sum(k1.w, k2.w, k3.w, k4.w),
+        coil: rk4_sum(k1.coil, k2.coil, k3.coil, k4.coil),
     }
 }
 
@@ -481,20 +612,27 @@ pub trait Stepper: Copy + Default + Send + Sync + 'static {
     ) -> (State<P>, Rates<P>) {
         rk4(*self, sh, ln, s, zr, h)
     }
+    /// The state at rest with any internal state settled (the coil at its command).
+    #[inline(always)]
+    fn settle<P: Pack>(&self, _sh: &Shared<P::Scalar>, _ln: &Lane<P>, s: State<P>) -> State<P> {
+        s
+    }
 }
 
 /// Classic RK4 of the linear model.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct LinearRk4;
 
-/// Classic RK4 of the MR model (w integrated like the other states).
+/// Classic RK4 of the MR model with damper `D` (w and the coil integrated like the other
+/// states).
 #[derive(Clone, Copy, Debug, Default)]
-pub struct MrRk4;
+pub struct MrRk4<D = FixedDamper>(PhantomData<D>);
 
-/// RK4 of the MR model in the mechanical states and the slip, w exact (see [`advance_w`]);
-/// `BACK_TANH` = β > γ.
+/// RK4 of the MR model with damper `D` in the mechanical states, the coil and the slip, w exact
+/// (see [`advance_w`]: A, β, γ do not depend on the field, so the flow in the slip is the same
+/// whatever the coil does); `BACK_TANH` = β > γ.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct MrExactW<const BACK_TANH: bool>;
+pub struct MrExactW<const BACK_TANH: bool, D = FixedDamper>(PhantomData<D>);
 
 /// Classic RK4 of a stepper's rates. (Rates come through the trait, not a closure: closures are
 /// not inlined into the vector code.)
@@ -543,7 +681,7 @@ impl Stepper for LinearRk4 {
     }
 }
 
-impl Stepper for MrRk4 {
+impl<D: Damper> Stepper for MrRk4<D> {
     #[inline(always)]
     fn rates<P: Pack>(
         &self,
@@ -552,11 +690,15 @@ impl Stepper for MrRk4 {
         s: &State<P>,
         zr: P,
     ) -> Rates<P> {
-        rates_mr(sh, ln, s, zr)
+        rates_mr::<P, D>(sh, ln, s, zr)
+    }
+    #[inline(always)]
+    fn settle<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
+        D::settle(sh, ln, s)
     }
 }
 
-impl<const BACK_TANH: bool> Stepper for MrExactW<BACK_TANH> {
+impl<const BACK_TANH: bool, D: Damper> Stepper for MrExactW<BACK_TANH, D> {
     const LONG_CHAINS: bool = true;
     #[inline(always)]
     fn rates<P: Pack>(
@@ -566,7 +708,11 @@ impl<const BACK_TANH: bool> Stepper for MrExactW<BACK_TANH> {
         s: &State<P>,
         zr: P,
     ) -> Rates<P> {
-        rates_mr(sh, ln, s, zr)
+        rates_mr::<P, D>(sh, ln, s, zr)
+    }
+    #[inline(always)]
+    fn settle<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
+        D::settle(sh, ln, s)
     }
     #[inline(always)]
     fn step<P: Pack>(
@@ -578,20 +724,13 @@ impl<const BACK_TANH: bool> Stepper for MrExactW<BACK_TANH> {
         h: P::Scalar,
     ) -> (State<P>, Rates<P>) {
         let half = h * P::Scalar::of(0.5);
-        let r1 = rates_mr(sh, ln, s, zr[0]);
-        let r2 = rates_mr(
-            sh,
-            ln,
-            &exact_w_stage::<P, BACK_TANH>(sh, s, &r1, half),
-            zr[1],
-        );
-        let r3 = rates_mr(
-            sh,
-            ln,
-            &exact_w_stage::<P, BACK_TANH>(sh, s, &r2, half),
-            zr[1],
-        );
-        let r4 = rates_mr(sh, ln, &exact_w_stage::<P, BACK_TANH>(sh, s, &r3, h), zr[2]);
+        let r1 = self.rates(sh, ln, s, zr[0]);
+        let p2 = exact_w_stage::<P, BACK_TANH>(sh, s, &r1, half);
+        let r2 = self.rates(sh, ln, &p2, zr[1]);
+        let p3 = exact_w_stage::<P, BACK_TANH>(sh, s, &r2, half);
+        let r3 = self.rates(sh, ln, &p3, zr[1]);
+        let p4 = exact_w_stage::<P, BACK_TANH>(sh, s, &r3, h);
+        let r4 = self.rates(sh, ln, &p4, zr[2]);
         let sixth = h * P::Scalar::of(1.0 / 6.0);
         let slip = rk4_sum(r1.slip, r2.slip, r3.slip, r4.slip) * all(sixth);
         let mut next = euler(s, &combine(&r1.d, &r2.d, &r3.d, &r4.d), sixth);

@@ -2,6 +2,7 @@
 //! `shaders/quarter_car.wgsl`) and the lane-block driver that runs it over a road.
 
 pub mod block;
+pub mod control;
 pub mod kernel;
 pub mod simd;
 pub mod stroke;

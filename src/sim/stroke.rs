@@ -1,7 +1,7 @@
 //! The MR damper alone under a prescribed stroke x(t): its force-displacement and
 //! force-velocity loops, from the same damper rates the quarter-car kernel uses.
 
-use super::kernel::{damper_rates, w_rate, Lane, Shared};
+use super::kernel::{damper_rates, w_rate, Coefficients, Lane, Shared};
 use crate::model::{BoucWen, Design, Model, QuarterCar};
 
 /// One sample of the damper's response.
@@ -26,16 +26,22 @@ pub fn prescribed_stroke(
     duration: f64,
     steps: usize,
 ) -> Vec<StrokeSample> {
+    // A Spencer damper is taken at zero field: the stroke has no controller.
+    let damper = &BoucWen {
+        semiactive: None,
+        ..damper.clone()
+    };
     let sh = Shared::<f64>::new(&QuarterCar::default(), damper);
     let design = Design {
         damper_scale: scale,
         ..Design::default()
     };
     let ln = Lane::<f64>::new(Model::Mr, damper, &design);
+    let k = Coefficients::fixed(&sh, &ln);
     // (ẏ, ẇ, F) at time t for internal states (y, w).
     let rates = |t: f64, y: f64, w: f64| {
         let (x, xd) = stroke(t);
-        let (yd, u, force) = damper_rates(&sh, &ln, x, xd, y, w);
+        let (yd, u, force) = damper_rates(&sh, &k, x, xd, y, w);
         (yd, w_rate(&sh, u, w), force)
     };
     let h = duration / steps as f64;

@@ -364,7 +364,7 @@ fn optimise(
     let start = Instant::now();
     let label = format!("{} {}", goal.model.name(), goal.objective.name());
     let speeds = &config.speeds.values;
-    let space = config.search.genes(goal.model)?;
+    let space = config.genes(goal.model)?;
     let mut executor = Executor {
         searches: searches(config, &space, &goal.speed_ids)?,
     };

@@ -31,7 +31,7 @@ mod plan;
 use super::{Evaluator, Phases};
 use crate::batch::{Item, Prepared};
 use crate::error::{Error, Result};
-use crate::model::{Metrics, Model};
+use crate::model::{BoucWen, ControlLaw, Metrics, Model};
 use crate::sim::kernel;
 use crate::sim::Integrator;
 use plan::{RoadKey, RoadLayout, SubBatch};
@@ -189,6 +189,20 @@ enum Stepper {
     MrExactW = 2,
 }
 
+/// Pipelines: a stepper, `BACK_TANH` and the damper (fixed, or Spencer under one law).
+const PIPELINES: usize = 3 * 2 * (1 + ControlLaw::ALL.len());
+
+/// The shader's `override LAW`: 0 for the fixed damper, else 1 + the law's place in
+/// [`ControlLaw::ALL`].
+fn law_constant(damper: &BoucWen) -> usize {
+    damper.semiactive.map_or(0, |f| {
+        1 + ControlLaw::ALL
+            .iter()
+            .position(|&l| l == f.law)
+            .expect("every law is in ALL")
+    })
+}
+
 impl Stepper {
     fn of(model: Model, integrator: Integrator) -> Self {
         match (model, integrator) {
@@ -257,7 +271,7 @@ pub struct GpuEvaluator {
     module: wgpu::ShaderModule,
     bind_layout: wgpu::BindGroupLayout,
     pipeline_layout: wgpu::PipelineLayout,
-    pipelines: [Option<wgpu::ComputePipeline>; 6],
+    pipelines: Vec<Option<wgpu::ComputePipeline>>,
     shared: wgpu::Buffer,
     slots: Vec<Slot>,
     roads: Option<RoadCache>,
@@ -400,7 +414,7 @@ impl GpuEvaluator {
             module,
             bind_layout,
             pipeline_layout,
-            pipelines: Default::default(),
+            pipelines: vec![None; PIPELINES],
             shared,
             slots: Vec::new(),
             roads: None,
@@ -427,7 +441,7 @@ impl GpuEvaluator {
         let workgroup = workgroup_size(&config, &self.info);
         check_workgroup(&self.device.limits(), workgroup)?;
         if workgroup != self.workgroup {
-            self.pipelines = Default::default();
+            self.pipelines = vec![None; PIPELINES];
         }
         self.config = config;
         self.workgroup = workgroup;
@@ -482,15 +496,16 @@ impl GpuEvaluator {
         Ok(())
     }
 
-    /// The pipeline of `stepper` (`back_tanh`: the shader's `BACK_TANH`), built on first use;
-    /// returns its index in `pipelines`.
-    fn pipeline(&mut self, stepper: Stepper, back_tanh: bool) -> usize {
-        let k = 2 * stepper as usize + back_tanh as usize;
+    /// The pipeline of `stepper` (`back_tanh`: the shader's `BACK_TANH`, `law`: its `LAW`),
+    /// built on first use; returns its index in `pipelines`.
+    fn pipeline(&mut self, stepper: Stepper, back_tanh: bool, law: usize) -> usize {
+        let k = (2 * stepper as usize + back_tanh as usize) * (1 + ControlLaw::ALL.len()) + law;
         if self.pipelines[k].is_none() {
             let constants = [
                 ("WG", self.workgroup as f64),
                 ("STEPPER", stepper as u32 as f64),
                 ("BACK_TANH", if back_tanh { 1.0 } else { 0.0 }),
+                ("LAW", law as f64),
             ];
             let p = self
                 .device
@@ -703,7 +718,11 @@ impl GpuEvaluator {
         self.stats = RunStats::default();
         // The same choice of `BACK_TANH` as the CPU evaluator's.
         let back_tanh = sc.damper.beta > sc.damper.gamma;
-        let pipeline = self.pipeline(Stepper::of(sc.model, sc.integrator), back_tanh);
+        let pipeline = self.pipeline(
+            Stepper::of(sc.model, sc.integrator),
+            back_tanh,
+            law_constant(&sc.damper),
+        );
         let t = Instant::now();
         self.stats.road_uploaded = self.ensure_roads(prepared)?;
         let shared = kernel::Shared::<f32>::new(&sc.car, &sc.damper);
