@@ -378,8 +378,11 @@ impl SearchConfig {
     }
 
     pub fn validate(&self) -> Result<()> {
-        self.genes(Model::Linear, None)?;
-        self.genes(Model::Mr, None)?;
+        // The control genome needs the law: `Config::validate` checks it.
+        if self.genome != Genome::StiffnessControl {
+            self.genes(Model::Linear, None)?;
+            self.genes(Model::Mr, None)?;
+        }
         self.ga.validate()?;
         self.brent.validate()?;
         if self.optimizer == OptimizerKind::Brent && self.genome != Genome::Stiffness {
@@ -620,9 +623,11 @@ impl Config {
         self.damper()?.validate()?;
         self.weights.validate()?;
         self.search.validate()?;
+        for model in self.study.models.list() {
+            self.genes(model)?;
+        }
         if let Some(law) = self.control {
             self.spencer.validate()?;
-            self.genes(Model::Mr)?;
             let [_, v_high] = self.search.voltage_bounds;
             if law == ControlLaw::Passive && v_high > self.spencer.v_max {
                 return Err(Error::invalid(

@@ -1,0 +1,320 @@
+//! The field-dependent (Spencer) MR damper and its control laws (MODEL.md §10): a settled
+//! passive coil is the fixed damper bit for bit, the coil lag against its closed form, each
+//! law's command against a hand evaluation, skyhook stays dissipative over a cycle, and bad
+//! values are rejected with errors that name them.
+
+mod common;
+
+use common::{assert_none_failed, items, prepare, roads, scenario, spaced};
+use suspgpu::batch::Item;
+use suspgpu::config::{Config, Genome};
+use suspgpu::eval::{cpu::CpuEvaluator, Evaluator};
+use suspgpu::model::spencer::ControlLaw;
+use suspgpu::model::{Design, Model, QuarterCar, RoadClass, Spencer};
+use suspgpu::sim::control::{self, Law};
+use suspgpu::sim::kernel::{Lane, MrExactW, Shared, SpencerDamper, State, Stepper};
+use suspgpu::sim::{Integrator, Precision};
+
+/// Spencer's damper under the passive law at voltage v, with the coil settled at v from the
+/// start, gives the same metrics, bit for bit, as the fixed Bouc-Wen damper with α(v), c0(v),
+/// c1(v). The voltages keep α(v), c0(v), c1(v) and their sums exact in f32 (the defaults are
+/// whole N/m, and 0, 1, 2.25 V have short mantissas), so that the fixed damper's quotients,
+/// formed in f64 and rounded once to f32, are the f32 quotients the Spencer kernel forms.
+#[test]
+fn passive_at_a_settled_coil_is_the_fixed_damper_bit_for_bit() {
+    let spencer = Spencer::default();
+    let ks = spaced(5, 4_000.0, 60_000.0);
+    for (integrator, dt) in [(Integrator::ExactW, 1e-3), (Integrator::Rk4, 2.5e-5)] {
+        for volts in [0.0, 1.0, 2.25] {
+            let with_law = |damper| {
+                let mut sc = scenario(
+                    Model::Mr,
+                    roads(RoadClass::C, 2, 3),
+                    &[10.0, 30.0],
+                    integrator,
+                    dt,
+                );
+                sc.damper = damper;
+                sc.length = 20.0;
+                prepare(sc)
+            };
+            let controlled = with_law(spencer.damper(ControlLaw::Passive));
+            let fixed = with_law(spencer.at_field(volts));
+            let its: Vec<Item> = items(&ks, 2)
+                .into_iter()
+                .map(|it| Item {
+                    design: Design {
+                        voltage: volts,
+                        ..it.design
+                    },
+                    ..it
+                })
+                .collect();
+            for precision in [Precision::F32, Precision::F64] {
+                let what = format!("{} {precision:?} at {volts} V", integrator.name());
+                let mut cpu = CpuEvaluator::new(precision);
+                let a = cpu.evaluate(&controlled, &its).unwrap();
+                let b = cpu.evaluate(&fixed, &its).unwrap();
+                assert_none_failed(&what, &a);
+                assert!(a.iter().all(|m| m.j1 > 0.0 && m.j2 > 0.0), "{what}");
+                assert_eq!(a, b, "{what}");
+            }
+        }
+    }
+}
+
+/// The coil alone (the car at rest, so nothing else moves): after a step of the command from
+/// 0 to v, u_c(t) = v (1 - e^{-η t}), the closed form of u̇_c = -η (u_c - v).
+#[test]
+fn coil_lag_follows_its_closed_form_after_a_voltage_step() {
+    let spencer = Spencer::default();
+    let damper = spencer.damper(ControlLaw::Passive);
+    let sh = Shared::<f64>::new(&QuarterCar::default(), &damper);
+    let volts = 2.0;
+    let design = Design {
+        voltage: volts,
+        ..Design::default()
+    };
+    let ln = Lane::<f64>::new(Model::Mr, &damper, &design);
+    let stepper = MrExactW::<false, SpencerDamper<control::Passive>>::default();
+    let h = 1e-4;
+    let mut s = State::<f64>::default();
+    let mut worst = 0.0f64;
+    for n in 1..=500 {
+        s = stepper.step(&sh, &ln, &s, [0.0; 3], h).0;
+        let t = n as f64 * h;
+        let exact = volts * (1.0 - (-spencer.eta * t).exp());
+        worst = worst.max((s.coil - exact).abs() / volts);
+        assert!(
+            s.zs == 0.0 && s.w == 0.0 && s.y == 0.0,
+            "the car moved: {s:?}"
+        );
+    }
+    // RK4 error per step (η h)^5 / 120 = 2e-11: 500 steps stay below 1e-8.
+    assert!(
+        worst < 1e-8 && worst.is_finite(),
+        "coil off by {worst:e} of v"
+    );
+}
+
+/// The command of each law at states spread over every sign of ż_s, ż_u and ẋ, against the law
+/// written out with `if`s.
+#[test]
+fn each_law_commands_what_its_definition_says() {
+    let spencer = Spencer::default();
+    let vmax = spencer.v_max;
+    let design = Design {
+        voltage: 1.3,
+        control_gain: 40.0,
+        blend: 0.3,
+        ..Design::default()
+    };
+    let clip = move |v: f64| v.clamp(0.0, vmax);
+    type Hand = Box<dyn Fn(f64, f64) -> f64>;
+    let cases: Vec<(ControlLaw, Hand)> = vec![
+        (ControlLaw::Passive, Box::new(move |_, _| 1.3)),
+        (
+            ControlLaw::Skyhook,
+            Box::new(move |vs, vu| if vs * (vs - vu) > 0.0 { vmax } else { 0.0 }),
+        ),
+        (
+            ControlLaw::SkyhookContinuous,
+            Box::new(move |vs, vu| {
+                if vs * (vs - vu) > 0.0 {
+                    clip(40.0 * vs.abs())
+                } else {
+                    0.0
+                }
+            }),
+        ),
+        (
+            ControlLaw::Groundhook,
+            Box::new(move |vs, vu| if -vu * (vs - vu) > 0.0 { vmax } else { 0.0 }),
+        ),
+        (
+            ControlLaw::Hybrid,
+            Box::new(move |vs, vu| {
+                let d = 0.3 * vs - 0.7 * vu;
+                if d * (vs - vu) > 0.0 {
+                    clip(40.0 * d.abs())
+                } else {
+                    0.0
+                }
+            }),
+        ),
+    ];
+    let velocities = [-0.4, -0.1, -0.01, 0.0, 0.02, 0.05, 0.3];
+    for (law, hand) in &cases {
+        let damper = spencer.damper(*law);
+        let sh = Shared::<f64>::new(&QuarterCar::default(), &damper);
+        let ln = Lane::<f64>::new(Model::Mr, &damper, &design);
+        for &vs in &velocities {
+            for &vu in &velocities {
+                let s = State {
+                    vs,
+                    vu,
+                    ..State::default()
+                };
+                let got = match law {
+                    ControlLaw::Passive => control::Passive::command(&sh, &ln, &s),
+                    ControlLaw::Skyhook => control::Skyhook::command(&sh, &ln, &s),
+                    ControlLaw::SkyhookContinuous => {
+                        control::SkyhookContinuous::command(&sh, &ln, &s)
+                    }
+                    ControlLaw::Groundhook => control::Groundhook::command(&sh, &ln, &s),
+                    ControlLaw::Hybrid => control::Hybrid::command(&sh, &ln, &s),
+                };
+                let want = hand(vs, vu);
+                assert!(
+                    (got - want).abs() <= 1e-12 * vmax,
+                    "{law:?} at ż_s {vs}, ż_u {vu}: {got} V, by hand {want} V"
+                );
+            }
+        }
+    }
+}
+
+/// Skyhook on-off is semi-active: it only chooses the field, so the damper can only take
+/// energy. Over the last cycles of a steady sinusoidal road the net work ∮ F dx done on the
+/// damper is positive (the springs k1 and k0 return what they store), as it is for the
+/// passive damper at 0 V and at v_max, the two fields the law switches between.
+#[test]
+fn skyhook_damper_is_dissipative_over_a_cycle() {
+    let spencer = Spencer::default();
+    let car = QuarterCar::default();
+    let h = 1e-4;
+    let work = |law: ControlLaw, volts: f64, freq: f64| -> f64 {
+        let damper = spencer.damper(law);
+        let sh = Shared::<f64>::new(&car, &damper);
+        let design = Design {
+            voltage: volts,
+            ..Design::default()
+        };
+        let ln = Lane::<f64>::new(Model::Mr, &damper, &design);
+        let period = (1.0 / (freq * h)).round() as usize;
+        let road = |n: usize| 0.01 * (2.0 * std::f64::consts::PI * freq * n as f64 * h / 2.0).sin();
+        let mut s = State::<f64>::default();
+        let mut w = 0.0;
+        let (settle, measured) = (20 * period, 5 * period);
+        macro_rules! run {
+            ($law:ty) => {{
+                let stepper = MrExactW::<false, SpencerDamper<$law>>::default();
+                s = stepper.settle(&sh, &ln, s);
+                for n in 0..settle + measured {
+                    let (next, r) = stepper.step(
+                        &sh,
+                        &ln,
+                        &s,
+                        [road(2 * n), road(2 * n + 1), road(2 * n + 2)],
+                        h,
+                    );
+                    if n >= settle {
+                        // F = -(m_s z̈_s) - k_s x; trapezoid in time of F ẋ.
+                        let x = s.zs - s.zu;
+                        let force = -r.sprung_force - design.ks * x;
+                        w += force * (s.vs - s.vu) * h;
+                    }
+                    s = next;
+                }
+            }};
+        }
+        match law {
+            ControlLaw::Passive => run!(control::Passive),
+            _ => run!(control::Skyhook),
+        }
+        assert!(w.is_finite(), "{law:?}: work {w}");
+        w / measured as f64 * period as f64
+    };
+    for freq in [1.0, 4.0, 10.0] {
+        let sky = work(ControlLaw::Skyhook, 0.0, freq);
+        let off = work(ControlLaw::Passive, 0.0, freq);
+        let on = work(ControlLaw::Passive, spencer.v_max, freq);
+        eprintln!(
+            "{freq} Hz: work per cycle skyhook {sky:.4e} J, 0 V {off:.4e} J, v_max {on:.4e} J"
+        );
+        assert!(
+            sky > 0.0 && off > 0.0 && on > 0.0,
+            "{freq} Hz: {sky} {off} {on}"
+        );
+    }
+}
+
+/// Bad `[spencer]` values, gene bounds and genomes are rejected, naming the value and the range.
+#[test]
+fn bad_values_are_rejected_with_clear_errors() {
+    let with = |f: &dyn Fn(&mut Config)| {
+        let mut c = Config {
+            control: Some(ControlLaw::Skyhook),
+            ..Config::default()
+        };
+        c.study.models = suspgpu::config::Models::Mr;
+        f(&mut c);
+        c.validate().map_err(|e| e.to_string())
+    };
+    assert!(with(&|_| {}).is_ok());
+    for (name, f, needle) in [
+        (
+            "eta",
+            (|c: &mut Config| c.spencer.eta = -1.0) as fn(&mut Config),
+            "spencer eta",
+        ),
+        ("v_max", |c| c.spencer.v_max = 0.0, "spencer v_max"),
+        ("n", |c| c.spencer.n = 3.0, "spencer n"),
+        ("c0_a", |c| c.spencer.c0_a = f64::NAN, "spencer c0_a"),
+        ("alpha_b", |c| c.spencer.alpha_b = -5.0, "spencer alpha_b"),
+        (
+            "voltage above v_max",
+            |c| {
+                c.control = Some(ControlLaw::Passive);
+                c.search.genome = Genome::StiffnessControl;
+                c.search.voltage_bounds = [0.0, 3.0];
+            },
+            "v_max",
+        ),
+        (
+            "blend bounds",
+            |c| {
+                c.control = Some(ControlLaw::Hybrid);
+                c.search.genome = Genome::StiffnessControl;
+                c.search.blend_bounds = [0.0, 1.5];
+            },
+            "blend bounds",
+        ),
+        (
+            "genome without a law",
+            |c| {
+                c.control = None;
+                c.search.genome = Genome::StiffnessControl;
+            },
+            "--control",
+        ),
+    ] {
+        let err = with(&f).expect_err(name);
+        assert!(err.contains(needle), "{name}: {err}");
+    }
+    let d = Design {
+        blend: 1.5,
+        ..Design::default()
+    };
+    assert!(d.validate().unwrap_err().to_string().contains("blend"));
+}
+
+/// `--genome stiffness-control` adds each law's gains to k_s.
+#[test]
+fn stiffness_control_genome_holds_the_laws_gains() {
+    for law in ControlLaw::ALL {
+        let c = Config {
+            control: Some(law),
+            search: suspgpu::config::SearchConfig {
+                genome: Genome::StiffnessControl,
+                ..Default::default()
+            },
+            ..Config::default()
+        };
+        let genes = c.genes(Model::Mr).unwrap();
+        let names: Vec<_> = genes.iter().map(|g| g.parameter).collect();
+        let mut want = vec![suspgpu::model::Parameter::Stiffness];
+        want.extend_from_slice(law.gains());
+        assert_eq!(names, want, "{law:?}");
+    }
+}
