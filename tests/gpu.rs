@@ -21,7 +21,7 @@ use suspgpu::eval::select::{
     self, adapter_table, find_adapter, list_adapters_with, open_with, Backend, Fallback, Options,
 };
 use suspgpu::eval::Evaluator;
-use suspgpu::model::{BoucWen, Design, Model, RoadClass};
+use suspgpu::model::{BoucWen, ControlLaw, Design, Model, RoadClass, Spencer};
 use suspgpu::sim::{Integrator, Precision};
 use suspgpu::Error;
 
@@ -353,6 +353,52 @@ fn gpu_matches_cpu_exact_w_with_beta_above_gamma() {
     sc.length = 40.0;
     let its = items(&spaced(16, 4_000.0, 60_000.0), 2);
     against_cpu("exact-w, beta > gamma", &mut g, &prepare(sc), &its);
+}
+
+/// Spencer's damper under every control law (the shader's `LAW` pipelines): 12 k_s with
+/// mid-range gains x 2 speeds x 2 class C roads, held to [`against_cpu`]'s tolerances, with the
+/// default integrator, and with classic RK4 for the passive law. (Classic RK4 at 2.5e-5 s under
+/// an on-off law is not held to them: its many steps near the switching surface let f32
+/// rounding choose the switching, and J1 differs by 9e-4 between GPU and CPU f32 and 2.5e-3
+/// between f32 and f64 on this case; MODEL.md §10.)
+#[test]
+fn gpu_matches_cpu_every_control_law() {
+    let Some(mut g) = gpu(GpuConfig::default()) else {
+        return;
+    };
+    let cases = ControlLaw::ALL
+        .map(|l| (l, Integrator::ExactW, 1e-3))
+        .into_iter()
+        .chain([(ControlLaw::Passive, Integrator::Rk4, 2.5e-5)]);
+    for (law, integrator, dt) in cases {
+        let mut sc = scenario(
+            Model::Mr,
+            roads(RoadClass::C, 2, 31),
+            &[10.0, 30.0],
+            integrator,
+            dt,
+        );
+        sc.damper = Spencer::default().damper(law);
+        sc.length = if integrator == Integrator::Rk4 {
+            10.0
+        } else {
+            40.0
+        };
+        let its: Vec<Item> = items(&spaced(12, 4_000.0, 60_000.0), 2)
+            .into_iter()
+            .map(|it| Item {
+                design: Design {
+                    voltage: 1.2,
+                    control_gain: 40.0,
+                    blend: 0.4,
+                    ..it.design
+                },
+                ..it
+            })
+            .collect();
+        let what = format!("{} {}", law.name(), integrator.name());
+        against_cpu(&what, &mut g, &prepare(sc), &its);
+    }
 }
 
 /// A short class C run with a warm-up, exact-w: 24 k_s x 2 speeds x 3 roads.
