@@ -268,6 +268,62 @@ fn default_step_is_within_1e4_of_a_converged_solution() {
     }
 }
 
+/// The step study on Spencer's damper (MODEL.md §10), against a converged f64 RK4 run: the
+/// passive law (smooth) keeps the default step within 1e-4 in J1 and J2; a switching law's
+/// command jumps inside steps, the scheme drops to first order, and the default step gives
+/// errors of a few 1e-3 (the bound here, 5e-3, holds what `examples/step_study.rs -- control`
+/// measured: at most 2.9e-3 on classes A-C).
+#[test]
+fn controlled_damper_step_accuracy() {
+    let spencer = suspgpu::model::Spencer::default();
+    let law_items = items(&[4_000.0, 60_000.0], 2)
+        .into_iter()
+        .map(|it| suspgpu::batch::Item {
+            design: Design {
+                voltage: 0.75,
+                control_gain: 50.0,
+                blend: 0.5,
+                ..it.design
+            },
+            ..it
+        })
+        .collect::<Vec<_>>();
+    use suspgpu::model::ControlLaw;
+    for (law, bound, reference_dt) in [
+        (ControlLaw::Passive, 1e-4, 5e-6),
+        (ControlLaw::Skyhook, 5e-3, 1.25e-6),
+        (ControlLaw::Hybrid, 5e-3, 1.25e-6),
+    ] {
+        for class in [RoadClass::A, RoadClass::C] {
+            let run = |integrator: Integrator, dt: f64, precision| {
+                let mut sc = scenario(
+                    Model::Mr,
+                    roads(class, 2, 21),
+                    &[10.0, 40.0],
+                    integrator,
+                    dt,
+                );
+                sc.damper = spencer.damper(law);
+                sc.length = 40.0;
+                CpuEvaluator::new(precision)
+                    .evaluate(&prepare(sc), &law_items)
+                    .unwrap()
+            };
+            let reference = run(Integrator::Rk4, reference_dt, Precision::F64);
+            assert_none_failed("converged reference", &reference);
+            let default = Integrator::ExactW;
+            for precision in [Precision::F32, Precision::F64] {
+                let got = run(default, default.default_dt(), precision);
+                let what = format!("{law:?} class {class:?} {precision:?}");
+                assert_none_failed(&what, &got);
+                let (e1, e2) = (max_rel(&got, &reference, j1), max_rel(&got, &reference, j2));
+                eprintln!("{what}: J1 {e1:.2e}, J2 {e2:.2e} at the default step");
+                assert!(e1 < bound && e2 < bound, "{what}: J1 {e1:e}, J2 {e2:e}");
+            }
+        }
+    }
+}
+
 /// f32 and f64 kernels agree far inside the accuracy bound (compensated sums: no f32 drift).
 #[test]
 fn f32_agrees_with_f64() {

@@ -110,6 +110,11 @@ pub struct ResultRow {
     pub ks_n_per_m: f64,
     pub c_ns_per_m: f64,
     pub damper_scale: f64,
+    /// The control gains where the run optimised them (`--genome stiffness-control`), named
+    /// as [`Parameter::column`]; empty otherwise.
+    pub voltage_v: Option<f64>,
+    pub control_gain_v_s_per_m: Option<f64>,
+    pub blend: Option<f64>,
     #[serde(rename = "J_n")]
     pub j_n: f64,
     #[serde(rename = "J1_n")]
@@ -145,32 +150,43 @@ pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
     out.runs
         .iter()
         .flat_map(|run| {
-            run.speeds.iter().map(|p| ResultRow {
-                model: run.model,
-                objective: run.objective,
-                speed_m_s: p.speed,
-                ks_n_per_m: p.optimum.ks,
-                c_ns_per_m: p.optimum.damping,
-                damper_scale: p.optimum.damper_scale,
-                j_n: p.opt.j,
-                j1_n: p.opt.j1,
-                j2_n: p.opt.j2,
-                j_stderr_n: p.opt.j_stderr,
-                travel_rms_m: p.opt.travel_rms,
-                lift_off_fraction: p.opt.lift_off_fraction,
-                ks_classic_n_per_m: p.ks_classic,
-                j_classic_n: p.classic.j,
-                j1_classic_n: p.classic.j1,
-                j2_classic_n: p.classic.j2,
-                improvement_pct: p.improvement_pct,
-                improvement_stderr_pct: p.improvement_stderr_pct,
-                ks_ci_low_n_per_m: p.ks_ci.map(|c| c[0]),
-                ks_ci_high_n_per_m: p.ks_ci.map(|c| c[1]),
-                resolved: p.resolved,
-                evaluations: p.evaluations,
-                method: run.method,
-                realisations: p.realisations,
-                target_met: p.target_met,
+            run.speeds.iter().map(|p| {
+                let gene = |g: Parameter| {
+                    run.genes
+                        .iter()
+                        .any(|d| d.parameter == g)
+                        .then(|| p.optimum.get(g))
+                };
+                ResultRow {
+                    model: run.model,
+                    objective: run.objective,
+                    speed_m_s: p.speed,
+                    ks_n_per_m: p.optimum.ks,
+                    c_ns_per_m: p.optimum.damping,
+                    damper_scale: p.optimum.damper_scale,
+                    voltage_v: gene(Parameter::Voltage),
+                    control_gain_v_s_per_m: gene(Parameter::ControlGain),
+                    blend: gene(Parameter::Blend),
+                    j_n: p.opt.j,
+                    j1_n: p.opt.j1,
+                    j2_n: p.opt.j2,
+                    j_stderr_n: p.opt.j_stderr,
+                    travel_rms_m: p.opt.travel_rms,
+                    lift_off_fraction: p.opt.lift_off_fraction,
+                    ks_classic_n_per_m: p.ks_classic,
+                    j_classic_n: p.classic.j,
+                    j1_classic_n: p.classic.j1,
+                    j2_classic_n: p.classic.j2,
+                    improvement_pct: p.improvement_pct,
+                    improvement_stderr_pct: p.improvement_stderr_pct,
+                    ks_ci_low_n_per_m: p.ks_ci.map(|c| c[0]),
+                    ks_ci_high_n_per_m: p.ks_ci.map(|c| c[1]),
+                    resolved: p.resolved,
+                    evaluations: p.evaluations,
+                    method: run.method,
+                    realisations: p.realisations,
+                    target_met: p.target_met,
+                }
             })
         })
         .collect()
