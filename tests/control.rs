@@ -318,3 +318,70 @@ fn stiffness_control_genome_holds_the_laws_gains() {
         assert_eq!(names, want, "{law:?}");
     }
 }
+
+/// `suspgpu run --control hybrid --genome stiffness-control` optimises k_s, G and σ, and writes
+/// them into schedule.csv and results.csv under their `Parameter` columns, within their bounds.
+#[test]
+fn a_controlled_study_writes_its_gains() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("study");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args([
+            "run",
+            "--model",
+            "mr",
+            "--control",
+            "hybrid",
+            "--genome",
+            "stiffness-control",
+            "--speeds",
+            "20",
+            "--roads",
+            "2",
+            "--length",
+            "20",
+            "--population",
+            "8",
+            "--generations",
+            "2",
+            "--backend",
+            "cpu",
+            "--bootstrap",
+            "0",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let read = |name: &str| {
+        let mut r = csv::Reader::from_path(out.join(name)).unwrap();
+        let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+        let rows: Vec<Vec<String>> = r
+            .records()
+            .map(|x| x.unwrap().iter().map(String::from).collect())
+            .collect();
+        (header, rows)
+    };
+    for file in ["schedule.csv", "results.csv"] {
+        let (header, rows) = read(file);
+        assert_eq!(rows.len(), 1, "{file}");
+        let value = |col: &str| -> f64 {
+            let i = header
+                .iter()
+                .position(|h| h == col)
+                .unwrap_or_else(|| panic!("{file}: no {col}"));
+            rows[0][i].parse().unwrap()
+        };
+        let (g, s) = (value("control_gain_v_s_per_m"), value("blend"));
+        assert!(
+            (0.0..=500.0).contains(&g) && (0.0..=1.0).contains(&s),
+            "{file}: G {g}, σ {s}"
+        );
+        assert!(value("ks_n_per_m") >= 4_000.0, "{file}");
+    }
+}
