@@ -385,3 +385,60 @@ fn a_controlled_study_writes_its_gains() {
         assert!(value("ks_n_per_m") >= 4_000.0, "{file}");
     }
 }
+
+/// Each law monomorphised on every vector unit this CPU has agrees with the portable lanes
+/// (fused against separate roundings: f32 1e-6 and f64 1e-12 as tests/vector_units.rs holds the
+/// fixed damper, f32 2e-4 for the on-off laws), on blocks that mix designs of different gains.
+#[test]
+fn every_law_agrees_across_vector_units() {
+    use suspgpu::eval::cpu::VectorUnits;
+    let its: Vec<Item> = items(&spaced(20, 4_000.0, 60_000.0), 2)
+        .into_iter()
+        .enumerate()
+        .map(|(i, it)| Item {
+            design: Design {
+                voltage: 0.1 * (i % 20) as f64,
+                control_gain: 5.0 * (i % 7) as f64,
+                blend: 0.05 * (i % 20) as f64,
+                ..it.design
+            },
+            ..it
+        })
+        .collect();
+    for law in ControlLaw::ALL {
+        let mut sc = scenario(
+            Model::Mr,
+            roads(RoadClass::B, 2, 8),
+            &[15.0, 35.0],
+            Integrator::ExactW,
+            1e-3,
+        );
+        sc.damper = Spencer::default().damper(law);
+        sc.length = 40.0;
+        let p = prepare(sc);
+        // An on-off law's J is discontinuous in the state: where rounding flips a switching
+        // decision, f32 J moves by up to about 1e-4 (measured 9.4e-5 for skyhook on one of
+        // these 160 trajectories, FMA against separate roundings; f64 2e-16).
+        let on_off = matches!(law, ControlLaw::Skyhook | ControlLaw::Groundhook);
+        let f32_tol = if on_off { 2e-4 } else { 1e-6 };
+        for (precision, tol) in [(Precision::F32, f32_tol), (Precision::F64, 1e-12)] {
+            let run = |units| {
+                CpuEvaluator::with_units(precision, units)
+                    .unwrap()
+                    .evaluate(&p, &its)
+                    .unwrap()
+            };
+            let reference = run(VectorUnits::Portable);
+            assert_none_failed(&format!("{law:?} portable"), &reference);
+            for units in VectorUnits::ALL.into_iter().filter(|u| u.available()) {
+                let got = run(units);
+                let e = common::max_rel(&got, &reference, common::j1).max(common::max_rel(
+                    &got,
+                    &reference,
+                    common::j2,
+                ));
+                assert!(e < tol, "{law:?} {precision:?} {units:?}: {e:e}");
+            }
+        }
+    }
+}

@@ -54,8 +54,9 @@ wgsl_struct! {
         /// Their reciprocals (0 where β = γ): the step multiplies, divisions cost more.
         pub inv_w_back_limit: T,
         pub inv_w_back_rate: T,
-        /// Spencer damper (0 for the fixed one): α = αa + αb u_c (N/m, N/(m V)), c0 and c1
-        /// likewise (N s/m, N s/(m V)), the coil rate η (1/s) and the largest voltage (V).
+        /// Spencer damper: α = αa + αb u_c (N/m, N/(m V)), c0 and c1 likewise (N s/m,
+        /// N s/(m V)), the coil rate η (1/s) and the largest voltage (V). αa, c0a, c1a are the
+        /// damper's α, c0, c1; the slopes, η and v_max are 0 for the fixed damper.
         pub alpha_a: T,
         pub alpha_b: T,
         pub c0_a: T,
