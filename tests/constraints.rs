@@ -79,6 +79,7 @@ fn scan(cfg: &Config, genome: Genome) -> Vec<Design> {
                     .map(move |c| cfg.vehicle.design(k).with(Parameter::Damping, c))
             })
             .collect(),
+        Genome::StiffnessControl => unreachable!("the linear model has no control genes"),
     }
 }
 

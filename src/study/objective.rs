@@ -58,7 +58,7 @@ pub fn memory_plan(config: &Config, roads: &Arc<RoadSet>) -> Result<Option<Memor
     };
     let scan = match search.genome {
         Genome::Stiffness => search.scan_points,
-        Genome::StiffnessDamping => 0,
+        Genome::StiffnessDamping | Genome::StiffnessControl => 0,
     };
     let items = config.speeds.values.len() * population.max(scan).max(2);
     check_results(items, realisations, 1, "the study's largest batch")?;

@@ -153,7 +153,7 @@ fn pareto_fitness(
 
 /// One NSGA-II per speed (speed i seeded with seed + i) over the model's genome, in lockstep.
 fn fronts(config: &Config, weighted: &ModelRun, bulk: &mut dyn BulkObjective) -> Result<ParetoRun> {
-    let space = config.search.genes(weighted.model)?;
+    let space = config.genes(weighted.model)?;
     let base = config.vehicle.design(Design::default().ks);
     let objectives = config.study.pareto_objectives;
     let method = bulk.method();
