@@ -36,6 +36,9 @@ pub struct Scenario {
     pub integrator: Integrator,
     /// Largest step, s; the step is T / ceil(T / dt_max).
     pub dt_max: f64,
+    /// Road amplitude factor per speed slot (empty: 1 at every slot): a slot of another road
+    /// class reads the same realisations scaled by its amplitude ratio (common random numbers).
+    pub road_scale: Vec<f64>,
 }
 
 /// One road realisation at the nodes of a time grid.
@@ -107,6 +110,13 @@ impl Scenario {
                     ),
                 ));
             }
+        }
+        if !self.road_scale.is_empty() && self.road_scale.len() != self.speeds.len() {
+            return Err(Error::invalid(
+                "road scale",
+                self.road_scale.len(),
+                &format!("needs one factor per speed slot ({})", self.speeds.len()),
+            ));
         }
         if self.roads.is_empty() {
             return Err(Error::invalid("roads", 0, "need at least 1 realisation"));
@@ -216,7 +226,12 @@ impl Scenario {
                 let (speed, road) = (t / roads, t % roads);
                 let g = &grids[speed];
                 let half = self.speeds[speed] * g.dt / 2.0;
-                self.roads.profiles[road].sample_uniform(half, 2 * g.total_steps() as usize + 1)
+                let table =
+                    self.roads.profiles[road].sample_uniform(half, 2 * g.total_steps() as usize + 1);
+                match self.road_scale.get(speed) {
+                    Some(&k) if k != 1.0 => table.into_iter().map(|z| k * z).collect(),
+                    _ => table,
+                }
             })
             .collect();
         let samples = (0..grids.len())

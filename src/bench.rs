@@ -41,6 +41,7 @@ pub fn w1(scale: usize, integrator: Integrator, dt: f64) -> Result<(Prepared, Ve
         warmup: 0.0,
         integrator,
         dt_max: dt,
+        road_scale: Vec::new(),
     }
     .prepare()?;
     let items = (0..7)

@@ -139,8 +139,7 @@ impl Default for RoadConfig {
 impl RoadConfig {
     /// The displacement PSD in force.
     pub fn spectrum(&self) -> RoadPsd {
-        self.custom
-            .unwrap_or_else(|| RoadPsd::new(self.psd, self.class))
+        self.spectrum_of(self.class)
     }
 
     /// Validates and builds the realisations.
@@ -175,6 +174,19 @@ impl RoadConfig {
                 RoadSet::random(&psd, &self.harmonics, self.realisations, self.seed)
             }
         }
+    }
+
+    /// The PSD of `class`'s slots: the convention's at that class (a custom PSD has no class
+    /// and stands for the one class of its study).
+    pub fn spectrum_of(&self, class: RoadClass) -> RoadPsd {
+        self.custom
+            .unwrap_or_else(|| RoadPsd::new(self.psd, class))
+    }
+
+    /// The amplitude of a `class` road over one of `self.class` from the same phases:
+    /// 2^(k - k0), exact in floating point, as S(Ω0) = 16e-6 × 4^k.
+    pub fn amplitude_ratio(&self, class: RoadClass) -> f64 {
+        2f64.powi(class as i32 - self.class as i32)
     }
 
     /// The harmonic grid the roads use (the phase file sets the count).
@@ -451,9 +463,14 @@ pub struct StudyConfig {
     pub shard: Option<Shard>,
     /// The two objectives of a Pareto study's fronts.
     pub pareto_objectives: [ParetoObjective; 2],
+    /// The road classes a schedule spans, the first being `road.class` (empty: that one
+    /// alone). The roads are built at the first class; another class's slot reads them scaled
+    /// by its amplitude ratio, so every class drives the same random phases.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub classes: Vec<RoadClass>,
 }
 
-/// Shard `index` of `count`: the units (model × objective × speed, in study order) whose
+/// Shard `index` of `count`: the units (model × objective × class × speed, in study order) whose
 /// position modulo `count` is `index`. Independent units, so the shards' results are the
 /// unsharded run's.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -508,6 +525,7 @@ impl Default for StudyConfig {
             checkpoint_every: 5,
             shard: None,
             pareto_objectives: [ParetoObjective::J1, ParetoObjective::J2],
+            classes: Vec::new(),
         }
     }
 }
@@ -582,7 +600,68 @@ impl Config {
         self.validate_target()?;
         self.validate_constraints()?;
         self.validate_pareto()?;
+        self.validate_classes()?;
         crate::error::positive("dt", self.integration.dt_max(), "s")
+    }
+
+    /// The road classes of the schedule, the roads' own class first.
+    pub fn classes(&self) -> Vec<RoadClass> {
+        match self.study.classes.is_empty() {
+            true => vec![self.road.class],
+            false => self.study.classes.clone(),
+        }
+    }
+
+    /// The schedule's slots in study order, class-major: (speed index, class). With one class
+    /// slot i is speed i, as in a study without classes (the same seeds).
+    pub fn slots(&self) -> Vec<(usize, RoadClass)> {
+        self.classes()
+            .into_iter()
+            .flat_map(|c| (0..self.speeds.values.len()).map(move |s| (s, c)))
+            .collect()
+    }
+
+    /// Several classes scale the ladder's PSD of random or phase-file roads: they mean nothing
+    /// for a custom PSD or a measured profile, and the rounds and fronts run one class.
+    fn validate_classes(&self) -> Result<()> {
+        let classes = &self.study.classes;
+        if classes.is_empty() {
+            return Ok(());
+        }
+        let names: Vec<String> = classes.iter().map(|c| format!("{c:?}")).collect();
+        let list = names.join(",");
+        let bad = |why: &str| Err(Error::invalid("class", &list, why));
+        if classes.first() != Some(&self.road.class) {
+            return bad("the first class of the list must be the road's class (road.class)");
+        }
+        if (1..classes.len()).any(|i| classes[..i].contains(&classes[i])) {
+            return bad("names a class twice");
+        }
+        if self.road.custom.is_some() {
+            return bad("several classes scale the ISO 8608 ladder: not with a custom PSD (--psd-s0 and the like)");
+        }
+        if self.road.profile_file.is_some() {
+            return bad("a measured profile (--road-profile) has no class: give one class or none");
+        }
+        if self.study.target_ci.is_some() {
+            return bad("--target-ci runs one class: run the classes one at a time");
+        }
+        if self.study.objective == Objectives::Pareto {
+            return bad("--objective pareto runs one class: run the classes one at a time");
+        }
+        Ok(())
+    }
+
+    /// Only a study spans several classes: the other commands refuse a list.
+    pub fn one_class(&self) -> Result<()> {
+        match self.study.classes.len() > 1 {
+            true => Err(Error::invalid(
+                "class",
+                format!("{} classes", self.study.classes.len()),
+                "only `suspgpu run` spans several road classes: give one",
+            )),
+            false => Ok(()),
+        }
     }
 
     /// A front needs two different objectives, and no shards (they split a weighted study).
@@ -670,6 +749,7 @@ impl Config {
             warmup: self.road.warmup,
             integrator: self.integration.integrator,
             dt_max: self.integration.dt_max(),
+            road_scale: Vec::new(),
         })
     }
 }

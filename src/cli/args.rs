@@ -17,9 +17,10 @@ pub struct PhysicsArgs {
     /// Speeds, m/s: start:end[:step] (step 5 by default) or a comma list.
     #[arg(help_heading = "Setup", long, allow_hyphen_values = true)]
     pub speeds: Option<String>,
-    /// Road class (ISO 8608 ladder A..H: S(Ω0) = 16e-6 m³ × 4^k).
-    #[arg(help_heading = "Road", long, value_parser = parse_class)]
-    pub class: Option<RoadClass>,
+    /// Road class (ISO 8608 ladder A..H: S(Ω0) = 16e-6 m³ × 4^k); `run` takes a list A,B,C
+    /// (a schedule over speed × class, the roads of every class from the same phases).
+    #[arg(help_heading = "Road", long, value_parser = parse_class, value_delimiter = ',')]
+    pub class: Option<Vec<RoadClass>>,
     /// PSD convention the class refers to.
     #[arg(help_heading = "Road", long, value_enum)]
     pub psd: Option<PsdConvention>,
@@ -291,8 +292,16 @@ pub fn read_toml<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Resu
     })
 }
 
-/// The configuration file (or the defaults) with the flags applied, validated.
+/// The configuration file (or the defaults) with the flags applied, of one road class.
 pub fn load_config(args: &PhysicsArgs) -> Result<Config> {
+    let cfg = load_study_config(args)?;
+    cfg.one_class()?;
+    Ok(cfg)
+}
+
+/// The configuration file (or the defaults) with the flags applied: a study's, which may span
+/// several road classes.
+pub fn load_study_config(args: &PhysicsArgs) -> Result<Config> {
     let mut cfg: Config = match &args.config {
         Some(path) => read_toml(path)?,
         None => Default::default(),
@@ -307,10 +316,14 @@ impl PhysicsArgs {
         if let Some(s) = &self.speeds {
             cfg.speeds = Speeds::parse(s)?;
         }
-        let road = &mut cfg.road;
-        if let Some(c) = self.class {
-            road.class = c;
+        if let Some(list) = &self.class {
+            cfg.road.class = list[0];
+            cfg.study.classes = match list.len() {
+                1 => Vec::new(),
+                _ => list.clone(),
+            };
         }
+        let road = &mut cfg.road;
         if let Some(p) = self.psd {
             road.psd = p;
         }

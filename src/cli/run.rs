@@ -1,6 +1,6 @@
 //! `suspgpu run`: the study.
 
-use super::args::{load_config, BackendArgs, PhysicsArgs};
+use super::args::{load_study_config, BackendArgs, PhysicsArgs};
 use crate::config::{Config, Genome, Method, Models, Objectives, Shard};
 use crate::error::{Error, Result};
 use crate::optim::OptimizerKind;
@@ -228,7 +228,7 @@ pub(crate) fn ks_bounds(text: &str) -> std::result::Result<[f64; 2], String> {
 impl RunArgs {
     /// The study's configuration: file, then flags.
     pub fn config(&self) -> Result<Config> {
-        let mut cfg = load_config(&self.physics)?;
+        let mut cfg = load_study_config(&self.physics)?;
         if self.physics.weights.is_some() {
             cfg.study.objective = Objectives::Custom;
         }

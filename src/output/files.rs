@@ -8,7 +8,7 @@
 use crate::config::{Config, Method};
 use crate::error::{Error, Result};
 use crate::model::iso2631::reaction_text;
-use crate::model::{Model, Objective, Parameter};
+use crate::model::{Model, Objective, Parameter, RoadClass};
 use crate::study::run::ModelRun;
 use serde::{Deserialize, Serialize};
 use std::io::Write as _;
@@ -104,11 +104,14 @@ pub fn default_out_dir(start: SystemTime) -> PathBuf {
         .expect("an unused folder name")
 }
 
-/// One row of results.csv: a model × objective × speed.
+/// One row of results.csv: a model × objective × speed (× road class).
 #[derive(Debug, Serialize, Deserialize, PartialEq)]
 pub struct ResultRow {
     pub model: Model,
     pub objective: Objective,
+    /// The slot's road class, in a study over several classes (no column otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub class: Option<RoadClass>,
     pub speed_m_s: f64,
     /// The optimum.
     pub ks_n_per_m: f64,
@@ -164,6 +167,7 @@ pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
             run.speeds.iter().map(|p| ResultRow {
                 model: run.model,
                 objective: run.objective,
+                class: p.class,
                 speed_m_s: p.speed,
                 ks_n_per_m: p.optimum.ks,
                 c_ns_per_m: p.optimum.damping,
@@ -213,6 +217,9 @@ pub fn to_csv<R: Serialize>(rows: &[R]) -> String {
 pub struct HistoryRow {
     pub model: Model,
     pub objective: Objective,
+    /// As in [`ResultRow::class`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub class: Option<RoadClass>,
     pub speed_m_s: f64,
     pub generation: usize,
     #[serde(rename = "best_J_n")]
@@ -231,6 +238,7 @@ pub fn history_rows(out: &StudyOutput) -> Vec<HistoryRow> {
                 p.history.iter().map(move |h| HistoryRow {
                     model: run.model,
                     objective: run.objective,
+                    class: p.class,
                     speed_m_s: p.speed,
                     generation: h.generation,
                     best_j_n: h.best,
@@ -243,8 +251,9 @@ pub fn history_rows(out: &StudyOutput) -> Vec<HistoryRow> {
 }
 
 /// Speed → optimal parameters: the table a variable-stiffness controller loads. Its columns
-/// are model, objective, speed_m_s and one column per parameter any run optimised, named as in
-/// results.csv. The columns depend on the study, so the rows are written field by field.
+/// are model, objective, class (a study over several road classes only), speed_m_s and one
+/// column per parameter any run optimised, named as in results.csv. The columns depend on the
+/// study, so the rows are written field by field.
 pub fn schedule_csv(out: &StudyOutput) -> String {
     let mut params: Vec<Parameter> = Vec::new();
     for g in out.runs.iter().flat_map(|r| &r.genes) {
@@ -252,18 +261,19 @@ pub fn schedule_csv(out: &StudyOutput) -> String {
             params.push(g.parameter);
         }
     }
+    let classes = out.runs.iter().flat_map(|r| &r.speeds).any(|p| p.class.is_some());
     let mut w = csv::Writer::from_writer(Vec::new());
-    let header = ["model", "objective", "speed_m_s"]
+    let header = ["model", "objective"]
         .into_iter()
+        .chain(classes.then_some("class"))
+        .chain(["speed_m_s"])
         .chain(params.iter().map(|p| p.column()));
     w.write_record(header).expect("memory writer");
     for run in &out.runs {
         for p in &run.speeds {
-            let mut record = vec![
-                run.model.name().to_string(),
-                run.objective.name().to_string(),
-                ryu_f64(p.speed),
-            ];
+            let mut record = vec![run.model.name().to_string(), run.objective.name().to_string()];
+            record.extend(p.class.map(|c| format!("{c:?}")));
+            record.push(ryu_f64(p.speed));
             record.extend(params.iter().map(|&g| ryu_f64(p.optimum.get(g))));
             w.write_record(&record).expect("memory writer");
         }

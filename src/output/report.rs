@@ -126,12 +126,19 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
         h.push_str("</ul>\n");
     }
 
-    // Summary.
+    // Summary; a study over several road classes gives each row its class.
+    let classes = out
+        .runs
+        .iter()
+        .flat_map(|r| &r.speeds)
+        .any(|s| s.class.is_some());
+    let text_columns = if classes { 4 } else { 3 };
     h.push_str("<h2>Summary</h2>\n<table>\n<tr>");
-    for c in [
-        "model",
-        "objective",
-        "method",
+    let class_header = classes.then_some("road class");
+    for c in ["model", "objective", "method"]
+        .into_iter()
+        .chain(class_header)
+        .chain([
         "speed v [m/s]",
         "k_s* [N/m]",
         "95 % interval of k_s* [N/m]",
@@ -146,7 +153,7 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
         "a_w* [m/s²] (ISO 2631-1)",
         "a_w classic [m/s²]",
         "feasible (active limits)",
-    ] {
+    ]) {
         let _ = write!(h, "<th>{}</th>", escape(c));
     }
     h.push_str("</tr>\n");
@@ -160,6 +167,10 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
                 r.model.name().to_string(),
                 r.objective.name().to_string(),
                 r.method.name().to_string(),
+            ]
+            .into_iter()
+            .chain(s.class.map(|c| format!("{c:?}")))
+            .chain([
                 format!("{}", s.speed),
                 format!("{:.0}", s.optimum.ks),
                 ci,
@@ -180,11 +191,11 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
                         f.active_names()
                     )
                 }),
-            ];
+            ]);
             h.push_str("<tr>");
-            for (i, c) in cells.iter().enumerate() {
-                let class = if i < 3 { " class=\"t\"" } else { "" };
-                let _ = write!(h, "<td{class}>{}</td>", escape(c));
+            for (i, c) in cells.enumerate() {
+                let class = if i < text_columns { " class=\"t\"" } else { "" };
+                let _ = write!(h, "<td{class}>{}</td>", escape(&c));
             }
             h.push_str("</tr>\n");
         }

@@ -99,9 +99,13 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
         // Realisations per speed, where --target-ci made them differ.
         let adaptive = run.speeds.iter().any(|p| p.target_met.is_some());
         let constrained = !run.constraints.is_empty();
+        // The road class of each slot leads the row, in a study over several classes.
+        let class_column = |c: Option<String>| c.map_or(String::new(), |c| format!("{c:>5} "));
+        let classes = run.speeds.iter().any(|p| p.class.is_some());
         let _ = writeln!(
             s,
-            "{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}{}{}  a_w* / a_w cl. [m/s²] (ISO 2631-1 reactions){}",
+            "{}{:>7} {:>10} {:>19} {:>8} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}{}{}  a_w* / a_w cl. [m/s²] (ISO 2631-1 reactions){}",
+            class_column(classes.then(|| "class".to_string())),
             "v [m/s]",
             "ks* [N/m]",
             "95% CI ks* [N/m]",
@@ -148,7 +152,8 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
             });
             let _ = writeln!(
                 s,
-                "{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8} {:>8}{}{}  {:.4} / {:.4} ({} / {}){}",
+                "{}{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8} {:>8}{}{}  {:.4} / {:.4} ({} / {}){}",
+                class_column(p.class.map(|c| format!("{c:?}"))),
                 p.speed,
                 p.optimum.ks,
                 ci,

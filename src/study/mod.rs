@@ -18,12 +18,13 @@ use run::ModelRun;
 
 /// What a study says about its own answer: whether each schedule is resolved by its confidence
 /// intervals, and where the optimum sits on a bound.
+/// Over several road classes, each class of a run is said apart.
 pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
     let mut notes = Vec::new();
     if realisations == 1 && runs.iter().any(|r| r.method == crate::config::Method::Time) {
         notes.push("one road realisation gives no confidence interval: no bootstrap, and no schedule is called resolved (use --roads, or several measured roads)".to_string());
     }
-    for r in runs {
+    for r in &runs.iter().flat_map(ModelRun::by_class).collect::<Vec<_>>() {
         let label = r.label();
         let realisations = realisations_text(r, realisations);
         let flags: Vec<bool> = r.speeds.iter().filter_map(|s| s.resolved).collect();
@@ -84,9 +85,11 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
 }
 
 /// Where no design met the limits: one line per run naming the speeds, the least-violating
-/// design reported in place of an optimum. Empty without constraints or when all are feasible.
+/// design reported in place of an optimum (per road class over several). Empty without
+/// constraints or when all are feasible.
 pub fn infeasible_notes(runs: &[ModelRun]) -> Vec<String> {
     runs.iter()
+        .flat_map(ModelRun::by_class)
         .filter_map(|r| {
             let at: Vec<String> = r
                 .speeds

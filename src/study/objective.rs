@@ -107,7 +107,8 @@ impl BulkObjective for TimeDomain<'_> {
 /// The linear model from the road PSD (paper eq. 9).
 pub struct FrequencyDomain<'a> {
     pub car: &'a QuarterCar,
-    pub psd: RoadPsd,
+    /// The road PSD per slot, indexed by `Item::speed` (a slot's road class sets its level).
+    pub psd: Vec<RoadPsd>,
     pub harmonics: Harmonics,
     pub form: FreqSum,
     /// m/s, indexed by `Item::speed`.
@@ -126,7 +127,7 @@ impl BulkObjective for FrequencyDomain<'_> {
                 frequency_domain_summary(
                     self.car,
                     &it.design,
-                    &self.psd,
+                    &self.psd[it.speed],
                     &self.harmonics,
                     self.speeds[it.speed],
                     self.form,

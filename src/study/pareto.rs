@@ -124,7 +124,10 @@ pub fn run_fronts(
         .into_iter()
         .filter_map(|model| weighted.iter().find(|r| r.model == model))
         .map(|w| match w.method {
-            Method::Freq => fronts(config, w, &mut frequency_domain(config, roads)),
+            Method::Freq => {
+                let classes = vec![config.road.class; config.speeds.values.len()];
+                fronts(config, w, &mut frequency_domain(config, roads, &classes))
+            }
             Method::Time => {
                 let prepared = config.scenario(w.model, roads.clone())?.prepare()?;
                 fronts(config, w, &mut TimeDomain::new(&mut *evaluator, &prepared))

@@ -18,7 +18,8 @@ use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
 use crate::model::objective::Summary;
-use crate::model::{Design, Model, Objective, RoadSet, Weights};
+use crate::batch::Scenario;
+use crate::model::{Design, Model, Objective, RoadClass, RoadSet, Weights};
 use crate::optim::{AskTell, Brent, BrentConfig, Fitness, Ga, GenerationRecord, OptimizerKind};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -31,6 +32,10 @@ use std::time::Instant;
 pub struct SpeedOptimum {
     /// m/s.
     pub speed: f64,
+    /// The road class of this slot in a study over several classes (None: the study's one
+    /// class, `road.class`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub class: Option<RoadClass>,
     /// The optimal design (genes not optimised keep their defaults).
     pub optimum: Design,
     pub opt: Summary,
@@ -93,16 +98,42 @@ pub struct ModelRun {
 }
 
 impl ModelRun {
-    /// "mr mixed" and the like.
+    /// "mr mixed" and the like; "mr mixed, class B" for one class of several.
     pub fn label(&self) -> String {
-        format!("{} {}", self.model.name(), self.objective.name())
+        let name = format!("{} {}", self.model.name(), self.objective.name());
+        match self.class() {
+            Some(c) => format!("{name}, class {c:?}"),
+            None => name,
+        }
+    }
+
+    /// The road class every slot of this run shares, in a study over several classes.
+    pub fn class(&self) -> Option<RoadClass> {
+        let first = self.speeds.first()?.class?;
+        self.speeds
+            .iter()
+            .all(|s| s.class == Some(first))
+            .then_some(first)
+    }
+
+    /// This run as one run per road class (itself where it has one): what is said per speed
+    /// (notes, curves) is said per class.
+    pub fn by_class(&self) -> Vec<ModelRun> {
+        self.speeds
+            .chunk_by(|a, b| a.class == b.class)
+            .map(|slots| ModelRun {
+                speeds: slots.to_vec(),
+                ..self.clone()
+            })
+            .collect()
     }
 }
 
 /// Runs every model and objective of `config` on `roads` (shared by all of them; with a target
 /// interval, the time-domain runs draw their own in rounds), continuing from `journal`: its
 /// complete runs are taken as they are, and its costs are replayed into the next run. With
-/// `config.study.shard`, only that shard's units (model × objective × speed) run.
+/// `config.study.shard`, only that shard's units (model × objective × class × speed) run: one
+/// search per (speed, class) slot, all slots of a model and objective in one batch.
 pub fn run_study(
     config: &Config,
     roads: Arc<RoadSet>,
@@ -112,7 +143,7 @@ pub fn run_study(
 ) -> Result<Vec<ModelRun>> {
     let mut runs = Vec::new();
     let objectives = config.study.objectives(&config.weights);
-    let speeds = config.speeds.values.len();
+    let slots = config.slots();
     let mut unit = 0;
     for model in config.study.models.list() {
         let method = config.study.method(model);
@@ -121,8 +152,8 @@ pub fn run_study(
             let ids = config
                 .study
                 .shard
-                .map_or((0..speeds).collect(), |s| s.units(unit, speeds));
-            unit += speeds;
+                .map_or((0..slots.len()).collect(), |s| s.units(unit, slots.len()));
+            unit += slots.len();
             if ids.is_empty() {
                 continue;
             }
@@ -130,8 +161,9 @@ pub fn run_study(
                 runs.push(done.clone());
                 continue;
             }
-            let sub = config.with_speeds(&ids)?;
+            let sub = config.with_speeds(&ids.iter().map(|&i| slots[i].0).collect::<Vec<_>>())?;
             let goal = Goal {
+                classes: ids.iter().map(|&i| slots[i].1).collect(),
                 model,
                 objective,
                 weights,
@@ -149,7 +181,7 @@ pub fn run_study(
                 }
                 Method::Time => {
                     if prepared.as_ref().is_none_or(|(p, _)| *p != goal.speed_ids) {
-                        let scenario = sub.scenario(model, roads.clone())?;
+                        let scenario = slot_scenario(&sub, &goal, roads.clone())?;
                         prepared = Some((goal.speed_ids.clone(), scenario.prepare()?));
                     }
                     let (_, p) = prepared.as_ref().expect("prepared above");
@@ -160,9 +192,12 @@ pub fn run_study(
                         observer,
                     )?
                 }
-                Method::Freq => {
-                    optimise(&sub, &goal, &mut frequency_domain(&sub, &roads), observer)?
-                }
+                Method::Freq => optimise(
+                    &sub,
+                    &goal,
+                    &mut frequency_domain(&sub, &roads, &goal.classes),
+                    observer,
+                )?,
             };
             observer.finished(&run)?;
             runs.push(run);
@@ -171,15 +206,32 @@ pub fn run_study(
     Ok(runs)
 }
 
-/// The linear model of `config` in the frequency domain, on the harmonic grid of `roads`.
-pub fn frequency_domain<'a>(config: &'a Config, roads: &RoadSet) -> FrequencyDomain<'a> {
+/// The linear model of `config` in the frequency domain, on the harmonic grid of `roads`, at
+/// the speed slots of `config` whose road classes are `classes`.
+pub fn frequency_domain<'a>(
+    config: &'a Config,
+    roads: &RoadSet,
+    classes: &[RoadClass],
+) -> FrequencyDomain<'a> {
     FrequencyDomain {
         car: &config.vehicle,
-        psd: config.road.spectrum(),
+        psd: classes.iter().map(|&c| config.road.spectrum_of(c)).collect(),
         harmonics: config.road.harmonics_used(roads),
         form: config.study.freq_sum,
         speeds: &config.speeds.values,
     }
+}
+
+/// The time-domain scenario of `goal`'s slots: the roads scaled to each slot's class.
+fn slot_scenario(config: &Config, goal: &Goal, roads: Arc<RoadSet>) -> Result<Scenario> {
+    Ok(Scenario {
+        road_scale: goal
+            .classes
+            .iter()
+            .map(|&c| config.road.amplitude_ratio(c))
+            .collect(),
+        ..config.scenario(goal.model, roads)?
+    })
 }
 
 /// `--target-ci`: the time-domain run in rounds, each with twice the realisations of the one
@@ -205,13 +257,14 @@ fn to_target(
     while !pending.is_empty() {
         round.speeds = config.speeds.subset(&pending)?;
         let roads = Arc::new(round.road.build()?);
-        let prepared = round.scenario(goal.model, roads)?.prepare()?;
         let sub = Goal {
             speed_ids: pending.iter().map(|&p| goal.speed_ids[p]).collect(),
+            classes: pending.iter().map(|&p| goal.classes[p]).collect(),
             stage: Stage::Round,
             replay: Vec::new(),
             ..goal.clone()
         };
+        let prepared = slot_scenario(&round, &sub, roads)?.prepare()?;
         let run = optimise(
             &round,
             &sub,
@@ -251,12 +304,15 @@ fn to_target(
     })
 }
 
-/// Marks each speed's optimum as resolved by its interval or not (see [`analysis::resolved`]).
+/// Marks each speed's optimum as resolved by its interval or not (see [`analysis::resolved`]),
+/// against the neighbouring speeds of its own road class (the slots are class-major).
 pub fn mark_resolved(speeds: &mut [SpeedOptimum]) {
-    let ks: Vec<f64> = speeds.iter().map(|s| s.optimum.ks).collect();
-    let ci: Vec<Option<[f64; 2]>> = speeds.iter().map(|s| s.ks_ci).collect();
-    for (s, r) in speeds.iter_mut().zip(analysis::resolved(&ks, &ci)) {
-        s.resolved = r;
+    for class in speeds.chunk_by_mut(|a, b| a.class == b.class) {
+        let ks: Vec<f64> = class.iter().map(|s| s.optimum.ks).collect();
+        let ci: Vec<Option<[f64; 2]>> = class.iter().map(|s| s.ks_ci).collect();
+        for (s, r) in class.iter_mut().zip(analysis::resolved(&ks, &ci)) {
+            s.resolved = r;
+        }
     }
 }
 
@@ -268,8 +324,11 @@ struct Goal {
     weights: Weights,
     /// N/m.
     ks_classic: f64,
-    /// Index of each of the config's speeds in the whole study (seeds the GA of that speed).
+    /// Index of each of the config's speed slots in the whole study's (seeds the GA of that
+    /// slot and its bootstrap stream).
     speed_ids: Vec<usize>,
+    /// The road class of each of the config's speed slots.
+    classes: Vec<RoadClass>,
     /// What the optimisers' stage is ([`Stage::Search`] or a [`Stage::Round`]).
     stage: Stage,
     /// What the optimisers were told in earlier generations, replayed before searching (a
@@ -430,6 +489,7 @@ fn optimise(
             let feasibility = config.constraints.assess(&opt, method);
             SpeedOptimum {
                 speed: speeds[s],
+                class: (!config.study.classes.is_empty()).then_some(goal.classes[s]),
                 optimum: optima[s],
                 improvement_pct: analysis::improvement_pct(cl.j, opt.j),
                 improvement_stderr_pct: scores.per_road.as_ref().and_then(|p| {

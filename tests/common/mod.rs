@@ -33,6 +33,7 @@ pub fn scenario(
         warmup: 0.0,
         integrator,
         dt_max: dt,
+        road_scale: Vec::new(),
     }
 }
 

@@ -29,11 +29,16 @@ pub fn study_figures(out: &StudyOutput) -> (Vec<Figure>, Vec<String>) {
             "road_psd.svg not drawn: the study's roads could not be rebuilt: {e}"
         )),
     }
-    figs.extend(ks_opt_figure(out));
-    figs.extend(j_figure(out, Model::Linear));
-    figs.extend(j_figure(out, Model::Mr));
-    figs.extend(j1_j2_figure(out));
-    figs.extend(convergence_figure(out));
+    // Over several road classes, a curve (and a panel) per class of each run.
+    let per_class = StudyOutput {
+        runs: out.runs.iter().flat_map(ModelRun::by_class).collect(),
+        ..out.clone()
+    };
+    figs.extend(ks_opt_figure(&per_class));
+    figs.extend(j_figure(&per_class, Model::Linear));
+    figs.extend(j_figure(&per_class, Model::Mr));
+    figs.extend(j1_j2_figure(&per_class));
+    figs.extend(convergence_figure(&per_class));
     figs.extend(super::pareto_figures(out));
     (figs, skipped)
 }
@@ -54,7 +59,8 @@ fn speed_span<'a>(runs: impl IntoIterator<Item = &'a ModelRun>) -> (f64, f64) {
 }
 
 /// The paper's Fig. 3: optimal k_s against speed per run (linear dashed, MR solid, markers at
-/// the speeds), the 95 % bootstrap interval shaded, the classic k_s dotted.
+/// the speeds), the 95 % bootstrap interval shaded, the classic k_s dotted. The runs of one
+/// road class of several ([`ModelRun::by_class`]) are coloured by class.
 pub fn ks_opt_figure(out: &StudyOutput) -> Option<Figure> {
     if out.runs.iter().all(|r| r.speeds.is_empty()) {
         return None;
@@ -62,8 +68,15 @@ pub fn ks_opt_figure(out: &StudyOutput) -> Option<Figure> {
     let mut bands = Vec::new();
     let mut series = Vec::new();
     let mut classic_done: Vec<(Objective, f64)> = Vec::new();
+    let classes = out.config.classes();
     for r in &out.runs {
-        let color = run_color(r.model, r.objective);
+        let color = match r.class() {
+            Some(c) => ramp(
+                classes.iter().position(|&k| k == c).unwrap_or(0),
+                classes.len(),
+            ),
+            None => run_color(r.model, r.objective),
+        };
         bands.extend(ks_interval(r, color));
         series.push(
             Series::line(
@@ -100,11 +113,22 @@ pub fn ks_opt_figure(out: &StudyOutput) -> Option<Figure> {
         "ks_opt.svg",
         "Optimal k_s* vs speed (linear dashed, MR solid)".into(),
         vec![Panel {
-            title: format!(
-                "{} road realisations, {}",
-                out.realisations,
-                psd_name(&out.config.road)
-            ),
+            title: match classes.len() {
+                1 => format!(
+                    "{} road realisations, {}",
+                    out.realisations,
+                    psd_name(&out.config.road)
+                ),
+                _ => format!(
+                    "{} road realisations at classes {} (the same phases scaled)",
+                    out.realisations,
+                    classes
+                        .iter()
+                        .map(|c| format!("{c:?}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            },
             x: Axis::linear("speed v [m/s]"),
             y: Axis::linear("k_s [N/m]"),
             bands,
