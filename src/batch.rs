@@ -226,8 +226,8 @@ impl Scenario {
                 let (speed, road) = (t / roads, t % roads);
                 let g = &grids[speed];
                 let half = self.speeds[speed] * g.dt / 2.0;
-                let table =
-                    self.roads.profiles[road].sample_uniform(half, 2 * g.total_steps() as usize + 1);
+                let table = self.roads.profiles[road]
+                    .sample_uniform(half, 2 * g.total_steps() as usize + 1);
                 match self.road_scale.get(speed) {
                     Some(&k) if k != 1.0 => table.into_iter().map(|z| k * z).collect(),
                     _ => table,

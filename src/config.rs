@@ -179,8 +179,7 @@ impl RoadConfig {
     /// The PSD of `class`'s slots: the convention's at that class (a custom PSD has no class
     /// and stands for the one class of its study).
     pub fn spectrum_of(&self, class: RoadClass) -> RoadPsd {
-        self.custom
-            .unwrap_or_else(|| RoadPsd::new(self.psd, class))
+        self.custom.unwrap_or_else(|| RoadPsd::new(self.psd, class))
     }
 
     /// The amplitude of a `class` road over one of `self.class` from the same phases:

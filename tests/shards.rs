@@ -50,36 +50,59 @@ fn results(dir: &Path) -> (serde_json::Value, serde_json::Value) {
     (json["runs"].clone(), json["notes"].clone())
 }
 
-#[test]
-fn merged_shards_are_the_unsharded_study() {
-    let whole = scratch("whole");
-    assert!(suspgpu(STUDY, &whole).status.success());
-    let shards: Vec<PathBuf> = (0..3)
+/// `study` whole and as `n` shards merged: the two output folders and the merge's arguments.
+fn whole_and_merged(study: &[&str], name: &str, n: usize) -> (PathBuf, PathBuf, Vec<String>) {
+    let whole = scratch(&format!("{name}-whole"));
+    let o = suspgpu(study, &whole);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let shards: Vec<PathBuf> = (0..n)
         .map(|k| {
-            let dir = scratch(&format!("s{k}"));
-            let shard = format!("{k}/3");
-            let o = suspgpu(&[STUDY, &["--shard", &shard]].concat(), &dir);
+            let dir = scratch(&format!("{name}-s{k}"));
+            let shard = format!("{k}/{n}");
+            let o = suspgpu(&[study, &["--shard", &shard]].concat(), &dir);
             assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
             dir
         })
         .collect();
-    let merged = scratch("merged");
+    let merged = scratch(&format!("{name}-merged"));
     let mut args = vec!["merge".to_string()];
     args.extend(shards.iter().map(|d| d.display().to_string()));
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
     let o = suspgpu(&refs, &merged);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(results(&merged), results(&whole));
-    assert_eq!(
-        std::fs::read_to_string(merged.join("results.csv")).unwrap(),
-        std::fs::read_to_string(whole.join("results.csv")).unwrap()
-    );
+    for file in ["results.csv", "schedule.csv"] {
+        assert_eq!(
+            std::fs::read_to_string(merged.join(file)).unwrap(),
+            std::fs::read_to_string(whole.join(file)).unwrap(),
+            "{file}"
+        );
+    }
+    (whole, merged, args)
+}
+
+#[test]
+fn merged_shards_are_the_unsharded_study() {
+    let (_, _, args) = whole_and_merged(STUDY, "one-class", 3);
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
     // Two of three shards, or one twice, are not the study.
     let missing = suspgpu(&refs[..3], &scratch("missing"));
     assert_eq!(missing.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("shard 2/3 is missing"));
     let twice = suspgpu(&[refs[0], refs[1], refs[1], refs[2]], &scratch("twice"));
     assert!(String::from_utf8_lossy(&twice.stderr).contains("repeats shard"));
+}
+
+/// Over several road classes the units are model × objective × class × speed: 4 shards of
+/// 2 models × 2 classes × 5 speeds split (speed, class) slots of one run across shards, and the
+/// merge puts every slot back in study order.
+#[test]
+fn merged_shards_of_several_classes_are_the_unsharded_study() {
+    let study = [STUDY, &["--class", "A,C"]].concat();
+    let (whole, _, _) = whole_and_merged(&study, "classes", 4);
+    let schedule = std::fs::read_to_string(whole.join("schedule.csv")).unwrap();
+    assert!(schedule.starts_with("model,objective,class,speed_m_s,"));
+    assert_eq!(schedule.lines().filter(|l| l.contains(",C,")).count(), 10);
 }
 
 #[test]

@@ -261,7 +261,11 @@ pub fn schedule_csv(out: &StudyOutput) -> String {
             params.push(g.parameter);
         }
     }
-    let classes = out.runs.iter().flat_map(|r| &r.speeds).any(|p| p.class.is_some());
+    let classes = out
+        .runs
+        .iter()
+        .flat_map(|r| &r.speeds)
+        .any(|p| p.class.is_some());
     let mut w = csv::Writer::from_writer(Vec::new());
     let header = ["model", "objective"]
         .into_iter()
@@ -271,7 +275,10 @@ pub fn schedule_csv(out: &StudyOutput) -> String {
     w.write_record(header).expect("memory writer");
     for run in &out.runs {
         for p in &run.speeds {
-            let mut record = vec![run.model.name().to_string(), run.objective.name().to_string()];
+            let mut record = vec![
+                run.model.name().to_string(),
+                run.objective.name().to_string(),
+            ];
             record.extend(p.class.map(|c| format!("{c:?}")));
             record.push(ryu_f64(p.speed));
             record.extend(params.iter().map(|&g| ryu_f64(p.optimum.get(g))));

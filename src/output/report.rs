@@ -139,21 +139,22 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
         .into_iter()
         .chain(class_header)
         .chain([
-        "speed v [m/s]",
-        "k_s* [N/m]",
-        "95 % interval of k_s* [N/m]",
-        "J* [N]",
-        "s.e. of J* [N]",
-        "J1* [N]",
-        "J2* [N]",
-        "classic k_s [N/m]",
-        "J classic [N]",
-        "gain [%]",
-        "resolved",
-        "a_w* [m/s²] (ISO 2631-1)",
-        "a_w classic [m/s²]",
-        "feasible (active limits)",
-    ]) {
+            "speed v [m/s]",
+            "k_s* [N/m]",
+            "95 % interval of k_s* [N/m]",
+            "J* [N]",
+            "s.e. of J* [N]",
+            "J1* [N]",
+            "J2* [N]",
+            "classic k_s [N/m]",
+            "J classic [N]",
+            "gain [%]",
+            "resolved",
+            "a_w* [m/s²] (ISO 2631-1)",
+            "a_w classic [m/s²]",
+            "feasible (active limits)",
+        ])
+    {
         let _ = write!(h, "<th>{}</th>", escape(c));
     }
     h.push_str("</tr>\n");

@@ -1,9 +1,9 @@
-//! Joins the results of a study's shards into the results of the whole study: the runs' speeds
-//! are put back in study order, and what depends on neighbouring speeds (whether the schedule
-//! is resolved) is decided again over all of them.
+//! Joins the results of a study's shards into the results of the whole study: the runs' speed
+//! slots (speed × road class) are put back in study order, and what depends on neighbouring
+//! speeds (whether the schedule is resolved) is decided again over all of them.
 
 use super::objective::AccuracyCheck;
-use super::run::{mark_resolved, ModelRun};
+use super::run::{mark_resolved, ModelRun, SpeedOptimum};
 use crate::config::Config;
 use crate::error::{Error, Result};
 
@@ -11,6 +11,7 @@ use crate::error::{Error, Result};
 /// (the study's, without a shard).
 pub fn merge_runs(config: &Config, shards: &[Vec<ModelRun>]) -> Result<Vec<ModelRun>> {
     let speeds = &config.speeds.values;
+    let slots = config.slots();
     let mut merged = Vec::new();
     for model in config.study.models.list() {
         for (objective, _, _) in config.study.objectives(&config.weights) {
@@ -31,22 +32,31 @@ pub fn merge_runs(config: &Config, shards: &[Vec<ModelRun>]) -> Result<Vec<Model
                 wall_s: parts.iter().map(|r| r.wall_s).fold(0.0, f64::max),
                 ..(*first).clone()
             };
-            let position = |v: f64| speeds.iter().position(|&s| s == v);
-            if let Some(s) = run.speeds.iter().find(|s| position(s.speed).is_none()) {
+            let position = |s: &SpeedOptimum| {
+                let class = s.class.unwrap_or(config.road.class);
+                slots
+                    .iter()
+                    .position(|&(i, c)| speeds[i] == s.speed && c == class)
+            };
+            if let Some(s) = run.speeds.iter().find(|s| position(s).is_none()) {
                 return Err(Error::invalid(
                     "shard speed",
-                    s.speed,
-                    "is not a speed of the study",
+                    format!(
+                        "{} m/s, class {:?}",
+                        s.speed,
+                        s.class.unwrap_or(config.road.class)
+                    ),
+                    "is not a speed slot of the study",
                 ));
             }
-            run.speeds.sort_by_key(|s| position(s.speed));
-            if run.speeds.len() != speeds.len() {
+            run.speeds.sort_by_key(|s| position(s));
+            if run.speeds.len() != slots.len() {
                 return Err(Error::invalid(
                     &format!("{} speeds", run.label()),
                     run.speeds.len(),
                     &format!(
-                        "the shards must hold each of the study's {} speeds once",
-                        speeds.len()
+                        "the shards must hold each of the study's {} speed slots (speed × class) once",
+                        slots.len()
                     ),
                 ));
             }

@@ -13,12 +13,12 @@ use super::executor::{Executor, Observer, Search, Stage};
 use super::journal::Journal;
 use super::objective::{AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, TimeDomain};
 use super::space::{genes, DesignGene};
+use crate::batch::Scenario;
 use crate::batch::{Item, Prepared};
 use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
 use crate::model::objective::Summary;
-use crate::batch::Scenario;
 use crate::model::{Design, Model, Objective, RoadClass, RoadSet, Weights};
 use crate::optim::{AskTell, Brent, BrentConfig, Fitness, Ga, GenerationRecord, OptimizerKind};
 use rand::SeedableRng;
@@ -215,7 +215,10 @@ pub fn frequency_domain<'a>(
 ) -> FrequencyDomain<'a> {
     FrequencyDomain {
         car: &config.vehicle,
-        psd: classes.iter().map(|&c| config.road.spectrum_of(c)).collect(),
+        psd: classes
+            .iter()
+            .map(|&c| config.road.spectrum_of(c))
+            .collect(),
         harmonics: config.road.harmonics_used(roads),
         form: config.study.freq_sum,
         speeds: &config.speeds.values,
