@@ -40,6 +40,7 @@ fn main() {
                 warmup: 0.0,
                 integrator,
                 dt_max: dt,
+                road_scale: Vec::new(),
             }
             .prepare()
             .unwrap()

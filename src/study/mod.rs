@@ -24,7 +24,11 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
     if realisations == 1 && runs.iter().any(|r| r.method == crate::config::Method::Time) {
         notes.push("one road realisation gives no confidence interval: no bootstrap, and no schedule is called resolved (use --roads, or several measured roads)".to_string());
     }
-    for r in &runs.iter().flat_map(ModelRun::by_class).collect::<Vec<_>>() {
+    let per_class = runs
+        .iter()
+        .flat_map(|whole| whole.by_class().into_iter().map(move |r| (whole, r)));
+    for (whole, r) in per_class {
+        let r = &r;
         let label = r.label();
         let realisations = realisations_text(r, realisations);
         let flags: Vec<bool> = r.speeds.iter().filter_map(|s| s.resolved).collect();
@@ -36,7 +40,11 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
                 format!("{label}: at {} of {} speeds the 95 % interval of ks* is wider than the change of ks* to the neighbouring speeds: the schedule is NOT resolved with {realisations} realisations; use more (--roads)", flags.len() - ok, flags.len())
             });
         }
-        if let Some(a) = &r.accuracy {
+        // The half-step check covers every class of a run: said once, with its first class.
+        let first_class =
+            r.speeds.first().map(|s| s.class) == whole.speeds.first().map(|s| s.class);
+        if let Some(a) = whole.accuracy.as_ref().filter(|_| first_class) {
+            let label = whole.label();
             let worst = a.max_rel_change_j1.max(a.max_rel_change_j2);
             notes.push(format!(
                 "{label}: the optima re-run at half the step change J1 by {:.1e} and J2 by {:.1e} at most ({} trajectories{}){}",
