@@ -300,6 +300,59 @@ fn class_is_case_insensitive() {
     ]);
 }
 
+/// Only a study spans several road classes; a list elsewhere, or one the study cannot mean, is
+/// a usage error naming why.
+#[test]
+fn class_lists_outside_a_study_are_refused() {
+    usage_error(
+        &eval_args(&["--model", "linear", "--class", "A,B"]),
+        &["class", "only `suspgpu run`"],
+    );
+    usage_error(
+        &["run", "--class", "A,B", "--psd-s0", "1e-5", "-q"],
+        &["class", "A,B", "custom PSD"],
+    );
+    usage_error(&["run", "--class", "A,B,a", "-q"], &["names a class twice"]);
+}
+
+/// A study over classes writes a class column and its files read back: `plot` redraws the
+/// figures from results.json, with one k_s* curve per class.
+#[test]
+fn study_over_classes_writes_a_class_column_that_plot_reads() {
+    let dir = Scratch::new("classes");
+    let out = dir.path("run");
+    ok(&[
+        "run",
+        "--model",
+        "linear",
+        "--class",
+        "A,C",
+        "--speeds",
+        "10,20",
+        "-q",
+        "-o",
+        s(&out),
+    ]);
+    let schedule = std::fs::read_to_string(out.join("schedule.csv")).unwrap();
+    let classes: Vec<&str> = schedule
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap())
+        .collect();
+    assert_eq!(classes, ["A", "A", "C", "C"], "{schedule}");
+    let results = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert!(results.starts_with("model,objective,class,speed_m_s,"));
+    std::fs::remove_file(out.join("ks_opt.svg")).unwrap();
+    ok(&["plot", s(&out)]);
+    let svg = std::fs::read_to_string(out.join("ks_opt.svg")).unwrap();
+    for class in ["class A", "class C"] {
+        assert!(
+            svg.contains(&format!("k_s*, linear mixed, {class} (freq)")),
+            "{class}"
+        );
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // 5. CSV errors.
 
