@@ -4,15 +4,70 @@
 //! The executor and the post-processing see only this trait.
 
 use super::single::frequency_domain_summary;
-use crate::batch::{Item, Prepared, Scenario};
-use crate::config::Method;
+use crate::batch::{check_results, Chunked, Item, Scenario, TABLE_MEMORY};
+use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
 use crate::model::frequency::FreqSum;
 use crate::model::objective::Summary;
 use crate::model::road::Harmonics;
-use crate::model::{Metrics, QuarterCar, RoadPsd, Weights};
+use crate::model::{Metrics, QuarterCar, RoadPsd, RoadSet, Weights};
+use crate::optim::OptimizerKind;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// What a study's time-domain runs hold at most, estimated before any of them runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MemoryPlan {
+    /// Road chunks per batch (1: prepared once and kept).
+    pub chunks: usize,
+    /// Road tables of one chunk, bytes (at most [`TABLE_MEMORY`]; twice the realisations'
+    /// share in the half-step check, which has as many bytes a chunk).
+    pub table_bytes: f64,
+    /// Per-road metrics of the largest batch, bytes (at most [`crate::batch::RESULT_MEMORY`]).
+    pub result_bytes: f64,
+}
+
+/// The memory of `config`'s time-domain runs on `roads` (with a target interval, on up to its
+/// `max_roads`), refused with the estimate and the limit when a batch's per-road metrics or
+/// one realisation's tables (at half the step, for the check) would not fit. None when no run
+/// integrates in time.
+pub fn memory_plan(config: &Config, roads: &Arc<RoadSet>) -> Result<Option<MemoryPlan>> {
+    let Some(model) =
+        (config.study.models.list().into_iter()).find(|&m| config.study.method(m) == Method::Time)
+    else {
+        return Ok(None);
+    };
+    let scenario = config.scenario(model, roads.clone())?;
+    let fine = Scenario {
+        dt_max: scenario.dt_max / 2.0,
+        ..scenario.clone()
+    };
+    fine.roads_per_chunk(TABLE_MEMORY)?;
+    let chunk = scenario.roads_per_chunk(TABLE_MEMORY)?;
+    let realisations = match config.study.target_ci {
+        Some(_) => config.study.max_roads.max(roads.len()),
+        None => roads.len(),
+    };
+    // Per speed: a generation (the GA's population), the bootstrap's scan of k_s, or the
+    // optimum beside the classic design.
+    let search = &config.search;
+    let population = match search.optimizer {
+        OptimizerKind::Ga => search.ga.population,
+        OptimizerKind::Brent => 1,
+    };
+    let scan = match search.genome {
+        Genome::Stiffness => search.scan_points,
+        Genome::StiffnessDamping => 0,
+    };
+    let items = config.speeds.values.len() * population.max(scan).max(2);
+    check_results(items, realisations, 1, "the study's largest batch")?;
+    Ok(Some(MemoryPlan {
+        chunks: realisations.div_ceil(chunk),
+        table_bytes: chunk as f64 * scenario.table_bytes_per_road()?,
+        result_bytes: (items * realisations * std::mem::size_of::<Metrics>()) as f64,
+    }))
+}
 
 /// Per-realisation metrics of a batch, indexed `item * roads + road`.
 #[derive(Clone, Debug)]
@@ -52,15 +107,16 @@ pub trait BulkObjective {
     fn replayed(&mut self, items: usize);
 }
 
-/// The time domain: items integrated over the prepared realisations.
+/// The time domain: items integrated over the realisations, chunk by chunk when their road
+/// tables do not fit [`TABLE_MEMORY`] at once.
 pub struct TimeDomain<'a> {
     evaluator: &'a mut dyn Evaluator,
-    prepared: &'a Prepared,
+    prepared: &'a Chunked,
     trajectories: u64,
 }
 
 impl<'a> TimeDomain<'a> {
-    pub fn new(evaluator: &'a mut dyn Evaluator, prepared: &'a Prepared) -> Self {
+    pub fn new(evaluator: &'a mut dyn Evaluator, prepared: &'a Chunked) -> Self {
         TimeDomain {
             evaluator,
             prepared,
@@ -75,7 +131,7 @@ impl BulkObjective for TimeDomain<'_> {
     }
 
     fn evaluate(&mut self, items: &[Item], weights: &Weights) -> Result<Scores> {
-        let metrics = self.evaluator.evaluate(self.prepared, items)?;
+        let metrics = self.prepared.evaluate(&mut *self.evaluator, items)?;
         self.trajectories += metrics.len() as u64;
         let per_road = PerRoad {
             roads: self.prepared.realisations(),
@@ -192,20 +248,20 @@ impl AccuracyCheck {
 /// every road). A failed trajectory is counted, never compared; a NaN change propagates.
 pub fn check_accuracy(
     evaluator: &mut dyn Evaluator,
-    coarse: &Prepared,
+    coarse: &Chunked,
     items: &[Item],
     sample: usize,
 ) -> Result<AccuracyCheck> {
-    let scenario = &coarse.scenario;
+    let scenario = coarse.scenario();
     let stride = items.len().div_ceil(sample.max(1)).max(1);
     let picked: Vec<Item> = items.iter().step_by(stride).copied().collect();
     let fine = Scenario {
         dt_max: scenario.dt_max / 2.0,
         ..scenario.clone()
     }
-    .prepare()?;
-    let a = evaluator.evaluate(coarse, &picked)?;
-    let b = evaluator.evaluate(&fine, &picked)?;
+    .chunked(TABLE_MEMORY)?;
+    let a = coarse.evaluate(evaluator, &picked)?;
+    let b = fine.evaluate(evaluator, &picked)?;
     let mut check = AccuracyCheck {
         trajectories: a.len(),
         max_rel_change_j1: 0.0,
@@ -229,4 +285,88 @@ pub fn check_accuracy(
         check.max_rel_change_j2 = worst(check.max_rel_change_j2, x.j2, y.j2);
     }
     Ok(check)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Speeds;
+    use crate::eval::cpu::CpuEvaluator;
+    use crate::model::Model;
+    use crate::sim::Precision;
+
+    /// A 30 m study of 4 roads at two speeds.
+    fn config() -> Config {
+        let mut c = Config::default();
+        c.road.realisations = 4;
+        c.road.length = 30.0;
+        c.speeds = Speeds::parse("15,30").unwrap();
+        c
+    }
+
+    /// The objective over roads in chunks (a budget of one road's tables: 4 chunks) scores
+    /// a population as over the roads prepared whole: the same per-road metrics, in order,
+    /// and so the same means.
+    #[test]
+    fn the_time_domain_in_chunks_scores_as_unchunked() {
+        let c = config();
+        let roads = Arc::new(c.road.build().unwrap());
+        let scenario = c.scenario(Model::Mr, roads).unwrap();
+        let per_road = scenario.table_bytes_per_road().unwrap() as usize;
+        let chunked = scenario.clone().chunked(per_road).unwrap();
+        let whole = scenario.chunked(TABLE_MEMORY).unwrap();
+        assert_eq!((chunked.chunks(), whole.chunks()), (4, 1));
+        let designs = [9_000.0, 21_000.0, 35_000.0].map(|ks| c.vehicle.design(ks));
+        let items: Vec<Item> = designs
+            .iter()
+            .flat_map(|&design| (0..2).map(move |speed| Item { design, speed }))
+            .collect();
+        let mut cpu = CpuEvaluator::new(Precision::F64);
+        let a = TimeDomain::new(&mut cpu, &chunked)
+            .evaluate(&items, &c.weights)
+            .unwrap();
+        let mut cpu = CpuEvaluator::new(Precision::F64);
+        let b = TimeDomain::new(&mut cpu, &whole)
+            .evaluate(&items, &c.weights)
+            .unwrap();
+        let (pa, pb) = (a.per_road.unwrap(), b.per_road.unwrap());
+        assert_eq!(pa.metrics.len(), items.len() * 4);
+        assert!(pb
+            .metrics
+            .iter()
+            .all(|m| !m.failed && m.j1 > 0.0 && m.j2 > 0.0));
+        assert_eq!(pa.metrics, pb.metrics);
+        assert!(a.summaries.iter().all(|s| s.j.is_finite()));
+        assert_eq!(a.summaries, b.summaries);
+    }
+
+    /// `--roads 100000 --speeds 20 --population 8` fits: its tables come in chunks of at most
+    /// TABLE_MEMORY, counted here from the grid (100 m at 20 m/s, dt 1 ms: 5000 steps,
+    /// 10 001 half-step samples of 8 B a road), and its largest batch is the bootstrap's scan.
+    #[test]
+    fn a_study_of_100000_roads_is_planned_in_chunks_within_the_limits() {
+        let mut c = Config::default();
+        c.road.realisations = 100_000;
+        c.speeds = Speeds::parse("20").unwrap();
+        c.search.ga.population = 8;
+        let roads = Arc::new(c.road.build().unwrap());
+        let plan = memory_plan(&c, &roads)
+            .unwrap()
+            .expect("the MR model runs in time");
+        let steps = (c.road.length / 20.0 / c.integration.dt_max()).ceil();
+        let per_road = 8.0 * (2.0 * steps + 1.0);
+        let per_chunk = (TABLE_MEMORY as f64 / per_road).floor();
+        assert_eq!(plan.chunks, (100_000.0 / per_chunk).ceil() as usize);
+        assert!(plan.chunks > 1);
+        assert_eq!(plan.table_bytes, per_chunk * per_road);
+        assert!(plan.table_bytes <= TABLE_MEMORY as f64);
+        let scan = c.search.scan_points as f64;
+        assert_eq!(plan.result_bytes, scan * 100_000.0 * 56.0);
+        // Ten times the roads at five speeds would not fit: refused with the estimate.
+        c.road.realisations = 1_000_000;
+        c.speeds = Speeds::parse("10:30").unwrap();
+        let roads = Arc::new(c.road.build().unwrap());
+        let err = memory_plan(&c, &roads).unwrap_err().to_string();
+        assert!(err.contains("GB, above the limit"), "{err}");
+    }
 }

@@ -13,8 +13,7 @@ use super::executor::{Executor, Observer, Search, Stage};
 use super::journal::Journal;
 use super::objective::{AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, TimeDomain};
 use super::space::{genes, DesignGene};
-use crate::batch::Scenario;
-use crate::batch::{Item, Prepared};
+use crate::batch::{Chunked, Item, Scenario, TABLE_MEMORY};
 use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
@@ -147,7 +146,7 @@ pub fn run_study(
     let mut unit = 0;
     for model in config.study.models.list() {
         let method = config.study.method(model);
-        let mut prepared: Option<(Vec<usize>, Prepared)> = None;
+        let mut prepared: Option<(Vec<usize>, Chunked)> = None;
         for &(objective, weights, ks_classic) in &objectives {
             let ids = config
                 .study
@@ -182,7 +181,7 @@ pub fn run_study(
                 Method::Time => {
                     if prepared.as_ref().is_none_or(|(p, _)| *p != goal.speed_ids) {
                         let scenario = slot_scenario(&sub, &goal, roads.clone())?;
-                        prepared = Some((goal.speed_ids.clone(), scenario.prepare()?));
+                        prepared = Some((goal.speed_ids.clone(), scenario.chunked(TABLE_MEMORY)?));
                     }
                     let (_, p) = prepared.as_ref().expect("prepared above");
                     optimise(
@@ -267,7 +266,7 @@ fn to_target(
             replay: Vec::new(),
             ..goal.clone()
         };
-        let prepared = slot_scenario(&round, &sub, roads)?.prepare()?;
+        let prepared = slot_scenario(&round, &sub, roads)?.chunked(TABLE_MEMORY)?;
         let run = optimise(
             &round,
             &sub,
