@@ -38,7 +38,9 @@ pub fn memory_plan(config: &Config, roads: &Arc<RoadSet>) -> Result<Option<Memor
     else {
         return Ok(None);
     };
-    let scenario = config.scenario(model, roads.clone())?;
+    // One table per (speed, class) slot.
+    let slots: Vec<usize> = config.slots().iter().map(|&(speed, _)| speed).collect();
+    let scenario = config.with_speeds(&slots)?.scenario(model, roads.clone())?;
     let fine = Scenario {
         dt_max: scenario.dt_max / 2.0,
         ..scenario.clone()
@@ -49,7 +51,7 @@ pub fn memory_plan(config: &Config, roads: &Arc<RoadSet>) -> Result<Option<Memor
         Some(_) => config.study.max_roads.max(roads.len()),
         None => roads.len(),
     };
-    // Per speed: a generation (the GA's population), the bootstrap's scan of k_s, or the
+    // Per slot: a generation (the GA's population), the bootstrap's scan of k_s, or the
     // optimum beside the classic design.
     let search = &config.search;
     let population = match search.optimizer {
@@ -60,7 +62,7 @@ pub fn memory_plan(config: &Config, roads: &Arc<RoadSet>) -> Result<Option<Memor
         Genome::Stiffness => search.scan_points,
         Genome::StiffnessDamping => 0,
     };
-    let items = config.speeds.values.len() * population.max(scan).max(2);
+    let items = slots.len() * population.max(scan).max(2);
     check_results(items, realisations, 1, "the study's largest batch")?;
     Ok(Some(MemoryPlan {
         chunks: realisations.div_ceil(chunk),
