@@ -66,6 +66,9 @@ pub struct Scenario {
     pub integrator: Integrator,
     /// Largest step, s; the step is T / ceil(T / dt_max).
     pub dt_max: f64,
+    /// Road amplitude factor per speed slot (empty: 1 at every slot): a slot of another road
+    /// class reads the same realisations scaled by its amplitude ratio (common random numbers).
+    pub road_scale: Vec<f64>,
 }
 
 /// One road realisation at the nodes of a time grid.
@@ -152,6 +155,13 @@ impl Scenario {
                     ),
                 ));
             }
+        }
+        if !self.road_scale.is_empty() && self.road_scale.len() != self.speeds.len() {
+            return Err(Error::invalid(
+                "road scale",
+                self.road_scale.len(),
+                &format!("needs one factor per speed slot ({})", self.speeds.len()),
+            ));
         }
         if self.roads.is_empty() {
             return Err(Error::invalid("roads", 0, "need at least 1 realisation"));
@@ -307,8 +317,14 @@ impl Scenario {
                 grids
                     .par_iter()
                     .zip(&self.speeds)
-                    .map(|(g, &v)| {
-                        profile.sample_uniform(v * g.dt / 2.0, 2 * g.total_steps() as usize + 1)
+                    .enumerate()
+                    .map(|(slot, (g, &v))| {
+                        let table = profile
+                            .sample_uniform(v * g.dt / 2.0, 2 * g.total_steps() as usize + 1);
+                        match self.road_scale.get(slot) {
+                            Some(&k) if k != 1.0 => table.into_iter().map(|z| k * z).collect(),
+                            _ => table,
+                        }
                     })
                     .collect()
             })
@@ -455,6 +471,7 @@ mod tests {
             warmup: 0.0,
             integrator: Integrator::ExactW,
             dt_max: 1e-3,
+            road_scale: Vec::new(),
         }
     }
 

@@ -50,6 +50,7 @@ pub fn w1_scenario(scale: usize, integrator: Integrator, dt: f64) -> Result<(Sce
         warmup: 0.0,
         integrator,
         dt_max: dt,
+        road_scale: Vec::new(),
     };
     let items: Vec<Item> = (0..7)
         .flat_map(|speed| {

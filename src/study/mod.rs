@@ -18,12 +18,17 @@ use run::ModelRun;
 
 /// What a study says about its own answer: whether each schedule is resolved by its confidence
 /// intervals, and where the optimum sits on a bound.
+/// Over several road classes, each class of a run is said apart.
 pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
     let mut notes = Vec::new();
     if realisations == 1 && runs.iter().any(|r| r.method == crate::config::Method::Time) {
         notes.push("one road realisation gives no confidence interval: no bootstrap, and no schedule is called resolved (use --roads, or several measured roads)".to_string());
     }
-    for r in runs {
+    let per_class = runs
+        .iter()
+        .flat_map(|whole| whole.by_class().into_iter().map(move |r| (whole, r)));
+    for (whole, r) in per_class {
+        let r = &r;
         let label = r.label();
         let realisations = realisations_text(r, realisations);
         let flags: Vec<bool> = r.speeds.iter().filter_map(|s| s.resolved).collect();
@@ -35,7 +40,11 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
                 format!("{label}: at {} of {} speeds the 95 % interval of ks* is wider than the change of ks* to the neighbouring speeds: the schedule is NOT resolved with {realisations} realisations; use more (--roads)", flags.len() - ok, flags.len())
             });
         }
-        if let Some(a) = &r.accuracy {
+        // The half-step check covers every class of a run: said once, with its first class.
+        let first_class =
+            r.speeds.first().map(|s| s.class) == whole.speeds.first().map(|s| s.class);
+        if let Some(a) = whole.accuracy.as_ref().filter(|_| first_class) {
+            let label = whole.label();
             let worst = a.max_rel_change_j1.max(a.max_rel_change_j2);
             notes.push(format!(
                 "{label}: the optima re-run at half the step change J1 by {:.1e} and J2 by {:.1e} at most ({} trajectories{}){}",
@@ -84,9 +93,11 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
 }
 
 /// Where no design met the limits: one line per run naming the speeds, the least-violating
-/// design reported in place of an optimum. Empty without constraints or when all are feasible.
+/// design reported in place of an optimum (per road class over several). Empty without
+/// constraints or when all are feasible.
 pub fn infeasible_notes(runs: &[ModelRun]) -> Vec<String> {
     runs.iter()
+        .flat_map(ModelRun::by_class)
         .filter_map(|r| {
             let at: Vec<String> = r
                 .speeds

@@ -38,7 +38,9 @@ pub fn memory_plan(config: &Config, roads: &Arc<RoadSet>) -> Result<Option<Memor
     else {
         return Ok(None);
     };
-    let scenario = config.scenario(model, roads.clone())?;
+    // One table per (speed, class) slot.
+    let slots: Vec<usize> = config.slots().iter().map(|&(speed, _)| speed).collect();
+    let scenario = config.with_speeds(&slots)?.scenario(model, roads.clone())?;
     let fine = Scenario {
         dt_max: scenario.dt_max / 2.0,
         ..scenario.clone()
@@ -49,7 +51,7 @@ pub fn memory_plan(config: &Config, roads: &Arc<RoadSet>) -> Result<Option<Memor
         Some(_) => config.study.max_roads.max(roads.len()),
         None => roads.len(),
     };
-    // Per speed: a generation (the GA's population), the bootstrap's scan of k_s, or the
+    // Per slot: a generation (the GA's population), the bootstrap's scan of k_s, or the
     // optimum beside the classic design.
     let search = &config.search;
     let population = match search.optimizer {
@@ -60,7 +62,7 @@ pub fn memory_plan(config: &Config, roads: &Arc<RoadSet>) -> Result<Option<Memor
         Genome::Stiffness => search.scan_points,
         Genome::StiffnessDamping | Genome::StiffnessControl => 0,
     };
-    let items = config.speeds.values.len() * population.max(scan).max(2);
+    let items = slots.len() * population.max(scan).max(2);
     check_results(items, realisations, 1, "the study's largest batch")?;
     Ok(Some(MemoryPlan {
         chunks: realisations.div_ceil(chunk),
@@ -163,7 +165,8 @@ impl BulkObjective for TimeDomain<'_> {
 /// The linear model from the road PSD (paper eq. 9).
 pub struct FrequencyDomain<'a> {
     pub car: &'a QuarterCar,
-    pub psd: RoadPsd,
+    /// The road PSD per slot, indexed by `Item::speed` (a slot's road class sets its level).
+    pub psd: Vec<RoadPsd>,
     pub harmonics: Harmonics,
     pub form: FreqSum,
     /// m/s, indexed by `Item::speed`.
@@ -182,7 +185,7 @@ impl BulkObjective for FrequencyDomain<'_> {
                 frequency_domain_summary(
                     self.car,
                     &it.design,
-                    &self.psd,
+                    &self.psd[it.speed],
                     &self.harmonics,
                     self.speeds[it.speed],
                     self.form,
