@@ -104,3 +104,20 @@ pub fn parse_kind<T: clap::ValueEnum>(name: &str, text: &str) -> Result<T> {
         Error::invalid(name, text, &format!("one of {}", names.join(", ")))
     })
 }
+
+/// Reads a text file, naming it in the error.
+pub fn read_text(path: &std::path::Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// A parse error at `line` (1-based) of the file at `path`.
+pub fn parse_error(path: &std::path::Path, line: usize, message: String) -> Error {
+    Error::Parse {
+        path: path.to_path_buf(),
+        line,
+        message,
+    }
+}

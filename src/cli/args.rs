@@ -284,10 +284,7 @@ pub fn parse_weights(text: &str) -> Result<Weights> {
 
 /// Reads a TOML file into `T`, naming the file in any error.
 pub fn read_toml<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::error::read_text(path)?;
     toml::from_str(&text).map_err(|e| Error::Parse {
         path: path.to_path_buf(),
         line: e

@@ -19,10 +19,7 @@ pub struct PlotArgs {
 /// NaN it was written from: see `serde_float`); anything that does not match names the file,
 /// the line and what is wrong.
 pub fn read_results(path: &Path) -> Result<StudyOutput> {
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::error::read_text(path)?;
     serde_json::from_str(&text).map_err(|e| Error::Parse {
         path: path.to_path_buf(),
         line: e.line().max(1),

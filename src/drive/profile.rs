@@ -1,6 +1,6 @@
 //! The speed of a drive over time: piecewise linear through knots, from a CSV file or a ramp.
 
-use crate::error::{Error, Result};
+use crate::error::{parse_error, read_text, Error, Result};
 use std::path::{Path, PathBuf};
 
 /// One knot of a speed profile: time t (s, from the drive's start) and speed v (m/s).
@@ -59,15 +59,8 @@ impl SpeedProfile {
 
     /// Reads a CSV of knots t_s,v_m_s: t strictly increasing, v > 0, at least two rows.
     pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let parse = |line: usize, message: String| Error::Parse {
-            path: path.to_path_buf(),
-            line,
-            message,
-        };
+        let text = read_text(path)?;
+        let parse = |line: usize, message: String| parse_error(path, line, message);
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .comment(Some(b'#'))

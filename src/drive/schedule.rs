@@ -1,7 +1,7 @@
 //! The stiffness schedule a study wrote (schedule.csv): k_s against speed for one model and
 //! objective, read back and interpolated.
 
-use crate::error::{Error, Result};
+use crate::error::{parse_error, read_text, Error, Result};
 use crate::model::{Model, Objective, Parameter};
 use serde::Deserialize;
 use std::path::Path;
@@ -33,15 +33,8 @@ impl Schedule {
     /// The rows of `model` (default: the first row's model) for the first objective that model
     /// has in the file.
     pub fn read(path: &Path, model: Option<Model>) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let parse = |line: usize, message: String| Error::Parse {
-            path: path.to_path_buf(),
-            line,
-            message,
-        };
+        let text = read_text(path)?;
+        let parse = |line: usize, message: String| parse_error(path, line, message);
         let mut reader = csv::Reader::from_reader(text.as_bytes());
         let headers = reader
             .headers()

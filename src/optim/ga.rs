@@ -225,14 +225,7 @@ impl Ga {
     pub fn new(genes: &[Gene], config: &GaConfig, mut rng: ChaCha8Rng) -> Result<Self> {
         validate_genes(genes)?;
         config.validate()?;
-        let flat: Vec<Vec<f64>> = (0..config.population)
-            .map(|_| {
-                genes
-                    .iter()
-                    .map(|g| g.clamp(g.low + unit(&mut rng) * g.width()))
-                    .collect()
-            })
-            .collect();
+        let flat = uniform_genomes(genes, config.population, &mut rng);
         let population = into_islands(flat, config.islands);
         Ok(Ga {
             best: (population[0][0].clone(), Fitness::FAILED),
@@ -528,6 +521,22 @@ fn mutate(parent: &[f64], sigma: f64, genes: &[Gene], rng: &mut impl RngCore) ->
         .iter()
         .zip(parent)
         .map(|(g, &x)| g.clamp(x + sigma * g.width() * gaussian(rng)))
+        .collect()
+}
+
+/// `count` genomes drawn uniformly within the genes' bounds: an initial population.
+pub(super) fn uniform_genomes(
+    genes: &[Gene],
+    count: usize,
+    rng: &mut impl RngCore,
+) -> Vec<Vec<f64>> {
+    (0..count)
+        .map(|_| {
+            genes
+                .iter()
+                .map(|g| g.clamp(g.low + unit(rng) * g.width()))
+                .collect()
+        })
         .collect()
 }
 

@@ -9,7 +9,7 @@
 //! infeasible points the smaller violation dominates, between feasible points Pareto dominance
 //! decides. Seeded and deterministic: the same seed and the same values told give the same run.
 
-use super::ga::{at_least, fraction, unit};
+use super::ga::{at_least, fraction, uniform_genomes, unit};
 use super::{check_told, validate_genes, Gene};
 use crate::error::{positive, Error, Result};
 use rand::SeedableRng;
@@ -141,14 +141,7 @@ impl Nsga2 {
         validate_genes(genes)?;
         config.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let offspring = (0..config.population)
-            .map(|_| {
-                genes
-                    .iter()
-                    .map(|g| g.clamp(g.low + unit(&mut rng) * g.width()))
-                    .collect()
-            })
-            .collect();
+        let offspring = uniform_genomes(genes, config.population, &mut rng);
         Ok(Nsga2 {
             config: config.clone(),
             genes: genes.to_vec(),

@@ -10,7 +10,7 @@
 mod psd_estimate;
 pub use psd_estimate::{psd_estimate, PsdEstimate, PsdMethod};
 
-use crate::error::{positive, Error, Result};
+use crate::error::{parse_error, positive, read_text, Error, Result};
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rustfft::num_complex::Complex;
@@ -474,21 +474,6 @@ impl RoadSet {
             RoadSet::Measured(p) => p.length(),
             _ => f64::INFINITY,
         }
-    }
-}
-
-fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })
-}
-
-fn parse_error(path: &Path, line: usize, message: String) -> Error {
-    Error::Parse {
-        path: path.to_path_buf(),
-        line,
-        message,
     }
 }
 
