@@ -47,6 +47,9 @@ pub fn check_results(items: usize, roads: usize, copies: usize, what: &str) -> R
 /// finish).
 const MAX_STEPS: f64 = 1e9;
 
+/// Largest η·dt the coil lag's RK4 step stays stable at (the real-axis RK4 limit is 2.785).
+const MAX_COIL_LAG_STEP: f64 = 2.78;
+
 /// Most rows `road_trace` returns (24 bytes each).
 const MAX_TRACE_ROWS: u64 = 100_000_000;
 
@@ -142,6 +145,20 @@ impl Scenario {
         positive("road length", self.length, "m")?;
         crate::error::non_negative("warm-up length", self.warmup, "m")?;
         positive("dt", self.dt_max, "s")?;
+        if let Some(coil) = self.damper.semiactive.filter(|_| self.model == Model::Mr) {
+            // RK4 on the coil lag u' = -eta (u - v) is stable only for eta dt below 2.785.
+            let limit = MAX_COIL_LAG_STEP / coil.eta;
+            if self.dt_max >= limit {
+                return Err(Error::invalid(
+                    "dt",
+                    format!("{:?} s", self.dt_max),
+                    &format!(
+                        "the coil lag (eta {:?} 1/s) needs dt < {limit:.3e} s to stay stable",
+                        coil.eta
+                    ),
+                ));
+            }
+        }
         for &v in &self.speeds {
             let steps = (self.warmup + self.length) / v / self.dt_max;
             if steps.is_nan() || steps > MAX_STEPS {

@@ -442,3 +442,29 @@ fn every_law_agrees_across_vector_units() {
         }
     }
 }
+
+/// A step at which RK4 on the coil lag would diverge is refused before anything runs, and no
+/// output folder is made.
+#[test]
+fn a_step_too_long_for_the_coil_lag_is_refused_up_front() {
+    let dir = common::cli::Scratch::new("coil-dt");
+    let out = dir.path("out");
+    let out_arg = out.to_str().unwrap();
+    common::cli::usage_error(
+        &[
+            "run",
+            "--model",
+            "mr",
+            "--control",
+            "skyhook",
+            "--dt",
+            "0.03",
+            "--speeds",
+            "20",
+            "--out",
+            out_arg,
+        ],
+        &["dt", "0.03", "coil lag"],
+    );
+    assert!(!out.exists(), "the refused run made its output folder");
+}

@@ -95,7 +95,7 @@ impl Constraints {
             if !(f > 0.0 && f <= 1.0) {
                 return Err(Error::invalid(
                     "max-lift-off",
-                    f,
+                    format!("{f:?}"),
                     "must be a fraction of time in (0, 1]",
                 ));
             }

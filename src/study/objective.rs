@@ -41,6 +41,7 @@ pub fn memory_plan(config: &Config, roads: &Arc<RoadSet>) -> Result<Option<Memor
     // One table per (speed, class) slot.
     let slots: Vec<usize> = config.slots().iter().map(|&(speed, _)| speed).collect();
     let scenario = config.with_speeds(&slots)?.scenario(model, roads.clone())?;
+    scenario.validate()?;
     let fine = Scenario {
         dt_max: scenario.dt_max / 2.0,
         ..scenario.clone()
