@@ -19,6 +19,61 @@ use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::sync::Arc;
 
+/// `control` as text: a law, a comma list of laws or `all`; written as a comma list.
+pub mod laws_text {
+    use super::ControlLaw;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    /// The laws of `text` (`passive,skyhook`, `all`), each once, in the order given.
+    pub fn parse(text: &str) -> crate::error::Result<Vec<ControlLaw>> {
+        if text.trim() == "all" {
+            return Ok(ControlLaw::ALL.to_vec());
+        }
+        let mut laws = Vec::new();
+        for name in text.split(',').map(str::trim) {
+            let law = ControlLaw::ALL
+                .into_iter()
+                .find(|l| l.name() == name)
+                .ok_or_else(|| {
+                    crate::error::Error::invalid(
+                        "control",
+                        name,
+                        "use passive, skyhook, skyhook-continuous, groundhook, hybrid, a comma list of them, or all",
+                    )
+                })?;
+            if !laws.contains(&law) {
+                laws.push(law);
+            }
+        }
+        Ok(laws)
+    }
+
+    /// `passive,skyhook`.
+    pub fn names(laws: &[ControlLaw]) -> String {
+        let names: Vec<&str> = laws.iter().map(|l| l.name()).collect();
+        names.join(",")
+    }
+
+    pub fn serialize<S: Serializer>(laws: &[ControlLaw], s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&names(laws))
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Text {
+        One(String),
+        List(Vec<String>),
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<ControlLaw>, D::Error> {
+        let text = match Text::deserialize(d)? {
+            Text::One(t) => t,
+            Text::List(l) => l.join(","),
+        };
+        parse(&text).map_err(serde::de::Error::custom)
+    }
+}
+
 /// Vehicle speeds, m/s: `start:end[:step]` (step 5 m/s by default) or a comma list.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
@@ -232,9 +287,11 @@ pub struct Config {
     pub damper_paper: Option<PaperBoucWen>,
     /// The field-dependent damper the MR model uses under a control law, SI units.
     pub spencer: Spencer,
-    /// The semi-active control law of the MR model's Spencer damper; None: the paper's fixed
-    /// damper.
-    pub control: Option<ControlLaw>,
+    /// The semi-active control laws of the MR model's Spencer damper: none, the paper's fixed
+    /// damper; one; or several, compared on the same roads (`crate::study::laws`). Read from a
+    /// law, a comma list or `all` (or a TOML list), written as a comma list.
+    #[serde(with = "laws_text", skip_serializing_if = "Vec::is_empty")]
+    pub control: Vec<ControlLaw>,
     pub road: RoadConfig,
     pub integration: IntegrationConfig,
     /// Weights of J for `eval` and for a study's custom objective.
@@ -649,6 +706,15 @@ impl Config {
 
     /// Validates everything that does not need the roads built.
     pub fn validate(&self) -> Result<()> {
+        if self.control.len() > 1 {
+            return self.control.iter().try_for_each(|&law| {
+                Config {
+                    control: vec![law],
+                    ..self.clone()
+                }
+                .validate()
+            });
+        }
         self.vehicle.validate()?;
         self.damper()?.validate()?;
         self.weights.validate()?;
@@ -656,10 +722,10 @@ impl Config {
         for model in self.study.models.list() {
             self.genes(model)?;
         }
-        if let Some(law) = self.control {
+        if !self.control.is_empty() {
             self.spencer.validate()?;
             let [_, v_high] = self.search.voltage_bounds;
-            if law == ControlLaw::Passive && v_high > self.spencer.v_max {
+            if self.control.contains(&ControlLaw::Passive) && v_high > self.spencer.v_max {
                 return Err(Error::invalid(
                     "voltage bounds",
                     v_high,
@@ -818,13 +884,45 @@ impl Config {
 
     /// The design parameters `model`'s genome varies, with their bounds.
     pub fn genes(&self, model: Model) -> Result<Vec<DesignGene>> {
-        let control = (model == Model::Mr).then_some(self.control).flatten();
-        self.search.genes(model, control)
+        self.search.genes(model, self.law_of(model)?)
+    }
+
+    /// The control law `model` runs under: the MR model's [`Config::law`]; the linear model has
+    /// none.
+    pub fn law_of(&self, model: Model) -> Result<Option<ControlLaw>> {
+        match model {
+            Model::Mr => self.law(),
+            Model::Linear => Ok(None),
+        }
+    }
+
+    /// The control law one simulation runs (None: the fixed damper). Several laws are a
+    /// comparison, run law by law through [`Config::with_law`]: asking one simulation for them
+    /// is an error.
+    pub fn law(&self) -> Result<Option<ControlLaw>> {
+        match self.control.as_slice() {
+            [] => Ok(None),
+            [law] => Ok(Some(*law)),
+            many => Err(Error::invalid(
+                "control",
+                laws_text::names(many),
+                "one simulation runs one law: several are compared by `suspgpu run` only",
+            )),
+        }
+    }
+
+    /// This configuration under the one law `law`, its gains optimised with k_s
+    /// (`stiffness-control`).
+    pub fn with_law(&self, law: ControlLaw) -> Config {
+        let mut one = self.clone();
+        one.control = vec![law];
+        one.search.genome = Genome::StiffnessControl;
+        one
     }
 
     /// The MR model's damper: Spencer's under the control law, else the fixed one.
     pub fn mr_damper(&self) -> Result<BoucWen> {
-        match self.control {
+        match self.law()? {
             Some(law) => Ok(self.spencer.damper(law)),
             None => self.damper(),
         }

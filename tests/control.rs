@@ -244,7 +244,7 @@ fn skyhook_damper_is_dissipative_over_a_cycle() {
 fn bad_values_are_rejected_with_clear_errors() {
     let with = |f: &dyn Fn(&mut Config)| {
         let mut c = Config {
-            control: Some(ControlLaw::Skyhook),
+            control: vec![ControlLaw::Skyhook],
             ..Config::default()
         };
         c.study.models = suspgpu::config::Models::Mr;
@@ -265,7 +265,7 @@ fn bad_values_are_rejected_with_clear_errors() {
         (
             "voltage above v_max",
             |c| {
-                c.control = Some(ControlLaw::Passive);
+                c.control = vec![ControlLaw::Passive];
                 c.search.genome = Genome::StiffnessControl;
                 c.search.voltage_bounds = [0.0, 3.0];
             },
@@ -274,7 +274,7 @@ fn bad_values_are_rejected_with_clear_errors() {
         (
             "blend bounds",
             |c| {
-                c.control = Some(ControlLaw::Hybrid);
+                c.control = vec![ControlLaw::Hybrid];
                 c.search.genome = Genome::StiffnessControl;
                 c.search.blend_bounds = [0.0, 1.5];
             },
@@ -283,7 +283,7 @@ fn bad_values_are_rejected_with_clear_errors() {
         (
             "genome without a law",
             |c| {
-                c.control = None;
+                c.control = Vec::new();
                 c.search.genome = Genome::StiffnessControl;
             },
             "--control",
@@ -304,7 +304,7 @@ fn bad_values_are_rejected_with_clear_errors() {
 fn stiffness_control_genome_holds_the_laws_gains() {
     for law in ControlLaw::ALL {
         let c = Config {
-            control: Some(law),
+            control: vec![law],
             search: suspgpu::config::SearchConfig {
                 genome: Genome::StiffnessControl,
                 ..Default::default()

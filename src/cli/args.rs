@@ -136,9 +136,11 @@ pub struct PhysicsArgs {
     #[command(flatten)]
     pub damper: DamperArgs,
     /// Semi-active control law of the MR model: Spencer et al.'s field-dependent damper
-    /// (`[spencer]`) commanded by this law instead of the paper's fixed damper.
-    #[arg(help_heading = "MR damper", long, value_enum, value_name = "LAW")]
-    pub control: Option<crate::model::ControlLaw>,
+    /// (`[spencer]`) commanded by this law instead of the paper's fixed damper: passive,
+    /// skyhook, skyhook-continuous, groundhook or hybrid. `run` takes a comma list or `all`:
+    /// each law optimised on the same roads and compared with the best passive design.
+    #[arg(help_heading = "MR damper", long, value_name = "LAW[,LAW...]", value_parser = control_arg)]
+    pub control: Option<String>,
     /// Weights w1,w2 of J = w1 J1 + w2 J2.
     #[arg(
         help_heading = "Setup",
@@ -261,6 +263,13 @@ fn weights_arg(s: &str) -> std::result::Result<Weights, String> {
     parse_weights(s).map_err(|e| e.to_string())
 }
 
+/// `--control LAW[,LAW...]` or `all`, checked as the command line is read.
+fn control_arg(s: &str) -> std::result::Result<String, String> {
+    crate::config::laws_text::parse(s)
+        .map(|_| s.to_string())
+        .map_err(|e| e.to_string())
+}
+
 fn parse_class(s: &str) -> std::result::Result<RoadClass, String> {
     RoadClass::parse(s).map_err(|e| e.to_string())
 }
@@ -367,8 +376,8 @@ impl PhysicsArgs {
         set(&mut cfg.vehicle.tyre_stiffness, self.tyre_stiffness);
         set(&mut cfg.vehicle.damping, self.damping);
         self.damper.apply(cfg)?;
-        if self.control.is_some() {
-            cfg.control = self.control;
+        if let Some(laws) = &self.control {
+            cfg.control = crate::config::laws_text::parse(laws)?;
         }
         if let Some(w) = self.weights {
             cfg.weights.comfort = w.comfort;

@@ -13,6 +13,7 @@ use crate::output::progress::ProgressLine;
 use crate::output::table::study_table;
 use crate::study::executor::Both;
 use crate::study::journal::Journal;
+use crate::study::laws::{compared, run_laws};
 use crate::study::pareto::{run_fronts, summary_lines, ParetoObjective};
 use crate::study::run::run_study;
 use clap::Args;
@@ -287,6 +288,10 @@ impl RunArgs {
             cfg.study.out = self.out.clone();
         }
         cfg.validate()?;
+        crate::study::laws::check(&cfg)?;
+        for law in compared(&cfg) {
+            cfg.with_law(law).validate()?;
+        }
         Ok(cfg)
     }
 }
@@ -335,7 +340,12 @@ pub fn run(a: RunArgs) -> Result<()> {
     let (dir, checkpoint) = study(&a, SystemTime::now())?;
     let cfg = checkpoint.config.clone();
     let roads = Arc::new(cfg.road.build()?);
-    crate::study::objective::memory_plan(&cfg, &roads)?;
+    let laws = compared(&cfg);
+    // A comparison of laws plans and reports its damper as its passive baseline's.
+    let single = laws
+        .first()
+        .map_or_else(|| cfg.clone(), |&l| cfg.with_law(l));
+    crate::study::objective::memory_plan(&single, &roads)?;
     let folder = RunFolder::open(&dir, a.resume.is_some(), a.force)?;
     let (mut evaluator, reason) = a.backend.open(cfg.integration.precision)?;
     if !a.quiet {
@@ -349,16 +359,21 @@ pub fn run(a: RunArgs) -> Result<()> {
         cfg.study.checkpoint_every,
         stop_on_signals()?,
     );
-    let result = run_study(
-        &cfg,
-        roads.clone(),
-        evaluator.as_mut(),
-        &mut Both(&mut progress, &mut keeper),
-        &journal,
-    );
-    let (runs, partial) = match result {
-        Ok(runs) => (runs, None),
-        Err(e @ Error::Interrupted { .. }) => (keeper.checkpoint.journal.runs.clone(), Some(e)),
+    let observer = &mut Both(&mut progress, &mut keeper);
+    let result = match laws.is_empty() {
+        true => run_study(&cfg, roads.clone(), evaluator.as_mut(), observer, &journal)
+            .map(|runs| (runs, None, Vec::new())),
+        false => run_laws(&cfg, roads.clone(), evaluator.as_mut(), observer, &journal)
+            .map(|s| (s.runs, Some(s.results), s.notes)),
+    };
+    let (runs, law_results, law_notes, partial) = match result {
+        Ok((runs, results, notes)) => (runs, results, notes, None),
+        Err(e @ Error::Interrupted { .. }) => (
+            keeper.checkpoint.journal.runs.clone(),
+            None,
+            Vec::new(),
+            Some(e),
+        ),
         Err(e) => return Err(e),
     };
     let c = &keeper.checkpoint;
@@ -372,14 +387,16 @@ pub fn run(a: RunArgs) -> Result<()> {
         adapter: evaluator.device(),
         backend_reason: reason,
         realisations: roads.len(),
-        damper_static_preload: Some(cfg.mr_damper()?.static_preload()),
+        damper_static_preload: Some(single.mr_damper()?.static_preload()),
         config: cfg.clone(),
         wall_s: 0.0,
         runs,
         pareto: Vec::new(),
+        laws: law_results,
         notes: Vec::new(),
     };
     out.notes = crate::study::notes(&out.runs, roads.len());
+    out.notes.extend(law_notes);
     for line in crate::study::infeasible_notes(&out.runs) {
         eprintln!("warning: {line}");
     }

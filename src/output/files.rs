@@ -8,7 +8,8 @@
 use crate::config::{Config, Method};
 use crate::error::{Error, Result};
 use crate::model::iso2631::reaction_text;
-use crate::model::{Model, Objective, Parameter, RoadClass};
+use crate::model::{ControlLaw, Model, Objective, Parameter, RoadClass};
+use crate::study::laws::LawOptimum;
 use crate::study::run::ModelRun;
 use serde::{Deserialize, Serialize};
 use std::io::Write as _;
@@ -45,6 +46,10 @@ pub struct StudyOutput {
     /// `--objective pareto`: the fronts, per model.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub pareto: Vec<crate::study::pareto::ParetoRun>,
+    /// A comparison of control laws (`--control` with several): per law the optima, the gains
+    /// over the best passive design and the force–velocity loops.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub laws: Option<crate::study::laws::LawResults>,
     /// Statements the run makes about its own results (resolution of the schedule).
     pub notes: Vec<String>,
 }
@@ -117,6 +122,8 @@ pub struct ResultRow {
     pub ks_n_per_m: f64,
     pub c_ns_per_m: f64,
     pub damper_scale: f64,
+    /// The MR model's control law (empty: the fixed damper, or the linear model).
+    pub control: Option<ControlLaw>,
     /// The control gains where the run optimised them (`--genome stiffness-control`), named
     /// as [`Parameter::column`]; empty otherwise.
     pub voltage_v: Option<f64>,
@@ -184,6 +191,7 @@ pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
                     ks_n_per_m: p.optimum.ks,
                     c_ns_per_m: p.optimum.damping,
                     damper_scale: p.optimum.damper_scale,
+                    control: run.law,
                     voltage_v: gene(Parameter::Voltage),
                     control_gain_v_s_per_m: gene(Parameter::ControlGain),
                     blend: gene(Parameter::Blend),
@@ -267,9 +275,10 @@ pub fn history_rows(out: &StudyOutput) -> Vec<HistoryRow> {
 }
 
 /// Speed → optimal parameters: the table a variable-stiffness controller loads. Its columns
-/// are model, objective, class (a study over several road classes only), speed_m_s and one
-/// column per parameter any run optimised, named as in results.csv. The columns depend on the
-/// study, so the rows are written field by field.
+/// are model, objective, class (a study over several road classes only), control (a study under
+/// control laws only: the run's law), speed_m_s and one column per parameter any run optimised,
+/// named as in results.csv and empty for a run that did not optimise it. The columns depend on
+/// the study, so the rows are written field by field.
 pub fn schedule_csv(out: &StudyOutput) -> String {
     let mut params: Vec<Parameter> = Vec::new();
     for g in out.runs.iter().flat_map(|r| &r.genes) {
@@ -282,10 +291,12 @@ pub fn schedule_csv(out: &StudyOutput) -> String {
         .iter()
         .flat_map(|r| &r.speeds)
         .any(|p| p.class.is_some());
+    let laws = out.runs.iter().any(|r| r.law.is_some());
     let mut w = csv::Writer::from_writer(Vec::new());
     let header = ["model", "objective"]
         .into_iter()
         .chain(classes.then_some("class"))
+        .chain(laws.then_some("control"))
         .chain(["speed_m_s"])
         .chain(params.iter().map(|p| p.column()));
     w.write_record(header).expect("memory writer");
@@ -296,12 +307,90 @@ pub fn schedule_csv(out: &StudyOutput) -> String {
                 run.objective.name().to_string(),
             ];
             record.extend(p.class.map(|c| format!("{c:?}")));
+            if laws {
+                record.push(run.law.map_or(String::new(), |l| l.name().to_string()));
+            }
             record.push(ryu_f64(p.speed));
-            record.extend(params.iter().map(|&g| ryu_f64(p.optimum.get(g))));
+            record.extend(params.iter().map(
+                |&g| match run.genes.iter().any(|d| d.parameter == g) {
+                    true => ryu_f64(p.optimum.get(g)),
+                    false => String::new(),
+                },
+            ));
             w.write_record(&record).expect("memory writer");
         }
     }
     String::from_utf8(w.into_inner().expect("memory writer")).expect("CSV is UTF-8")
+}
+
+/// One row of laws.csv: a control law's optimum at one speed against the best passive design.
+#[derive(Debug, Serialize, Deserialize, PartialEq)]
+pub struct LawRow {
+    pub control: ControlLaw,
+    pub objective: Objective,
+    pub speed_m_s: f64,
+    pub ks_n_per_m: f64,
+    pub ks_ci_low_n_per_m: Option<f64>,
+    pub ks_ci_high_n_per_m: Option<f64>,
+    /// The law's gains and their 95 % intervals, empty where the law has no such gene.
+    pub voltage_v: Option<f64>,
+    pub voltage_ci_low_v: Option<f64>,
+    pub voltage_ci_high_v: Option<f64>,
+    pub control_gain_v_s_per_m: Option<f64>,
+    pub control_gain_ci_low_v_s_per_m: Option<f64>,
+    pub control_gain_ci_high_v_s_per_m: Option<f64>,
+    pub blend: Option<f64>,
+    pub blend_ci_low: Option<f64>,
+    pub blend_ci_high: Option<f64>,
+    #[serde(rename = "J_n")]
+    pub j_n: f64,
+    #[serde(rename = "J1_n")]
+    pub j1_n: f64,
+    #[serde(rename = "J2_n")]
+    pub j2_n: f64,
+    #[serde(rename = "J_stderr_n")]
+    pub j_stderr_n: f64,
+    /// (J_passive − J) / J_passive, %, and its paired standard error over the roads.
+    pub gain_over_passive_pct: f64,
+    pub gain_stderr_pct: Option<f64>,
+}
+
+/// Every row of laws.csv (none without a comparison of laws).
+pub fn law_rows(out: &StudyOutput) -> Vec<LawRow> {
+    out.laws
+        .iter()
+        .flat_map(|l| &l.optima)
+        .map(law_row)
+        .collect()
+}
+
+fn law_row(o: &LawOptimum) -> LawRow {
+    let gene = |p: Parameter| o.genes.iter().find(|g| g.parameter == p);
+    let value = |p: Parameter| gene(p).map(|_| o.optimum.get(p));
+    let ci = |p: Parameter, end: usize| gene(p).and_then(|g| g.ci).map(|c| c[end]);
+    LawRow {
+        control: o.law,
+        objective: o.objective,
+        speed_m_s: o.speed,
+        ks_n_per_m: o.optimum.ks,
+        ks_ci_low_n_per_m: ci(Parameter::Stiffness, 0),
+        ks_ci_high_n_per_m: ci(Parameter::Stiffness, 1),
+        voltage_v: value(Parameter::Voltage),
+        voltage_ci_low_v: ci(Parameter::Voltage, 0),
+        voltage_ci_high_v: ci(Parameter::Voltage, 1),
+        control_gain_v_s_per_m: value(Parameter::ControlGain),
+        control_gain_ci_low_v_s_per_m: ci(Parameter::ControlGain, 0),
+        control_gain_ci_high_v_s_per_m: ci(Parameter::ControlGain, 1),
+        blend: value(Parameter::Blend),
+        blend_ci_low: ci(Parameter::Blend, 0),
+        blend_ci_high: ci(Parameter::Blend, 1),
+        j_n: o.opt.j,
+        j1_n: o.opt.j1,
+        j2_n: o.opt.j2,
+        j_stderr_n: o.opt.j_stderr,
+        gain_over_passive_pct: o.gain_pct,
+        gain_stderr_pct: o.gain_stderr_pct,
+    }
 }
 
 /// A float as the serde rows write it: shortest round trip.
@@ -309,7 +398,8 @@ fn ryu_f64(v: f64) -> String {
     ryu::Buffer::new().format(v).to_string()
 }
 
-/// Writes the four files into `dir` (created if needed); returns their paths.
+/// Writes the four files into `dir` (created if needed), and laws.csv after a comparison of
+/// control laws; returns their paths.
 pub fn write_study(dir: &Path, out: &StudyOutput) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).map_err(write_error(dir))?;
     let json = serde_json::to_string_pretty(out).expect("study output serialises");
@@ -319,8 +409,13 @@ pub fn write_study(dir: &Path, out: &StudyOutput) -> Result<Vec<PathBuf>> {
         ("schedule.csv", schedule_csv(out)),
         ("history.csv", to_csv(&history_rows(out))),
     ];
+    let laws = out
+        .laws
+        .as_ref()
+        .map(|_| ("laws.csv", to_csv(&law_rows(out))));
     files
         .iter()
+        .chain(laws.as_ref())
         .map(|(name, text)| {
             let path = dir.join(name);
             write_atomic(&path, text.as_bytes())?;

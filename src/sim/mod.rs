@@ -6,6 +6,7 @@ pub mod control;
 pub mod kernel;
 pub mod simd;
 pub mod stroke;
+pub mod trace;
 pub mod wgsl;
 
 use serde::{Deserialize, Serialize};

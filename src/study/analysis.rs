@@ -16,13 +16,23 @@ pub fn improvement_pct(j_classic: f64, j_opt: f64) -> f64 {
 /// J_classic,r - J_opt,r (both designs drive the same roads, so this is far smaller than the
 /// standard errors of the two Js); None with one road or when a road failed.
 pub fn paired_gain_stderr(opt: &[Metrics], classic: &[Metrics], w: &Weights) -> Option<f64> {
-    if opt.len() < 2 || opt.iter().chain(classic).any(|x| x.failed) {
+    let j = |m: &[Metrics]| -> Vec<Option<f64>> {
+        m.iter().map(|x| (!x.failed).then(|| w.of(x))).collect()
+    };
+    paired_gain_stderr_j(&j(classic), &j(opt))
+}
+
+/// The standard error (%) of the gain (J_base - J_other) / J_base from the per-road J (N) of
+/// two designs on the same roads: the standard error of the mean difference over the mean of
+/// J_base. None with one road, roads that do not pair up, or a failed road (None).
+pub fn paired_gain_stderr_j(base: &[Option<f64>], other: &[Option<f64>]) -> Option<f64> {
+    if base.len() < 2 || base.len() != other.len() {
         return None;
     }
-    let j = |x: &Metrics| w.of(x);
-    let d: Vec<f64> = opt.iter().zip(classic).map(|(o, c)| j(c) - j(o)).collect();
-    let j_classic = stats::mean(&classic.iter().map(j).collect::<Vec<f64>>());
-    Some(stats::standard_error(&d) / j_classic * 100.0)
+    let base: Vec<f64> = base.iter().copied().collect::<Option<_>>()?;
+    let other: Vec<f64> = other.iter().copied().collect::<Option<_>>()?;
+    let d: Vec<f64> = base.iter().zip(&other).map(|(b, o)| b - o).collect();
+    Some(stats::standard_error(&d) / stats::mean(&base) * 100.0)
 }
 
 /// Per speed, whether the interval of the optimum is narrower than the smallest change of the

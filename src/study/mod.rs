@@ -7,6 +7,7 @@ pub mod analysis;
 pub mod constraints;
 pub mod executor;
 pub mod journal;
+pub mod laws;
 pub mod merge;
 pub mod objective;
 pub mod pareto;

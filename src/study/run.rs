@@ -18,7 +18,7 @@ use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
 use crate::model::objective::Summary;
-use crate::model::{Design, Model, Objective, RoadClass, RoadSet, Weights};
+use crate::model::{ControlLaw, Design, Model, Objective, RoadClass, RoadSet, Weights};
 use crate::optim::{AskTell, Brent, BrentConfig, Fitness, Ga, GenerationRecord, OptimizerKind};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -81,6 +81,9 @@ pub struct SpeedOptimum {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ModelRun {
     pub model: Model,
+    /// The MR model's control law (None: the fixed damper, or the linear model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub law: Option<ControlLaw>,
     pub objective: Objective,
     pub weights: Weights,
     pub method: Method,
@@ -97,9 +100,11 @@ pub struct ModelRun {
 }
 
 impl ModelRun {
-    /// "mr mixed" and the like; "mr mixed, class B" for one class of several.
+    /// "mr mixed" and the like; "mr skyhook mixed" under a control law; "mr mixed, class B"
+    /// for one class of several.
     pub fn label(&self) -> String {
-        let name = format!("{} {}", self.model.name(), self.objective.name());
+        let law = self.law.map_or(String::new(), |l| format!(" {}", l.name()));
+        let name = format!("{}{law} {}", self.model.name(), self.objective.name());
         match self.class() {
             Some(c) => format!("{name}, class {c:?}"),
             None => name,
@@ -535,6 +540,7 @@ fn optimise(
     };
     Ok(ModelRun {
         model: goal.model,
+        law: config.law_of(goal.model)?,
         objective: goal.objective,
         weights: goal.weights,
         method: bulk.method(),
@@ -583,7 +589,12 @@ fn bootstrap(
 
 /// `j[k][r]`: J of scan point k on road r for the `n` items from `first`; a failed road makes
 /// that point +inf.
-fn scan_table(per_road: &PerRoad, first: usize, n: usize, weights: &Weights) -> Vec<Vec<f64>> {
+pub(crate) fn scan_table(
+    per_road: &PerRoad,
+    first: usize,
+    n: usize,
+    weights: &Weights,
+) -> Vec<Vec<f64>> {
     (first..first + n)
         .map(|i| {
             per_road
