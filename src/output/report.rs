@@ -203,6 +203,10 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
     }
     h.push_str("</table>\n");
 
+    if let Some(laws) = &out.laws {
+        h.push_str(&laws_section(&laws.optima));
+    }
+
     // Pareto fronts.
     if !out.pareto.is_empty() {
         h.push_str("<h2>Pareto fronts</h2>\n<p>NSGA-II per speed, on the roads of the weighted study; pareto.csv holds every point.</p>\n<ul>\n");
@@ -233,6 +237,61 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
         "<h2>Configuration</h2>\n<pre>{}</pre>\n</body>\n</html>",
         escape(&toml)
     );
+    h
+}
+
+/// Control laws: per law, objective and speed, the optimum's genes with their 95 % intervals,
+/// J*, J1, J2 and the gain over the best passive design ± its paired standard error.
+fn laws_section(optima: &[crate::study::laws::LawOptimum]) -> String {
+    let mut h = String::from("<h2>Control laws</h2>\n<p>Each law optimised on the same roads (laws.csv); the gain is over the best passive design, with its paired standard error over the roads.</p>\n<table>\n<tr>");
+    for c in [
+        "law",
+        "objective",
+        "speed v [m/s]",
+        "genes* [95 % interval]",
+        "J* [N]",
+        "J1* [N]",
+        "J2* [N]",
+        "gain over passive [%]",
+        "paired s.e. [%]",
+    ] {
+        let _ = write!(h, "<th>{}</th>", escape(c));
+    }
+    h.push_str("</tr>\n");
+    for o in optima {
+        let genes: Vec<String> = o
+            .genes
+            .iter()
+            .map(|g| {
+                let ci = g.ci.map_or("–".to_string(), |c| {
+                    format!("{} – {}", sig(c[0], 4), sig(c[1], 4))
+                });
+                format!(
+                    "{} {} [{ci}]",
+                    g.parameter.name(),
+                    sig(o.optimum.get(g.parameter), 4)
+                )
+            })
+            .collect();
+        let cells = [
+            o.law.name().to_string(),
+            o.objective.name().to_string(),
+            format!("{}", o.speed),
+            genes.join("; "),
+            sig(o.opt.j, 5),
+            sig(o.opt.j1, 5),
+            sig(o.opt.j2, 5),
+            sig(o.gain_pct, 3),
+            o.gain_stderr_pct.map_or("–".to_string(), |e| sig(e, 2)),
+        ];
+        h.push_str("<tr>");
+        for (i, c) in cells.iter().enumerate() {
+            let class = if i < 2 || i == 3 { " class=\"t\"" } else { "" };
+            let _ = write!(h, "<td{class}>{}</td>", escape(c));
+        }
+        h.push_str("</tr>\n");
+    }
+    h.push_str("</table>\n");
     h
 }
 

@@ -86,8 +86,10 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
     for run in &out.runs {
         let _ = writeln!(
             s,
-            "\n{} model, {} objective (w1 {}, w2 {}, J1 {}), {} domain, {:.1} s",
+            "\n{} model{}, {} objective (w1 {}, w2 {}, J1 {}), {} domain, {:.1} s",
             run.model.name(),
+            run.law
+                .map_or(String::new(), |l| format!(", {} control", l.name())),
             run.objective.name(),
             run.weights.comfort,
             run.weights.road_holding,
@@ -176,8 +178,52 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
             );
         }
     }
+    if let Some(laws) = &out.laws {
+        s.push_str(&laws_table(&laws.optima));
+    }
     for n in &out.notes {
         let _ = writeln!(s, "note: {n}");
+    }
+    s
+}
+
+/// Per law, objective and speed: the optimum's genes with their 95 % intervals, J*, J1, J2 and
+/// the gain over the best passive design ± its paired standard error.
+fn laws_table(optima: &[crate::study::laws::LawOptimum]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "\ncontrol laws against the best passive design (same roads)\n{:<19} {:<8} {:>7} {:>10} {:>10} {:>10} {:>9} {:>9}  genes* [95% CI]",
+        "law", "J", "v [m/s]", "J* [N]", "J1* [N]", "J2* [N]", "gain [%]", "SE gain"
+    );
+    for o in optima {
+        let genes: Vec<String> = o
+            .genes
+            .iter()
+            .map(|g| {
+                let ci =
+                    g.ci.map_or("-".to_string(), |c| format!("{:.4}..{:.4}", c[0], c[1]));
+                format!(
+                    "{} {:.4} [{ci}]",
+                    g.parameter.name(),
+                    o.optimum.get(g.parameter)
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "{:<19} {:<8} {:>7.2} {:>10.4} {:>10.4} {:>10.4} {:>9.3} {:>9}  {}",
+            o.law.name(),
+            o.objective.name(),
+            o.speed,
+            o.opt.j,
+            o.opt.j1,
+            o.opt.j2,
+            o.gain_pct,
+            o.gain_stderr_pct
+                .map_or("-".to_string(), |e| format!("{e:.3}")),
+            genes.join(", ")
+        );
     }
     s
 }

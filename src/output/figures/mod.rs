@@ -15,15 +15,19 @@
 //! | j1_j2_mr.svg | the same for J1 of the comfort run and J2 of the tyre run, MR model | Fig. 6 |
 //! | pareto_linear.svg, pareto_mr.svg | `--objective pareto`: one front per speed, the weighted optimum and the classic design marked | |
 //! | convergence.svg | best and mean J per generation over the final best, log axis, one line per speed, one panel per run | |
+//! | laws_j_mr.svg | several `--control` laws: per objective, J* per law ± 1 s.e., and each law's gain over the best passive design ± 1 paired s.e. | |
+//! | force_velocity.svg | several laws: the damper force F against ẋ over the last 2 s of road 0 at the middle speed, best passive design and best law | |
 
 mod axis;
 mod data;
+mod laws;
 mod pareto;
 mod render;
 mod road;
 mod study;
 
 pub use data::{color_hex, Axis, Band, Figure, Panel, Rendered, Rgb, Series, Stroke};
+pub use laws::{force_velocity_figure, laws_j_figure};
 pub use pareto::pareto_figures;
 pub use render::{render, write_figures};
 pub use road::{

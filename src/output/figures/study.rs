@@ -40,6 +40,8 @@ pub fn study_figures(out: &StudyOutput) -> (Vec<Figure>, Vec<String>) {
     figs.extend(j1_j2_figure(&per_class));
     figs.extend(convergence_figure(&per_class));
     figs.extend(super::pareto_figures(out));
+    figs.extend(super::laws::laws_j_figure(out));
+    figs.extend(super::laws::force_velocity_figure(out));
     (figs, skipped)
 }
 
@@ -188,9 +190,12 @@ fn measure(objective: Objective) -> Measure {
     }
 }
 
-/// What a run minimises, for a panel title.
+/// What a run minimises (under which control law), for a panel title.
 fn objective_text(r: &ModelRun) -> String {
-    match r.objective {
+    let law = r
+        .law
+        .map_or(String::new(), |l| format!("{} control, ", l.name()));
+    law + &match r.objective {
         Objective::Mixed | Objective::Custom => format!(
             "{} objective, J = {} J1 + {} J2",
             r.objective.name(),
@@ -267,7 +272,7 @@ fn gain_panel(r: &ModelRun, m: Measure) -> Panel {
 }
 
 /// How the runs of a study were evaluated, for a title.
-fn method_text(method: Method, realisations: usize) -> String {
+pub(super) fn method_text(method: Method, realisations: usize) -> String {
     match method {
         Method::Freq => "frequency domain".into(),
         Method::Time => format!("time domain, {realisations} roads"),
