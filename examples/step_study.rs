@@ -1,12 +1,13 @@
-//! The step study behind the default integrator and step (README, "Accuracy"): J1 and J2 of the
+//! The step study behind the default integrator and step (README, "Accuracy"): J1, J2 and J
+//! (the paper's weights 0.15, 0.85) of the
 //! MR quarter car against a converged f64 reference, over road classes A-C, speeds 10-40 m/s and
 //! k_s 4 000-60 000 N/m, in f32 and f64.
 //!
 //! - the paper's fixed damper (default): the reference is classic RK4 at 2.5e-6 s;
-//! - `control`: Spencer's damper under each control law (MODEL.md §12). The reference halves
-//!   the RK4 step from 1e-5 s until J1 and J2 change by less than 1e-5 (relative; at most down
-//!   to 3e-7 s), so it is converged where a switching law lowers the order to one.
-//!   `law=NAME` runs one law.
+//! - `control`: Spencer's damper under each control law (MODEL.md §12), its controller sampling
+//!   every 1e-3 s (the default control period, fixed while the step changes; steps that do not
+//!   divide it are left out). The reference halves the RK4 step from 1e-5 s until J1 and J2
+//!   change by less than 1e-5 (relative; at most down to 3e-7 s). `law=NAME` runs one law.
 //!
 //! Run: `cargo run --release --example step_study [-- quick] [-- control [law=NAME]]`
 
@@ -16,8 +17,14 @@ use suspgpu::eval::{cpu::CpuEvaluator, Evaluator};
 use suspgpu::model::road::{Harmonics, PsdConvention};
 use suspgpu::model::{
     BoucWen, ControlLaw, Design, Metrics, Model, QuarterCar, RoadClass, RoadPsd, RoadSet, Spencer,
+    Weights,
 };
 use suspgpu::sim::{Integrator, Precision};
+
+/// J with the paper's weights.
+fn j(m: &Metrics) -> f64 {
+    Weights::default().of(m)
+}
 
 /// Largest relative error of `f` of `got` against `reference` (a failed trajectory: infinite).
 fn max_err(got: &[Metrics], reference: &[Metrics], f: fn(&Metrics) -> f64) -> f64 {
@@ -87,9 +94,9 @@ fn main() {
         vec![("fixed".to_string(), BoucWen::default())]
     };
     println!(
-        "| damper | class | integrator | dt (s) | precision | max rel err J1 | max rel err J2 |"
+        "| damper | class | integrator | dt (s) | precision | max rel err J1 | max rel err J2 | max rel err J |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|");
     for (name, damper) in &dampers {
         for class in [RoadClass::A, RoadClass::B, RoadClass::C] {
             let psd = RoadPsd::new(PsdConvention::Paper, class);
@@ -128,17 +135,20 @@ fn main() {
                 (Integrator::ExactW, 5e-4),
                 (Integrator::ExactW, 2.5e-4),
             ];
-            for &(integ, dt) in cases {
+            let divides_period =
+                |dt: f64| damper.semiactive.is_none_or(|c| c.period_steps(dt).is_ok());
+            for &(integ, dt) in cases.iter().filter(|c| divides_period(c.1)) {
                 let prepared = scenario(integ, dt);
                 for precision in [Precision::F64, Precision::F32] {
                     let got = CpuEvaluator::new(precision)
                         .evaluate(&prepared, &items)
                         .unwrap();
                     println!(
-                        "| {name} | {class:?} | {} | {dt:.1e} | {precision:?} | {:.2e} | {:.2e} |",
+                        "| {name} | {class:?} | {} | {dt:.1e} | {precision:?} | {:.2e} | {:.2e} | {:.2e} |",
                         integ.name(),
                         max_err(&got, &reference, |m| m.j1),
-                        max_err(&got, &reference, |m| m.j2)
+                        max_err(&got, &reference, |m| m.j2),
+                        max_err(&got, &reference, j)
                     );
                 }
             }

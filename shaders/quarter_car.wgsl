@@ -115,7 +115,8 @@ struct Trajectory {
     total: u32,
     // Warm-up steps.
     warm: u32,
-    _pad: u32,
+    // Steps per control sample (block.rs `Grid::control_steps`).
+    control_steps: u32,
 }
 
 // kernel.rs `State<f32>`.
@@ -127,6 +128,8 @@ struct State {
     y: f32,
     w: f32,
     coil: f32,
+    // The controller's held command v (V): no rate, changed only by `hold`.
+    command: f32,
 }
 
 // kernel.rs `Rates<f32>`.
@@ -207,6 +210,7 @@ fn rates_linear(ln: Lane, s: State, zr: f32) -> Rates {
             0.0,
             0.0,
             0.0,
+            0.0,
         ),
         0.0,
         -spring_damper,
@@ -271,7 +275,7 @@ fn command(ln: Lane, s: State) -> f32 {
     return continuous(ln, demand, xd);
 }
 
-// `Damper::field`: the coefficients and the coil rate η (v - u_c).
+// `Damper::field`: the coefficients and the coil rate η (v - u_c) toward the held command.
 struct Field {
     k: Coefficients,
     coil_rate: f32,
@@ -281,14 +285,25 @@ fn field(ln: Lane, s: State) -> Field {
     if (LAW == 0u) {
         return Field(coefficients_fixed(ln), 0.0);
     }
-    return Field(coefficients_spencer(ln, s.coil), sh.eta * (command(ln, s) - s.coil));
+    return Field(coefficients_spencer(ln, s.coil), sh.eta * (s.command - s.coil));
 }
 
-// `Damper::settle`: the coil at its command.
+// `Damper::settle`: the coil and the held command at the command.
 fn settle(ln: Lane, s: State) -> State {
     var out = s;
     if (LAW != 0u) {
-        out.coil = command(ln, s);
+        out.command = command(ln, s);
+        out.coil = out.command;
+    }
+    return out;
+}
+
+// kernel.rs `sampled`: the controller's sample at the start of step n (global), every
+// `control_steps` steps; the command is held in between. Absent for the fixed damper.
+fn sampled(ln: Lane, s: State, n: u32, control_steps: u32) -> State {
+    var out = s;
+    if (LAW != 0u && n % control_steps == 0u) {
+        out.command = command(ln, s);
     }
     return out;
 }
@@ -330,6 +345,7 @@ fn rates_mr(ln: Lane, s: State, zr: f32) -> Rates {
             dmp.yd,
             w_rate(dmp.u, s.w),
             fld.coil_rate,
+            0.0,
         ),
         dmp.u,
         -suspension,
@@ -387,8 +403,13 @@ fn short_slip(w0: f32, ds: f32) -> f32 {
     return (g * ds) * (1.0 - b * w0 * ds) + w0;
 }
 
-// A state advanced by `h` times the rates.
+// A state advanced by `h` times the rates; the held command is carried, and the fixed
+// damper's coil left alone.
 fn euler(s: State, d: State, h: f32) -> State {
+    var coil = s.coil;
+    if (LAW != 0u) {
+        coil = d.coil * h + s.coil;
+    }
     return State(
         d.zs * h + s.zs,
         d.vs * h + s.vs,
@@ -396,7 +417,8 @@ fn euler(s: State, d: State, h: f32) -> State {
         d.vu * h + s.vu,
         d.y * h + s.y,
         d.w * h + s.w,
-        d.coil * h + s.coil,
+        coil,
+        s.command,
     );
 }
 
@@ -405,8 +427,13 @@ fn rk4_sum(k1: f32, k2: f32, k3: f32, k4: f32) -> f32 {
     return (k2 + k3) * 2.0 + (k1 + k4);
 }
 
-// Six times the RK4 mean of the stage rates.
+// Six times the RK4 mean of the stage rates (the coil's only with a coil; the command has no
+// rate).
 fn combine(k1: State, k2: State, k3: State, k4: State) -> State {
+    var coil = 0.0;
+    if (LAW != 0u) {
+        coil = rk4_sum(k1.coil, k2.coil, k3.coil, k4.coil);
+    }
     return State(
         rk4_sum(k1.zs, k2.zs, k3.zs, k4.zs),
         rk4_sum(k1.vs, k2.vs, k3.vs, k4.vs),
@@ -414,7 +441,8 @@ fn combine(k1: State, k2: State, k3: State, k4: State) -> State {
         rk4_sum(k1.vu, k2.vu, k3.vu, k4.vu),
         rk4_sum(k1.y, k2.y, k3.y, k4.y),
         rk4_sum(k1.w, k2.w, k3.w, k4.w),
-        rk4_sum(k1.coil, k2.coil, k3.coil, k4.coil),
+        coil,
+        0.0,
     );
 }
 
@@ -539,9 +567,9 @@ fn add(acc: Accumulator, r: Rates, weighted: f32, travel: f32, wgt: f32) -> Accu
     return out;
 }
 
-// `at_rest`: z_s = z_u = z_r(0), x = y = w = 0, velocities 0, coil 0.
+// `at_rest`: z_s = z_u = z_r(0), x = y = w = 0, velocities 0, coil and command 0.
 fn at_rest(zr0: f32) -> State {
-    return State(zr0, 0.0, zr0, 0.0, 0.0, 0.0, 0.0);
+    return State(zr0, 0.0, zr0, 0.0, 0.0, 0.0, 0.0, 0.0);
 }
 
 // `integrate_block` for one trajectory, resumable: steps n = steps..min(steps + K, total),
@@ -578,7 +606,7 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
         let zr = array<f32, 3>(zr_start, road[k + 1u], road[k + 2u]);
         zr_start = zr[2];
         let wgt = weight(tr, n);
-        let s = st;
+        let s = sampled(tr.lane, st, n, tr.control_steps);
         let next = step(tr.lane, s, zr, h);
         let weighted = weigh(tr.wk, &wk_state, next.r.sprung_force);
         if (wgt > 0.0) {

@@ -4,6 +4,7 @@
 
 use crate::error::{positive, Error, Result};
 use crate::eval::Evaluator;
+use crate::model::spencer::Semiactive;
 use crate::model::{BoucWen, Design, Metrics, Model, QuarterCar, RoadSet};
 use crate::sim::block::Grid;
 use crate::sim::Integrator;
@@ -145,7 +146,7 @@ impl Scenario {
         positive("road length", self.length, "m")?;
         crate::error::non_negative("warm-up length", self.warmup, "m")?;
         positive("dt", self.dt_max, "s")?;
-        if let Some(coil) = self.damper.semiactive.filter(|_| self.model == Model::Mr) {
+        if let Some(coil) = self.controller() {
             // RK4 on the coil lag u' = -eta (u - v) is stable only for eta dt below 2.785.
             let limit = MAX_COIL_LAG_STEP / coil.eta;
             if self.dt_max >= limit {
@@ -158,6 +159,7 @@ impl Scenario {
                     ),
                 ));
             }
+            coil.period_steps(self.dt_max)?;
         }
         for &v in &self.speeds {
             let steps = (self.warmup + self.length) / v / self.dt_max;
@@ -194,6 +196,11 @@ impl Scenario {
         Ok(())
     }
 
+    /// The controlled damper's coil and controller, where the MR model has one.
+    fn controller(&self) -> Option<Semiactive> {
+        self.damper.semiactive.filter(|_| self.model == Model::Mr)
+    }
+
     /// The time grid at speed `v`.
     pub fn grid(&self, v: f64) -> Grid {
         let duration = self.length / v;
@@ -204,6 +211,11 @@ impl Scenario {
             dt,
             steps: steps as u64,
             warm_steps: warm_steps as u64,
+            // `validate` refuses a period that is not a whole number of steps.
+            control_steps: self
+                .controller()
+                .and_then(|c| c.period_steps(self.dt_max).ok())
+                .unwrap_or(1),
         }
     }
 

@@ -658,6 +658,9 @@ impl Config {
         }
         if let Some(law) = self.control {
             self.spencer.validate()?;
+            if let Some(controller) = self.spencer.damper(law).semiactive {
+                controller.period_steps(self.integration.dt_max())?;
+            }
             let [_, v_high] = self.search.voltage_bounds;
             if law == ControlLaw::Passive && v_high > self.spencer.v_max {
                 return Err(Error::invalid(

@@ -12,7 +12,7 @@ use suspgpu::eval::{cpu::CpuEvaluator, Evaluator};
 use suspgpu::model::spencer::ControlLaw;
 use suspgpu::model::{Design, Model, QuarterCar, RoadClass, Spencer};
 use suspgpu::sim::control::{self, Law};
-use suspgpu::sim::kernel::{Lane, MrExactW, Shared, SpencerDamper, State, Stepper};
+use suspgpu::sim::kernel::{sampled, Lane, MrExactW, MrRk4, Shared, SpencerDamper, State, Stepper};
 use suspgpu::sim::{Integrator, Precision};
 
 /// Spencer's damper under the passive law at voltage v, with the coil settled at v from the
@@ -78,7 +78,8 @@ fn coil_lag_follows_its_closed_form_after_a_voltage_step() {
     let ln = Lane::<f64>::new(Model::Mr, &damper, &design);
     let stepper = MrExactW::<false, SpencerDamper<control::Passive>>::default();
     let h = 1e-4;
-    let mut s = State::<f64>::default();
+    // The controller's first sample commands v; the coil starts at 0.
+    let mut s = stepper.hold(&sh, &ln, State::<f64>::default());
     let mut worst = 0.0f64;
     for n in 1..=500 {
         s = stepper.step(&sh, &ln, &s, [0.0; 3], h).0;
@@ -94,6 +95,71 @@ fn coil_lag_follows_its_closed_form_after_a_voltage_step() {
     assert!(
         worst < 1e-8 && worst.is_finite(),
         "coil off by {worst:e} of v"
+    );
+}
+
+/// The zero-order hold, driven by hand on a car excited by a sinusoidal road, under skyhook
+/// on-off and continuous hybrid, with both steppers in f64 at T_c = 10 dt: the command changes
+/// only at the sample steps, where it is the law at the step's start state, and between two
+/// samples the coil follows the closed form of the held step, u_c(t) = v + (u_c0 − v) e^{−η t},
+/// to RK4 accuracy ((η dt)^5 / 120 = 2e-11 of the jump per step).
+#[test]
+fn the_controller_holds_its_command_between_samples() {
+    let spencer = Spencer::default();
+    let car = QuarterCar::default();
+    let h = 1e-4;
+    let design = Design {
+        control_gain: 60.0,
+        blend: 0.5,
+        ..Design::default()
+    };
+    let road = |j: usize| 0.02 * (2.0 * std::f64::consts::PI * 3.0 * j as f64 * h / 2.0).sin();
+    macro_rules! check {
+        ($law:ty, $variant:expr, $stepper:ty) => {{
+            let damper = spencer.damper($variant);
+            let period = damper.semiactive.unwrap().period_steps(h).unwrap();
+            assert_eq!(period, 10);
+            let sh = Shared::<f64>::new(&car, &damper);
+            let ln = Lane::<f64>::new(Model::Mr, &damper, &design);
+            let stepper = <$stepper>::default();
+            let mut s = stepper.settle(&sh, &ln, State::<f64>::default());
+            assert_eq!((s.coil, s.command), (0.0, 0.0), "at rest the law commands 0 V");
+            let (mut t0, mut coil0) = (0.0, s.coil);
+            let (mut worst, mut changes) = (0.0f64, 0);
+            for n in 0..20_000u64 {
+                let before = s.command;
+                s = sampled(stepper, &sh, &ln, s, n, period);
+                let t = n as f64 * h;
+                if n % period == 0 {
+                    assert_eq!(s.command, <$law>::command(&sh, &ln, &s), "step {n}");
+                    changes += usize::from(s.command != before);
+                    (t0, coil0) = (t, s.coil);
+                } else {
+                    assert_eq!(s.command, before, "the command moved between samples at step {n}");
+                }
+                let held = s.command + (coil0 - s.command) * (-spencer.eta * (t - t0)).exp();
+                worst = worst.max((s.coil - held).abs() / spencer.v_max);
+                let j = 2 * n as usize;
+                s = stepper
+                    .step(&sh, &ln, &s, [road(j), road(j + 1), road(j + 2)], h)
+                    .0;
+            }
+            let what = stringify!($law $stepper);
+            assert!(changes > 20, "{what}: the command changed only {changes} times");
+            assert!(worst < 1e-9 && worst.is_finite(), "{what}: coil off by {worst:e} of v_max");
+        }};
+    }
+    check!(control::Skyhook, ControlLaw::Skyhook, MrExactW<false, SpencerDamper<control::Skyhook>>);
+    check!(
+        control::Skyhook,
+        ControlLaw::Skyhook,
+        MrRk4<SpencerDamper<control::Skyhook>>
+    );
+    check!(control::Hybrid, ControlLaw::Hybrid, MrExactW<false, SpencerDamper<control::Hybrid>>);
+    check!(
+        control::Hybrid,
+        ControlLaw::Hybrid,
+        MrRk4<SpencerDamper<control::Hybrid>>
     );
 }
 
@@ -199,8 +265,10 @@ fn skyhook_damper_is_dissipative_over_a_cycle() {
         macro_rules! run {
             ($law:ty) => {{
                 let stepper = MrExactW::<false, SpencerDamper<$law>>::default();
+                let period = damper.semiactive.unwrap().period_steps(h).unwrap();
                 s = stepper.settle(&sh, &ln, s);
                 for n in 0..settle + measured {
+                    s = sampled(stepper, &sh, &ln, s, n as u64, period);
                     let (next, r) = stepper.step(
                         &sh,
                         &ln,
@@ -263,6 +331,36 @@ fn bad_values_are_rejected_with_clear_errors() {
         ("c0_a", |c| c.spencer.c0_a = f64::NAN, "spencer c0_a"),
         ("alpha_b", |c| c.spencer.alpha_b = -5.0, "spencer alpha_b"),
         (
+            "period NaN",
+            |c| c.spencer.control_period = f64::NAN,
+            "control period = NaN",
+        ),
+        (
+            "period 0",
+            |c| c.spencer.control_period = 0.0,
+            "control period = 0",
+        ),
+        (
+            "period negative",
+            |c| c.spencer.control_period = -1e-3,
+            "control period = -0.001",
+        ),
+        (
+            "period 1e308",
+            |c| c.spencer.control_period = 1e308,
+            "control period = 1e308 s: must be at most 1 s",
+        ),
+        (
+            "period not a multiple of the step",
+            |c| c.integration.dt = Some(3e-4),
+            "control period = 1e-3 s: must be a whole number of steps of 3e-4 s",
+        ),
+        (
+            "period below the step",
+            |c| c.spencer.control_period = 5e-4,
+            "control period = 5e-4 s: must be a whole number of steps of 1e-3 s",
+        ),
+        (
             "voltage above v_max",
             |c| {
                 c.control = Some(ControlLaw::Passive);
@@ -291,6 +389,18 @@ fn bad_values_are_rejected_with_clear_errors() {
     ] {
         let err = with(&f).expect_err(name);
         assert!(err.contains(needle), "{name}: {err}");
+    }
+    for (name, f) in [
+        (
+            "period of 3 steps",
+            (|c: &mut Config| c.spencer.control_period = 3e-3) as fn(&mut Config),
+        ),
+        ("RK4's default step", |c| {
+            c.integration.integrator = Integrator::Rk4
+        }),
+        ("a step of 1e-4 s", |c| c.integration.dt = Some(1e-4)),
+    ] {
+        assert!(with(&f).is_ok(), "{name}: {:?}", with(&f));
     }
     let d = Design {
         blend: 1.5,
@@ -388,7 +498,7 @@ fn a_controlled_study_writes_its_gains() {
 
 /// Each law monomorphised on every vector unit this CPU has agrees with the portable lanes
 /// (fused against separate roundings: f32 1e-6 and f64 1e-12 as tests/vector_units.rs holds the
-/// fixed damper, f32 2e-4 for the on-off laws), on blocks that mix designs of different gains.
+/// fixed damper), on blocks that mix designs of different gains.
 #[test]
 fn every_law_agrees_across_vector_units() {
     use suspgpu::eval::cpu::VectorUnits;
@@ -416,12 +526,7 @@ fn every_law_agrees_across_vector_units() {
         sc.damper = Spencer::default().damper(law);
         sc.length = 40.0;
         let p = prepare(sc);
-        // An on-off law's J is discontinuous in the state: where rounding flips a switching
-        // decision, f32 J moves by up to about 1e-4 (measured 9.4e-5 for skyhook on one of
-        // these 160 trajectories, FMA against separate roundings; f64 2e-16).
-        let on_off = matches!(law, ControlLaw::Skyhook | ControlLaw::Groundhook);
-        let f32_tol = if on_off { 2e-4 } else { 1e-6 };
-        for (precision, tol) in [(Precision::F32, f32_tol), (Precision::F64, 1e-12)] {
+        for (precision, tol) in [(Precision::F32, 1e-6), (Precision::F64, 1e-12)] {
             let run = |units| {
                 CpuEvaluator::with_units(precision, units)
                     .unwrap()
@@ -443,8 +548,33 @@ fn every_law_agrees_across_vector_units() {
     }
 }
 
-/// A step at which RK4 on the coil lag would diverge is refused before anything runs, and no
-/// output folder is made.
+/// `--control-period` reaches the controller: a period that is not a whole number of steps is
+/// refused up front, naming both.
+#[test]
+fn the_control_period_flag_is_checked_against_the_step() {
+    let dir = common::cli::Scratch::new("control-period");
+    let out = dir.path("out");
+    common::cli::usage_error(
+        &[
+            "run",
+            "--model",
+            "mr",
+            "--control",
+            "skyhook",
+            "--control-period",
+            "0.0015",
+            "--speeds",
+            "20",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &["control period", "1.5e-3 s", "steps of 1e-3 s"],
+    );
+    assert!(!out.exists(), "the refused run made its output folder");
+}
+
+/// A step at which RK4 on the coil lag would diverge is refused before anything runs (the
+/// controller sampling every step), and no output folder is made.
 #[test]
 fn a_step_too_long_for_the_coil_lag_is_refused_up_front() {
     let dir = common::cli::Scratch::new("coil-dt");
@@ -458,6 +588,8 @@ fn a_step_too_long_for_the_coil_lag_is_refused_up_front() {
             "--control",
             "skyhook",
             "--dt",
+            "0.03",
+            "--control-period",
             "0.03",
             "--speeds",
             "20",

@@ -355,21 +355,18 @@ fn gpu_matches_cpu_exact_w_with_beta_above_gamma() {
     against_cpu("exact-w, beta > gamma", &mut g, &prepare(sc), &its);
 }
 
-/// Spencer's damper under every control law (the shader's `LAW` pipelines): 12 k_s with
-/// mid-range gains x 2 speeds x 2 class C roads, held to [`against_cpu`]'s tolerances, with the
-/// default integrator, and with classic RK4 for the passive law. (Classic RK4 at 2.5e-5 s under
-/// an on-off law is not held to them: its many steps near the switching surface let f32
-/// rounding choose the switching, and J1 differs by 9e-4 between GPU and CPU f32 and 2.5e-3
-/// between f32 and f64 on this case; MODEL.md §12.)
+/// Spencer's damper under every control law (the shader's `LAW` pipelines), its controller
+/// sampling every 1e-3 s: 12 k_s with mid-range gains x 2 speeds x 2 class C roads, held to
+/// [`against_cpu`]'s tolerances on both integrators at their default steps (exact-w 1e-3 s,
+/// RK4 2.5e-5 s, where the controller samples every 40 steps).
 #[test]
 fn gpu_matches_cpu_every_control_law() {
     let Some(mut g) = gpu(GpuConfig::default()) else {
         return;
     };
-    let cases = ControlLaw::ALL
-        .map(|l| (l, Integrator::ExactW, 1e-3))
+    let cases = [Integrator::ExactW, Integrator::Rk4]
         .into_iter()
-        .chain([(ControlLaw::Passive, Integrator::Rk4, 2.5e-5)]);
+        .flat_map(|i| ControlLaw::ALL.map(|l| (l, i, i.default_dt())));
     for (law, integrator, dt) in cases {
         let mut sc = scenario(
             Model::Mr,

@@ -139,6 +139,15 @@ pub struct PhysicsArgs {
     /// (`[spencer]`) commanded by this law instead of the paper's fixed damper.
     #[arg(help_heading = "MR damper", long, value_enum, value_name = "LAW")]
     pub control: Option<crate::model::ControlLaw>,
+    /// Control period T_c of the semi-active controller, s: it samples the state and holds its
+    /// command (`[spencer] control_period`, default 1e-3 s); a whole number of steps.
+    #[arg(
+        help_heading = "MR damper",
+        long,
+        value_name = "S",
+        allow_hyphen_values = true
+    )]
+    pub control_period: Option<f64>,
     /// Weights w1,w2 of J = w1 J1 + w2 J2.
     #[arg(
         help_heading = "Setup",
@@ -370,6 +379,7 @@ impl PhysicsArgs {
         if self.control.is_some() {
             cfg.control = self.control;
         }
+        set(&mut cfg.spencer.control_period, self.control_period);
         if let Some(w) = self.weights {
             cfg.weights.comfort = w.comfort;
             cfg.weights.road_holding = w.road_holding;

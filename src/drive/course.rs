@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::model::{Design, Metrics, Model, RoadProfile, RoadSet};
 use crate::sim::block::{at_rest, Accumulator, Grid};
 use crate::sim::kernel::{
-    weigh, Lane, LinearRk4, MrExactW, MrRk4, Shared, Stepper, Weighting, WkState,
+    sampled, weigh, Lane, LinearRk4, MrExactW, MrRk4, Shared, Stepper, Weighting, WkState,
 };
 use crate::sim::Integrator;
 use rayon::prelude::*;
@@ -138,7 +138,7 @@ fn trajectory<S: Stepper>(
     let z = |j: u64| road.at(course.position(j));
     let mut track = law.start(course.speed(0));
     let mut z_start = z(0);
-    let mut st = at_rest(z_start);
+    let mut st = stepper.settle(sh, &lane, at_rest(z_start));
     let mut acc = Accumulator::<f64>::default();
     let wk = Weighting::<f64>::new(grid.dt);
     let mut wk_state = WkState::<f64>::at_rest();
@@ -146,6 +146,7 @@ fn trajectory<S: Stepper>(
         let (mid, end) = (2 * n + 1, 2 * n + 2);
         lane.ks = track.advance(course.speed(mid));
         let z_end = z(end);
+        st = sampled(stepper, sh, &lane, st, n, grid.control_steps);
         let (next, r) = stepper.step(sh, &lane, &st, [z_start, z(mid), z_end], grid.dt);
         let weighted = weigh(&wk, &mut wk_state, r.sprung_force);
         let wgt = grid.weight(n);

@@ -74,7 +74,16 @@ pub struct Semiactive {
     pub eta: f64,
     /// Largest command voltage v_max, V.
     pub v_max: f64,
+    /// Control period T_c, s: the digital controller samples the state and holds its command
+    /// until the next sample (zero-order hold).
+    pub control_period: f64,
 }
+
+/// Longest control period, s: a controller slower than 1 Hz does not control a suspension.
+const MAX_CONTROL_PERIOD: f64 = 1.0;
+
+/// How close T_c / dt_max must be to a whole number, relative.
+const PERIOD_STEPS_TOLERANCE: f64 = 1e-6;
 
 impl Semiactive {
     pub fn validate(&self) -> Result<()> {
@@ -82,7 +91,33 @@ impl Semiactive {
         non_negative("spencer c0_b", self.c0_b, "N s/(m V)")?;
         non_negative("spencer c1_b", self.c1_b, "N s/(m V)")?;
         positive("spencer eta", self.eta, "1/s")?;
-        positive("spencer v_max", self.v_max, "V")
+        positive("spencer v_max", self.v_max, "V")?;
+        positive("control period", self.control_period, "s")?;
+        if self.control_period > MAX_CONTROL_PERIOD {
+            return Err(Error::invalid(
+                "control period",
+                format!("{:e} s", self.control_period),
+                &format!("must be at most {MAX_CONTROL_PERIOD} s"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Steps m of the largest step `dt_max` (s) per control period: the controller samples
+    /// every m steps, so a grid step dt <= dt_max samples every m dt. Refused unless T_c is a
+    /// whole number of steps, so that the samples fall on step boundaries.
+    pub fn period_steps(&self, dt_max: f64) -> Result<u64> {
+        self.validate()?;
+        let ratio = self.control_period / dt_max;
+        let m = ratio.round();
+        if m < 1.0 || (ratio - m).abs() > PERIOD_STEPS_TOLERANCE * m {
+            return Err(Error::invalid(
+                "control period",
+                format!("{:e} s", self.control_period),
+                &format!("must be a whole number of steps of {dt_max:e} s"),
+            ));
+        }
+        Ok(m as u64)
     }
 }
 
@@ -115,6 +150,8 @@ pub struct Spencer {
     pub eta: f64,
     /// Largest command voltage, V.
     pub v_max: f64,
+    /// Control period T_c of the digital controller, s (default 1e-3 s: a 1 kHz controller).
+    pub control_period: f64,
 }
 
 /// Spencer et al. (1997), Table 1, in the publication's units: N/cm, N s/cm, per volt, cm^-2,
@@ -137,6 +174,10 @@ mod published {
     pub const V_MAX: f64 = 2.25;
 }
 
+/// A 1 kHz controller, s: a typical semi-active suspension ECU rate, and a whole number of the
+/// default steps (exact-w 1e-3 s, RK4 2.5e-5 s).
+pub const DEFAULT_CONTROL_PERIOD: f64 = 1e-3;
+
 impl Default for Spencer {
     fn default() -> Self {
         use published as p;
@@ -157,6 +198,7 @@ impl Default for Spencer {
             n: p::N,
             eta: p::ETA,
             v_max: p::V_MAX,
+            control_period: DEFAULT_CONTROL_PERIOD,
         }
     }
 }
@@ -182,6 +224,7 @@ impl Spencer {
                 c1_b: self.c1_b,
                 eta: self.eta,
                 v_max: self.v_max,
+                control_period: self.control_period,
             }),
         }
     }

@@ -2,7 +2,7 @@
 //! one trajectory, and where the lanes share a road realisation each road sample is read once
 //! per block.
 
-use super::kernel::{weigh, Lane, Rates, Shared, State, Stepper, Weighting, WkState};
+use super::kernel::{sampled, weigh, Lane, Rates, Shared, State, Stepper, Weighting, WkState};
 use super::simd::Pack;
 use super::wgsl::wgsl_struct;
 use super::Real;
@@ -22,6 +22,9 @@ pub struct Grid {
     pub steps: u64,
     /// Warm-up steps before the measured part.
     pub warm_steps: u64,
+    /// Steps per control sample m (1 without a controller): the controller samples the state
+    /// at the start of every step n (warm-up included) with n % m == 0.
+    pub control_steps: u64,
 }
 
 impl Grid {
@@ -146,8 +149,8 @@ impl<T: Real> Accumulator<T> {
     }
 }
 
-/// The state at rest on the road: z_s = z_u = z_r(0), x = y = w = 0, velocities 0, coil 0
-/// (a stepper's `settle` sets it to its command).
+/// The state at rest on the road: z_s = z_u = z_r(0), x = y = w = 0, velocities 0, coil and
+/// command 0 (a stepper's `settle` sets both to its command).
 pub fn at_rest<P: Pack>(zr0: P) -> State<P> {
     let zero = P::splat(P::Scalar::zero());
     State {
@@ -158,6 +161,7 @@ pub fn at_rest<P: Pack>(zr0: P) -> State<P> {
         y: zero,
         w: zero,
         coil: zero,
+        command: zero,
     }
 }
 
@@ -228,6 +232,7 @@ pub fn integrate_block<P: Pack, S: Stepper>(
     for n in 0..total {
         let z_mid = block_roads.at(2 * n + 1);
         let z_end = block_roads.at(2 * n + 2);
+        st = sampled(stepper, sh, &ln, st, n as u64, grid.control_steps);
         let (next, r) = stepper.step(sh, &ln, &st, [z_start, z_mid, z_end], h);
         let weighted = weigh(&wk, &mut wk_state, r.sprung_force);
         let wgt = grid.weight(n as u64);

@@ -92,7 +92,9 @@ wgsl_struct! {
 
 wgsl_struct! {
     /// State of one trajectory: positions m, velocities m/s; y (m) and w (m) are the damper's,
-    /// `coil` its coil state u_c (V; 0 for the fixed damper).
+    /// `coil` its coil state u_c (V) and `command` the controller's held command v (V), both 0
+    /// for the fixed damper. The command has no rate: it changes only where the controller
+    /// samples ([`sampled`]), between steps, so every step's right-hand side is smooth.
     #[derive(Clone, Copy, Debug, Default, PartialEq)]
     pub struct State<P> {
         pub zs: P,
@@ -102,6 +104,7 @@ wgsl_struct! {
         pub y: P,
         pub w: P,
         pub coil: P,
+        pub command: P,
     }
 }
 
@@ -285,6 +288,7 @@ impl<P: Pack> State<P> {
             y: self.y.lane(l),
             w: self.w.lane(l),
             coil: self.coil.lane(l),
+            command: self.command.lane(l),
         }
     }
 }
@@ -317,6 +321,7 @@ pub fn rates_linear<P: Pack>(
             y: zero,
             w: zero,
             coil: zero,
+            command: zero,
         },
         slip: zero,
         sprung_force: -spring_damper,
@@ -387,8 +392,16 @@ pub fn damper_rates<P: Pack>(
 /// Which MR damper a stepper integrates: its coefficients and coil rate at a state. A type,
 /// so that the choice is made per pipeline and nothing branches per step.
 pub trait Damper: Copy + Default + Send + Sync + 'static {
+    /// Whether the damper has a coil and a controller: without, the steps skip the coil and
+    /// the command at compile time.
+    const COIL: bool;
     /// The coefficients at state `s` and the coil rate u̇_c (V/s).
     fn field<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>) -> (Coefficients<P>, P);
+    /// The state with the command resampled from it (the controller's sample).
+    #[inline(always)]
+    fn hold<P: Pack>(_sh: &Shared<P::Scalar>, _ln: &Lane<P>, s: State<P>) -> State<P> {
+        s
+    }
     /// The state at rest with the coil settled at its command there.
     #[inline(always)]
     fn settle<P: Pack>(_sh: &Shared<P::Scalar>, _ln: &Lane<P>, s: State<P>) -> State<P> {
@@ -400,11 +413,13 @@ pub trait Damper: Copy + Default + Send + Sync + 'static {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct FixedDamper;
 
-/// Spencer's damper under the control law `L`: u̇_c = η (v − u_c), v = `L::command`.
+/// Spencer's damper under the control law `L`: u̇_c = η (v − u_c), v the command `L::command`
+/// held since the controller's last sample.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SpencerDamper<L>(PhantomData<L>);
 
 impl Damper for FixedDamper {
+    const COIL: bool = false;
     #[inline(always)]
     fn field<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, _s: &State<P>) -> (Coefficients<P>, P) {
         (Coefficients::fixed(sh, ln), all(P::Scalar::zero()))
@@ -412,15 +427,25 @@ impl Damper for FixedDamper {
 }
 
 impl<L: Law> Damper for SpencerDamper<L> {
+    const COIL: bool = true;
     #[inline(always)]
     fn field<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>) -> (Coefficients<P>, P) {
-        let coil_rate = all::<P>(sh.eta) * (L::command(sh, ln, s) - s.coil);
+        let coil_rate = all::<P>(sh.eta) * (s.command - s.coil);
         (Coefficients::spencer(sh, ln, s.coil), coil_rate)
     }
     #[inline(always)]
-    fn settle<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
+    fn hold<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
         State {
-            coil: L::command(sh, ln, &s),
+            command: L::command(sh, ln, &s),
+            ..s
+        }
+    }
+    #[inline(always)]
+    fn settle<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
+        let command = L::command(sh, ln, &s);
+        State {
+            coil: command,
+            command,
             ..s
         }
     }
@@ -456,6 +481,7 @@ pub fn rates_mr<P: Pack, D: Damper>(
             y: yd,
             w: w_rate(sh, u, s.w),
             coil: coil_rate,
+            command: all(P::Scalar::zero()),
         },
         slip: u,
         sprung_force: -suspension,
@@ -550,9 +576,10 @@ pub fn short_slip<P: Pack>(sh: &Shared<P::Scalar>, w0: P, ds: P) -> P {
     (g * ds).mul_add(all::<P>(P::Scalar::one()) - b * w0 * ds, w0)
 }
 
-/// A state advanced by `h` times the rates.
+/// A state advanced by `h` times the rates; the held command is carried, and the coil of a
+/// stepper without one is left alone (at compile time).
 #[inline(always)]
-fn euler<P: Pack>(s: &State<P>, d: &State<P>, h: P::Scalar) -> State<P> {
+fn euler<P: Pack, S: Stepper>(s: &State<P>, d: &State<P>, h: P::Scalar) -> State<P> {
     let h = all::<P>(h);
     State {
         zs: d.zs.mul_add(h, s.zs),
@@ -561,7 +588,12 @@ fn euler<P: Pack>(s: &State<P>, d: &State<P>, h: P::Scalar) -> State<P> {
         vu: d.vu.mul_add(h, s.vu),
         y: d.y.mul_add(h, s.y),
         w: d.w.mul_add(h, s.w),
-        coil: d.coil.mul_add(h, s.coil),
+        coil: if S::COIL {
+            d.coil.mul_add(h, s.coil)
+        } else {
+            s.coil
+        },
+        command: s.command,
     }
 }
 
@@ -571,9 +603,16 @@ fn rk4_sum<P: Pack>(k1: P, k2: P, k3: P, k4: P) -> P {
     (k2 + k3).mul_add(all(P::Scalar::of(2.0)), k1 + k4)
 }
 
-/// Six times the RK4 mean of the stage rates.
+/// Six times the RK4 mean of the stage rates (the coil's only for a stepper with one; the
+/// command has no rate).
 #[inline(always)]
-fn combine<P: Pack>(k1: &State<P>, k2: &State<P>, k3: &State<P>, k4: &State<P>) -> State<P> {
+fn combine<P: Pack, S: Stepper>(
+    k1: &State<P>,
+    k2: &State<P>,
+    k3: &State<P>,
+    k4: &State<P>,
+) -> State<P> {
+    let zero = all::<P>(P::Scalar::zero());
     State {
         zs: rk4_sum(k1.zs, k2.zs, k3.zs, k4.zs),
         vs: rk4_sum(k1.vs, k2.vs, k3.vs, k4.vs),
@@ -581,7 +620,12 @@ fn combine<P: Pack>(k1: &State<P>, k2: &State<P>, k3: &State<P>, k4: &State<P>) 
         vu: rk4_sum(k1.vu, k2.vu, k3.vu, k4.vu),
         y: rk4_sum(k1.y, k2.y, k3.y, k4.y),
         w: rk4_sum(k1.w, k2.w, k3.w, k4.w),
-        coil: rk4_sum(k1.coil, k2.coil, k3.coil, k4.coil),
+        coil: if S::COIL {
+            rk4_sum(k1.coil, k2.coil, k3.coil, k4.coil)
+        } else {
+            zero
+        },
+        command: zero,
     }
 }
 
@@ -592,6 +636,8 @@ pub trait Stepper: Copy + Default + Send + Sync + 'static {
     /// interleaves more independent packs to hide their latency. Measured on W1 with AVX-512:
     /// exact-w +13 % with four register sets instead of two, classic RK4 -15 %.
     const LONG_CHAINS: bool = false;
+    /// Whether the damper has a coil and a controller ([`Damper::COIL`]).
+    const COIL: bool = false;
     fn rates<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>, zr: P)
         -> Rates<P>;
     /// Road heights at the step's start, middle and end; step h (s). Classic RK4 of
@@ -610,6 +656,30 @@ pub trait Stepper: Copy + Default + Send + Sync + 'static {
     /// The state at rest with any internal state settled (the coil at its command).
     #[inline(always)]
     fn settle<P: Pack>(&self, _sh: &Shared<P::Scalar>, _ln: &Lane<P>, s: State<P>) -> State<P> {
+        s
+    }
+    /// The state with the controller's command resampled from it ([`Damper::hold`]).
+    #[inline(always)]
+    fn hold<P: Pack>(&self, _sh: &Shared<P::Scalar>, _ln: &Lane<P>, s: State<P>) -> State<P> {
+        s
+    }
+}
+
+/// The start state of step n (global, warm-up included) after the controller's sample: the
+/// command is resampled where n starts a control period of `control_steps` steps and held
+/// until the next (zero-order hold). Compile-time absent for a stepper without a coil.
+#[inline(always)]
+pub fn sampled<P: Pack, S: Stepper>(
+    stepper: S,
+    sh: &Shared<P::Scalar>,
+    ln: &Lane<P>,
+    s: State<P>,
+    n: u64,
+    control_steps: u64,
+) -> State<P> {
+    if S::COIL && n.is_multiple_of(control_steps) {
+        stepper.hold(sh, ln, s)
+    } else {
         s
     }
 }
@@ -642,23 +712,24 @@ fn rk4<P: Pack, S: Stepper>(
 ) -> (State<P>, Rates<P>) {
     let half = h * P::Scalar::of(0.5);
     let r1 = stepper.rates(sh, ln, s, zr[0]);
-    let r2 = stepper.rates(sh, ln, &euler(s, &r1.d, half), zr[1]);
-    let r3 = stepper.rates(sh, ln, &euler(s, &r2.d, half), zr[1]);
-    let r4 = stepper.rates(sh, ln, &euler(s, &r3.d, h), zr[2]);
+    let r2 = stepper.rates(sh, ln, &euler::<P, S>(s, &r1.d, half), zr[1]);
+    let r3 = stepper.rates(sh, ln, &euler::<P, S>(s, &r2.d, half), zr[1]);
+    let r4 = stepper.rates(sh, ln, &euler::<P, S>(s, &r3.d, h), zr[2]);
     let sixth = h * P::Scalar::of(1.0 / 6.0);
-    (euler(s, &combine(&r1.d, &r2.d, &r3.d, &r4.d), sixth), r1)
+    let mean = combine::<P, S>(&r1.d, &r2.d, &r3.d, &r4.d);
+    (euler::<P, S>(s, &mean, sixth), r1)
 }
 
 /// The predictor of an exact-w stage: the RK4 Euler predictor, with w exact for the slip the
 /// predictor reaches, w = Φ(w_n, u dt).
 #[inline(always)]
-fn exact_w_stage<P: Pack, const BACK_TANH: bool>(
+fn exact_w_stage<P: Pack, S: Stepper, const BACK_TANH: bool>(
     sh: &Shared<P::Scalar>,
     s: &State<P>,
     r: &Rates<P>,
     dt: P::Scalar,
 ) -> State<P> {
-    let mut p = euler(s, &r.d, dt);
+    let mut p = euler::<P, S>(s, &r.d, dt);
     p.w = advance_w::<P, BACK_TANH>(sh, s.w, r.slip * all(dt));
     p
 }
@@ -677,6 +748,7 @@ impl Stepper for LinearRk4 {
 }
 
 impl<D: Damper> Stepper for MrRk4<D> {
+    const COIL: bool = D::COIL;
     #[inline(always)]
     fn rates<P: Pack>(
         &self,
@@ -690,11 +762,16 @@ impl<D: Damper> Stepper for MrRk4<D> {
     #[inline(always)]
     fn settle<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
         D::settle(sh, ln, s)
+    }
+    #[inline(always)]
+    fn hold<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
+        D::hold(sh, ln, s)
     }
 }
 
 impl<const BACK_TANH: bool, D: Damper> Stepper for MrExactW<BACK_TANH, D> {
     const LONG_CHAINS: bool = true;
+    const COIL: bool = D::COIL;
     #[inline(always)]
     fn rates<P: Pack>(
         &self,
@@ -708,6 +785,10 @@ impl<const BACK_TANH: bool, D: Damper> Stepper for MrExactW<BACK_TANH, D> {
     #[inline(always)]
     fn settle<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
         D::settle(sh, ln, s)
+    }
+    #[inline(always)]
+    fn hold<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
+        D::hold(sh, ln, s)
     }
     #[inline(always)]
     fn step<P: Pack>(
@@ -720,15 +801,16 @@ impl<const BACK_TANH: bool, D: Damper> Stepper for MrExactW<BACK_TANH, D> {
     ) -> (State<P>, Rates<P>) {
         let half = h * P::Scalar::of(0.5);
         let r1 = self.rates(sh, ln, s, zr[0]);
-        let p2 = exact_w_stage::<P, BACK_TANH>(sh, s, &r1, half);
+        let p2 = exact_w_stage::<P, Self, BACK_TANH>(sh, s, &r1, half);
         let r2 = self.rates(sh, ln, &p2, zr[1]);
-        let p3 = exact_w_stage::<P, BACK_TANH>(sh, s, &r2, half);
+        let p3 = exact_w_stage::<P, Self, BACK_TANH>(sh, s, &r2, half);
         let r3 = self.rates(sh, ln, &p3, zr[1]);
-        let p4 = exact_w_stage::<P, BACK_TANH>(sh, s, &r3, h);
+        let p4 = exact_w_stage::<P, Self, BACK_TANH>(sh, s, &r3, h);
         let r4 = self.rates(sh, ln, &p4, zr[2]);
         let sixth = h * P::Scalar::of(1.0 / 6.0);
         let slip = rk4_sum(r1.slip, r2.slip, r3.slip, r4.slip) * all(sixth);
-        let mut next = euler(s, &combine(&r1.d, &r2.d, &r3.d, &r4.d), sixth);
+        let mean = combine::<P, Self>(&r1.d, &r2.d, &r3.d, &r4.d);
+        let mut next = euler::<P, Self>(s, &mean, sixth);
         next.w = advance_w_reversing::<P, BACK_TANH>(sh, s.w, slip, r1.slip, r4.slip, h);
         (next, r1)
     }

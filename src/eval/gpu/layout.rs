@@ -35,7 +35,8 @@ wgsl_struct! {
         pub total: u32,
         /// Warm-up steps.
         pub warm: u32,
-        pub _pad: u32,
+        /// Steps per control sample (block.rs `Grid::control_steps`).
+        pub control_steps: u32,
     }
 }
 

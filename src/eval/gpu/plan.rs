@@ -167,7 +167,9 @@ pub fn sub_batches(
                     road: offset,
                     total,
                     warm: grid.warm_steps as u32,
-                    _pad: 0,
+                    // A period beyond u32::MAX steps is beyond every trajectory's steps
+                    // (`check_sizes`): the same one sample at the start.
+                    control_steps: u32::try_from(grid.control_steps).unwrap_or(u32::MAX),
                 });
                 cur.outputs.push((i * realisations + road, speed));
                 cur.max_total = cur.max_total.max(total);
