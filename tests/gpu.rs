@@ -356,9 +356,12 @@ fn gpu_matches_cpu_exact_w_with_beta_above_gamma() {
 }
 
 /// Spencer's damper under every control law (the shader's `LAW` pipelines), its controller
-/// sampling every 1e-3 s: 12 k_s with mid-range gains x 2 speeds x 2 class C roads, held to
+/// sampling every 1e-3 s: 12 k_s with mid-range gains x 2 speeds x 2 roads, held to
 /// [`against_cpu`]'s tolerances on both integrators at their default steps (exact-w 1e-3 s,
-/// RK4 2.5e-5 s, where the controller samples every 40 steps).
+/// RK4 2.5e-5 s, where the controller samples every 40 steps). Exact-w on class C; RK4 on
+/// class B: on class C this damper puts 2.5e-5 s at RK4's stability limit (MODEL.md §12:
+/// 2.6e-3 off the converged J even for the passive law), where f32 rounding grows until it
+/// flips a skyhook sample (GPU vs CPU f32 1.7e-3 in J1).
 #[test]
 fn gpu_matches_cpu_every_control_law() {
     let Some(mut g) = gpu(GpuConfig::default()) else {
@@ -368,9 +371,13 @@ fn gpu_matches_cpu_every_control_law() {
         .into_iter()
         .flat_map(|i| ControlLaw::ALL.map(|l| (l, i, i.default_dt())));
     for (law, integrator, dt) in cases {
+        let class = match integrator {
+            Integrator::ExactW => RoadClass::C,
+            Integrator::Rk4 => RoadClass::B,
+        };
         let mut sc = scenario(
             Model::Mr,
-            roads(RoadClass::C, 2, 31),
+            roads(class, 2, 31),
             &[10.0, 30.0],
             integrator,
             dt,
@@ -393,7 +400,7 @@ fn gpu_matches_cpu_every_control_law() {
                 ..it
             })
             .collect();
-        let what = format!("{} {}", law.name(), integrator.name());
+        let what = format!("{} {} class {class:?}", law.name(), integrator.name());
         against_cpu(&what, &mut g, &prepare(sc), &its);
     }
 }
