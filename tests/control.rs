@@ -600,3 +600,65 @@ fn a_step_too_long_for_the_coil_lag_is_refused_up_front() {
     );
     assert!(!out.exists(), "the refused run made its output folder");
 }
+
+/// The step study of examples/step_study.rs in short (class B, 100 m at 10 and 40 m/s, 3 k_s,
+/// 2 roads, the study's gains), in f64, against a converged reference: RK4 with the step halved
+/// from 1e-5 s, the control period fixed at 1e-3 s, until J1 and J2 move by less than 1e-5.
+/// With the zero-order hold every law's scheme keeps its order inside a control period; what
+/// is left at the default exact-w step comes from samples where the state error flips the
+/// command of a law that switches (MODEL.md §12). So: passive and hybrid within 1e-4 in J
+/// (0.15 J1 + 0.85 J2) at the default 1e-3 s, and every law within 1e-4 at 2.5e-4 s.
+#[test]
+fn every_law_keeps_the_step_study_accuracy() {
+    let designs: Vec<Item> = items(&[4_000.0, 16_000.0, 60_000.0], 2)
+        .into_iter()
+        .map(|it| Item {
+            design: Design {
+                voltage: 0.75,
+                control_gain: 50.0,
+                blend: 0.5,
+                ..it.design
+            },
+            ..it
+        })
+        .collect();
+    let road_set = roads(RoadClass::B, 2, 7);
+    let j = |m: &suspgpu::model::Metrics| suspgpu::model::Weights::default().of(m);
+    for law in ControlLaw::ALL {
+        let run = |integrator, dt: f64| {
+            let mut sc = scenario(Model::Mr, road_set.clone(), &[10.0, 40.0], integrator, dt);
+            sc.damper = Spencer::default().damper(law);
+            let got = CpuEvaluator::new(Precision::F64)
+                .evaluate(&prepare(sc), &designs)
+                .unwrap();
+            assert_none_failed(&format!("{law:?} {} {dt:e}", integrator.name()), &got);
+            got
+        };
+        let mut dt = 1e-5;
+        let mut reference = run(Integrator::Rk4, dt);
+        loop {
+            dt /= 2.0;
+            let finer = run(Integrator::Rk4, dt);
+            let change = common::max_rel(&reference, &finer, common::j1).max(common::max_rel(
+                &reference,
+                &finer,
+                common::j2,
+            ));
+            reference = finer;
+            assert!(
+                dt > 1e-6,
+                "{law:?}: the reference does not converge ({change:e})"
+            );
+            if change < 1e-5 {
+                break;
+            }
+        }
+        let error = |dt| common::max_rel(&run(Integrator::ExactW, dt), &reference, j);
+        let (default, fine) = (error(Integrator::ExactW.default_dt()), error(2.5e-4));
+        eprintln!("{law:?}: J off by {default:.2e} at 1e-3 s, {fine:.2e} at 2.5e-4 s");
+        assert!(fine <= 1e-4, "{law:?} at 2.5e-4 s: {fine:e}");
+        if matches!(law, ControlLaw::Passive | ControlLaw::Hybrid) {
+            assert!(default <= 1e-4, "{law:?} at 1e-3 s: {default:e}");
+        }
+    }
+}
