@@ -128,7 +128,7 @@ struct State {
     y: f32,
     w: f32,
     coil: f32,
-    // The controller's held command v (V): no rate, changed only by `hold`.
+    // The controller's held command v (V): no rate, changed only by `sampled`.
     command: f32,
 }
 

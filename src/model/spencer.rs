@@ -110,7 +110,8 @@ impl Semiactive {
         self.validate()?;
         let ratio = self.control_period / dt_max;
         let m = ratio.round();
-        if m < 1.0 || (ratio - m).abs() > PERIOD_STEPS_TOLERANCE * m {
+        // Written so that a NaN or infinite ratio is refused too.
+        if !(m >= 1.0 && (ratio - m).abs() <= PERIOD_STEPS_TOLERANCE * m) {
             return Err(Error::invalid(
                 "control period",
                 format!("{:e} s", self.control_period),
