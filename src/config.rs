@@ -722,10 +722,13 @@ impl Config {
         for model in self.study.models.list() {
             self.genes(model)?;
         }
-        if !self.control.is_empty() {
+        if let Some(law) = self.law()? {
             self.spencer.validate()?;
+            if let Some(controller) = self.spencer.damper(law).semiactive {
+                controller.period_steps(self.integration.dt_max())?;
+            }
             let [_, v_high] = self.search.voltage_bounds;
-            if self.control.contains(&ControlLaw::Passive) && v_high > self.spencer.v_max {
+            if law == ControlLaw::Passive && v_high > self.spencer.v_max {
                 return Err(Error::invalid(
                     "voltage bounds",
                     v_high,

@@ -141,6 +141,15 @@ pub struct PhysicsArgs {
     /// each law optimised on the same roads and compared with the best passive design.
     #[arg(help_heading = "MR damper", long, value_name = "LAW[,LAW...]", value_parser = control_arg)]
     pub control: Option<String>,
+    /// Control period T_c of the semi-active controller, s: it samples the state and holds its
+    /// command (`[spencer] control_period`, default 1e-3 s); a whole number of steps.
+    #[arg(
+        help_heading = "MR damper",
+        long,
+        value_name = "S",
+        allow_hyphen_values = true
+    )]
+    pub control_period: Option<f64>,
     /// Weights w1,w2 of J = w1 J1 + w2 J2.
     #[arg(
         help_heading = "Setup",
@@ -379,6 +388,7 @@ impl PhysicsArgs {
         if let Some(laws) = &self.control {
             cfg.control = crate::config::laws_text::parse(laws)?;
         }
+        set(&mut cfg.spencer.control_period, self.control_period);
         if let Some(w) = self.weights {
             cfg.weights.comfort = w.comfort;
             cfg.weights.road_holding = w.road_holding;

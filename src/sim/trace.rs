@@ -6,7 +6,8 @@
 use super::block::at_rest;
 use super::control;
 use super::kernel::{
-    FixedDamper, Lane, LinearRk4, MrExactW, MrRk4, Rates, Shared, SpencerDamper, State, Stepper,
+    sampled, FixedDamper, Lane, LinearRk4, MrExactW, MrRk4, Rates, Shared, SpencerDamper, State,
+    Stepper,
 };
 use super::Integrator;
 use crate::batch::Scenario;
@@ -79,6 +80,7 @@ pub fn trace(
         lane: Lane::new(scenario.model, &scenario.damper, design),
         z,
         dt: grid.dt,
+        control_steps: grid.control_steps,
         first: total.saturating_sub((window / grid.dt).round() as usize),
     };
     let law = scenario.damper.semiactive.map(|f| f.law);
@@ -108,6 +110,8 @@ struct Run {
     z: Vec<f64>,
     /// s.
     dt: f64,
+    /// Steps per control period (the controller's zero-order hold).
+    control_steps: u64,
     first: usize,
 }
 
@@ -138,6 +142,7 @@ impl Run {
         let mut st = stepper.settle(sh, ln, at_rest(z[0]));
         let mut nodes = Vec::with_capacity(total + 1 - self.first.min(total));
         for n in 0..total {
+            st = sampled(stepper, sh, ln, st, n as u64, self.control_steps);
             let (next, r) =
                 stepper.step(sh, ln, &st, [z[2 * n], z[2 * n + 1], z[2 * n + 2]], self.dt);
             if n >= self.first {
