@@ -255,7 +255,7 @@ impl RoadConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct IntegrationConfig {
     pub integrator: Integrator,
-    /// Largest step, s; default per integrator (`Integrator::default_dt`).
+    /// Largest step, s; default per integrator and control law (`Integrator::default_dt`).
     pub dt: Option<f64>,
     pub precision: Precision,
 }
@@ -271,8 +271,9 @@ impl Default for IntegrationConfig {
 }
 
 impl IntegrationConfig {
-    pub fn dt_max(&self) -> f64 {
-        self.dt.unwrap_or_else(|| self.integrator.default_dt())
+    /// The largest step for the damper that `law` commands (None: the fixed damper).
+    pub fn dt_max(&self, law: Option<ControlLaw>) -> f64 {
+        self.dt.unwrap_or_else(|| self.integrator.default_dt(law))
     }
 }
 
@@ -725,7 +726,7 @@ impl Config {
         if let Some(law) = self.law()? {
             self.spencer.validate()?;
             if let Some(controller) = self.spencer.damper(law).semiactive {
-                controller.period_steps(self.integration.dt_max())?;
+                controller.period_steps(self.integration.dt_max(Some(law)))?;
             }
             let [_, v_high] = self.search.voltage_bounds;
             if law == ControlLaw::Passive && v_high > self.spencer.v_max {
@@ -749,7 +750,7 @@ impl Config {
         self.validate_constraints()?;
         self.validate_pareto()?;
         self.validate_classes()?;
-        crate::error::positive("dt", self.integration.dt_max(), "s")
+        crate::error::positive("dt", self.integration.dt_max(None), "s")
     }
 
     /// The road classes of the schedule, the roads' own class first.
@@ -945,7 +946,7 @@ impl Config {
             length: self.road.length,
             warmup: self.road.warmup,
             integrator: self.integration.integrator,
-            dt_max: self.integration.dt_max(),
+            dt_max: self.integration.dt_max(self.law_of(model)?),
             road_scale: Vec::new(),
         })
     }

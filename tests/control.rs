@@ -606,8 +606,9 @@ fn a_step_too_long_for_the_coil_lag_is_refused_up_front() {
 /// from 1e-5 s, the control period fixed at 1e-3 s, until J1 and J2 move by less than 1e-5.
 /// With the zero-order hold every law's scheme keeps its order inside a control period; what
 /// is left at the default exact-w step comes from samples where the state error flips the
-/// command of a law that switches (MODEL.md §12). So: passive and hybrid within 1e-4 in J
-/// (0.15 J1 + 0.85 J2) at the default 1e-3 s, and every law within 1e-4 at 2.5e-4 s.
+/// command of a law that switches (MODEL.md §12). So every law within 1e-4 in J
+/// (0.15 J1 + 0.85 J2) at its default exact-w step (`Integrator::default_dt`: 1e-3 s for
+/// passive, 2.5e-4 s for the feedback laws).
 #[test]
 fn every_law_keeps_the_step_study_accuracy() {
     let designs: Vec<Item> = items(&[4_000.0, 16_000.0, 60_000.0], 2)
@@ -654,11 +655,9 @@ fn every_law_keeps_the_step_study_accuracy() {
             }
         }
         let error = |dt| common::max_rel(&run(Integrator::ExactW, dt), &reference, j);
-        let (default, fine) = (error(Integrator::ExactW.default_dt()), error(2.5e-4));
-        eprintln!("{law:?}: J off by {default:.2e} at 1e-3 s, {fine:.2e} at 2.5e-4 s");
-        assert!(fine <= 1e-4, "{law:?} at 2.5e-4 s: {fine:e}");
-        if matches!(law, ControlLaw::Passive | ControlLaw::Hybrid) {
-            assert!(default <= 1e-4, "{law:?} at 1e-3 s: {default:e}");
-        }
+        let dt = Integrator::ExactW.default_dt(Some(law));
+        let default = error(dt);
+        eprintln!("{law:?}: J off by {default:.2e} at its default step {dt:e} s");
+        assert!(default <= 1e-4, "{law:?} at {dt:e} s: {default:e}");
     }
 }

@@ -289,7 +289,7 @@ fn equivalence(model: Model, integrator: Integrator) {
     let mut trajectories = 0;
     for (class, seed) in [(RoadClass::A, 11), (RoadClass::C, 12)] {
         let dt = match (integrator, class) {
-            (Integrator::ExactW, _) => Integrator::ExactW.default_dt(),
+            (Integrator::ExactW, _) => Integrator::ExactW.default_dt(None),
             (Integrator::Rk4, RoadClass::C) => 5e-5,
             (Integrator::Rk4, _) => 1e-4,
         };
@@ -357,11 +357,11 @@ fn gpu_matches_cpu_exact_w_with_beta_above_gamma() {
 
 /// Spencer's damper under every control law (the shader's `LAW` pipelines), its controller
 /// sampling every 1e-3 s: 12 k_s with mid-range gains x 2 speeds x 2 roads, held to
-/// [`against_cpu`]'s tolerances on both integrators at their default steps (exact-w 1e-3 s,
-/// RK4 2.5e-5 s, where the controller samples every 40 steps). Exact-w on class C; RK4 on
-/// class B: on class C this damper puts 2.5e-5 s at RK4's stability limit (MODEL.md §12:
-/// 2.6e-3 off the converged J even for the passive law), where f32 rounding grows until it
-/// flips a skyhook sample (GPU vs CPU f32 1.7e-3 in J1).
+/// [`against_cpu`]'s tolerances on class C on both integrators at their default steps for
+/// the law (`Integrator::default_dt`: exact-w 1e-3 s passive, 2.5e-4 s the feedback laws;
+/// RK4 1e-5 s, where the controller samples every 100 steps). At RK4's 2.5e-5 s of the fixed
+/// damper, this damper is at RK4's stability limit on class C, and f32 rounding grows until it
+/// flips a skyhook sample (GPU vs CPU f32 1.7e-3 in J1; MODEL.md §12).
 #[test]
 fn gpu_matches_cpu_every_control_law() {
     let Some(mut g) = gpu(GpuConfig::default()) else {
@@ -369,12 +369,9 @@ fn gpu_matches_cpu_every_control_law() {
     };
     let cases = [Integrator::ExactW, Integrator::Rk4]
         .into_iter()
-        .flat_map(|i| ControlLaw::ALL.map(|l| (l, i, i.default_dt())));
+        .flat_map(|i| ControlLaw::ALL.map(|l| (l, i, i.default_dt(Some(l)))));
     for (law, integrator, dt) in cases {
-        let class = match integrator {
-            Integrator::ExactW => RoadClass::C,
-            Integrator::Rk4 => RoadClass::B,
-        };
+        let class = RoadClass::C;
         let mut sc = scenario(
             Model::Mr,
             roads(class, 2, 31),

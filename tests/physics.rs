@@ -254,7 +254,7 @@ fn default_step_is_within_1e4_of_a_converged_solution() {
             roads.clone(),
             &[10.0, 40.0],
             default,
-            default.default_dt(),
+            default.default_dt(None),
         ));
         for precision in [Precision::F32, Precision::F64] {
             let got = CpuEvaluator::new(precision).evaluate(&p, &items).unwrap();
@@ -313,7 +313,7 @@ fn controlled_damper_step_accuracy() {
             assert_none_failed("converged reference", &reference);
             let default = Integrator::ExactW;
             for precision in [Precision::F32, Precision::F64] {
-                let got = run(default, default.default_dt(), precision);
+                let got = run(default, default.default_dt(None), precision);
                 let what = format!("{law:?} class {class:?} {precision:?}");
                 assert_none_failed(&what, &got);
                 let (e1, e2) = (max_rel(&got, &reference, j1), max_rel(&got, &reference, j2));

@@ -130,7 +130,7 @@ fn max_rel(a: &[Metrics], b: &[Metrics], f: fn(&Metrics) -> f64) -> f64 {
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {
-    let dt = a.dt.unwrap_or_else(|| a.integrator.default_dt());
+    let dt = a.dt.unwrap_or_else(|| a.integrator.default_dt(None));
     let start = Instant::now();
     let (scenario, items) = w1_scenario(a.scale, a.integrator, dt)?;
     // Held at once: the results, a later repeat's, and the CPU's for --compare-cpu.

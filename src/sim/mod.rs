@@ -10,6 +10,7 @@ pub mod trace;
 pub mod wgsl;
 
 use serde::{Deserialize, Serialize};
+use crate::model::ControlLaw;
 
 /// Floating-point type of the time-domain kernel: f32 to match a GPU, f64 to measure accuracy.
 pub trait Real:
@@ -123,12 +124,18 @@ impl Integrator {
         }
     }
 
-    /// Default largest step, s, chosen from the step study (README, "Accuracy"): J1 and J2
-    /// within 1e-4 of a converged f64 solution on classes A-C, 10-40 m/s, k_s 4 000-60 000 N/m.
-    pub fn default_dt(self) -> f64 {
-        match self {
-            Integrator::Rk4 => 2.5e-5,
-            Integrator::ExactW => 1e-3,
+    /// Default largest step, s, chosen from the step studies (README, "Accuracy"; MODEL.md
+    /// §12): J within 1e-4 of a converged f64 solution on classes A-C, 10-40 m/s, k_s
+    /// 4 000-60 000 N/m, for the damper that `law` commands (None: the fixed damper). Spencer's
+    /// damper puts classic RK4 at its stability limit on class C at 2.5e-5 s; a feedback law's
+    /// held command flips where a step's state error crosses its switching surface, which costs
+    /// up to 3e-4 in J at 1e-3 s and 6e-5 at 2.5e-4 s (exact-w).
+    pub fn default_dt(self, law: Option<ControlLaw>) -> f64 {
+        match (self, law) {
+            (Integrator::Rk4, None) => 2.5e-5,
+            (Integrator::Rk4, Some(_)) => 1e-5,
+            (Integrator::ExactW, None | Some(ControlLaw::Passive)) => 1e-3,
+            (Integrator::ExactW, Some(_)) => 2.5e-4,
         }
     }
 }

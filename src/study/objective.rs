@@ -356,7 +356,7 @@ mod tests {
         let plan = memory_plan(&c, &roads)
             .unwrap()
             .expect("the MR model runs in time");
-        let steps = (c.road.length / 20.0 / c.integration.dt_max()).ceil();
+        let steps = (c.road.length / 20.0 / c.integration.dt_max(None)).ceil();
         let per_road = 8.0 * (2.0 * steps + 1.0);
         let per_chunk = (TABLE_MEMORY as f64 / per_road).floor();
         assert_eq!(plan.chunks, (100_000.0 / per_chunk).ceil() as usize);
