@@ -26,6 +26,11 @@ override BACK_TANH: bool = false;
 // control.rs 1 = Passive, 2 = Skyhook, 3 = SkyhookContinuous, 4 = Groundhook, 5 = Hybrid
 // (`ControlLaw::ALL`). A pipeline constant like STEPPER.
 override LAW: u32 = 0u;
+// block.rs `WK`: whether the Wk cascade runs (`MetricSet::All`); without it the weighted sum
+// stays 0 and the host reports no a_w. A pipeline constant like STEPPER.
+override WK: bool = true;
+// block.rs `FOLD`: nodes summed plainly before the sums are folded into the compensated ones.
+const FOLD: u32 = 32u;
 
 // kernel.rs `Shared<f32>`: parameters every trajectory of a batch shares.
 struct Shared {
@@ -524,19 +529,53 @@ fn kahan(acc: array<f32, 2>, value: f32) -> array<f32, 2> {
     return array<f32, 2>(t, (t - acc[0]) - y);
 }
 
-// `Accumulator::add`: adds node rates `r`, the weighted force and the travel with trapezoid
-// weight `wgt` > 0.
-fn add(acc: Accumulator, r: Rates, weighted: f32, travel: f32, wgt: f32) -> Accumulator {
-    var out = acc;
-    out.sprung = kahan(acc.sprung, wgt * r.sprung_force * r.sprung_force);
-    out.weighted = kahan(acc.weighted, wgt * weighted * weighted);
-    out.tyre = kahan(acc.tyre, wgt * r.tyre_load * r.tyre_load);
-    out.travel = kahan(acc.travel, wgt * travel * travel);
-    out.peak = max(acc.peak, abs(travel));
+// block.rs `Partial`: plain sums of up to FOLD nodes.
+struct Partial {
+    sprung: f32,
+    weighted: f32,
+    tyre: f32,
+    travel: f32,
+    peak: f32,
+    lift: f32,
+}
+
+// `Partial::add`: adds node rates `r`, the weighted force (read only with WK) and the travel
+// with trapezoid weight `wgt` > 0.
+fn add(part: Partial, r: Rates, weighted: f32, travel: f32, wgt: f32) -> Partial {
+    var out = part;
+    out.sprung = wgt * r.sprung_force * r.sprung_force + part.sprung;
+    if (WK) {
+        out.weighted = wgt * weighted * weighted + part.weighted;
+    }
+    out.tyre = wgt * r.tyre_load * r.tyre_load + part.tyre;
+    out.travel = wgt * travel * travel + part.travel;
+    out.peak = max(part.peak, abs(travel));
     if (r.tyre_load > sh.lift_load) {
-        out.lift = acc.lift + wgt;
+        out.lift = part.lift + wgt;
     }
     return out;
+}
+
+// `Accumulator::fold`: the part folded into the compensated sums (the caller clears it).
+fn fold(acc: Accumulator, part: Partial) -> Accumulator {
+    var out = acc;
+    out.sprung = kahan(acc.sprung, part.sprung);
+    if (WK) {
+        out.weighted = kahan(acc.weighted, part.weighted);
+    }
+    out.tyre = kahan(acc.tyre, part.tyre);
+    out.travel = kahan(acc.travel, part.travel);
+    out.peak = max(acc.peak, part.peak);
+    out.lift = acc.lift + part.lift;
+    return out;
+}
+
+// block.rs `weighted_force`: the node's Wk-weighted force with WK, else 0.
+fn weighted_force(wk: Weighting, state: ptr<function, WkState>, force: f32) -> f32 {
+    if (WK) {
+        return weigh(wk, state, force);
+    }
+    return 0.0;
 }
 
 // `at_rest`: z_s = z_u = z_r(0), x = y = w = 0, velocities 0, coil 0.
@@ -565,6 +604,7 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
         st = settle(tr.lane, at_rest(road[tr.road]));
     }
     var acc = track.acc;
+    var part = Partial();
     // Zero at rest: the host clears every track before the first dispatch.
     var wk_state = track.wk_state;
     var n = start;
@@ -580,17 +620,25 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
         let wgt = weight(tr, n);
         let s = st;
         let next = step(tr.lane, s, zr, h);
-        let weighted = weigh(tr.wk, &wk_state, next.r.sprung_force);
+        let weighted = weighted_force(tr.wk, &wk_state, next.r.sprung_force);
         if (wgt > 0.0) {
-            acc = add(acc, next.r, weighted, s.zs - s.zu, wgt);
+            part = add(part, next.r, weighted, s.zs - s.zu, wgt);
+        }
+        if (n % FOLD == FOLD - 1u) {
+            acc = fold(acc, part);
+            part = Partial();
         }
         st = next.next;
         n = n + 1u;
     }
     if (n == tr.total) {
         let r = rates(tr.lane, st, road[tr.road + 2u * tr.total]);
-        let weighted = weigh(tr.wk, &wk_state, r.sprung_force);
-        acc = add(acc, r, weighted, st.zs - st.zu, 0.5);
+        let weighted = weighted_force(tr.wk, &wk_state, r.sprung_force);
+        part = add(part, r, weighted, st.zs - st.zu, 0.5);
+    }
+    // What is summed but not folded: the final node, or a block a dispatch ends inside.
+    if (n == tr.total || n % FOLD != 0u) {
+        acc = fold(acc, part);
     }
     track.state = st;
     track.acc = acc;

@@ -4,7 +4,8 @@
 
 use crate::error::{positive, Error, Result};
 use crate::eval::Evaluator;
-use crate::model::{BoucWen, Design, Metrics, Model, QuarterCar, RoadSet};
+use crate::model::objective::Comfort;
+use crate::model::{BoucWen, Design, Metrics, Model, QuarterCar, RoadSet, Weights};
 use crate::sim::block::Grid;
 use crate::sim::Integrator;
 use rayon::prelude::*;
@@ -85,6 +86,73 @@ pub struct RoadTrace {
     pub x: Vec<f64>,
     /// Road height z_r(x), m.
     pub z: Vec<f64>,
+}
+
+/// Which metrics a batch computes. The ISO 2631-1 Wk cascade (j1_wk, a_w) is about a fifth of
+/// an RK4 step's operations, and most of a study's batches never read it: the evaluators build
+/// one pipeline per set, so nothing branches per step, and the road tables serve both.
+///
+/// A batch of [`MetricSet::Unweighted`] holds NaN in j1_wk and a_w. What is reported (the
+/// optima and classic designs, fronts, `eval`, `designs`, Python) is evaluated with
+/// [`MetricSet::All`]; a search batch asks for [`MetricSet::read_by`] its objective, and an
+/// objective that reads the weighted metrics from a batch without them is refused.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum MetricSet {
+    /// J1 (raw), J2, travel, lift-off: the Wk cascade skipped.
+    Unweighted,
+    /// Every metric, j1_wk and a_w included.
+    #[default]
+    All,
+}
+
+impl MetricSet {
+    /// What J under `weights` reads.
+    pub fn read_by(weights: &Weights) -> Self {
+        match weights.comfort_measure {
+            Comfort::Raw => MetricSet::Unweighted,
+            Comfort::Wk => MetricSet::All,
+        }
+    }
+
+    /// The set a kernel compiled with (`WK`) or without the Wk cascade computes.
+    pub const fn weighing(wk: bool) -> Self {
+        match wk {
+            true => MetricSet::All,
+            false => MetricSet::Unweighted,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            MetricSet::Unweighted => "unweighted",
+            MetricSet::All => "all",
+        }
+    }
+
+    /// Whether the Wk cascade runs.
+    pub const fn weighs(self) -> bool {
+        matches!(self, MetricSet::All)
+    }
+
+    /// What both sets hold.
+    pub fn with(self, other: Self) -> Self {
+        match (self, other) {
+            (MetricSet::Unweighted, MetricSet::Unweighted) => MetricSet::Unweighted,
+            _ => MetricSet::All,
+        }
+    }
+
+    /// Refuses J under `weights` from a batch of this set.
+    pub fn check(self, weights: &Weights) -> Result<()> {
+        if MetricSet::read_by(weights).with(self) != self {
+            return Err(Error::invalid(
+                "metric set",
+                format!("{self:?}"),
+                "J1 under comfort_measure \"wk\" reads the Wk-weighted force: evaluate with MetricSet::All",
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// A design at one of the scenario's speeds (index into `Scenario::speeds`).
@@ -400,13 +468,24 @@ impl Chunked {
         trajectory_steps(&self.grids, self.realisations(), items)
     }
 
-    /// Every item over every road on `evaluator`, indexed `item * realisations + road`, as
-    /// one batch per chunk (refused up front when the metrics would not fit).
+    /// Every item over every road on `evaluator`, every metric, indexed
+    /// `item * realisations + road`, as one batch per chunk (refused up front when the metrics
+    /// would not fit).
     pub fn evaluate(&self, evaluator: &mut dyn Evaluator, items: &[Item]) -> Result<Vec<Metrics>> {
+        self.evaluate_set(evaluator, items, MetricSet::All)
+    }
+
+    /// [`Chunked::evaluate`] computing only the metrics of `set`.
+    pub fn evaluate_set(
+        &self,
+        evaluator: &mut dyn Evaluator,
+        items: &[Item],
+        set: MetricSet,
+    ) -> Result<Vec<Metrics>> {
         let roads = self.realisations();
         check_results(items.len(), roads, 1, "the batch")?;
         if let Some(whole) = &self.whole {
-            return evaluator.evaluate(whole, items);
+            return evaluator.evaluate_set(whole, items, set);
         }
         let mut out = vec![Metrics::default(); items.len() * roads];
         for first in (0..roads).step_by(self.chunk) {
@@ -414,7 +493,7 @@ impl Chunked {
             let part = self
                 .scenario
                 .prepare_roads(self.grids.clone(), first, count);
-            let metrics = evaluator.evaluate(&part, items)?;
+            let metrics = evaluator.evaluate_set(&part, items, set)?;
             for (item, m) in metrics.chunks(count).enumerate() {
                 out[item * roads + first..][..count].copy_from_slice(m);
             }

@@ -1,7 +1,7 @@
 //! `suspgpu bench`: trajectory-steps per second on a standard workload.
 
 use super::args::BackendArgs;
-use crate::batch::{check_results, Chunked, Item, TABLE_MEMORY};
+use crate::batch::{check_results, Chunked, Item, MetricSet, TABLE_MEMORY};
 use crate::bench::{cpu_peak_gflops, w1_scenario, FLOPS_PER_STEP_EXACT_W, FLOPS_PER_STEP_RK4};
 use crate::error::Result;
 use crate::eval::cpu::{CpuEvaluator, VectorUnits};
@@ -39,6 +39,10 @@ pub struct BenchArgs {
     /// Timed repetitions; the best is reported.
     #[arg(long, default_value_t = 1)]
     pub repeat: usize,
+    /// Metrics computed: unweighted (a study generation's, J1 raw: no Wk cascade) or all
+    /// (a reported evaluation's, a_w included).
+    #[arg(long, value_enum, default_value = "unweighted")]
+    pub metrics: MetricSet,
     /// Also run the batch on the CPU path (f32): its rate, the ratio and the largest relative
     /// differences of J1 and J2.
     #[arg(long)]
@@ -59,10 +63,16 @@ struct BenchReport {
     steps: u64,
     /// Chunks the roads are prepared in (1: once, before timing; more: within each batch).
     road_chunks: usize,
+    metrics: &'static str,
+    /// The timed batch: the whole `evaluate`, road tables ready when `road_chunks` is 1.
     wall_s: f64,
+    /// The road set and, with one chunk, its tables, before the clock.
     prepare_s: f64,
-    /// End to end: the whole `evaluate`.
+    /// Integration: `wall_s` (with one chunk, tables built before the clock, as the C peer
+    /// times).
     traj_steps_per_s: f64,
+    /// End to end: `prepare_s` + `wall_s`.
+    end_to_end_traj_steps_per_s: f64,
     /// GPU path: the kernel alone (GPU timestamps where the adapter has them, else the host's
     /// wait for the GPU).
     kernel_s: Option<f64>,
@@ -95,15 +105,16 @@ fn time(
     e: &mut dyn Evaluator,
     prepared: &Chunked,
     items: &[Item],
+    set: MetricSet,
     repeat: usize,
 ) -> Result<(Vec<Metrics>, f64, Option<Phases>)> {
     if e.backend() == crate::eval::Backend::Gpu {
-        prepared.evaluate(e, items)?;
+        prepared.evaluate_set(e, items, set)?;
     }
     let (mut out, mut wall_s, mut phases) = (Vec::new(), f64::INFINITY, None);
     for run in 0..repeat.max(1) {
         let t = Instant::now();
-        let metrics = prepared.evaluate(e, items)?;
+        let metrics = prepared.evaluate_set(e, items, set)?;
         let s = t.elapsed().as_secs_f64();
         if s < wall_s {
             (wall_s, phases) = (s, e.phases());
@@ -145,7 +156,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let prepare_s = start.elapsed().as_secs_f64();
     let (mut evaluator, line) = a.backend.open(a.precision)?;
     eprintln!("{line}");
-    let (results, wall_s, phases) = time(evaluator.as_mut(), &prepared, &items, a.repeat)?;
+    let (results, wall_s, phases) =
+        time(evaluator.as_mut(), &prepared, &items, a.metrics, a.repeat)?;
     let steps = prepared.trajectory_steps(&items);
     let rate = steps as f64 / wall_s;
     let kernel = phases.map(|p| match p.gpu_kernel_s {
@@ -154,7 +166,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     });
     let cpu = if a.compare_cpu {
         let mut c = CpuEvaluator::new(Precision::F32);
-        let (reference, cpu_s, _) = time(&mut c, &prepared, &items, a.repeat)?;
+        let (reference, cpu_s, _) = time(&mut c, &prepared, &items, a.metrics, a.repeat)?;
         Some(CpuComparison {
             device: c.device(),
             wall_s: cpu_s,
@@ -190,9 +202,11 @@ pub fn run(a: BenchArgs) -> Result<()> {
         trajectories: items.len() * prepared.realisations(),
         steps,
         road_chunks: prepared.chunks(),
+        metrics: a.metrics.name(),
         wall_s,
         prepare_s,
         traj_steps_per_s: rate,
+        end_to_end_traj_steps_per_s: steps as f64 / (prepare_s + wall_s),
         kernel_s: kernel.map(|k| k.0),
         kernel_timer: kernel.map(|k| k.1),
         kernel_traj_steps_per_s: kernel.map(|k| steps as f64 / k.0),
@@ -209,13 +223,19 @@ pub fn run(a: BenchArgs) -> Result<()> {
             (Some(f), Some(p)) => format!(" ({:.0} % of a nominal FMA peak of {p:.0})", 100.0 * f),
             _ => String::new(),
         };
-        let preparation = match r.road_chunks {
-            1 => format!("road preparation {prepare_s:.3} s"),
-            n => format!("roads prepared within it, in {n} chunks"),
+        let (preparation, integration) = match r.road_chunks {
+            1 => (
+                format!("road tables built before the clock in {prepare_s:.3} s"),
+                "integration, tables ready (as the C peer times)",
+            ),
+            n => (
+                format!("road set {prepare_s:.3} s before the clock, tables built within it in {n} chunks"),
+                "batch, tables built within it",
+            ),
         };
         let mut text = format!(
-            "W1 x{} on {} ({}): {} trajectories, {:.4e} trajectory-steps, {} dt {:.1e} {:?}\n  batch wall time {:.3} s ({preparation})\n  {:.3e} trajectory-steps/s end to end, {:.1} GFLOP/s{of_peak}\n",
-            a.scale, r.backend, r.adapter, r.trajectories, steps as f64, r.integrator, dt, a.precision, wall_s, rate, r.gflops
+            "W1 x{} on {} ({}): {} trajectories, {:.4e} trajectory-steps, {} dt {:.1e} {:?}, {} metrics\n  batch wall time {:.3} s ({preparation})\n  {:.3e} trajectory-steps/s {integration}, {:.1} GFLOP/s{of_peak}\n  {:.3e} trajectory-steps/s end to end (road set and tables included)\n",
+            a.scale, r.backend, r.adapter, r.trajectories, steps as f64, r.integrator, dt, a.precision, r.metrics, wall_s, rate, r.gflops, r.end_to_end_traj_steps_per_s
         );
         if let (Some((k, timer)), Some(p)) = (kernel, phases) {
             text += &format!(

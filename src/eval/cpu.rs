@@ -4,7 +4,7 @@
 //! exists.
 
 use super::Evaluator;
-use crate::batch::{Item, Prepared};
+use crate::batch::{Item, MetricSet, Prepared};
 use crate::error::{Error, Result};
 use crate::model::{ControlLaw, Metrics, Model};
 use crate::sim::block::{integrate_block, Grid};
@@ -106,27 +106,32 @@ impl Evaluator for CpuEvaluator {
         )
     }
 
-    fn evaluate(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>> {
+    fn evaluate_set(
+        &mut self,
+        prepared: &Prepared,
+        items: &[Item],
+        set: MetricSet,
+    ) -> Result<Vec<Metrics>> {
         prepared.check_items(items)?;
         let sc = &prepared.scenario;
         let law = sc.damper.semiactive.map(|f| f.law);
         Ok(match (sc.model, law) {
-            (Model::Linear, _) => self.by_units::<LinearRk4>(prepared, items),
-            (Model::Mr, None) => self.mr::<FixedDamper>(prepared, items),
+            (Model::Linear, _) => self.by_units::<LinearRk4>(prepared, items, set),
+            (Model::Mr, None) => self.mr::<FixedDamper>(prepared, items, set),
             (Model::Mr, Some(ControlLaw::Passive)) => {
-                self.mr::<SpencerDamper<control::Passive>>(prepared, items)
+                self.mr::<SpencerDamper<control::Passive>>(prepared, items, set)
             }
             (Model::Mr, Some(ControlLaw::Skyhook)) => {
-                self.mr::<SpencerDamper<control::Skyhook>>(prepared, items)
+                self.mr::<SpencerDamper<control::Skyhook>>(prepared, items, set)
             }
             (Model::Mr, Some(ControlLaw::SkyhookContinuous)) => {
-                self.mr::<SpencerDamper<control::SkyhookContinuous>>(prepared, items)
+                self.mr::<SpencerDamper<control::SkyhookContinuous>>(prepared, items, set)
             }
             (Model::Mr, Some(ControlLaw::Groundhook)) => {
-                self.mr::<SpencerDamper<control::Groundhook>>(prepared, items)
+                self.mr::<SpencerDamper<control::Groundhook>>(prepared, items, set)
             }
             (Model::Mr, Some(ControlLaw::Hybrid)) => {
-                self.mr::<SpencerDamper<control::Hybrid>>(prepared, items)
+                self.mr::<SpencerDamper<control::Hybrid>>(prepared, items, set)
             }
         })
     }
@@ -134,13 +139,15 @@ impl Evaluator for CpuEvaluator {
 
 impl CpuEvaluator {
     /// The MR model's stepper for damper `D`: the integrator, and for exact-w whether β > γ.
-    fn mr<D: Damper>(&self, prepared: &Prepared, items: &[Item]) -> Vec<Metrics> {
+    fn mr<D: Damper>(&self, prepared: &Prepared, items: &[Item], set: MetricSet) -> Vec<Metrics> {
         let sc = &prepared.scenario;
         let back_tanh = sc.damper.beta > sc.damper.gamma;
         match (sc.integrator, back_tanh) {
-            (Integrator::Rk4, _) => self.by_units::<MrRk4<D>>(prepared, items),
-            (Integrator::ExactW, true) => self.by_units::<MrExactW<true, D>>(prepared, items),
-            (Integrator::ExactW, false) => self.by_units::<MrExactW<false, D>>(prepared, items),
+            (Integrator::Rk4, _) => self.by_units::<MrRk4<D>>(prepared, items, set),
+            (Integrator::ExactW, true) => self.by_units::<MrExactW<true, D>>(prepared, items, set),
+            (Integrator::ExactW, false) => {
+                self.by_units::<MrExactW<false, D>>(prepared, items, set)
+            }
         }
     }
 }
@@ -149,18 +156,25 @@ impl CpuEvaluator {
 type BlockFn<T> = fn(&Shared<T>, &[Lane<T>], &[&[f64]], &Grid) -> Vec<Metrics>;
 
 impl CpuEvaluator {
-    /// Picks the pack for the precision and the vector units: two registers' worth of lanes on
-    /// x86-64 (see `sim::simd`; four on AVX-512 for steppers with long dependency chains),
-    /// 8 f32 / 4 f64 lanes in plain arrays elsewhere.
-    fn by_units<S: Stepper>(&self, prepared: &Prepared, items: &[Item]) -> Vec<Metrics> {
-        match self.precision {
-            Precision::F32 => {
-                let (lanes, block) = f32_block::<S>(self.units);
-                run(prepared, items, lanes, block)
+    /// Picks the block for the metric set (the Wk cascade compiled in or not), the precision
+    /// and the vector units: two registers' worth of lanes on x86-64 (see `sim::simd`; four on
+    /// AVX-512 for steppers with long dependency chains), 8 f32 / 4 f64 lanes in plain arrays
+    /// elsewhere.
+    fn by_units<S: Stepper>(
+        &self,
+        prepared: &Prepared,
+        items: &[Item],
+        set: MetricSet,
+    ) -> Vec<Metrics> {
+        let u = self.units;
+        match (self.precision, set) {
+            (Precision::F32, MetricSet::All) => run(prepared, items, f32_block::<S, true>(u)),
+            (Precision::F32, MetricSet::Unweighted) => {
+                run(prepared, items, f32_block::<S, false>(u))
             }
-            Precision::F64 => {
-                let (lanes, block) = f64_block::<S>(self.units);
-                run(prepared, items, lanes, block)
+            (Precision::F64, MetricSet::All) => run(prepared, items, f64_block::<S, true>(u)),
+            (Precision::F64, MetricSet::Unweighted) => {
+                run(prepared, items, f64_block::<S, false>(u))
             }
         }
     }
@@ -168,28 +182,28 @@ impl CpuEvaluator {
 
 macro_rules! block_for_units {
     ($name:ident, $t:ty, $avx512:ty, $avx2:ty, $portable:ty) => {
-        fn $name<S: Stepper>(units: VectorUnits) -> (usize, BlockFn<$t>) {
+        fn $name<S: Stepper, const WK: bool>(units: VectorUnits) -> (usize, BlockFn<$t>) {
             match units {
                 // 32 registers: room for four interleaved sets where the chains are long.
                 #[cfg(target_arch = "x86_64")]
                 VectorUnits::Avx512 if S::LONG_CHAINS => {
                     (<Two<Two<$avx512>>>::LANES, |sh, lanes, roads, grid| {
                         // SAFETY: `detect` found AVX-512F and FMA on this CPU.
-                        unsafe { x86::avx512::<Two<Two<$avx512>>, S>(sh, lanes, roads, grid) }
+                        unsafe { x86::avx512::<Two<Two<$avx512>>, S, WK>(sh, lanes, roads, grid) }
                     })
                 }
                 #[cfg(target_arch = "x86_64")]
                 VectorUnits::Avx512 => (<Two<$avx512>>::LANES, |sh, lanes, roads, grid| {
                     // SAFETY: as above.
-                    unsafe { x86::avx512::<Two<$avx512>, S>(sh, lanes, roads, grid) }
+                    unsafe { x86::avx512::<Two<$avx512>, S, WK>(sh, lanes, roads, grid) }
                 }),
                 #[cfg(target_arch = "x86_64")]
                 VectorUnits::Avx2 => (<Two<$avx2>>::LANES, |sh, lanes, roads, grid| {
                     // SAFETY: `detect` found AVX2 and FMA on this CPU.
-                    unsafe { x86::avx2::<Two<$avx2>, S>(sh, lanes, roads, grid) }
+                    unsafe { x86::avx2::<Two<$avx2>, S, WK>(sh, lanes, roads, grid) }
                 }),
                 _ => (<$portable>::LANES, |sh, lanes, roads, grid| {
-                    integrate_block::<$portable, S>(S::default(), sh, lanes, roads, grid)
+                    integrate_block::<$portable, S, WK>(S::default(), sh, lanes, roads, grid)
                 }),
             }
         }
@@ -220,25 +234,25 @@ mod x86 {
     /// # Safety
     /// The CPU must have AVX-512F and FMA.
     #[target_feature(enable = "avx512f,avx2,fma")]
-    pub unsafe fn avx512<P: Pack, S: Stepper>(
+    pub unsafe fn avx512<P: Pack, S: Stepper, const WK: bool>(
         sh: &Shared<P::Scalar>,
         lanes: &[Lane<P::Scalar>],
         roads: &[&[f64]],
         grid: &Grid,
     ) -> Vec<Metrics> {
-        integrate_block::<P, S>(S::default(), sh, lanes, roads, grid)
+        integrate_block::<P, S, WK>(S::default(), sh, lanes, roads, grid)
     }
 
     /// # Safety
     /// The CPU must have AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
-    pub unsafe fn avx2<P: Pack, S: Stepper>(
+    pub unsafe fn avx2<P: Pack, S: Stepper, const WK: bool>(
         sh: &Shared<P::Scalar>,
         lanes: &[Lane<P::Scalar>],
         roads: &[&[f64]],
         grid: &Grid,
     ) -> Vec<Metrics> {
-        integrate_block::<P, S>(S::default(), sh, lanes, roads, grid)
+        integrate_block::<P, S, WK>(S::default(), sh, lanes, roads, grid)
     }
 }
 
@@ -284,8 +298,7 @@ fn tasks(prepared: &Prepared, items: &[Item], lanes: usize) -> Vec<Task> {
 fn run<T: Real>(
     prepared: &Prepared,
     items: &[Item],
-    lanes: usize,
-    block: BlockFn<T>,
+    (lanes, block): (usize, BlockFn<T>),
 ) -> Vec<Metrics> {
     let sc = &prepared.scenario;
     let shared = Shared::<T>::new(&sc.car, &sc.damper);

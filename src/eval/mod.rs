@@ -4,7 +4,7 @@ pub mod cpu;
 pub mod gpu;
 pub mod select;
 
-use crate::batch::{Item, Prepared};
+use crate::batch::{Item, MetricSet, Prepared};
 use crate::error::Result;
 use crate::model::Metrics;
 pub use select::Backend;
@@ -38,8 +38,17 @@ pub trait Evaluator: Send {
     fn backend(&self) -> Backend;
     /// What runs the batch (CPU threads, or the adapter's name and type).
     fn device(&self) -> String;
-    /// Metrics indexed `item * realisations + road`.
-    fn evaluate(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>>;
+    /// Every metric, indexed `item * realisations + road`.
+    fn evaluate(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>> {
+        self.evaluate_set(prepared, items, MetricSet::All)
+    }
+    /// The metrics of `set` (see [`MetricSet`]), indexed `item * realisations + road`.
+    fn evaluate_set(
+        &mut self,
+        prepared: &Prepared,
+        items: &[Item],
+        set: MetricSet,
+    ) -> Result<Vec<Metrics>>;
     /// The phases of the last batch, where the evaluator times them (the GPU path).
     fn phases(&self) -> Option<Phases> {
         None

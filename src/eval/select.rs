@@ -12,7 +12,7 @@
 use super::cpu::CpuEvaluator;
 use super::gpu::{describe, GpuConfig, GpuEvaluator};
 use super::Evaluator;
-use crate::batch::{Item, Prepared};
+use crate::batch::{Item, MetricSet, Prepared};
 use crate::error::{Error, Result};
 use crate::model::Metrics;
 use crate::sim::Precision;
@@ -456,9 +456,14 @@ impl Evaluator for Fallback {
         self.gpu.as_ref().and_then(|g| g.phases())
     }
 
-    fn evaluate(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>> {
+    fn evaluate_set(
+        &mut self,
+        prepared: &Prepared,
+        items: &[Item],
+        set: MetricSet,
+    ) -> Result<Vec<Metrics>> {
         if let Some(gpu) = &mut self.gpu {
-            match gpu.evaluate(prepared, items) {
+            match gpu.evaluate_set(prepared, items, set) {
                 Err(Error::Gpu(msg)) => {
                     eprintln!(
                         "suspgpu: the GPU failed ({msg}); rerunning this batch, and the rest of the run, on the CPU"
@@ -469,6 +474,6 @@ impl Evaluator for Fallback {
                 other => return other,
             }
         }
-        self.cpu.evaluate(prepared, items)
+        self.cpu.evaluate_set(prepared, items, set)
     }
 }

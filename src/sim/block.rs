@@ -6,6 +6,7 @@ use super::kernel::{weigh, Lane, Rates, Shared, State, Stepper, Weighting, WkSta
 use super::simd::Pack;
 use super::wgsl::wgsl_struct;
 use super::Real;
+use crate::batch::MetricSet;
 use crate::model::Metrics;
 use num_traits::Zero;
 
@@ -57,12 +58,68 @@ wgsl_struct! {
     }
 }
 
+/// Nodes a [`Partial`] sums before it is folded into the [`Accumulator`]: plain f32 sums of 32
+/// positive terms are within 31 units in the last place (2e-6 relative) at worst and far closer
+/// in practice, and the fold's Kahan sums keep the long sum as exact as before.
+pub const FOLD: usize = 32;
+
 #[inline(always)]
 fn kahan<P: Pack>(acc: &mut [P; 2], value: P) {
     let y = value - acc[1];
     let t = acc[0] + y;
     acc[1] = (t - acc[0]) - y;
     acc[0] = t;
+}
+
+/// Plain sums of up to [`FOLD`] nodes' weighted squares (one multiply and one fused add a sum a
+/// node, where a compensated sum costs five operations), and the peak and lift-off time of the
+/// same nodes; the shader keeps the same in the same way.
+#[derive(Clone, Copy, Debug)]
+pub struct Partial<P> {
+    sprung: P,
+    weighted: P,
+    tyre: P,
+    travel: P,
+    peak: P,
+    lift: P,
+}
+
+impl<P: Pack> Partial<P> {
+    pub fn zero() -> Self {
+        let z = P::splat(P::Scalar::zero());
+        Partial {
+            sprung: z,
+            weighted: z,
+            tyre: z,
+            travel: z,
+            peak: z,
+            lift: z,
+        }
+    }
+
+    /// Adds node rates `r`, the node's Wk-weighted m_s z̈_s `weighted` (N; read only when `WK`)
+    /// and its travel (m) with trapezoid weight `wgt` > 0. A NaN travel makes the peak NaN, so
+    /// the trajectory is reported as failed.
+    #[inline(always)]
+    pub fn add<const WK: bool>(
+        &mut self,
+        sh: &Shared<P::Scalar>,
+        r: &Rates<P>,
+        weighted: P,
+        travel: P,
+        wgt: P::Scalar,
+    ) {
+        let w = P::splat(wgt);
+        self.sprung = (w * r.sprung_force).mul_add(r.sprung_force, self.sprung);
+        if WK {
+            self.weighted = (w * weighted).mul_add(weighted, self.weighted);
+        }
+        self.tyre = (w * r.tyre_load).mul_add(r.tyre_load, self.tyre);
+        self.travel = (w * travel).mul_add(travel, self.travel);
+        self.peak = self.peak.max(travel.abs());
+        let lifted = P::splat(sh.lift_load).lt(r.tyre_load);
+        self.lift = self.lift + P::select(lifted, w, P::splat(P::Scalar::zero()));
+    }
 }
 
 impl<P: Pack> Accumulator<P> {
@@ -78,9 +135,22 @@ impl<P: Pack> Accumulator<P> {
         }
     }
 
-    /// Adds node rates `r`, the node's Wk-weighted m_s z̈_s `weighted` (N) and its travel (m)
-    /// with trapezoid weight `wgt` > 0. A NaN travel makes the peak NaN, so the trajectory is
-    /// reported as failed.
+    /// Folds `part` into the compensated sums and clears it.
+    #[inline(always)]
+    pub fn fold<const WK: bool>(&mut self, part: &mut Partial<P>) {
+        kahan(&mut self.sprung, part.sprung);
+        if WK {
+            kahan(&mut self.weighted, part.weighted);
+        }
+        kahan(&mut self.tyre, part.tyre);
+        kahan(&mut self.travel, part.travel);
+        // In this order a NaN peak of the part stays NaN (`Pack::max`).
+        self.peak = self.peak.max(part.peak);
+        self.lift = self.lift + part.lift;
+        *part = Partial::zero();
+    }
+
+    /// Adds one node alone (a [`Partial`] of it folded at once), every metric included.
     #[inline(always)]
     pub fn add(
         &mut self,
@@ -90,14 +160,9 @@ impl<P: Pack> Accumulator<P> {
         travel: P,
         wgt: P::Scalar,
     ) {
-        let w = P::splat(wgt);
-        kahan(&mut self.sprung, w * r.sprung_force * r.sprung_force);
-        kahan(&mut self.weighted, w * weighted * weighted);
-        kahan(&mut self.tyre, w * r.tyre_load * r.tyre_load);
-        kahan(&mut self.travel, w * travel * travel);
-        self.peak = self.peak.max(travel.abs());
-        let lifted = P::splat(sh.lift_load).lt(r.tyre_load);
-        self.lift = self.lift + P::select(lifted, w, P::splat(P::Scalar::zero()));
+        let mut part = Partial::zero();
+        part.add::<true>(sh, r, weighted, travel, wgt);
+        self.fold::<true>(&mut part);
     }
 
     /// Lane l's sums.
@@ -115,14 +180,29 @@ impl<P: Pack> Accumulator<P> {
 }
 
 impl<T: Real> Accumulator<T> {
-    /// The metrics of a finished trajectory of `grid`; m_s (kg, as the kernel holds it) turns
-    /// the weighted force into a_w.
+    /// The metrics of a finished trajectory of `grid`, every one; m_s (kg, as the kernel holds
+    /// it) turns the weighted force into a_w.
     pub fn metrics(&self, grid: &Grid, end: &State<T>, sprung_mass: f64) -> Metrics {
+        self.metrics_of(MetricSet::All, grid, end, sprung_mass)
+    }
+
+    /// The metrics of `set`: where it has no Wk cascade, j1_wk and a_w are NaN, which
+    /// [`MetricSet`] keeps from every output.
+    pub fn metrics_of(
+        &self,
+        set: MetricSet,
+        grid: &Grid,
+        end: &State<T>,
+        sprung_mass: f64,
+    ) -> Metrics {
         let n = grid.steps as f64;
         let rms = |s: &[T; 2]| (s[0].to_f64() / n).sqrt();
+        let weighted = match set {
+            MetricSet::All => rms(&self.weighted),
+            MetricSet::Unweighted => f64::NAN,
+        };
         let finite = [
             self.sprung[0],
-            self.weighted[0],
             self.tyre[0],
             self.travel[0],
             end.zs,
@@ -130,12 +210,13 @@ impl<T: Real> Accumulator<T> {
             end.w,
         ]
         .iter()
-        .all(|v| v.is_finite());
+        .all(|v| v.is_finite())
+            && (set == MetricSet::Unweighted || weighted.is_finite());
         let peak = self.peak.to_f64();
         Metrics {
             j1: rms(&self.sprung),
-            j1_wk: rms(&self.weighted),
-            a_w: rms(&self.weighted) / sprung_mass,
+            j1_wk: weighted,
+            a_w: weighted / sprung_mass,
             j2: rms(&self.tyre),
             travel_rms: rms(&self.travel),
             travel_peak: peak,
@@ -195,13 +276,28 @@ impl<'a, P: Pack> BlockRoads<'a, P> {
     }
 }
 
+/// The node's Wk-weighted m_s z̈_s (N) where `WK`, else 0 (and not read).
+#[inline(always)]
+fn weighted_force<P: Pack, const WK: bool>(
+    wk: &Weighting<P::Scalar>,
+    state: &mut WkState<P>,
+    force: P,
+) -> P {
+    match WK {
+        true => weigh(wk, state, force),
+        false => P::splat(P::Scalar::zero()),
+    }
+}
+
 /// Integrates one pack of trajectories over `grid`: lane l has the design `lanes[l]` and reads
 /// its road `roads[l]`, which holds z_r at every half step (2 · total steps + 1 samples, m).
-/// Both slices hold exactly `P::LANES` entries. m_s z̈_s, the force J1 reads, runs through the
-/// Wk cascade at every node, the warm-up's included, from rest (Wk is linear: the weighted force
-/// is m_s times the weighted z̈_s, and one multiply per node less).
+/// Both slices hold exactly `P::LANES` entries. With `WK` ([`MetricSet::All`]) m_s z̈_s, the
+/// force J1 reads, runs through the Wk cascade at every node, the warm-up's included, from rest
+/// (Wk is linear: the weighted force is m_s times the weighted z̈_s, and one multiply per node
+/// less); without it the cascade is not compiled in. The sums of each [`FOLD`] nodes are folded
+/// into the compensated sums after the block's last node (n % FOLD = FOLD - 1) and at the end.
 #[inline(always)]
-pub fn integrate_block<P: Pack, S: Stepper>(
+pub fn integrate_block<P: Pack, S: Stepper, const WK: bool>(
     stepper: S,
     sh: &Shared<P::Scalar>,
     lanes: &[Lane<P::Scalar>],
@@ -223,27 +319,116 @@ pub fn integrate_block<P: Pack, S: Stepper>(
     let mut z_start = block_roads.at(0);
     let mut st = stepper.settle(sh, &ln, at_rest(z_start));
     let mut acc = Accumulator::<P>::zero();
+    let mut part = Partial::<P>::zero();
     let wk = Weighting::<P::Scalar>::new(grid.dt);
     let mut wk_state = WkState::<P>::at_rest();
     for n in 0..total {
         let z_mid = block_roads.at(2 * n + 1);
         let z_end = block_roads.at(2 * n + 2);
         let (next, r) = stepper.step(sh, &ln, &st, [z_start, z_mid, z_end], h);
-        let weighted = weigh(&wk, &mut wk_state, r.sprung_force);
+        let weighted = weighted_force::<P, WK>(&wk, &mut wk_state, r.sprung_force);
         let wgt = grid.weight(n as u64);
         if wgt > 0.0 {
-            acc.add(sh, &r, weighted, st.zs - st.zu, P::Scalar::of(wgt));
+            part.add::<WK>(sh, &r, weighted, st.zs - st.zu, P::Scalar::of(wgt));
+        }
+        if n % FOLD == FOLD - 1 {
+            acc.fold::<WK>(&mut part);
         }
         st = next;
         z_start = z_end;
     }
     let r = stepper.rates(sh, &ln, &st, z_start);
-    let weighted = weigh(&wk, &mut wk_state, r.sprung_force);
-    acc.add(sh, &r, weighted, st.zs - st.zu, P::Scalar::of(0.5));
+    let weighted = weighted_force::<P, WK>(&wk, &mut wk_state, r.sprung_force);
+    part.add::<WK>(sh, &r, weighted, st.zs - st.zu, P::Scalar::of(0.5));
+    acc.fold::<WK>(&mut part);
+    let set = MetricSet::weighing(WK);
     (0..P::LANES)
         .map(|l| {
             acc.lane(l)
-                .metrics(grid, &st.lane(l), sh.sprung_mass.to_f64())
+                .metrics_of(set, grid, &st.lane(l), sh.sprung_mass.to_f64())
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{BoucWen, Design, Model, QuarterCar};
+    use crate::sim::kernel::MrRk4;
+
+    /// The block's sums (plain over [`FOLD`] nodes, folded into Kahan sums) against sums in f64
+    /// of the same f32 node values, which the test records from the same f32 steps: a W1-like
+    /// run of 10^5 steps at dt 1e-4 (100 m at 10 m/s) after a warm-up, every metric within
+    /// 1e-6 relative.
+    #[test]
+    fn folded_sums_match_f64_sums_of_the_same_nodes() {
+        let grid = Grid {
+            dt: 1e-4,
+            steps: 100_000,
+            warm_steps: 1_000,
+        };
+        let total = grid.total_steps() as usize;
+        // A road of a few harmonics (m) at the half steps.
+        let road: Vec<f64> = (0..=2 * total)
+            .map(|k| {
+                let t = k as f64 * grid.dt / 2.0;
+                [(0.01, 1.3, 0.2), (0.004, 7.1, 1.0), (0.001, 23.0, 2.5)]
+                    .iter()
+                    .map(|(a, f, p)| a * (std::f64::consts::TAU * f * t + p).sin())
+                    .sum()
+            })
+            .collect();
+        let (car, damper) = (QuarterCar::default(), BoucWen::default());
+        let sh = Shared::<f32>::new(&car, &damper);
+        let lane = Lane::<f32>::new(Model::Mr, &damper, &Design::default().with_ks(18_000.0));
+        let stepper = MrRk4::<crate::sim::kernel::FixedDamper>::default();
+        let got = integrate_block::<f32, _, true>(stepper, &sh, &[lane], &[&road], &grid)[0];
+        let unweighted =
+            integrate_block::<f32, _, false>(stepper, &sh, &[lane], &[&road], &grid)[0];
+
+        let z = |k: usize| road[k] as f32;
+        let wk = Weighting::<f32>::new(grid.dt);
+        let mut wk_state = WkState::<f32>::at_rest();
+        let mut st = stepper.settle(&sh, &lane, at_rest(z(0)));
+        let mut sums = [0.0f64; 4];
+        let mut add = |r: &Rates<f32>, weighted: f32, travel: f32, wgt: f64| {
+            let values = [r.sprung_force, weighted, r.tyre_load, travel];
+            for (s, v) in sums.iter_mut().zip(values) {
+                *s += wgt * f64::from(v) * f64::from(v);
+            }
+        };
+        for n in 0..total {
+            let zr = [z(2 * n), z(2 * n + 1), z(2 * n + 2)];
+            let (next, r) = stepper.step(&sh, &lane, &st, zr, grid.dt as f32);
+            let weighted = weigh(&wk, &mut wk_state, r.sprung_force);
+            add(&r, weighted, st.zs - st.zu, grid.weight(n as u64));
+            st = next;
+        }
+        let r = stepper.rates(&sh, &lane, &st, z(2 * total));
+        let weighted = weigh(&wk, &mut wk_state, r.sprung_force);
+        add(&r, weighted, st.zs - st.zu, 0.5);
+        let rms = sums.map(|s| (s / grid.steps as f64).sqrt());
+
+        assert!(!got.failed && got.j1 > 0.0);
+        let close = |name: &str, a: f64, b: f64| {
+            let rel = (a / b - 1.0).abs();
+            assert!(
+                rel <= 1e-6,
+                "{name}: {a} vs f64 sum {b}, {rel:.1e} relative"
+            );
+        };
+        for m in [&got, &unweighted] {
+            close("J1", m.j1, rms[0]);
+            close("J2", m.j2, rms[2]);
+            close("travel RMS", m.travel_rms, rms[3]);
+        }
+        close("J1 Wk", got.j1_wk, rms[1]);
+        // Without the cascade nothing else changes, bit for bit, and a_w is not reported.
+        assert_eq!(
+            (unweighted.j1, unweighted.j2, unweighted.travel_peak),
+            (got.j1, got.j2, got.travel_peak)
+        );
+        assert!(unweighted.a_w.is_nan() && unweighted.j1_wk.is_nan());
+        assert!(got.a_w.is_finite() && got.a_w > 0.0);
+    }
 }

@@ -6,7 +6,7 @@ use super::constraints::Constraints;
 use super::objective::BulkObjective;
 use super::run::ModelRun;
 use super::space::{design_from, DesignGene};
-use crate::batch::Item;
+use crate::batch::{Item, MetricSet};
 use crate::error::{Error, Result};
 use crate::model::{Design, Weights};
 use crate::optim::{AskTell, Fitness};
@@ -125,7 +125,8 @@ impl Executor {
             let summaries = if items.is_empty() {
                 Vec::new()
             } else {
-                objective.evaluate(&items, weights)?.summaries
+                let set = MetricSet::read_by(weights);
+                objective.evaluate(&items, weights, set)?.summaries
             };
             let method = objective.method();
             let mut fitness = summaries

@@ -4,7 +4,7 @@
 //! The executor and the post-processing see only this trait.
 
 use super::single::frequency_domain_summary;
-use crate::batch::{check_results, Chunked, Item, Scenario, TABLE_MEMORY};
+use crate::batch::{check_results, Chunked, Item, MetricSet, Scenario, TABLE_MEMORY};
 use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
@@ -99,8 +99,9 @@ pub struct Scores {
 pub trait BulkObjective {
     /// How J is computed.
     fn method(&self) -> Method;
-    /// Every item of `items` under `weights`.
-    fn evaluate(&mut self, items: &[Item], weights: &Weights) -> Result<Scores>;
+    /// Every item of `items` under `weights`, with the metrics of `set` (a time-domain batch
+    /// holds NaN in those it lacks; J under `weights` must not read them: refused).
+    fn evaluate(&mut self, items: &[Item], weights: &Weights, set: MetricSet) -> Result<Scores>;
     /// The items re-run at half the step: the estimated integration error; None where nothing
     /// is integrated.
     fn half_step_check(&mut self, items: &[Item]) -> Result<Option<AccuracyCheck>>;
@@ -133,8 +134,11 @@ impl BulkObjective for TimeDomain<'_> {
         Method::Time
     }
 
-    fn evaluate(&mut self, items: &[Item], weights: &Weights) -> Result<Scores> {
-        let metrics = self.prepared.evaluate(&mut *self.evaluator, items)?;
+    fn evaluate(&mut self, items: &[Item], weights: &Weights, set: MetricSet) -> Result<Scores> {
+        set.check(weights)?;
+        let metrics = self
+            .prepared
+            .evaluate_set(&mut *self.evaluator, items, set)?;
         self.trajectories += metrics.len() as u64;
         let per_road = PerRoad {
             roads: self.prepared.realisations(),
@@ -179,7 +183,8 @@ impl BulkObjective for FrequencyDomain<'_> {
         Method::Freq
     }
 
-    fn evaluate(&mut self, items: &[Item], weights: &Weights) -> Result<Scores> {
+    /// Every metric, whatever `set` asks: the closed form has them all.
+    fn evaluate(&mut self, items: &[Item], weights: &Weights, _set: MetricSet) -> Result<Scores> {
         let summaries = items
             .iter()
             .map(|it| {
@@ -263,8 +268,8 @@ pub fn check_accuracy(
         ..scenario.clone()
     }
     .chunked(TABLE_MEMORY)?;
-    let a = coarse.evaluate(evaluator, &picked)?;
-    let b = fine.evaluate(evaluator, &picked)?;
+    let a = coarse.evaluate_set(evaluator, &picked, MetricSet::Unweighted)?;
+    let b = fine.evaluate_set(evaluator, &picked, MetricSet::Unweighted)?;
     let mut check = AccuracyCheck {
         trajectories: a.len(),
         max_rel_change_j1: 0.0,
@@ -326,11 +331,11 @@ mod tests {
             .collect();
         let mut cpu = CpuEvaluator::new(Precision::F64);
         let a = TimeDomain::new(&mut cpu, &chunked)
-            .evaluate(&items, &c.weights)
+            .evaluate(&items, &c.weights, MetricSet::All)
             .unwrap();
         let mut cpu = CpuEvaluator::new(Precision::F64);
         let b = TimeDomain::new(&mut cpu, &whole)
-            .evaluate(&items, &c.weights)
+            .evaluate(&items, &c.weights, MetricSet::All)
             .unwrap();
         let (pa, pb) = (a.per_road.unwrap(), b.per_road.unwrap());
         assert_eq!(pa.metrics.len(), items.len() * 4);

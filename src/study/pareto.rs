@@ -8,7 +8,7 @@ use super::constraints::Constraints;
 use super::objective::{BulkObjective, TimeDomain};
 use super::run::{frequency_domain, ModelRun};
 use super::space::{design_from, genes, DesignGene};
-use crate::batch::{Item, TABLE_MEMORY};
+use crate::batch::{Item, MetricSet, TABLE_MEMORY};
 use crate::config::{Config, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
@@ -54,6 +54,16 @@ impl ParetoObjective {
             ParetoObjective::J2 => "J2_n",
             ParetoObjective::TravelRms => "travel_rms_m",
             ParetoObjective::AW => "a_w_m_s2",
+        }
+    }
+
+    /// The metrics its value needs from a batch.
+    pub fn reads(self) -> MetricSet {
+        match self {
+            ParetoObjective::AW => MetricSet::All,
+            ParetoObjective::J1 | ParetoObjective::J2 | ParetoObjective::TravelRms => {
+                MetricSet::Unweighted
+            }
         }
     }
 
@@ -170,10 +180,13 @@ fn fronts(config: &Config, weighted: &ModelRun, bulk: &mut dyn BulkObjective) ->
             )
         })
         .collect::<Result<_>>()?;
+    let set = objectives
+        .iter()
+        .fold(MetricSet::read_by(&weights), |set, o| set.with(o.reads()));
     while searches.iter().any(|s| !s.is_done()) {
         let asks: Vec<Vec<Vec<f64>>> = searches.iter_mut().map(Nsga2::ask).collect();
         let summaries = bulk
-            .evaluate(&items(base, &space, &asks), &weights)?
+            .evaluate(&items(base, &space, &asks), &weights, set)?
             .summaries;
         let mut told = summaries
             .iter()
@@ -189,7 +202,7 @@ fn fronts(config: &Config, weighted: &ModelRun, bulk: &mut dyn BulkObjective) ->
         .map(|s| distinct_front(s).into_iter().map(|p| p.genome).collect())
         .collect();
     let items = items(base, &space, &fronts);
-    let summaries = bulk.evaluate(&items, &weights)?.summaries;
+    let summaries = bulk.evaluate(&items, &weights, MetricSet::All)?.summaries;
     let point = |design: Design, summary: &Summary| FrontPoint {
         design,
         summary: summary.clone(),

@@ -13,7 +13,7 @@ use super::executor::{Executor, Observer, Search, Stage};
 use super::journal::Journal;
 use super::objective::{AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, TimeDomain};
 use super::space::{genes, DesignGene};
-use crate::batch::{Chunked, Item, Scenario, TABLE_MEMORY};
+use crate::batch::{Chunked, Item, MetricSet, Scenario, TABLE_MEMORY};
 use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
@@ -462,7 +462,7 @@ fn optimise(
     let pairs: Vec<Item> = (0..speeds.len())
         .flat_map(|speed| [optima[speed], classic].map(|design| Item { design, speed }))
         .collect();
-    let scores = bulk.evaluate(&pairs, &goal.weights)?;
+    let scores = bulk.evaluate(&pairs, &goal.weights, MetricSet::All)?;
     let method = bulk.method();
     let time_domain = method == Method::Time;
     let intervals = if time_domain && config.search.genome == Genome::Stiffness {
@@ -566,7 +566,8 @@ fn bootstrap(
             })
         })
         .collect();
-    let Some(per_road) = bulk.evaluate(&items, weights)?.per_road else {
+    let set = MetricSet::read_by(weights);
+    let Some(per_road) = bulk.evaluate(&items, weights, set)?.per_road else {
         return Ok(vec![None; speeds]);
     };
     Ok((0..speeds)

@@ -29,7 +29,7 @@ pub mod layout;
 mod plan;
 
 use super::{Evaluator, Phases};
-use crate::batch::{Item, Prepared};
+use crate::batch::{Item, MetricSet, Prepared};
 use crate::error::{Error, Result};
 use crate::model::{BoucWen, ControlLaw, Metrics, Model};
 use crate::sim::kernel;
@@ -189,8 +189,9 @@ enum Stepper {
     MrExactW = 2,
 }
 
-/// Pipelines: a stepper, `BACK_TANH` and the damper (fixed, or Spencer under one law).
-const PIPELINES: usize = 3 * 2 * (1 + ControlLaw::ALL.len());
+/// Pipelines: a stepper, `BACK_TANH`, the damper (fixed, or Spencer under one law) and the
+/// metric set (the shader's `WK`).
+const PIPELINES: usize = 3 * 2 * (1 + ControlLaw::ALL.len()) * 2;
 
 /// The shader's `override LAW`: 0 for the fixed damper, else 1 + the law's place in
 /// [`ControlLaw::ALL`].
@@ -496,16 +497,20 @@ impl GpuEvaluator {
         Ok(())
     }
 
-    /// The pipeline of `stepper` (`back_tanh`: the shader's `BACK_TANH`, `law`: its `LAW`),
-    /// built on first use; returns its index in `pipelines`.
-    fn pipeline(&mut self, stepper: Stepper, back_tanh: bool, law: usize) -> usize {
-        let k = (2 * stepper as usize + back_tanh as usize) * (1 + ControlLaw::ALL.len()) + law;
+    /// The pipeline of `stepper` (`back_tanh`: the shader's `BACK_TANH`, `law`: its `LAW`,
+    /// `set`: its `WK`), built on first use; returns its index in `pipelines`.
+    fn pipeline(&mut self, stepper: Stepper, back_tanh: bool, law: usize, set: MetricSet) -> usize {
+        let k = ((2 * stepper as usize + back_tanh as usize) * (1 + ControlLaw::ALL.len()) + law)
+            * 2
+            + set.weighs() as usize;
         if self.pipelines[k].is_none() {
+            let flag = |b: bool| if b { 1.0 } else { 0.0 };
             let constants = [
                 ("WG", self.workgroup as f64),
                 ("STEPPER", stepper as u32 as f64),
-                ("BACK_TANH", if back_tanh { 1.0 } else { 0.0 }),
+                ("BACK_TANH", flag(back_tanh)),
                 ("LAW", law as f64),
+                ("WK", flag(set.weighs())),
             ];
             let p = self
                 .device
@@ -713,7 +718,7 @@ impl GpuEvaluator {
     }
 
     /// One batch: roads and layout (both cached), then the integration.
-    fn run(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>> {
+    fn run(&mut self, prepared: &Prepared, items: &[Item], set: MetricSet) -> Result<Vec<Metrics>> {
         let sc = &prepared.scenario;
         self.stats = RunStats::default();
         // The same choice of `BACK_TANH` as the CPU evaluator's.
@@ -722,6 +727,7 @@ impl GpuEvaluator {
             Stepper::of(sc.model, sc.integrator),
             back_tanh,
             law_constant(&sc.damper),
+            set,
         );
         let t = Instant::now();
         self.stats.road_uploaded = self.ensure_roads(prepared)?;
@@ -732,7 +738,7 @@ impl GpuEvaluator {
         self.stats.phases.upload_s = t.elapsed().as_secs_f64();
         self.stats.layout_cached = self.ensure_layout(prepared, items);
         let layout = self.layout.take().expect("the layout was just ensured");
-        let result = self.integrate(prepared, items, &layout.subs, pipeline);
+        let result = self.integrate(prepared, items, &layout.subs, pipeline, set);
         self.layout = Some(layout);
         self.stats.road_pages = self.roads.as_ref().map_or(0, |c| c.pages.len());
         result
@@ -746,6 +752,7 @@ impl GpuEvaluator {
         items: &[Item],
         subs: &[SubBatch],
         pipeline: usize,
+        set: MetricSet,
     ) -> Result<Vec<Metrics>> {
         let probe = self
             .steps_per_dispatch(subs[0].trajectories.len() as u32)
@@ -840,7 +847,7 @@ impl GpuEvaluator {
             let tracks: Vec<layout::Track> = read_mapped(&slot.readback, bytes)?;
             readback_s += t.elapsed().as_secs_f64();
             let t = Instant::now();
-            self.stats.compensated += self.reduce(prepared, items, sb, &tracks, &mut out)?;
+            self.stats.compensated += self.reduce(prepared, items, sb, &tracks, set, &mut out)?;
             metrics_s += t.elapsed().as_secs_f64();
         }
         let span = start.elapsed().as_secs_f64() - readback_s - metrics_s;
@@ -921,6 +928,7 @@ impl GpuEvaluator {
         items: &[Item],
         sb: &SubBatch,
         tracks: &[layout::Track],
+        set: MetricSet,
         out: &mut [Metrics],
     ) -> Result<usize> {
         let roads_n = prepared.realisations();
@@ -947,7 +955,7 @@ impl GpuEvaluator {
                         expected
                     )));
                 }
-                let mut m = track.acc.metrics(grid, &track.state, sprung_mass);
+                let mut m = track.acc.metrics_of(set, grid, &track.state, sprung_mass);
                 m.steps = track.steps as u64;
                 let a = &track.acc;
                 let compensated = [a.sprung, a.weighted, a.tyre, a.travel];
@@ -1100,7 +1108,12 @@ impl Evaluator for GpuEvaluator {
         describe(&self.info)
     }
 
-    fn evaluate(&mut self, prepared: &Prepared, items: &[Item]) -> Result<Vec<Metrics>> {
+    fn evaluate_set(
+        &mut self,
+        prepared: &Prepared,
+        items: &[Item],
+        set: MetricSet,
+    ) -> Result<Vec<Metrics>> {
         prepared.check_items(items)?;
         plan::check_sizes(prepared)?;
         if items.is_empty() {
@@ -1109,7 +1122,7 @@ impl Evaluator for GpuEvaluator {
         }
         self.check_health()?;
         let scopes = Scopes::push(&self.device);
-        let result = self.run(prepared, items);
+        let result = self.run(prepared, items, set);
         let caught = scopes.pop();
         let health = self.check_health();
         let result = match (caught, health) {
