@@ -156,6 +156,7 @@ struct Accumulator {
 struct Track {
     state: State,
     acc: Accumulator,
+    part: Partial,
     wk_state: WkState,
     steps: u32,
     _pad: u32,
@@ -529,7 +530,7 @@ fn kahan(acc: array<f32, 2>, value: f32) -> array<f32, 2> {
     return array<f32, 2>(t, (t - acc[0]) - y);
 }
 
-// block.rs `Partial`: plain sums of up to FOLD nodes.
+// block.rs `Partial`: plain sums of up to FOLD nodes (kept in the track between dispatches).
 struct Partial {
     sprung: f32,
     weighted: f32,
@@ -604,7 +605,7 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
         st = settle(tr.lane, at_rest(road[tr.road]));
     }
     var acc = track.acc;
-    var part = Partial();
+    var part = track.part;
     // Zero at rest: the host clears every track before the first dispatch.
     var wk_state = track.wk_state;
     var n = start;
@@ -636,12 +637,13 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
         let weighted = weighted_force(tr.wk, &wk_state, r.sprung_force);
         part = add(part, r, weighted, st.zs - st.zu, 0.5);
     }
-    // What is summed but not folded: the final node, or a block a dispatch ends inside.
-    if (n == tr.total || n % FOLD != 0u) {
+    if (n == tr.total) {
         acc = fold(acc, part);
+        part = Partial();
     }
     track.state = st;
     track.acc = acc;
+    track.part = part;
     track.wk_state = wk_state;
     track.steps = n;
     tracks[i] = track;

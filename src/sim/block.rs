@@ -71,17 +71,20 @@ fn kahan<P: Pack>(acc: &mut [P; 2], value: P) {
     acc[0] = t;
 }
 
-/// Plain sums of up to [`FOLD`] nodes' weighted squares (one multiply and one fused add a sum a
-/// node, where a compensated sum costs five operations), and the peak and lift-off time of the
-/// same nodes; the shader keeps the same in the same way.
-#[derive(Clone, Copy, Debug)]
-pub struct Partial<P> {
-    sprung: P,
-    weighted: P,
-    tyre: P,
-    travel: P,
-    peak: P,
-    lift: P,
+wgsl_struct! {
+    /// Plain sums of up to [`FOLD`] nodes' weighted squares (one multiply and one fused add a
+    /// sum a node, where a compensated sum costs five operations), and the peak and lift-off
+    /// time of the same nodes; the shader keeps the same in the same way, between dispatches
+    /// too, so that its sums do not depend on where a dispatch ends.
+    #[derive(Clone, Copy, Debug, Default)]
+    pub struct Partial<P> {
+        pub sprung: P,
+        pub weighted: P,
+        pub tyre: P,
+        pub travel: P,
+        pub peak: P,
+        pub lift: P,
+    }
 }
 
 impl<P: Pack> Partial<P> {

@@ -2,7 +2,7 @@
 //! [`kernel::Shared`], [`kernel::Lane`], [`kernel::State`] and [`Accumulator`], in f32), and
 //! [`table`], the layouts of all of them for the test against the WGSL.
 
-use crate::sim::block::Accumulator;
+use crate::sim::block::{Accumulator, Partial};
 use crate::sim::kernel;
 use crate::sim::wgsl::{wgsl_struct, StructLayout, WgslStruct};
 
@@ -45,6 +45,8 @@ wgsl_struct! {
     pub struct Track {
         pub state: kernel::State<f32>,
         pub acc: Accumulator<f32>,
+        /// The sums of the nodes since the last fold.
+        pub part: Partial<f32>,
         /// The Wk cascade's state.
         pub wk_state: kernel::WkState<f32>,
         /// Steps done so far (checked against the expected total after the run).
@@ -65,6 +67,7 @@ pub fn table() -> Vec<StructLayout> {
         Trajectory::layout(),
         kernel::State::<f32>::layout(),
         Accumulator::<f32>::layout(),
+        Partial::<f32>::layout(),
         Track::layout(),
     ]
 }
