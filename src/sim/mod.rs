@@ -9,8 +9,8 @@ pub mod stroke;
 pub mod trace;
 pub mod wgsl;
 
-use serde::{Deserialize, Serialize};
 use crate::model::ControlLaw;
+use serde::{Deserialize, Serialize};
 
 /// Floating-point type of the time-domain kernel: f32 to match a GPU, f64 to measure accuracy.
 pub trait Real:

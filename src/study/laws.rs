@@ -11,7 +11,7 @@ use super::journal::Journal;
 use super::objective::{BulkObjective, TimeDomain};
 use super::run::{run_study, scan_table, ModelRun};
 use super::space::DesignGene;
-use crate::batch::{Item, Scenario, TABLE_MEMORY};
+use crate::batch::{Item, MetricSet, Scenario, TABLE_MEMORY};
 use crate::config::{laws_text, Config, Genome, Models, Objectives};
 use crate::error::{Error, Result};
 use crate::eval::Evaluator;
@@ -291,7 +291,7 @@ fn gene_intervals(
     );
     let prepared = law_scenario(config, roads)?.chunked(TABLE_MEMORY)?;
     let per_road = TimeDomain::new(evaluator, &prepared)
-        .evaluate(&items, &run.weights)?
+        .evaluate(&items, &run.weights, MetricSet::read_by(&run.weights))?
         .per_road;
     observer.done();
     let genes = run.genes.len();
