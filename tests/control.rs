@@ -357,7 +357,10 @@ fn bad_values_are_rejected_with_clear_errors() {
         ),
         (
             "period below the step",
-            |c| c.spencer.control_period = 5e-4,
+            |c| {
+                c.spencer.control_period = 5e-4;
+                c.integration.dt = Some(1e-3);
+            },
             "control period = 5e-4 s: must be a whole number of steps of 1e-3 s",
         ),
         (
@@ -562,13 +565,13 @@ fn the_control_period_flag_is_checked_against_the_step() {
             "--control",
             "skyhook",
             "--control-period",
-            "0.0015",
+            "0.0011",
             "--speeds",
             "20",
             "--out",
             out.to_str().unwrap(),
         ],
-        &["control period", "1.5e-3 s", "steps of 1e-3 s"],
+        &["control period", "1.1e-3 s", "steps of 2.5e-4 s"],
     );
     assert!(!out.exists(), "the refused run made its output folder");
 }

@@ -76,6 +76,13 @@ impl DriveSetup {
         roads: Arc<RoadSet>,
         profile: &SpeedProfile,
     ) -> Result<Self> {
+        if let (Model::Mr, Some(law)) = (model, cfg.law()?) {
+            return Err(Error::invalid(
+                "control",
+                law.name(),
+                "the drive runs the paper's fixed MR damper: drop --control (it follows k_s only)",
+            ));
+        }
         let motion = Motion::new(profile);
         let v0 = motion.start_speed();
         let mut scenario = cfg.scenario(model, roads)?;

@@ -2,7 +2,7 @@
 //! objective, read back and interpolated.
 
 use crate::error::{parse_error, read_text, Error, Result};
-use crate::model::{Model, Objective, Parameter};
+use crate::model::{ControlLaw, Model, Objective, Parameter};
 use serde::Deserialize;
 use std::path::Path;
 
@@ -14,6 +14,9 @@ pub struct ScheduleRow {
     pub objective: Objective,
     pub speed_m_s: f64,
     pub ks_n_per_m: f64,
+    /// The control law of a study under `--control` (empty: the fixed damper).
+    #[serde(default)]
+    pub control: Option<ControlLaw>,
 }
 
 /// k_s against speed: linear between the rows, clamped at the ends.
@@ -88,6 +91,19 @@ impl Schedule {
             .into_iter()
             .filter(|r| r.model == model && r.objective == objective)
             .collect();
+        if let Some(law) = mine.iter().find_map(|r| r.control) {
+            // Its k_s was optimised for Spencer's damper under that law; the drive runs the
+            // fixed damper.
+            return Err(Error::invalid(
+                "schedule",
+                path.display(),
+                &format!(
+                    "its {} rows are of control law {}: the drive follows k_s on the paper's fixed damper only",
+                    model.name(),
+                    law.name()
+                ),
+            ));
+        }
         mine.sort_by(|a, b| a.speed_m_s.total_cmp(&b.speed_m_s));
         if let Some(w) = mine.windows(2).find(|w| w[0].speed_m_s == w[1].speed_m_s) {
             return Err(parse(
@@ -153,6 +169,30 @@ mod tests {
         let v = 25.0;
         let expected = 20_000.0 + (v - 20.0) / 20.0 * (10_000.0 - 20_000.0);
         assert!((s.ks_at(v) - expected).abs() < 1e-9);
+    }
+
+    /// A study under a control law writes its law per row: the drive, which runs the fixed
+    /// damper, reads the fixed-damper rows and refuses the law's.
+    #[test]
+    fn refuses_the_rows_of_a_control_law() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("schedule.csv");
+        std::fs::write(
+            &path,
+            "model,objective,control,speed_m_s,ks_n_per_m,control_gain_v_s_per_m\n\
+             linear,mixed,,10.0,30000,\nmr,mixed,skyhook,10.0,32000,\n\
+             mr,mixed,hybrid,10.0,31000,2.5\n",
+        )
+        .unwrap();
+        let linear = Schedule::read(&path, Some(Model::Linear)).unwrap();
+        assert_eq!(linear.ks, vec![30_000.0]);
+        let e = Schedule::read(&path, Some(Model::Mr))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("control law skyhook") && e.contains("fixed damper"),
+            "{e}"
+        );
     }
 
     #[test]
