@@ -231,14 +231,31 @@ fn law_optima(
         .collect()
 }
 
-/// Where a gene is scanned: k_s log-spaced as the study's bootstrap scans it, the gains (whose
-/// range starts at 0) evenly.
+/// The smallest value a scale-like gene's scan reaches, as a fraction of its upper bound: the
+/// voltage and the control gain span 0 to their bound, and their optima sit near 0 (the best
+/// passive voltage about 0.01 V of 2.25 V, the hybrid gain about 1.5 V s/m of 500), which an
+/// even scan of their bounds could not resolve.
+const SCALE_SCAN_FLOOR: f64 = 1e-4;
+
+/// Whether a gene is scanned log-spaced: k_s as the study's bootstrap scans it, and the
+/// scale-like gains (voltage, control gain) from [`SCALE_SCAN_FLOOR`] of their bound; the
+/// blend, a fraction, evenly.
+fn log_spaced(gene: &DesignGene) -> bool {
+    gene.parameter != Parameter::Blend
+}
+
+/// Where a gene is scanned (see [`log_spaced`]).
 fn scan(gene: &DesignGene, points: usize) -> Vec<f64> {
-    match gene.parameter {
-        Parameter::Stiffness => log_scan(gene.low, gene.high, points),
-        _ => (0..points)
+    if log_spaced(gene) {
+        log_scan(
+            gene.low.max(SCALE_SCAN_FLOOR * gene.high),
+            gene.high,
+            points,
+        )
+    } else {
+        (0..points)
             .map(|i| gene.low + (gene.high - gene.low) * i as f64 / (points - 1) as f64)
-            .collect(),
+            .collect()
     }
 }
 
@@ -246,16 +263,18 @@ fn scan(gene: &DesignGene, points: usize) -> Vec<f64> {
 /// parabola in the log of its abscissa, so an evenly spaced gene enters as e^t,
 /// t = (x − low) / (high − low) (the parabola is then one in x).
 fn to_axis(gene: &DesignGene, x: f64) -> f64 {
-    match gene.parameter {
-        Parameter::Stiffness => x,
-        _ => ((x - gene.low) / (gene.high - gene.low)).exp(),
+    if log_spaced(gene) {
+        x
+    } else {
+        ((x - gene.low) / (gene.high - gene.low)).exp()
     }
 }
 
 fn from_axis(gene: &DesignGene, a: f64) -> f64 {
-    match gene.parameter {
-        Parameter::Stiffness => a,
-        _ => gene.low + a.ln() * (gene.high - gene.low),
+    if log_spaced(gene) {
+        a
+    } else {
+        gene.low + a.ln() * (gene.high - gene.low)
     }
 }
 
@@ -383,4 +402,37 @@ fn force_velocity(
         window: LOOP_WINDOW,
         loops,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The gains' scans resolve optima near 0: the hybrid gain's about 1.5 V s/m of bounds
+    /// [0, 500] lies between scan points less than 30 % apart (an even 41-point scan puts its
+    /// first point after 0 at 12.5 V s/m); the blend, a fraction, is scanned evenly; every scan
+    /// stays within the bounds and maps to the bootstrap's axis and back.
+    #[test]
+    fn gain_scans_resolve_optima_near_zero() {
+        let gain = DesignGene::new(Parameter::ControlGain, [0.0, 500.0]).unwrap();
+        let xs = scan(&gain, 41);
+        assert!(xs[0] > 0.0 && xs[0] <= 0.1 && *xs.last().unwrap() == 500.0);
+        let above = xs.iter().position(|&x| x > 1.5).unwrap();
+        assert!(
+            xs[above] / xs[above - 1] < 1.3,
+            "{:?}",
+            &xs[above - 1..=above]
+        );
+        let blend = DesignGene::new(Parameter::Blend, [0.0, 1.0]).unwrap();
+        let bs = scan(&blend, 41);
+        assert_eq!((bs[0], bs[40]), (0.0, 1.0));
+        assert!((bs[1] - 0.025).abs() < 1e-15);
+        for (g, scan) in [(&gain, &xs), (&blend, &bs)] {
+            for &x in scan.iter() {
+                assert!(x >= g.low && x <= g.high);
+                let back = from_axis(g, to_axis(g, x));
+                assert!((back - x).abs() <= 1e-12 * g.high, "{x} -> {back}");
+            }
+        }
+    }
 }
