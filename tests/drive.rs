@@ -317,4 +317,28 @@ fn bad_inputs_exit_2_with_one_clear_line() {
         "model,objective,speed_m_s,ks_n_per_m\nlinear,mixed,10,-5\n",
     );
     drive_error(&[], "ramp:10:40:6", &bad, &["bad.csv:2", "> 0"]);
+    // The drive runs the paper's fixed damper: a control law, asked for or in the schedule's
+    // rows of the model driven, is refused rather than driven with the wrong damper.
+    let fixed = write(
+        dir.path(),
+        "fixed.csv",
+        "model,objective,speed_m_s,ks_n_per_m\nmr,mixed,10,30000\nmr,mixed,40,20000\n",
+    );
+    drive_error(
+        &["--model", "mr", "--control", "skyhook"],
+        "ramp:10:40:6",
+        &fixed,
+        &["control = skyhook", "fixed MR damper"],
+    );
+    let controlled = write(
+        dir.path(),
+        "controlled.csv",
+        "model,objective,control,speed_m_s,ks_n_per_m\nmr,mixed,hybrid,10,30000\n",
+    );
+    drive_error(
+        &["--model", "mr"],
+        "ramp:10:40:6",
+        &controlled,
+        &["control law hybrid", "fixed damper"],
+    );
 }
