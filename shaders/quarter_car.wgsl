@@ -172,6 +172,8 @@ struct Track {
 @group(0) @binding(4) var<storage, read_write> tracks: array<Track>;
 
 const SIXTH: f32 = 1.0 / 6.0;
+// log2(e): e^x = 2^(x log2 e).
+const LOG2_E: f32 = 1.4426950408889634;
 
 // ---------------------------------------------------------------------------------------------
 // Accurate tanh and atanh for x >= 0, for the back branch of the exact w flow (β > γ only).
@@ -210,7 +212,7 @@ fn rates_linear(ln: Lane, s: State, zr: f32) -> Rates {
     return Rates(
         State(
             s.vs,
-            -spring_damper * sh.inv_sprung_mass,
+            spring_damper * -sh.inv_sprung_mass,
             s.vu,
             (spring_damper - tyre) * sh.inv_unsprung_mass,
             0.0,
@@ -328,10 +330,11 @@ fn damper_rates(k: Coefficients, x: f32, xd: f32, y: f32, w: f32) -> Damper {
     return Damper(yd, u, k.c1 * yd + sh.k1 * x);
 }
 
-// ẇ = -γ|u| w|w| - β u w² + A u (n = 2).
+// ẇ = -γ|u| w|w| - β u w² + A u (n = 2), as (-γ |u w| - β u w) w + A u.
 fn w_rate(u: f32, w: f32) -> f32 {
-    let hysteresis = sh.gamma * abs(u) * w * abs(w) + sh.beta * u * w * w;
-    return sh.a * u - hysteresis;
+    let uw = u * w;
+    let shrink = -sh.gamma * abs(uw) + -sh.beta * uw;
+    return shrink * w + sh.a * u;
 }
 
 // MR model: spring k_s in parallel with the modified Bouc-Wen damper.
@@ -345,7 +348,7 @@ fn rates_mr(ln: Lane, s: State, zr: f32) -> Rates {
     return Rates(
         State(
             s.vs,
-            -suspension * sh.inv_sprung_mass,
+            suspension * -sh.inv_sprung_mass,
             s.vu,
             (suspension - tyre) * sh.inv_unsprung_mass,
             dmp.yd,
@@ -359,46 +362,58 @@ fn rates_mr(ln: Lane, s: State, zr: f32) -> Rates {
     );
 }
 
-// Exact w after a slip ds (m) from w0 (the Riccati flow; see kernel.rs): the forward branch
-// v = a tanh(kσ + atanh(v0/a)) = a (t0 (1 + e) + 1 - e) / (1 + e + t0 (1 - e)), e = e^{-2kσ}.
-// kernel.rs computes e with its own branch-free `exp_nonpos`; here the driver's exp.
-fn advance_w(w0: f32, ds: f32) -> f32 {
-    let dir = select(1.0, -1.0, ds < 0.0);
-    let sigma = abs(ds);
-    let v0 = dir * w0;
-    // While v < 0 (w against the slip) the back branch runs first: v_start is v where it hands
-    // over to the tanh branch, `rest` the slip left for that.
-    let back = v0 < 0.0;
-    var v_start: f32;
-    var rest: f32;
+// Exact w after a slip rate · dt (m) from w0 (the Riccati flow; see kernel.rs): from t0 = w/a
+// where the tanh branch starts, w = a (t0 (1 + e) + m) / (1 + e + t0 m), e = e^{-2kσ},
+// m = sgn(ds) (1 - e). kernel.rs computes 2^x with its own branch-free `exp2_nonpos`; here the
+// driver's exp2.
+fn advance_w(w0: f32, rate: f32, dt: f32) -> f32 {
+    let per_slip = -2.0 * LOG2_E * sh.w_rate;
+    let back = rate * w0 < 0.0;
+    // w_start is w where the back branch hands over to the tanh branch, `decay` the power of 2
+    // of e for the slip left for that.
+    var w_start: f32;
+    var decay: f32;
     if (BACK_TANH) {
-        let t0 = min(v0 * sh.inv_w_back_limit, 0.0);
+        let dir = select(1.0, -1.0, rate < 0.0);
+        let sigma = abs(rate) * dt;
+        let t0 = min(dir * w0 * sh.inv_w_back_limit, 0.0);
         let sigma0 = atanh_pos(-t0) * sh.inv_w_back_rate;
         let tb = tanh_pos(sh.w_back_rate * min(sigma, sigma0));
         let v_back = sh.w_back_limit * (t0 + tb) / (t0 * tb + 1.0);
-        v_start = select(v0, v_back, back);
-        rest = max(sigma - sigma0, 0.0);
+        let rest = max(sigma - sigma0, 0.0);
+        w_start = select(w0, dir * v_back, back);
+        decay = rest * per_slip;
     } else {
-        // Linear: v rises at rate A and reaches 0 after a slip -v0 / A.
-        v_start = select(v0, min(sh.a * sigma + v0, 0.0), back);
-        rest = select(sigma, max(v0 * sh.inv_a + sigma, 0.0), back);
+        let forward = abs(rate) * (per_slip * dt);
+        // Linear: |w| falls at rate A and reaches 0 after a slip |w0| / A.
+        let dir = select(1.0, -1.0, rate < 0.0);
+        let sigma = abs(rate) * dt;
+        let v0 = dir * w0;
+        let v_start = min(sh.a * sigma + v0, 0.0);
+        let rest = max(v0 * sh.inv_a + sigma, 0.0);
+        w_start = select(w0, dir * v_start, back);
+        decay = select(forward, rest * per_slip, back);
     }
-    let t0 = v_start * sh.inv_w_limit;
-    let e = exp(-2.0 * sh.w_rate * rest);
+    // kernel.rs `copy_sign(rate)`: the sign of the slip, on 1 - e and on a (1 - e).
+    let t0 = w_start * sh.inv_w_limit;
+    let e = exp2(decay);
     let one_plus = 1.0 + e;
     let one_minus = 1.0 - e;
-    return dir * sh.w_limit * (t0 * one_plus + one_minus) / (t0 * one_minus + one_plus);
+    let signed = select(one_minus, -one_minus, rate < 0.0);
+    let a_minus = -sh.w_limit * e + sh.w_limit;
+    let a_signed = select(a_minus, -a_minus, rate < 0.0);
+    return (w_start * one_plus + a_signed) / (t0 * signed + one_plus);
 }
 
-// Exact w over a step of slip `slip` whose slip rate goes from u_start to u_end, through the
-// reversal if the slip reverses inside the step.
-fn advance_w_reversing(w0: f32, slip: f32, u_start: f32, u_end: f32, h: f32) -> f32 {
+// Exact w over a step whose slip is rate · dt and whose slip rate goes from u_start to u_end,
+// through the reversal if the slip reverses inside the step.
+fn advance_w_reversing(w0: f32, rate: f32, dt: f32, u_start: f32, u_end: f32, h: f32) -> f32 {
     var first = 0.0;
     if (u_start * u_end < 0.0) {
         let frac = u_start / (u_start - u_end);
         first = (0.5 * h) * u_start * frac;
     }
-    return advance_w(short_slip(w0, first), slip - first);
+    return advance_w(short_slip(w0, first), rate - first / dt, dt);
 }
 
 // w after a short slip ds from w0, to second order (the leg before a reversal); b does not
@@ -479,7 +494,7 @@ fn rk4(ln: Lane, s: State, zr: array<f32, 3>, h: f32) -> Step {
 // kernel.rs `exact_w_stage`: the RK4 predictor, with w exact for the slip it reaches.
 fn exact_w_stage(s: State, r: Rates, dt: f32) -> State {
     var p = euler(s, r.d, dt);
-    p.w = advance_w(s.w, r.slip * dt);
+    p.w = advance_w(s.w, r.slip, dt);
     return p;
 }
 
@@ -491,9 +506,9 @@ fn exact_w(ln: Lane, s: State, zr: array<f32, 3>, h: f32) -> Step {
     let r3 = rates_mr(ln, exact_w_stage(s, r2, half), zr[1]);
     let r4 = rates_mr(ln, exact_w_stage(s, r3, h), zr[2]);
     let sixth = h * SIXTH;
-    let slip = rk4_sum(r1.slip, r2.slip, r3.slip, r4.slip) * sixth;
+    let slip = rk4_sum(r1.slip, r2.slip, r3.slip, r4.slip);
     var next = euler(s, combine(r1.d, r2.d, r3.d, r4.d), sixth);
-    next.w = advance_w_reversing(s.w, slip, r1.slip, r4.slip, h);
+    next.w = advance_w_reversing(s.w, slip, sixth, r1.slip, r4.slip, h);
     return Step(next, r1);
 }
 

@@ -47,7 +47,7 @@ impl CpuEvaluator {
 /// The vector units the CPU path runs on, widest first, detected at run time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum VectorUnits {
-    /// 512-bit registers (x86-64 AVX-512F, with FMA).
+    /// 512-bit registers (x86-64 AVX-512F and DQ, with FMA).
     Avx512,
     /// 256-bit registers (x86-64 AVX2 + FMA).
     Avx2,
@@ -60,7 +60,9 @@ impl VectorUnits {
         #[cfg(target_arch = "x86_64")]
         {
             let fma = std::arch::is_x86_feature_detected!("fma");
-            if fma && std::arch::is_x86_feature_detected!("avx512f") {
+            let avx512 = std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512dq");
+            if fma && avx512 {
                 return VectorUnits::Avx512;
             }
             if fma && std::arch::is_x86_feature_detected!("avx2") {
@@ -155,11 +157,21 @@ impl CpuEvaluator {
 /// A block of one pack type: `integrate_block` compiled for the vector units it needs.
 type BlockFn<T> = fn(&Shared<T>, &[Lane<T>], &[&[f64]], &Grid) -> Vec<Metrics>;
 
+/// The blocks a batch runs on: `wide` of its lane count, and where that is four registers'
+/// worth a `narrow` one of two for a speed's last few trajectories, so that a remainder of 16
+/// does not fill a block of 64 with copies (W1 exact-w: 400 trajectories a speed, 6 blocks of
+/// 64 and 16 left: +7 % measured).
+#[derive(Clone, Copy)]
+struct Blocks<T> {
+    wide: (usize, BlockFn<T>),
+    narrow: Option<(usize, BlockFn<T>)>,
+}
+
 impl CpuEvaluator {
     /// Picks the block for the metric set (the Wk cascade compiled in or not), the precision
     /// and the vector units: two registers' worth of lanes on x86-64 (see `sim::simd`; four on
-    /// AVX-512 for steppers with long dependency chains), 8 f32 / 4 f64 lanes in plain arrays
-    /// elsewhere.
+    /// AVX-512 for steppers with long dependency chains, with two for remainders), 8 f32 / 4
+    /// f64 lanes in plain arrays elsewhere.
     fn by_units<S: Stepper>(
         &self,
         prepared: &Prepared,
@@ -182,29 +194,34 @@ impl CpuEvaluator {
 
 macro_rules! block_for_units {
     ($name:ident, $t:ty, $avx512:ty, $avx2:ty, $portable:ty) => {
-        fn $name<S: Stepper, const WK: bool>(units: VectorUnits) -> (usize, BlockFn<$t>) {
+        fn $name<S: Stepper, const WK: bool>(units: VectorUnits) -> Blocks<$t> {
+            #[cfg(target_arch = "x86_64")]
+            let two_avx512: (usize, BlockFn<$t>) =
+                (<Two<$avx512>>::LANES, |sh, lanes, roads, grid| {
+                    // SAFETY: `detect` found AVX-512F, AVX-512DQ and FMA on this CPU.
+                    unsafe { x86::avx512::<Two<$avx512>, S, WK>(sh, lanes, roads, grid) }
+                });
+            let one = |wide| Blocks { wide, narrow: None };
             match units {
                 // 32 registers: room for four interleaved sets where the chains are long.
                 #[cfg(target_arch = "x86_64")]
-                VectorUnits::Avx512 if S::LONG_CHAINS => {
-                    (<Two<Two<$avx512>>>::LANES, |sh, lanes, roads, grid| {
-                        // SAFETY: `detect` found AVX-512F and FMA on this CPU.
+                VectorUnits::Avx512 if S::LONG_CHAINS => Blocks {
+                    wide: (<Two<Two<$avx512>>>::LANES, |sh, lanes, roads, grid| {
+                        // SAFETY: as above.
                         unsafe { x86::avx512::<Two<Two<$avx512>>, S, WK>(sh, lanes, roads, grid) }
-                    })
-                }
+                    }),
+                    narrow: Some(two_avx512),
+                },
                 #[cfg(target_arch = "x86_64")]
-                VectorUnits::Avx512 => (<Two<$avx512>>::LANES, |sh, lanes, roads, grid| {
-                    // SAFETY: as above.
-                    unsafe { x86::avx512::<Two<$avx512>, S, WK>(sh, lanes, roads, grid) }
-                }),
+                VectorUnits::Avx512 => one(two_avx512),
                 #[cfg(target_arch = "x86_64")]
-                VectorUnits::Avx2 => (<Two<$avx2>>::LANES, |sh, lanes, roads, grid| {
+                VectorUnits::Avx2 => one((<Two<$avx2>>::LANES, |sh, lanes, roads, grid| {
                     // SAFETY: `detect` found AVX2 and FMA on this CPU.
                     unsafe { x86::avx2::<Two<$avx2>, S, WK>(sh, lanes, roads, grid) }
-                }),
-                _ => (<$portable>::LANES, |sh, lanes, roads, grid| {
+                })),
+                _ => one((<$portable>::LANES, |sh, lanes, roads, grid| {
                     integrate_block::<$portable, S, WK>(S::default(), sh, lanes, roads, grid)
-                }),
+                })),
             }
         }
     };
@@ -232,8 +249,8 @@ mod x86 {
     use crate::sim::simd::Pack;
 
     /// # Safety
-    /// The CPU must have AVX-512F and FMA.
-    #[target_feature(enable = "avx512f,avx2,fma")]
+    /// The CPU must have AVX-512F, AVX-512DQ and FMA.
+    #[target_feature(enable = "avx512f,avx512dq,avx2,fma")]
     pub unsafe fn avx512<P: Pack, S: Stepper, const WK: bool>(
         sh: &Shared<P::Scalar>,
         lanes: &[Lane<P::Scalar>],
@@ -256,16 +273,19 @@ mod x86 {
     }
 }
 
-/// One block of work: up to one pack of (item, road) trajectories at one speed.
+/// One block of work: up to one pack of (item, road) trajectories at one speed, on the wide
+/// block or the narrow one.
 struct Task {
     speed: usize,
+    narrow: bool,
     trajectories: Vec<(usize, usize)>,
 }
 
 /// Groups the trajectories by speed (one grid per block) into blocks of `lanes`: first full
 /// blocks that share one road (one road read per step), then the remainders of all roads
-/// together, road-major; longest runs first so the threads finish together.
-fn tasks(prepared: &Prepared, items: &[Item], lanes: usize) -> Vec<Task> {
+/// together, road-major, the last of them in blocks of `narrow` lanes where it fits in one;
+/// longest runs first so the threads finish together.
+fn tasks(prepared: &Prepared, items: &[Item], lanes: usize, narrow: Option<usize>) -> Vec<Task> {
     let mut out = Vec::new();
     for speed in 0..prepared.grids.len() {
         let at_speed: Vec<usize> = (0..items.len())
@@ -277,6 +297,7 @@ fn tasks(prepared: &Prepared, items: &[Item], lanes: usize) -> Vec<Task> {
             for chunk in at_speed[..full].chunks(lanes) {
                 out.push(Task {
                     speed,
+                    narrow: false,
                     trajectories: chunk.iter().map(|&i| (i, road)).collect(),
                 });
             }
@@ -285,8 +306,10 @@ fn tasks(prepared: &Prepared, items: &[Item], lanes: usize) -> Vec<Task> {
             .flat_map(|road| at_speed[full..].iter().map(move |&i| (i, road)))
             .collect();
         for chunk in rest.chunks(lanes) {
+            let narrow = narrow.is_some_and(|n| chunk.len() <= n);
             out.push(Task {
                 speed,
+                narrow,
                 trajectories: chunk.to_vec(),
             });
         }
@@ -295,17 +318,18 @@ fn tasks(prepared: &Prepared, items: &[Item], lanes: usize) -> Vec<Task> {
     out
 }
 
-fn run<T: Real>(
-    prepared: &Prepared,
-    items: &[Item],
-    (lanes, block): (usize, BlockFn<T>),
-) -> Vec<Metrics> {
+fn run<T: Real>(prepared: &Prepared, items: &[Item], blocks: Blocks<T>) -> Vec<Metrics> {
     let sc = &prepared.scenario;
     let shared = Shared::<T>::new(&sc.car, &sc.damper);
     let roads = prepared.realisations();
-    let results: Vec<(Task, Vec<Metrics>)> = tasks(prepared, items, lanes)
+    let narrow_lanes = blocks.narrow.map(|(n, _)| n);
+    let results: Vec<(Task, Vec<Metrics>)> = tasks(prepared, items, blocks.wide.0, narrow_lanes)
         .into_par_iter()
         .map(|task| {
+            let (lanes, block) = match (task.narrow, blocks.narrow) {
+                (true, Some(narrow)) => narrow,
+                _ => blocks.wide,
+            };
             // A partial block repeats its last trajectory; the copies are discarded.
             let pick = |l: usize| task.trajectories[l.min(task.trajectories.len() - 1)];
             let designs: Vec<Lane<T>> = (0..lanes)

@@ -8,7 +8,7 @@ use super::wgsl::wgsl_struct;
 use super::Real;
 use crate::batch::MetricSet;
 use crate::model::Metrics;
-use num_traits::Zero;
+use num_traits::{One, Zero};
 
 /// Suspension travel beyond which a trajectory is reported as failed, m: no road vehicle's
 /// suspension strokes a metre, so such a result is a numerical failure, not physics.
@@ -296,6 +296,60 @@ fn weighted_force<P: Pack, const WK: bool>(
     }
 }
 
+/// A pack's integration in progress: the state, the road height at the next step's start and
+/// the metric sums.
+struct Run<'r, P: Pack, S: Stepper> {
+    stepper: S,
+    ln: Lane<P>,
+    roads: BlockRoads<'r, P>,
+    control_steps: u64,
+    h: P::Scalar,
+    wk: Weighting<P::Scalar>,
+    st: State<P>,
+    z_start: P,
+    acc: Accumulator<P>,
+    part: Partial<P>,
+    wk_state: WkState<P>,
+}
+
+impl<P: Pack, S: Stepper> Run<'_, P, S> {
+    /// Steps `nodes`, whose start nodes all have trapezoid weight `wgt` (`None`: 0, the
+    /// warm-up). The caller splits the grid by weight, so that after inlining the weight is a
+    /// constant of each loop: no branch per step, and no multiply by 1 in the measured part.
+    #[inline(always)]
+    fn steps<const WK: bool>(
+        &mut self,
+        sh: &Shared<P::Scalar>,
+        nodes: std::ops::Range<usize>,
+        wgt: Option<P::Scalar>,
+    ) {
+        for n in nodes {
+            let z_mid = self.roads.at(2 * n + 1);
+            let z_end = self.roads.at(2 * n + 2);
+            let st = sampled(
+                self.stepper,
+                sh,
+                &self.ln,
+                self.st,
+                n as u64,
+                self.control_steps,
+            );
+            let (next, r) =
+                self.stepper
+                    .step(sh, &self.ln, &st, [self.z_start, z_mid, z_end], self.h);
+            let weighted = weighted_force::<P, WK>(&self.wk, &mut self.wk_state, r.sprung_force);
+            if let Some(wgt) = wgt {
+                self.part.add::<WK>(sh, &r, weighted, st.zs - st.zu, wgt);
+            }
+            if n % FOLD == FOLD - 1 {
+                self.acc.fold::<WK>(&mut self.part);
+            }
+            self.st = next;
+            self.z_start = z_end;
+        }
+    }
+}
+
 /// Integrates one pack of trajectories over `grid`: lane l has the design `lanes[l]` and reads
 /// its road `roads[l]`, which holds z_r at every half step (2 · total steps + 1 samples, m).
 /// Both slices hold exactly `P::LANES` entries. With `WK` ([`MetricSet::All`]) m_s z̈_s, the
@@ -303,6 +357,7 @@ fn weighted_force<P: Pack, const WK: bool>(
 /// (Wk is linear: the weighted force is m_s times the weighted z̈_s, and one multiply per node
 /// less); without it the cascade is not compiled in. The sums of each [`FOLD`] nodes are folded
 /// into the compensated sums after the block's last node (n % FOLD = FOLD - 1) and at the end.
+/// The shader's `integrate` loops over the same nodes with `Grid::weight` per node.
 #[inline(always)]
 pub fn integrate_block<P: Pack, S: Stepper, const WK: bool>(
     stepper: S,
@@ -320,34 +375,41 @@ pub fn integrate_block<P: Pack, S: Stepper, const WK: bool>(
             "road samples do not match the grid"
         );
     }
-    let block_roads = BlockRoads::<P>::new(roads);
+    let roads = BlockRoads::<P>::new(roads);
     let ln = Lane::<P>::pack(|l| lanes[l]);
-    let h = P::Scalar::of(grid.dt);
-    let mut z_start = block_roads.at(0);
-    let mut st = stepper.settle(sh, &ln, at_rest(z_start));
-    let mut acc = Accumulator::<P>::zero();
-    let mut part = Partial::<P>::zero();
-    let wk = Weighting::<P::Scalar>::new(grid.dt);
-    let mut wk_state = WkState::<P>::at_rest();
-    for n in 0..total {
-        let z_mid = block_roads.at(2 * n + 1);
-        let z_end = block_roads.at(2 * n + 2);
-        st = sampled(stepper, sh, &ln, st, n as u64, grid.control_steps);
-        let (next, r) = stepper.step(sh, &ln, &st, [z_start, z_mid, z_end], h);
-        let weighted = weighted_force::<P, WK>(&wk, &mut wk_state, r.sprung_force);
-        let wgt = grid.weight(n as u64);
-        if wgt > 0.0 {
-            part.add::<WK>(sh, &r, weighted, st.zs - st.zu, P::Scalar::of(wgt));
-        }
-        if n % FOLD == FOLD - 1 {
-            acc.fold::<WK>(&mut part);
-        }
-        st = next;
-        z_start = z_end;
-    }
+    let z_start = roads.at(0);
+    let mut run = Run {
+        stepper,
+        st: stepper.settle(sh, &ln, at_rest(z_start)),
+        ln,
+        roads,
+        control_steps: grid.control_steps,
+        h: P::Scalar::of(grid.dt),
+        wk: Weighting::<P::Scalar>::new(grid.dt),
+        z_start,
+        acc: Accumulator::<P>::zero(),
+        part: Partial::<P>::zero(),
+        wk_state: WkState::<P>::at_rest(),
+    };
+    let warm = grid.warm_steps as usize;
+    let first = (warm + 1).min(total);
+    let half = P::Scalar::of(0.5);
+    run.steps::<WK>(sh, 0..warm, None);
+    run.steps::<WK>(sh, warm..first, Some(half));
+    run.steps::<WK>(sh, first..total, Some(P::Scalar::one()));
+    let Run {
+        st,
+        z_start,
+        mut acc,
+        mut part,
+        mut wk_state,
+        wk,
+        ln,
+        ..
+    } = run;
     let r = stepper.rates(sh, &ln, &st, z_start);
     let weighted = weighted_force::<P, WK>(&wk, &mut wk_state, r.sprung_force);
-    part.add::<WK>(sh, &r, weighted, st.zs - st.zu, P::Scalar::of(0.5));
+    part.add::<WK>(sh, &r, weighted, st.zs - st.zu, half);
     acc.fold::<WK>(&mut part);
     let set = MetricSet::weighing(WK);
     (0..P::LANES)

@@ -6,7 +6,7 @@
 //! batch shares stay scalars in [`Shared`].
 
 use super::control::Law;
-use super::simd::{exp_nonpos, Pack};
+use super::simd::{exp2_nonpos, Pack};
 use super::wgsl::wgsl_struct;
 use super::Real;
 use crate::model::spencer::Semiactive;
@@ -315,7 +315,7 @@ pub fn rates_linear<P: Pack>(
     Rates {
         d: State {
             zs: s.vs,
-            vs: -spring_damper * all(sh.inv_sprung_mass),
+            vs: spring_damper * all(-sh.inv_sprung_mass),
             zu: s.vu,
             vu: (spring_damper - tyre) * all(sh.inv_unsprung_mass),
             y: zero,
@@ -451,11 +451,13 @@ impl<L: Law> Damper for SpencerDamper<L> {
     }
 }
 
-/// ẇ = -γ|u| w|w| - β u w² + A u (n = 2).
+/// ẇ = -γ|u| w|w| - β u w² + A u (n = 2), written as (-γ |u w| - β u w) w + A u: |u| |w| is
+/// |u w|, so one product serves both hysteresis terms (6 operations instead of 10).
 #[inline(always)]
 pub fn w_rate<P: Pack>(sh: &Shared<P::Scalar>, u: P, w: P) -> P {
-    let hysteresis = all::<P>(sh.gamma) * u.abs() * w * w.abs() + all::<P>(sh.beta) * u * w * w;
-    all::<P>(sh.a).mul_add(u, -hysteresis)
+    let uw = u * w;
+    let shrink = all::<P>(-sh.gamma).mul_add(uw.abs(), all::<P>(-sh.beta) * uw);
+    shrink.mul_add(w, all::<P>(sh.a) * u)
 }
 
 /// MR model: spring k_s in parallel with the modified Bouc-Wen damper `D`.
@@ -475,7 +477,7 @@ pub fn rates_mr<P: Pack, D: Damper>(
     Rates {
         d: State {
             zs: s.vs,
-            vs: -suspension * all(sh.inv_sprung_mass),
+            vs: suspension * all(-sh.inv_sprung_mass),
             zu: s.vu,
             vu: (suspension - tyre) * all(sh.inv_unsprung_mass),
             y: yd,
@@ -489,58 +491,81 @@ pub fn rates_mr<P: Pack, D: Damper>(
     }
 }
 
-/// Exact w after a slip ds (m) from w0: in the slip, dw/ds = A - (β + γ sgn(u w)) w² is a
-/// Riccati equation. With v = sgn(ds) w and σ = |ds|, dv/dσ = A - (β ± γ) v²: first, while v < 0,
-/// the "back" branch (β - γ) brings v up to 0; then the tanh branch (β + γ) from there:
-/// v = a tanh(kσ + atanh(v0/a)) = a (t0 (1 + e) + 1 - e) / (1 + e + t0 (1 - e)), e = e^{-2kσ}.
+/// Exact w after a slip `rate` · `dt` (m) from w0 (slip rate m/s, times s; `dt` is 1 where
+/// `rate` is the slip itself): in the slip, dw/ds = A - (β + γ sgn(u w)) w² is a Riccati
+/// equation. Where w is against the slip (u w < 0) the "back" branch (β - γ) first brings w to
+/// 0; then the tanh branch (β + γ) from there. With the slip σ = |ds|, t0 = w/a at the start of
+/// that branch and e = e^{-2kσ}, w = a tanh(k ds + atanh(t0)) is
+/// a (t0 (1 + e) + m) / (1 + e + t0 m), m = sgn(ds) (1 - e): the sign of the slip enters once.
 ///
 /// `BACK_TANH` is whether β > γ (a tanh back branch, with an atanh) or β = γ (linear): a
 /// compile-time choice, so the default damper's step has no call and no uniform branch.
 #[inline(always)]
-pub fn advance_w<P: Pack, const BACK_TANH: bool>(sh: &Shared<P::Scalar>, w0: P, ds: P) -> P {
+pub fn advance_w<P: Pack, const BACK_TANH: bool>(
+    sh: &Shared<P::Scalar>,
+    w0: P,
+    rate: P,
+    dt: P::Scalar,
+) -> P {
     let zero = all::<P>(P::Scalar::zero());
     let one = all::<P>(P::Scalar::one());
-    let dir = P::select(ds.lt(zero), -one, one);
-    let sigma = ds.abs();
-    let v0 = dir * w0;
-    // While v < 0 (w against the slip) the back branch runs first: v_start is v where it hands
-    // over to the tanh branch, `rest` the slip left for that.
-    let back = v0.lt(zero);
-    let (v_start, rest) = if BACK_TANH {
-        // σ0 = atanh(-v0 / b) / k_b is the slip the back branch needs (0 when v0 >= 0).
-        let t0 = (v0 * all(sh.inv_w_back_limit)).min(zero);
+    // 2^(x log2 e) = e^x: the argument of e^{-2kσ} per metre of slip, in powers of 2.
+    let per_slip = P::Scalar::of(-2.0 * std::f64::consts::LOG2_E) * sh.w_rate;
+    let back = (rate * w0).lt(zero);
+    // w_start is w where the back branch hands over to the tanh branch, `decay` the power of 2
+    // of e for the slip left for that.
+    let (w_start, decay) = if BACK_TANH {
+        // In the frame of the slip (v = sgn(ds) w): σ0 = atanh(-v0 / b) / k_b is the slip the
+        // back branch needs (0 when v0 >= 0).
+        let dir = P::select(rate.lt(zero), -one, one);
+        let sigma = rate.abs() * all(dt);
+        let t0 = (dir * w0 * all(sh.inv_w_back_limit)).min(zero);
         let sigma0 = (-t0).map(|t| t.atanh()) * all(sh.inv_w_back_rate);
         let tb = (all::<P>(sh.w_back_rate) * sigma.min(sigma0)).map(|x| x.tanh());
         let v_back = all::<P>(sh.w_back_limit) * (t0 + tb) / t0.mul_add(tb, one);
-        (P::select(back, v_back, v0), (sigma - sigma0).max(zero))
-    } else if P::any(back) {
-        // Linear: v rises at rate A and reaches 0 after a slip -v0 / A. Only the steps just
-        // after a reversal of the slip have lanes here, so most packs skip it (W1: +11-30 %).
-        let a = all::<P>(sh.a);
-        (
-            P::select(back, a.mul_add(sigma, v0).min(zero), v0),
-            P::select(back, v0.mul_add(all(sh.inv_a), sigma).max(zero), sigma),
-        )
+        let rest = (sigma - sigma0).max(zero);
+        (P::select(back, dir * v_back, w0), rest * all(per_slip))
     } else {
-        (v0, sigma)
+        let forward = rate.abs() * all(per_slip * dt);
+        if P::any(back) {
+            // Linear: |w| falls at rate A and reaches 0 after a slip |w0| / A. Only the steps
+            // just after a reversal of the slip have lanes here, so most packs skip it (W1:
+            // +11-30 %); the other lanes take the same values as without it, bit for bit.
+            let dir = P::select(rate.lt(zero), -one, one);
+            let sigma = rate.abs() * all(dt);
+            let v0 = dir * w0;
+            let v_start = all::<P>(sh.a).mul_add(sigma, v0).min(zero);
+            let rest = v0.mul_add(all(sh.inv_a), sigma).max(zero);
+            (
+                P::select(back, dir * v_start, w0),
+                P::select(back, rest * all(per_slip), forward),
+            )
+        } else {
+            (w0, forward)
+        }
     };
-    let t0 = v_start * all(sh.inv_w_limit);
-    let e = exp_nonpos(all::<P>(P::Scalar::of(-2.0) * sh.w_rate) * rest);
-    let (one_plus, one_minus) = (one + e, one - e);
-    dir * all(sh.w_limit) * t0.mul_add(one_plus, one_minus) / t0.mul_add(one_minus, one_plus)
+    // a t0 = w_start, and a m straight from e: the division waits for one fused step less.
+    let t0 = w_start * all(sh.inv_w_limit);
+    let e = exp2_nonpos(decay);
+    let one_plus = one + e;
+    let signed = (one - e).copy_sign(rate);
+    let a = all::<P>(sh.w_limit);
+    let a_signed = (-a).mul_add(e, a).copy_sign(rate);
+    w_start.mul_add(one_plus, a_signed) / t0.mul_add(signed, one_plus)
 }
 
-/// Exact w over a step of slip `slip` (m) whose slip rate goes from `u_start` to `u_end`: if the
-/// slip reverses inside the step (rates of opposite sign), w goes forward to the reversal, found
-/// by linear interpolation of u, and back from there. Without this the hysteresis at each
-/// reversal costs O(dt²) per reversal and the scheme is only second order. The slip before the
-/// reversal is O(u' dt²), so that leg takes the second-order Taylor step of [`short_slip`]
-/// (error O(dt⁶)) instead of a second exact update.
+/// Exact w over a step whose slip is `rate` · `dt` (m) and whose slip rate goes from `u_start`
+/// to `u_end`: if the slip reverses inside the step (rates of opposite sign), w goes forward to
+/// the reversal, found by linear interpolation of u, and back from there. Without this the
+/// hysteresis at each reversal costs O(dt²) per reversal and the scheme is only second order.
+/// The slip before the reversal is O(u' dt²), so that leg takes the second-order Taylor step of
+/// [`short_slip`] (error O(dt⁶)) instead of a second exact update.
 #[inline(always)]
 pub fn advance_w_reversing<P: Pack, const BACK_TANH: bool>(
     sh: &Shared<P::Scalar>,
     w0: P,
-    slip: P,
+    rate: P,
+    dt: P::Scalar,
     u_start: P,
     u_end: P,
     h: P::Scalar,
@@ -549,16 +574,18 @@ pub fn advance_w_reversing<P: Pack, const BACK_TANH: bool>(
     let reversing = (u_start * u_end).lt(zero);
     // Reversals are rare: most steps of most packs skip this leg.
     if !P::any(reversing) {
-        return advance_w::<P, BACK_TANH>(sh, w0, slip);
+        return advance_w::<P, BACK_TANH>(sh, w0, rate, dt);
     }
-    // Where the rates do not change sign the quotient may be 0/0: it is not selected.
+    // Where the rates do not change sign the quotient may be 0/0: it is not selected, and the
+    // slip left, rate - 0 / dt, is the rate itself, bit for bit.
     let frac = u_start / (u_start - u_end);
     let first = P::select(
         reversing,
         all::<P>(P::Scalar::of(0.5) * h) * u_start * frac,
         zero,
     );
-    advance_w::<P, BACK_TANH>(sh, short_slip(sh, w0, first), slip - first)
+    let rest = rate - first / all(dt);
+    advance_w::<P, BACK_TANH>(sh, short_slip(sh, w0, first), rest, dt)
 }
 
 /// w after a short slip ds from w0, to second order: w0 + g ds + ½ g' g ds² with
@@ -730,7 +757,7 @@ fn exact_w_stage<P: Pack, S: Stepper, const BACK_TANH: bool>(
     dt: P::Scalar,
 ) -> State<P> {
     let mut p = euler::<P, S>(s, &r.d, dt);
-    p.w = advance_w::<P, BACK_TANH>(sh, s.w, r.slip * all(dt));
+    p.w = advance_w::<P, BACK_TANH>(sh, s.w, r.slip, dt);
     p
 }
 
@@ -808,10 +835,10 @@ impl<const BACK_TANH: bool, D: Damper> Stepper for MrExactW<BACK_TANH, D> {
         let p4 = exact_w_stage::<P, Self, BACK_TANH>(sh, s, &r3, h);
         let r4 = self.rates(sh, ln, &p4, zr[2]);
         let sixth = h * P::Scalar::of(1.0 / 6.0);
-        let slip = rk4_sum(r1.slip, r2.slip, r3.slip, r4.slip) * all(sixth);
+        let slip = rk4_sum(r1.slip, r2.slip, r3.slip, r4.slip);
         let mean = combine::<P, Self>(&r1.d, &r2.d, &r3.d, &r4.d);
         let mut next = euler::<P, Self>(s, &mean, sixth);
-        next.w = advance_w_reversing::<P, BACK_TANH>(sh, s.w, slip, r1.slip, r4.slip, h);
+        next.w = advance_w_reversing::<P, BACK_TANH>(sh, s.w, slip, sixth, r1.slip, r4.slip, h);
         (next, r1)
     }
 }

@@ -18,32 +18,13 @@ pub trait Real:
 {
     fn of(x: f64) -> Self;
     fn to_f64(self) -> f64;
-    /// Constants of [`simd::exp_nonpos`]: the argument floor (about the smallest normal's log),
-    /// 1.5 · 2^mantissa-bits (adding it rounds to an integer), ln 2 split for Cody-Waite, and the
-    /// Taylor coefficients 1/k! to the type's precision.
-    const EXP_FLOOR: Self;
+    /// Constants of [`simd::exp2_nonpos`]: 1.5 · 2^mantissa-bits (adding it rounds to an
+    /// integer), the smallest normal exponent, and the coefficients of 2^f on [-1/2, 1/2],
+    /// constant term 1 first (so 2^0 is exactly 1); `scripts/exp2_poly.py` computes them.
     const EXP_MAGIC: Self;
-    const LN2_HI: Self;
-    const LN2_LO: Self;
-    const EXP_POLY: &'static [Self];
+    const EXP2_MIN: Self;
+    const EXP2_POLY: &'static [Self];
 }
-
-/// 1/k! for k = 0..12.
-const INV_FACTORIAL: [f64; 13] = [
-    1.0,
-    1.0,
-    1.0 / 2.0,
-    1.0 / 6.0,
-    1.0 / 24.0,
-    1.0 / 120.0,
-    1.0 / 720.0,
-    1.0 / 5040.0,
-    1.0 / 40320.0,
-    1.0 / 362880.0,
-    1.0 / 3628800.0,
-    1.0 / 39916800.0,
-    1.0 / 479001600.0,
-];
 
 impl Real for f32 {
     #[inline(always)]
@@ -54,19 +35,18 @@ impl Real for f32 {
     fn to_f64(self) -> f64 {
         self as f64
     }
-    const EXP_FLOOR: f32 = -87.0;
     const EXP_MAGIC: f32 = 12_582_912.0;
-    const LN2_HI: f32 = 0.693_145_75;
-    const LN2_LO: f32 = 1.428_606_8e-6;
-    const EXP_POLY: &'static [f32] = &[
+    const EXP2_MIN: f32 = -126.0;
+    // Degree 6: 5e-9 relative in exact arithmetic, 6.7e-8 evaluated in f32.
+    const EXP2_POLY: &'static [f32] = &[
         1.0,
-        1.0,
-        0.5,
-        1.0 / 6.0,
-        1.0 / 24.0,
-        1.0 / 120.0,
-        1.0 / 720.0,
-        1.0 / 5040.0,
+        // The fit's coefficient rounds to ln 2 in f32.
+        std::f32::consts::LN_2,
+        0.240_226_5,
+        0.055_503_57,
+        0.009_618_083,
+        0.001_339_086_3,
+        0.000_154_531_63,
     ];
 }
 
@@ -79,29 +59,47 @@ impl Real for f64 {
     fn to_f64(self) -> f64 {
         self
     }
-    const EXP_FLOOR: f64 = -708.0;
     const EXP_MAGIC: f64 = 6_755_399_441_055_744.0;
-    const LN2_HI: f64 = 0.693_147_180_369_123_8;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    const EXP_POLY: &'static [f64] = &INV_FACTORIAL;
+    const EXP2_MIN: f64 = -1022.0;
+    // Degree 11: 8e-18 relative in exact arithmetic.
+    const EXP2_POLY: &'static [f64] = &[
+        1.0,
+        // The fit's coefficient is ln 2 to f64 precision.
+        std::f64::consts::LN_2,
+        0.240_226_506_959_100_97,
+        0.055_504_108_664_821_6,
+        0.009_618_129_107_606_888,
+        0.001_333_355_814_641_693_6,
+        0.000_154_035_304_417_360_5,
+        1.525_273_382_983_612e-5,
+        1.321_544_258_792_169e-6,
+        1.017_806_244_584_577_4e-7,
+        7.072_585_949_269_223e-9,
+        4.454_960_598_186_518_6e-10,
+    ];
 }
 
 #[cfg(test)]
 mod tests {
-    use super::simd::exp_nonpos;
+    use super::simd::exp2_nonpos;
 
+    /// Against libm's 2^t on [-60, 0], and at the ends of the range.
     #[test]
-    fn exp_nonpos_matches_libm() {
-        for i in 0..40_000 {
-            let x = -(i as f64) * 2e-3;
-            let e64 = (exp_nonpos(x) / x.exp() - 1.0).abs();
-            assert!(e64 < 5e-16, "f64 exp({x}) off by {e64:e}");
-            let xf = x as f32;
-            let e32 = (exp_nonpos(xf) as f64 / (xf as f64).exp() - 1.0).abs();
-            assert!(e32 < 4e-7, "f32 exp({x}) off by {e32:e}");
+    fn exp2_nonpos_matches_libm() {
+        for i in 0..60_000 {
+            let t = -(i as f64) * 1e-3;
+            let e64 = (exp2_nonpos(t) / t.exp2() - 1.0).abs();
+            assert!(e64 < 4e-16, "f64 2^{t} off by {e64:e}");
+            let tf = t as f32;
+            let e32 = (exp2_nonpos(tf) as f64 / (tf as f64).exp2() - 1.0).abs();
+            // The scalar twin rounds twice where the vector units fuse.
+            assert!(e32 < 2.5e-7, "f32 2^{t} off by {e32:e}");
         }
-        assert_eq!(exp_nonpos(0.0f32), 1.0);
-        assert!(exp_nonpos(-1e6f32) < 1e-37 && exp_nonpos(-1e6f64) < 1e-300);
+        assert_eq!(exp2_nonpos(0.0f32), 1.0);
+        assert_eq!(exp2_nonpos(0.0f64), 1.0);
+        assert!(exp2_nonpos(-1e6f32) <= f32::MIN_POSITIVE);
+        assert!(exp2_nonpos(-1e6f64) <= f64::MIN_POSITIVE);
+        assert!(exp2_nonpos(f32::NAN).is_nan());
     }
 }
 

@@ -13,6 +13,7 @@
 //! registers: LLVM's vectoriser turned the lane-loop kernel into shuffles and spills (PERF_NOTES).
 
 use super::Real;
+use num_traits::Zero;
 use std::fmt::Debug;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -51,6 +52,27 @@ pub trait Pack:
     fn any(mask: Self::Mask) -> bool;
     /// 2^n, for `self` = n + [`Real::EXP_MAGIC`] (n a small integer): built from the bits.
     fn pow2_of_rounded(self) -> Self;
+    /// The magnitude of `self` with the sign of `sign`.
+    fn copy_sign(self, sign: Self) -> Self;
+
+    /// (n, f): n the nearest integer (ties to even) and f = self - n in [-1/2, 1/2], exact, for
+    /// |self| below 2^22 (f32) or 2^51 (f64). By the magic-number rounding where the vector
+    /// unit has no instruction for it.
+    #[inline(always)]
+    fn round_split(self) -> (Self, Self) {
+        let magic = Self::splat(Self::Scalar::EXP_MAGIC);
+        let n = (self + magic) - magic;
+        (n, self - n)
+    }
+
+    /// self · 2^n for an integral n: exact where the result is normal; an n below the normal
+    /// exponents gives at most self · 2^[`Real::EXP2_MIN`], which every use treats as 0. Built
+    /// from the bits where the vector unit has no scaling instruction.
+    #[inline(always)]
+    fn scale(self, n: Self) -> Self {
+        let low = n.max(Self::splat(Self::Scalar::EXP2_MIN));
+        self * (low + Self::splat(Self::Scalar::EXP_MAGIC)).pow2_of_rounded()
+    }
 
     /// A scalar function applied lane by lane (for the rare paths with no vector form).
     #[inline(always)]
@@ -59,27 +81,50 @@ pub trait Pack:
     }
 }
 
-/// e^x for x <= 0, free of branches and calls so that it runs in vector registers (libm's exp is
-/// a call): Cody-Waite reduction x = n ln2 + r, a Taylor polynomial in r, and 2^n built from
-/// the bits of the magic-number rounding (no float-to-int conversion). Relative error about one
-/// unit in the last place; arguments below the normal range give a tiny normal, which every use
-/// here treats as 0.
+/// 2^t for t <= 0, free of branches and calls so that it runs in vector registers (libm's exp is
+/// a call): t = n + f with n the nearest integer, 2^f by a near-minimax polynomial on
+/// [-1/2, 1/2] ([`Real::EXP2_POLY`]), scaled by 2^n. Relative error about one unit in the last
+/// place; arguments below the normal range give at most the smallest normal, which every use
+/// treats as 0. On AVX-512 the rounding and the scaling are one instruction each.
 #[inline(always)]
-pub fn exp_nonpos<P: Pack>(x: P) -> P {
-    let s = P::splat;
-    let x = x.max(s(P::Scalar::EXP_FLOOR));
-    let magic = s(P::Scalar::EXP_MAGIC);
-    let shifted = x.mul_add(s(P::Scalar::of(std::f64::consts::LOG2_E)), magic);
-    let n = shifted - magic;
-    let r = n.mul_add(s(-P::Scalar::LN2_HI), x);
-    let r = n.mul_add(s(-P::Scalar::LN2_LO), r);
-    // Horner, as a plain loop: a closure here would not be inlined into the vector code.
-    let (&last, rest) = P::Scalar::EXP_POLY.split_last().expect("a polynomial");
-    let mut poly = s(last);
-    for &c in rest.iter().rev() {
-        poly = poly.mul_add(r, s(c));
+pub fn exp2_nonpos<P: Pack>(t: P) -> P {
+    let (n, f) = t.round_split();
+    estrin(f, P::Scalar::EXP2_POLY).scale(n)
+}
+
+/// The polynomial with coefficients `c` (constant first) at `x` by Estrin's scheme to the
+/// second level: quads (c_4j + c_4j+1 x) + (c_4j+2 + c_4j+3 x) x², whose pairs are
+/// independent, then Horner's rule in x⁴ over the quads. Two operations more than Horner's rule
+/// at degree 6, but a dependency chain of 3 fused steps instead of 6: in the exact-w step the
+/// polynomial is on the critical path.
+#[inline(always)]
+pub fn estrin<P: Pack>(x: P, c: &[P::Scalar]) -> P {
+    // Plain loops and no closures or buffers: a closure does not inherit the caller's vector
+    // features and a buffer indexed in a loop stays in memory, so either would keep this out
+    // of the registers.
+    let square = x * x;
+    let fourth = square * square;
+    let quads = c.len().div_ceil(4);
+    let mut sum = P::splat(P::Scalar::zero());
+    for j in (0..quads).rev() {
+        let i = 4 * j;
+        let low = match c.get(i + 1) {
+            Some(&odd) => P::splat(odd).mul_add(x, P::splat(c[i])),
+            None => P::splat(c[i]),
+        };
+        let quad = match (c.get(i + 2), c.get(i + 3)) {
+            (Some(&even), Some(&odd)) => P::splat(odd).mul_add(x, P::splat(even)),
+            (Some(&even), None) => P::splat(even),
+            _ => P::splat(P::Scalar::zero()),
+        }
+        .mul_add(square, low);
+        sum = if j + 1 == quads {
+            quad
+        } else {
+            sum.mul_add(fourth, quad)
+        };
     }
-    poly * shifted.pow2_of_rounded()
+    sum
 }
 
 /// The scalar types are packs of one trajectory.
@@ -146,6 +191,10 @@ macro_rules! scalar_pack {
             fn pow2_of_rounded(self) -> Self {
                 // The low bits hold n; the shift drops the magic's own bits.
                 <$t>::from_bits(self.to_bits().wrapping_add($bias) << $mantissa)
+            }
+            #[inline(always)]
+            fn copy_sign(self, sign: Self) -> Self {
+                <$t>::copysign(self, sign)
             }
         }
     };
@@ -234,6 +283,10 @@ impl<T: Real + Pack<Scalar = T, Mask = bool>, const L: usize> Pack for Lanes<T, 
     fn pow2_of_rounded(self) -> Self {
         Lanes(self.0.map(Pack::pow2_of_rounded))
     }
+    #[inline(always)]
+    fn copy_sign(self, sign: Self) -> Self {
+        Lanes(std::array::from_fn(|l| self.0[l].copy_sign(sign.0[l])))
+    }
 }
 
 /// Two packs side by side: twice the lanes, and two independent dependency chains.
@@ -317,6 +370,19 @@ impl<P: Pack> Pack for Two<P> {
     fn pow2_of_rounded(self) -> Self {
         Two(self.0.pow2_of_rounded(), self.1.pow2_of_rounded())
     }
+    #[inline(always)]
+    fn copy_sign(self, sign: Self) -> Self {
+        Two(self.0.copy_sign(sign.0), self.1.copy_sign(sign.1))
+    }
+    #[inline(always)]
+    fn round_split(self) -> (Self, Self) {
+        let (a, b) = (self.0.round_split(), self.1.round_split());
+        (Two(a.0, b.0), Two(a.1, b.1))
+    }
+    #[inline(always)]
+    fn scale(self, n: Self) -> Self {
+        Two(self.0.scale(n.0), self.1.scale(n.1))
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -340,7 +406,9 @@ mod x86 {
             fma $fma:ident, min $min:ident, max $max:ident, splat $splat:ident,
             neg |$na:ident| $neg:expr, abs |$aa:ident| $abs:expr,
             lt |$la:ident, $lb:ident| $lt:expr, select |$sm:ident, $sa:ident, $sb:ident| $select:expr,
-            any |$ym:ident| $any:expr, pow2 |$pa:ident| $pow2:expr
+            any |$ym:ident| $any:expr, pow2 |$pa:ident| $pow2:expr,
+            copy_sign |$ca:ident, $cs:ident| $copy_sign:expr, split |$ra:ident| $split:expr
+            $(, scale |$xa:ident, $xn:ident| $scale:expr)?
         ) => {
             #[derive(Clone, Copy, Debug)]
             pub struct $name($reg);
@@ -449,6 +517,24 @@ mod x86 {
                     let $pa = self.0;
                     $name($pow2)
                 }
+                #[inline(always)]
+                fn copy_sign(self, sign: Self) -> Self {
+                    let ($ca, $cs) = (self.0, sign.0);
+                    $name($copy_sign)
+                }
+                #[inline(always)]
+                fn round_split(self) -> (Self, Self) {
+                    let $ra = self.0;
+                    let (n, f) = $split;
+                    ($name(n), $name(f))
+                }
+                $(
+                #[inline(always)]
+                fn scale(self, n: Self) -> Self {
+                    let ($xa, $xn) = (self.0, n.0);
+                    $name($scale)
+                }
+                )?
             }
         };
     }
@@ -466,6 +552,14 @@ mod x86 {
         pow2 |a| unsafe {
             let bits = _mm256_add_epi32(_mm256_castps_si256(a), _mm256_set1_epi32(127));
             _mm256_castsi256_ps(_mm256_slli_epi32::<23>(bits))
+        },
+        copy_sign |a, s| unsafe {
+            let sign = _mm256_set1_ps(-0.0);
+            _mm256_or_ps(_mm256_andnot_ps(sign, a), _mm256_and_ps(sign, s))
+        },
+        split |a| unsafe {
+            let n = _mm256_round_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(a);
+            (n, _mm256_sub_ps(a, n))
         }
     );
     vector_pack!(
@@ -480,6 +574,14 @@ mod x86 {
         pow2 |a| unsafe {
             let bits = _mm256_add_epi64(_mm256_castpd_si256(a), _mm256_set1_epi64x(1023));
             _mm256_castsi256_pd(_mm256_slli_epi64::<52>(bits))
+        },
+        copy_sign |a, s| unsafe {
+            let sign = _mm256_set1_pd(-0.0);
+            _mm256_or_pd(_mm256_andnot_pd(sign, a), _mm256_and_pd(sign, s))
+        },
+        split |a| unsafe {
+            let n = _mm256_round_pd::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(a);
+            (n, _mm256_sub_pd(a, n))
         }
     );
     vector_pack!(
@@ -497,7 +599,19 @@ mod x86 {
         pow2 |a| unsafe {
             let bits = _mm512_add_epi32(_mm512_castps_si512(a), _mm512_set1_epi32(127));
             _mm512_castsi512_ps(_mm512_slli_epi32::<23>(bits))
-        }
+        },
+        // Bitwise select, the sign bit from `s` (truth table 0xD8: C ? B : A).
+        copy_sign |a, s| unsafe {
+            let (a, s) = (_mm512_castps_si512(a), _mm512_castps_si512(s));
+            let sign = _mm512_set1_epi32(i32::MIN);
+            _mm512_castsi512_ps(_mm512_ternarylogic_epi32::<0xD8>(a, s, sign))
+        },
+        // The reduced argument a - round(a) in one instruction (AVX512DQ), n from it exactly.
+        split |a| unsafe {
+            let f = _mm512_reduce_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(a);
+            (_mm512_sub_ps(a, f), f)
+        },
+        scale |a, n| unsafe { _mm512_scalef_ps(a, n) }
     );
     vector_pack!(
         F64x8, __m512d, f64, 8, mask __mmask8,
@@ -514,6 +628,17 @@ mod x86 {
         pow2 |a| unsafe {
             let bits = _mm512_add_epi64(_mm512_castpd_si512(a), _mm512_set1_epi64(1023));
             _mm512_castsi512_pd(_mm512_slli_epi64::<52>(bits))
-        }
+        },
+        copy_sign |a, s| unsafe {
+            let (a, s) = (_mm512_castpd_si512(a), _mm512_castpd_si512(s));
+            let sign = _mm512_set1_epi64(i64::MIN);
+            _mm512_castsi512_pd(_mm512_ternarylogic_epi64::<0xD8>(a, s, sign))
+        },
+        // The reduced argument a - round(a) in one instruction (AVX512DQ), n from it exactly.
+        split |a| unsafe {
+            let f = _mm512_reduce_pd::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(a);
+            (_mm512_sub_pd(a, f), f)
+        },
+        scale |a, n| unsafe { _mm512_scalef_pd(a, n) }
     );
 }
