@@ -491,9 +491,8 @@ pub fn rates_mr<P: Pack, D: Damper>(
     }
 }
 
-/// Exact w after a slip `rate` · `dt` (m) from w0 (slip rate m/s, times s; `dt` is 1 where
-/// `rate` is the slip itself): in the slip, dw/ds = A - (β + γ sgn(u w)) w² is a Riccati
-/// equation. Where w is against the slip (u w < 0) the "back" branch (β - γ) first brings w to
+/// Exact w after a slip ds = `rate` · `dt` (m/s times s) from w0: in the slip,
+/// dw/ds = A - (β + γ sgn(u w)) w² is a Riccati equation. Where w is against the slip (u w < 0) the "back" branch (β - γ) first brings w to
 /// 0; then the tanh branch (β + γ) from there. With the slip σ = |ds|, t0 = w/a at the start of
 /// that branch and e = e^{-2kσ}, w = a tanh(k ds + atanh(t0)) is
 /// a (t0 (1 + e) + m) / (1 + e + t0 m), m = sgn(ds) (1 - e): the sign of the slip enters once.
