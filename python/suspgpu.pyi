@@ -77,25 +77,28 @@ class Evaluator:
     """The time-domain evaluator of one scenario: roads prepared once, backend kept open.
 
     `vehicle` and `damper` take the names of the config file's [vehicle] and [damper] sections
-    (SI units); `road_phases` and `road_profile` are CSV paths as on the command line.
+    (SI units); `road_phases` and `road_profile` are CSV paths as on the command line. A setting
+    left as None takes the command line's default (speeds 10:40 m/s, 8 roads of class A, paper
+    PSD, seed 1, 100 m, exact-w at its default step, f32). `speeds` and the genes are 1-D arrays
+    (or sequences) of numbers; anything else is a ValueError naming the shape given.
     """
 
     def __init__(
         self,
         model: Literal["mr", "linear"] = "mr",
-        speeds: Sequence[float] = [10.0, 25.0],
-        roads: int = 8,
-        road_class: str = "A",
-        psd: Literal["paper", "iso8608"] = "paper",
-        seed: int = 2026,
+        speeds: Optional[_Genes] = None,
+        roads: Optional[int] = None,
+        road_class: Optional[str] = None,
+        psd: Optional[Literal["paper", "iso8608"]] = None,
+        seed: Optional[int] = None,
         road_phases: Optional[_Path] = None,
         road_profile: Optional[_Path] = None,
-        length: float = 100.0,
+        length: Optional[float] = None,
         vehicle: Optional[Mapping[str, float]] = None,
         damper: Optional[Mapping[str, float]] = None,
-        integrator: Literal["exact-w", "rk4"] = "exact-w",
+        integrator: Optional[Literal["exact-w", "rk4"]] = None,
         dt: Optional[float] = None,
-        precision: Literal["f32", "f64"] = "f32",
+        precision: Optional[Literal["f32", "f64"]] = None,
         backend: Literal["auto", "gpu", "cpu"] = "auto",
         adapter: Optional[str] = None,
     ) -> None: ...
@@ -122,9 +125,9 @@ class Evaluator:
 def frequency_domain(
     ks: _Genes,
     c: Optional[_Genes] = None,
-    speeds: Sequence[float] = [10.0, 25.0],
-    road_class: str = "A",
-    psd: Literal["paper", "iso8608"] = "paper",
+    speeds: Optional[_Genes] = None,
+    road_class: Optional[str] = None,
+    psd: Optional[Literal["paper", "iso8608"]] = None,
     vehicle: Optional[Mapping[str, float]] = None,
     form: Literal["continuous", "discrete"] = "continuous",
 ) -> Results:
@@ -133,14 +136,14 @@ def frequency_domain(
 def road(
     speed: float,
     realisation: int = 0,
-    roads: int = 8,
-    road_class: str = "A",
-    psd: Literal["paper", "iso8608"] = "paper",
-    seed: int = 2026,
+    roads: Optional[int] = None,
+    road_class: Optional[str] = None,
+    psd: Optional[Literal["paper", "iso8608"]] = None,
+    seed: Optional[int] = None,
     road_phases: Optional[_Path] = None,
     road_profile: Optional[_Path] = None,
-    length: float = 100.0,
-    integrator: Literal["exact-w", "rk4"] = "exact-w",
+    length: Optional[float] = None,
+    integrator: Optional[Literal["exact-w", "rk4"]] = None,
     dt: Optional[float] = None,
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """One realisation at one speed as `suspgpu road` writes it: time s, distance m, height m."""

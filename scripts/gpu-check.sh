@@ -10,8 +10,8 @@
 # Environment: GPU_CHECK_SMALL=1 is --small; SUSPGPU_ADAPTER=SUBSTRING picks the adapter;
 # GPU_CHECK_SCALES="4 36 357" sets the W1 scales (2 800 trajectories each);
 # GPU_CHECK_PREBUILT=1 builds nothing and runs target/release/suspgpu and the newest
-# target/release/deps/gpu-* (for a machine without the crate registry: build both elsewhere with
-# `cargo build --release && cargo test --release --test gpu --no-run` and bring them along; they
+# target/release/deps/suite-* (for a machine without the crate registry: build both elsewhere with
+# `cargo build --release && cargo test --release --test suite --no-run` and bring them along; they
 # need the machine's Vulkan loader and driver only). The full run takes a few minutes on an
 # H100-class machine, most of it the CPU side of the 10^6 rk4 comparison. Needs bash, coreutils, sed and awk only. It fails if any step fails, W1's
 # J1 or J2 differs from the CPU's by more than 1e-5 relative, or the study's J* by more than 1e-4.
@@ -29,10 +29,10 @@ work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 
 if [ "${GPU_CHECK_PREBUILT:-0}" = 1 ]; then
-  tests="$(ls -t target/release/deps/gpu-* | grep -v '\.d$' | head -1)"
+  tests="$(ls -t target/release/deps/suite-* | grep -v '\.d$' | head -1)"
 else
   cargo build --release --quiet
-  tests="$(cargo test --release --test gpu --no-run 2>&1 | grep -o 'target/release/deps/gpu-[0-9a-f]*' | head -1)"
+  tests="$(cargo test --release --test suite --no-run 2>&1 | grep -o 'target/release/deps/suite-[0-9a-f]*' | head -1)"
 fi
 bin=target/release/suspgpu
 
@@ -55,8 +55,8 @@ echo "gpu-check: adapter matching '$adapter'" >&2
 # 1. The equivalence tests (GPU against the CPU in f32 and f64), on that adapter. Only tests
 # that need no source files, so that a prebuilt test binary runs anywhere.
 SUSPGPU_REQUIRE_GPU=1 SUSPGPU_TEST_ADAPTER="$adapter" "$tests" --nocapture --test-threads 1 \
-  gpu_matches_cpu results_do_not_depend steps_per_dispatch_from the_kahan_compensation \
-  batches_are_timed a_short_step_count >"$work/tests.log" 2>&1 || {
+  gpu::gpu_matches_cpu gpu::results_do_not_depend gpu::steps_per_dispatch_from \
+  gpu::the_kahan_compensation gpu::batches_are_timed gpu::a_short_step_count >"$work/tests.log" 2>&1 || {
   cat "$work/tests.log" >&2
   echo "gpu-check: the GPU tests failed" >&2
   exit 1

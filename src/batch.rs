@@ -4,9 +4,8 @@
 
 use crate::error::{positive, Error, Result};
 use crate::eval::Evaluator;
-use crate::model::objective::Comfort;
 use crate::model::spencer::Semiactive;
-use crate::model::{BoucWen, Design, Metrics, Model, QuarterCar, RoadSet, Weights};
+use crate::model::{BoucWen, Design, Metrics, Model, QuarterCar, RoadSet};
 use crate::sim::block::Grid;
 use crate::sim::Integrator;
 use rayon::prelude::*;
@@ -89,72 +88,7 @@ pub struct RoadTrace {
     pub z: Vec<f64>,
 }
 
-/// Which metrics a batch computes. The ISO 2631-1 Wk cascade (j1_wk, a_w) is about a fifth of
-/// an RK4 step's operations, and most of a study's batches never read it: the evaluators build
-/// one pipeline per set, so nothing branches per step, and the road tables serve both.
-///
-/// A batch of [`MetricSet::Unweighted`] holds NaN in j1_wk and a_w. What is reported (the
-/// optima and classic designs, fronts, `eval`, `designs`, Python) is evaluated with
-/// [`MetricSet::All`]; a search batch asks for [`MetricSet::read_by`] its objective, and an
-/// objective that reads the weighted metrics from a batch without them is refused.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
-pub enum MetricSet {
-    /// J1 (raw), J2, travel, lift-off: the Wk cascade skipped.
-    Unweighted,
-    /// Every metric, j1_wk and a_w included.
-    #[default]
-    All,
-}
-
-impl MetricSet {
-    /// What J under `weights` reads.
-    pub fn read_by(weights: &Weights) -> Self {
-        match weights.comfort_measure {
-            Comfort::Raw => MetricSet::Unweighted,
-            Comfort::Wk => MetricSet::All,
-        }
-    }
-
-    /// The set a kernel compiled with (`WK`) or without the Wk cascade computes.
-    pub const fn weighing(wk: bool) -> Self {
-        match wk {
-            true => MetricSet::All,
-            false => MetricSet::Unweighted,
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            MetricSet::Unweighted => "unweighted",
-            MetricSet::All => "all",
-        }
-    }
-
-    /// Whether the Wk cascade runs.
-    pub const fn weighs(self) -> bool {
-        matches!(self, MetricSet::All)
-    }
-
-    /// What both sets hold.
-    pub fn with(self, other: Self) -> Self {
-        match (self, other) {
-            (MetricSet::Unweighted, MetricSet::Unweighted) => MetricSet::Unweighted,
-            _ => MetricSet::All,
-        }
-    }
-
-    /// Refuses J under `weights` from a batch of this set.
-    pub fn check(self, weights: &Weights) -> Result<()> {
-        if MetricSet::read_by(weights).with(self) != self {
-            return Err(Error::invalid(
-                "metric set",
-                format!("{self:?}"),
-                "J1 under comfort_measure \"wk\" reads the Wk-weighted force: evaluate with MetricSet::All",
-            ));
-        }
-        Ok(())
-    }
-}
+pub use crate::sim::MetricSet;
 
 /// A design at one of the scenario's speeds (index into `Scenario::speeds`).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -136,13 +136,23 @@ impl From<Speeds> for String {
 }
 
 impl Speeds {
+    /// Speeds given as numbers (m/s), each finite and > 0; the text is their comma list.
+    pub fn from_values(values: &[f64]) -> Result<Self> {
+        if values.is_empty() {
+            return Err(Error::invalid(
+                "speeds",
+                "[]",
+                "give at least one speed (m/s)",
+            ));
+        }
+        let text: Vec<String> = values.iter().map(f64::to_string).collect();
+        Speeds::parse(&text.join(","))
+    }
+
     /// The speeds at `indices`, as a comma list.
     pub fn subset(&self, indices: &[usize]) -> Result<Self> {
-        let text: Vec<String> = indices
-            .iter()
-            .map(|&i| self.values[i].to_string())
-            .collect();
-        Speeds::parse(&text.join(","))
+        let values: Vec<f64> = indices.iter().map(|&i| self.values[i]).collect();
+        Speeds::from_values(&values)
     }
 }
 

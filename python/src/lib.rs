@@ -7,6 +7,7 @@ use numpy::prelude::*;
 use numpy::{AllowTypeChange, PyArray, PyArray1, PyArray2, PyArray3, PyArrayLike1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyAnyMethods;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -44,47 +45,98 @@ fn section<T: serde::de::DeserializeOwned>(
     })
 }
 
-/// What every entry point shares: speeds, road, car and integration settings.
-#[allow(clippy::too_many_arguments)]
-fn config(
-    speeds: &[f64],
-    roads: usize,
-    road_class: &str,
-    psd: &str,
-    seed: u64,
+/// What every entry point shares: speeds, road, car and integration settings. A setting left
+/// out (None) keeps the library's default (`Config::default()`, the command line's defaults).
+#[derive(Default)]
+struct Settings {
+    speeds: Option<Vec<f64>>,
+    roads: Option<usize>,
+    road_class: Option<String>,
+    psd: Option<String>,
+    seed: Option<u64>,
     road_phases: Option<PathBuf>,
     road_profile: Option<PathBuf>,
-    length: f64,
+    length: Option<f64>,
     vehicle: Option<BTreeMap<String, f64>>,
     damper: Option<BTreeMap<String, f64>>,
-    integrator: &str,
+    integrator: Option<String>,
     dt: Option<f64>,
-    precision: &str,
-) -> PyResult<Config> {
-    let text: Vec<String> = speeds.iter().map(f64::to_string).collect();
-    let mut cfg = Config {
-        speeds: check(Speeds::parse(&text.join(",")))?,
-        ..Config::default()
-    };
-    cfg.road.realisations = roads;
-    cfg.road.class = check(RoadClass::parse(road_class))?;
-    cfg.road.psd = check(parse_kind("psd", psd))?;
-    cfg.road.seed = seed;
-    cfg.road.phases_file = road_phases;
-    cfg.road.profile_file = road_profile;
-    cfg.road.length = length;
-    cfg.vehicle = section("vehicle", vehicle)?.unwrap_or_default();
-    cfg.damper = section("damper", damper)?;
-    cfg.integration.integrator = check(parse_kind("integrator", integrator))?;
-    cfg.integration.dt = dt;
-    cfg.integration.precision = check(parse_kind("precision", precision))?;
-    check(cfg.validate())?;
-    Ok(cfg)
+    precision: Option<String>,
 }
 
-/// The values of a 1-D array-like argument (any strides).
-fn values(a: &PyArrayLike1<'_, f64, AllowTypeChange>) -> Vec<f64> {
-    a.as_array().to_vec()
+impl Settings {
+    /// The library's default configuration with these settings applied, validated.
+    fn config(self) -> PyResult<Config> {
+        let mut cfg = Config::default();
+        if let Some(speeds) = self.speeds {
+            cfg.speeds = check(Speeds::from_values(&speeds))?;
+        }
+        let road = &mut cfg.road;
+        road.realisations = self.roads.unwrap_or(road.realisations);
+        if let Some(class) = self.road_class {
+            road.class = check(RoadClass::parse(&class))?;
+        }
+        if let Some(psd) = self.psd {
+            road.psd = check(parse_kind("psd", &psd))?;
+        }
+        road.seed = self.seed.unwrap_or(road.seed);
+        road.phases_file = self.road_phases;
+        road.profile_file = self.road_profile;
+        road.length = self.length.unwrap_or(road.length);
+        if let Some(vehicle) = section("vehicle", self.vehicle)? {
+            cfg.vehicle = vehicle;
+        }
+        cfg.damper = section("damper", self.damper)?;
+        if let Some(integrator) = self.integrator {
+            cfg.integration.integrator = check(parse_kind("integrator", &integrator))?;
+        }
+        cfg.integration.dt = self.dt;
+        if let Some(precision) = self.precision {
+            cfg.integration.precision = check(parse_kind("precision", &precision))?;
+        }
+        check(cfg.validate())?;
+        Ok(cfg)
+    }
+}
+
+/// The values of a 1-D array argument `name` (any strides, any numeric type): anything else,
+/// a 2-D array say, is a `ValueError` that names the shape given and the one expected.
+fn values(name: &str, unit: &str, a: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    if let Ok(array) = a.extract::<PyArrayLike1<'_, f64, AllowTypeChange>>() {
+        return Ok(array.as_array().to_vec());
+    }
+    let shape = a
+        .getattr("shape")
+        .ok()
+        .and_then(|s| s.extract::<Vec<usize>>().ok())
+        .or_else(|| {
+            let np = a.py().import("numpy").ok()?;
+            np.call_method1("shape", (a,))
+                .ok()?
+                .extract::<Vec<usize>>()
+                .ok()
+        });
+    let given = match shape {
+        Some(shape) => format!("an array of shape {shape:?}"),
+        None => format!(
+            "a {}",
+            a.get_type()
+                .name()
+                .map_or("value".into(), |n| n.to_string())
+        ),
+    };
+    Err(PyValueError::new_err(format!(
+        "invalid {name}: {given}; expected a 1-D array (shape [n]) of numbers in {unit}"
+    )))
+}
+
+/// The optional 1-D array argument `name`.
+fn optional_values(
+    name: &str,
+    unit: &str,
+    a: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Option<Vec<f64>>> {
+    a.map(|a| values(name, unit, a)).transpose()
 }
 
 /// Per-road metrics of a time-domain batch: arrays of shape (designs, speeds, roads).
@@ -187,31 +239,31 @@ struct Evaluator {
 #[pymethods]
 impl Evaluator {
     #[new]
-    #[pyo3(signature = (model="mr", speeds=vec![10.0, 25.0], roads=8, road_class="A", psd="paper",
-        seed=2026, road_phases=None, road_profile=None, length=100.0, vehicle=None, damper=None,
-        integrator="exact-w", dt=None, precision="f32", backend="auto", adapter=None))]
+    #[pyo3(signature = (model="mr", speeds=None, roads=None, road_class=None, psd=None,
+        seed=None, road_phases=None, road_profile=None, length=None, vehicle=None, damper=None,
+        integrator=None, dt=None, precision=None, backend="auto", adapter=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         model: &str,
-        speeds: Vec<f64>,
-        roads: usize,
-        road_class: &str,
-        psd: &str,
-        seed: u64,
+        speeds: Option<Bound<'_, PyAny>>,
+        roads: Option<usize>,
+        road_class: Option<String>,
+        psd: Option<String>,
+        seed: Option<u64>,
         road_phases: Option<PathBuf>,
         road_profile: Option<PathBuf>,
-        length: f64,
+        length: Option<f64>,
         vehicle: Option<BTreeMap<String, f64>>,
         damper: Option<BTreeMap<String, f64>>,
-        integrator: &str,
+        integrator: Option<String>,
         dt: Option<f64>,
-        precision: &str,
+        precision: Option<String>,
         backend: &str,
         adapter: Option<String>,
     ) -> PyResult<Self> {
-        let cfg = config(
-            &speeds,
+        let cfg = Settings {
+            speeds: optional_values("speeds", "m/s", speeds.as_ref())?,
             roads,
             road_class,
             psd,
@@ -224,7 +276,8 @@ impl Evaluator {
             integrator,
             dt,
             precision,
-        )?;
+        }
+        .config()?;
         let model: Model = check(parse_kind("model", model))?;
         let backend = check(Backend::parse(backend))?;
         let inner = py.detach(|| DesignEvaluator::open(&cfg, model, backend, adapter.as_deref()));
@@ -239,14 +292,16 @@ impl Evaluator {
     fn evaluate(
         &self,
         py: Python<'_>,
-        ks: PyArrayLike1<'_, f64, AllowTypeChange>,
-        c: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
-        damper_scale: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
+        ks: Bound<'_, PyAny>,
+        c: Option<Bound<'_, PyAny>>,
+        damper_scale: Option<Bound<'_, PyAny>>,
     ) -> PyResult<Results> {
-        let (c, scale) = (c.as_ref().map(values), damper_scale.as_ref().map(values));
+        let ks = values("ks", "N/m", &ks)?;
+        let c = optional_values("c", "N s/m", c.as_ref())?;
+        let scale = optional_values("damper_scale", "(a factor)", damper_scale.as_ref())?;
         let designs = check(designs::from_columns(
             &self.cfg.vehicle,
-            &values(&ks),
+            &ks,
             c.as_deref(),
             scale.as_deref(),
         ))?;
@@ -298,30 +353,31 @@ impl Evaluator {
 
 /// The linear model from the road PSD (paper eq. 9): no roads, no backend.
 #[pyfunction]
-#[pyo3(signature = (ks, c=None, speeds=vec![10.0, 25.0], road_class="A", psd="paper",
-    vehicle=None, form="continuous"))]
+#[pyo3(signature = (ks, c=None, speeds=None, road_class=None, psd=None, vehicle=None,
+    form="continuous"))]
 #[allow(clippy::too_many_arguments)]
 fn frequency_domain(
     py: Python<'_>,
-    ks: PyArrayLike1<'_, f64, AllowTypeChange>,
-    c: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
-    speeds: Vec<f64>,
-    road_class: &str,
-    psd: &str,
+    ks: Bound<'_, PyAny>,
+    c: Option<Bound<'_, PyAny>>,
+    speeds: Option<Bound<'_, PyAny>>,
+    road_class: Option<String>,
+    psd: Option<String>,
     vehicle: Option<BTreeMap<String, f64>>,
     form: &str,
 ) -> PyResult<Results> {
-    let cfg = config(
-        &speeds, 1, road_class, psd, 1, None, None, 100.0, vehicle, None, "exact-w", None, "f32",
-    )?;
+    let cfg = Settings {
+        speeds: optional_values("speeds", "m/s", speeds.as_ref())?,
+        road_class,
+        psd,
+        vehicle,
+        ..Settings::default()
+    }
+    .config()?;
     let form: FreqSum = check(parse_kind("form", form))?;
-    let c = c.as_ref().map(values);
-    let designs = check(designs::from_columns(
-        &cfg.vehicle,
-        &values(&ks),
-        c.as_deref(),
-        None,
-    ))?;
+    let ks = values("ks", "N/m", &ks)?;
+    let c = optional_values("c", "N s/m", c.as_ref())?;
+    let designs = check(designs::from_columns(&cfg.vehicle, &ks, c.as_deref(), None))?;
     let e = py.detach(|| designs::frequency_domain(&cfg, &designs, form));
     Results::new(py, &check(e)?, designs.len())
 }
@@ -335,25 +391,25 @@ type Trace<'py> = (
 
 /// One road realisation at one speed, as `suspgpu road` writes it: (t s, x m, z m).
 #[pyfunction]
-#[pyo3(signature = (speed, realisation=0, roads=8, road_class="A", psd="paper", seed=2026,
-    road_phases=None, road_profile=None, length=100.0, integrator="exact-w", dt=None))]
+#[pyo3(signature = (speed, realisation=0, roads=None, road_class=None, psd=None, seed=None,
+    road_phases=None, road_profile=None, length=None, integrator=None, dt=None))]
 #[allow(clippy::too_many_arguments)]
 fn road<'py>(
     py: Python<'py>,
     speed: f64,
     realisation: usize,
-    roads: usize,
-    road_class: &str,
-    psd: &str,
-    seed: u64,
+    roads: Option<usize>,
+    road_class: Option<String>,
+    psd: Option<String>,
+    seed: Option<u64>,
     road_phases: Option<PathBuf>,
     road_profile: Option<PathBuf>,
-    length: f64,
-    integrator: &str,
+    length: Option<f64>,
+    integrator: Option<String>,
     dt: Option<f64>,
 ) -> PyResult<Trace<'py>> {
-    let cfg = config(
-        &[speed],
+    let cfg = Settings {
+        speeds: Some(vec![speed]),
         roads,
         road_class,
         psd,
@@ -361,12 +417,11 @@ fn road<'py>(
         road_phases,
         road_profile,
         length,
-        None,
-        None,
         integrator,
         dt,
-        "f32",
-    )?;
+        ..Settings::default()
+    }
+    .config()?;
     let trace = py.detach(|| -> suspgpu::Result<_> {
         let set = Arc::new(cfg.road.build()?);
         cfg.scenario(Model::Linear, set)?

@@ -272,3 +272,31 @@ def test_pymoo_example_runs_at_a_small_size():
     assert front, p.stdout
     for ks, scale, *_ in front:
         assert 4000 <= float(ks) <= 60000 and 0.25 <= float(scale) <= 4.0
+
+
+def test_defaults_are_the_command_lines():
+    """A setting left out is the library's default: the Evaluator's speeds and roads are those of
+    `suspgpu run`, and its numbers those of `eval --designs` with no flags but the backend."""
+    ev = suspgpu.Evaluator(backend="cpu", length=20.0)
+    assert list(ev.speeds) == [10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0]
+    assert ev.roads == 8
+    rows = cli_rows("ks\n16000\n", "--backend", "cpu", "--per-road", "--length", "20")
+    assert_equal_to_cli(ev.evaluate(np.array([16000.0])), rows, designs=1, exact=True)
+    t, x, z = suspgpu.road(20.0, length=30.0)
+    t1, x1, z1 = suspgpu.road(20.0, length=30.0, seed=1)
+    assert np.array_equal(z, z1) and len(z) > 10
+
+
+def test_arrays_of_the_wrong_shape_are_value_errors_naming_the_shape():
+    ev = suspgpu.Evaluator(backend="cpu", **SMALL)
+    with pytest.raises(ValueError, match=r"invalid ks: an array of shape \[2, 3\]; expected a 1-D"):
+        ev.evaluate(np.full((2, 3), 16000.0))
+    with pytest.raises(ValueError, match=r"invalid c: an array of shape \[1, 1\]; expected a 1-D"):
+        ev.evaluate([16000.0], c=[[1000.0]])
+    with pytest.raises(ValueError, match=r"invalid speeds: an array of shape \[2, 1\]"):
+        suspgpu.Evaluator(backend="cpu", speeds=np.array([[10.0], [20.0]]))
+    with pytest.raises(ValueError, match=r"invalid speeds: an array of shape \[\]"):
+        suspgpu.frequency_domain([16000.0], speeds=10.0)
+    # Speeds are numbers, passed as numbers: a numpy array of them works like a list.
+    ev = suspgpu.Evaluator(backend="cpu", **{**SMALL, "speeds": np.array([10.0, 20.0])})
+    assert list(ev.speeds) == [10.0, 20.0]

@@ -2,16 +2,15 @@
 //! space at x(t), and the CPU kernel stepped with the k_s of each step.
 
 use super::actuator::StiffnessLaw;
+use super::actuator::StiffnessTrack;
 use super::profile::{Motion, SpeedProfile};
 use crate::batch::Scenario;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::model::{Design, Metrics, Model, RoadProfile, RoadSet};
-use crate::sim::block::{at_rest, Accumulator, Grid};
-use crate::sim::kernel::{
-    sampled, weigh, Lane, LinearRk4, MrExactW, MrRk4, Shared, Stepper, Weighting, WkState,
-};
-use crate::sim::Integrator;
+use crate::sim::block::{Accumulator, Grid, Nodes, Road, Run};
+use crate::sim::dispatch::{StepperKind, WithStepper};
+use crate::sim::kernel::{weigh, Lane, Rates, Shared, State, Stepper, Weighting, WkState};
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -106,28 +105,88 @@ impl DriveSetup {
     /// in f64 (a drive is a reference run, not a search over thousands of designs).
     pub fn drive(&self, law: StiffnessLaw, design: &Design) -> Vec<Metrics> {
         let sc = &self.scenario;
-        let back_tanh = sc.damper.beta > sc.damper.gamma;
-        match (sc.model, sc.integrator, back_tanh) {
-            (Model::Linear, _, _) => self.drive_with::<LinearRk4>(law, design),
-            (Model::Mr, Integrator::Rk4, _) => self.drive_with::<MrRk4>(law, design),
-            (Model::Mr, Integrator::ExactW, true) => self.drive_with::<MrExactW<true>>(law, design),
-            (Model::Mr, Integrator::ExactW, false) => {
-                self.drive_with::<MrExactW<false>>(law, design)
-            }
-        }
+        let drive = Drive {
+            setup: self,
+            law,
+            shared: Shared::<f64>::new(&sc.car, &sc.damper),
+            lane: Lane::<f64>::new(sc.model, &sc.damper, design),
+        };
+        StepperKind::of(sc.model, &sc.damper, sc.integrator).with(drive)
     }
+}
 
-    fn drive_with<S: Stepper>(&self, law: StiffnessLaw, design: &Design) -> Vec<Metrics> {
-        let sc = &self.scenario;
-        let shared = Shared::<f64>::new(&sc.car, &sc.damper);
-        let lane = Lane::<f64>::new(sc.model, &sc.damper, design);
-        (0..sc.roads.len())
+/// One design driven over every realisation.
+struct Drive<'a> {
+    setup: &'a DriveSetup,
+    law: StiffnessLaw<'a>,
+    shared: Shared<f64>,
+    lane: Lane<f64>,
+}
+
+impl WithStepper for Drive<'_> {
+    type Output = Vec<Metrics>;
+
+    fn run<S: Stepper>(self, stepper: S) -> Vec<Metrics> {
+        let roads = &self.setup.scenario.roads;
+        (0..roads.len())
             .into_par_iter()
             .map(|i| {
-                let road = sc.roads.profile(i).expect("index within the road set");
-                trajectory(S::default(), &shared, lane, law, &road, &self.course)
+                let road = roads.profile(i).expect("index within the road set");
+                trajectory(
+                    stepper,
+                    &self.shared,
+                    self.lane,
+                    self.law,
+                    &road,
+                    &self.setup.course,
+                )
             })
             .collect()
+    }
+}
+
+/// The road read in space at the course's x(t), half step by half step.
+struct CourseRoad<'a> {
+    road: &'a RoadProfile,
+    course: &'a Course,
+}
+
+impl Road<f64> for CourseRoad<'_> {
+    fn at(&self, j: usize) -> f64 {
+        self.road.at(self.course.position(j as u64))
+    }
+}
+
+/// A drive's nodes: k_s from the law at each step's middle, the metric sums of every node (the
+/// Wk cascade included).
+struct Driven<'a, 's> {
+    course: &'s Course,
+    track: StiffnessTrack<'a>,
+    wk: Weighting<f64>,
+    wk_state: WkState<f64>,
+    acc: Accumulator<f64>,
+}
+
+impl Nodes<f64> for Driven<'_, '_> {
+    /// The law follows the speed to the end of the last step and the middle of this one.
+    fn lane(&mut self, n: usize, ln: &mut Lane<f64>) {
+        let n = n as u64;
+        if n > 0 {
+            self.track.advance(self.course.speed(2 * n));
+        }
+        ln.ks = if n < self.course.grid.total_steps() {
+            self.track.advance(self.course.speed(2 * n + 1))
+        } else {
+            self.track.k()
+        };
+    }
+
+    fn node(&mut self, sh: &Shared<f64>, n: usize, st: &State<f64>, r: &Rates<f64>) {
+        let weighted = weigh(&self.wk, &mut self.wk_state, r.sprung_force);
+        let wgt = self.course.grid.weight(n as u64);
+        if wgt > 0.0 {
+            self.acc.add(sh, r, weighted, st.zs - st.zu, wgt);
+        }
     }
 }
 
@@ -136,39 +195,27 @@ impl DriveSetup {
 fn trajectory<S: Stepper>(
     stepper: S,
     sh: &Shared<f64>,
-    mut lane: Lane<f64>,
+    lane: Lane<f64>,
     law: StiffnessLaw,
     road: &RoadProfile,
     course: &Course,
 ) -> Metrics {
     let grid = &course.grid;
-    let z = |j: u64| road.at(course.position(j));
-    let mut track = law.start(course.speed(0));
-    let mut z_start = z(0);
-    let mut st = stepper.settle(sh, &lane, at_rest(z_start));
-    let mut acc = Accumulator::<f64>::default();
-    let wk = Weighting::<f64>::new(grid.dt);
-    let mut wk_state = WkState::<f64>::at_rest();
-    for n in 0..grid.total_steps() {
-        let (mid, end) = (2 * n + 1, 2 * n + 2);
-        lane.ks = track.advance(course.speed(mid));
-        let z_end = z(end);
-        st = sampled(stepper, sh, &lane, st, n, grid.control_steps);
-        let (next, r) = stepper.step(sh, &lane, &st, [z_start, z(mid), z_end], grid.dt);
-        let weighted = weigh(&wk, &mut wk_state, r.sprung_force);
-        let wgt = grid.weight(n);
-        if wgt > 0.0 {
-            acc.add(sh, &r, weighted, st.zs - st.zu, wgt);
-        }
-        track.advance(course.speed(end));
-        st = next;
-        z_start = z_end;
-    }
-    lane.ks = track.k();
-    let r = stepper.rates(sh, &lane, &st, z_start);
-    let weighted = weigh(&wk, &mut wk_state, r.sprung_force);
-    acc.add(sh, &r, weighted, st.zs - st.zu, 0.5);
-    acc.metrics(grid, &st, sh.sprung_mass)
+    let total = grid.total_steps() as usize;
+    let mut run = Run::new(stepper, sh, lane, CourseRoad { road, course }, grid);
+    let mut driven = Driven {
+        course,
+        track: law.start(course.speed(0)),
+        wk: Weighting::<f64>::new(grid.dt),
+        wk_state: WkState::<f64>::at_rest(),
+        acc: Accumulator::<f64>::default(),
+    };
+    run.steps(sh, 0..total, &mut driven);
+    let r = run.last(sh, total, &mut driven);
+    let st = run.st;
+    let weighted = weigh(&driven.wk, &mut driven.wk_state, r.sprung_force);
+    driven.acc.add(sh, &r, weighted, st.zs - st.zu, 0.5);
+    driven.acc.metrics(grid, &st, sh.sprung_mass)
 }
 
 /// One row of the drive trace: what the schedule asks for and what the actuator gives.

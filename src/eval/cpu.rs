@@ -6,14 +6,12 @@
 use super::Evaluator;
 use crate::batch::{Item, MetricSet, Prepared};
 use crate::error::{Error, Result};
-use crate::model::{ControlLaw, Metrics, Model};
+use crate::model::Metrics;
 use crate::sim::block::{integrate_block, Grid};
-use crate::sim::control;
-use crate::sim::kernel::{
-    Damper, FixedDamper, Lane, LinearRk4, MrExactW, MrRk4, Shared, SpencerDamper, Stepper,
-};
+use crate::sim::dispatch::{StepperKind, WithStepper};
+use crate::sim::kernel::{Lane, Shared, Stepper};
 use crate::sim::simd::{Lanes, Pack, Two};
-use crate::sim::{Integrator, Precision, Real};
+use crate::sim::{Precision, Real};
 use rayon::prelude::*;
 
 /// Runs batches on the CPU in the chosen precision, on the widest vector units it has.
@@ -116,111 +114,92 @@ impl Evaluator for CpuEvaluator {
     ) -> Result<Vec<Metrics>> {
         prepared.check_items(items)?;
         let sc = &prepared.scenario;
-        let law = sc.damper.semiactive.map(|f| f.law);
-        Ok(match (sc.model, law) {
-            (Model::Linear, _) => self.by_units::<LinearRk4>(prepared, items, set),
-            (Model::Mr, None) => self.mr::<FixedDamper>(prepared, items, set),
-            (Model::Mr, Some(ControlLaw::Passive)) => {
-                self.mr::<SpencerDamper<control::Passive>>(prepared, items, set)
-            }
-            (Model::Mr, Some(ControlLaw::Skyhook)) => {
-                self.mr::<SpencerDamper<control::Skyhook>>(prepared, items, set)
-            }
-            (Model::Mr, Some(ControlLaw::SkyhookContinuous)) => {
-                self.mr::<SpencerDamper<control::SkyhookContinuous>>(prepared, items, set)
-            }
-            (Model::Mr, Some(ControlLaw::Groundhook)) => {
-                self.mr::<SpencerDamper<control::Groundhook>>(prepared, items, set)
-            }
-            (Model::Mr, Some(ControlLaw::Hybrid)) => {
-                self.mr::<SpencerDamper<control::Hybrid>>(prepared, items, set)
-            }
-        })
+        let kind = StepperKind::of(sc.model, &sc.damper, sc.integrator);
+        Ok(kind.with(Batch {
+            units: self.units,
+            precision: self.precision,
+            prepared,
+            items,
+            set,
+        }))
     }
 }
 
-impl CpuEvaluator {
-    /// The MR model's stepper for damper `D`: the integrator, and for exact-w whether β > γ.
-    fn mr<D: Damper>(&self, prepared: &Prepared, items: &[Item], set: MetricSet) -> Vec<Metrics> {
-        let sc = &prepared.scenario;
-        let back_tanh = sc.damper.beta > sc.damper.gamma;
-        match (sc.integrator, back_tanh) {
-            (Integrator::Rk4, _) => self.by_units::<MrRk4<D>>(prepared, items, set),
-            (Integrator::ExactW, true) => self.by_units::<MrExactW<true, D>>(prepared, items, set),
-            (Integrator::ExactW, false) => {
-                self.by_units::<MrExactW<false, D>>(prepared, items, set)
+/// One batch on the CPU, generic over its stepper.
+struct Batch<'a> {
+    units: VectorUnits,
+    precision: Precision,
+    prepared: &'a Prepared,
+    items: &'a [Item],
+    set: MetricSet,
+}
+
+impl WithStepper for Batch<'_> {
+    type Output = Vec<Metrics>;
+
+    /// Picks the block for the metric set (the Wk cascade compiled in or not), the precision
+    /// and the vector units: two registers' worth of lanes on x86-64 (see `sim::simd`; four on
+    /// AVX-512 for steppers with long dependency chains, with two for remainders), 8 f32 / 4 f64
+    /// lanes in plain arrays elsewhere.
+    fn run<S: Stepper>(self, stepper: S) -> Vec<Metrics> {
+        let (p, items, u) = (self.prepared, self.items, self.units);
+        match (self.precision, self.set) {
+            (Precision::F32, MetricSet::All) => run(p, items, stepper, f32_block::<S, true>(u)),
+            (Precision::F32, MetricSet::Unweighted) => {
+                run(p, items, stepper, f32_block::<S, false>(u))
+            }
+            (Precision::F64, MetricSet::All) => run(p, items, stepper, f64_block::<S, true>(u)),
+            (Precision::F64, MetricSet::Unweighted) => {
+                run(p, items, stepper, f64_block::<S, false>(u))
             }
         }
     }
 }
 
 /// A block of one pack type: `integrate_block` compiled for the vector units it needs.
-type BlockFn<T> = fn(&Shared<T>, &[Lane<T>], &[&[f64]], &Grid) -> Vec<Metrics>;
+type BlockFn<S, T> = fn(S, &Shared<T>, &[Lane<T>], &[&[f64]], &Grid) -> Vec<Metrics>;
 
 /// The blocks a batch runs on: `wide` of its lane count, and where that is four registers'
 /// worth a `narrow` one of two for a speed's last few trajectories, so that a remainder of 16
 /// does not fill a block of 64 with copies (W1 exact-w: 400 trajectories a speed, 6 blocks of
 /// 64 and 16 left: +7 % measured).
 #[derive(Clone, Copy)]
-struct Blocks<T> {
-    wide: (usize, BlockFn<T>),
-    narrow: Option<(usize, BlockFn<T>)>,
-}
-
-impl CpuEvaluator {
-    /// Picks the block for the metric set (the Wk cascade compiled in or not), the precision
-    /// and the vector units: two registers' worth of lanes on x86-64 (see `sim::simd`; four on
-    /// AVX-512 for steppers with long dependency chains, with two for remainders), 8 f32 / 4
-    /// f64 lanes in plain arrays elsewhere.
-    fn by_units<S: Stepper>(
-        &self,
-        prepared: &Prepared,
-        items: &[Item],
-        set: MetricSet,
-    ) -> Vec<Metrics> {
-        let u = self.units;
-        match (self.precision, set) {
-            (Precision::F32, MetricSet::All) => run(prepared, items, f32_block::<S, true>(u)),
-            (Precision::F32, MetricSet::Unweighted) => {
-                run(prepared, items, f32_block::<S, false>(u))
-            }
-            (Precision::F64, MetricSet::All) => run(prepared, items, f64_block::<S, true>(u)),
-            (Precision::F64, MetricSet::Unweighted) => {
-                run(prepared, items, f64_block::<S, false>(u))
-            }
-        }
-    }
+struct Blocks<S, T> {
+    wide: (usize, BlockFn<S, T>),
+    narrow: Option<(usize, BlockFn<S, T>)>,
 }
 
 macro_rules! block_for_units {
     ($name:ident, $t:ty, $avx512:ty, $avx2:ty, $portable:ty) => {
-        fn $name<S: Stepper, const WK: bool>(units: VectorUnits) -> Blocks<$t> {
+        fn $name<S: Stepper, const WK: bool>(units: VectorUnits) -> Blocks<S, $t> {
             #[cfg(target_arch = "x86_64")]
-            let two_avx512: (usize, BlockFn<$t>) =
-                (<Two<$avx512>>::LANES, |sh, lanes, roads, grid| {
+            let two_avx512: (usize, BlockFn<S, $t>) =
+                (<Two<$avx512>>::LANES, |st, sh, lanes, roads, grid| {
                     // SAFETY: `detect` found AVX-512F, AVX-512DQ and FMA on this CPU.
-                    unsafe { x86::avx512::<Two<$avx512>, S, WK>(sh, lanes, roads, grid) }
+                    unsafe { x86::avx512::<Two<$avx512>, S, WK>(st, sh, lanes, roads, grid) }
                 });
             let one = |wide| Blocks { wide, narrow: None };
             match units {
                 // 32 registers: room for four interleaved sets where the chains are long.
                 #[cfg(target_arch = "x86_64")]
                 VectorUnits::Avx512 if S::LONG_CHAINS => Blocks {
-                    wide: (<Two<Two<$avx512>>>::LANES, |sh, lanes, roads, grid| {
+                    wide: (<Two<Two<$avx512>>>::LANES, |st, sh, lanes, roads, grid| {
                         // SAFETY: as above.
-                        unsafe { x86::avx512::<Two<Two<$avx512>>, S, WK>(sh, lanes, roads, grid) }
+                        unsafe {
+                            x86::avx512::<Two<Two<$avx512>>, S, WK>(st, sh, lanes, roads, grid)
+                        }
                     }),
                     narrow: Some(two_avx512),
                 },
                 #[cfg(target_arch = "x86_64")]
                 VectorUnits::Avx512 => one(two_avx512),
                 #[cfg(target_arch = "x86_64")]
-                VectorUnits::Avx2 => one((<Two<$avx2>>::LANES, |sh, lanes, roads, grid| {
+                VectorUnits::Avx2 => one((<Two<$avx2>>::LANES, |st, sh, lanes, roads, grid| {
                     // SAFETY: `detect` found AVX2 and FMA on this CPU.
-                    unsafe { x86::avx2::<Two<$avx2>, S, WK>(sh, lanes, roads, grid) }
+                    unsafe { x86::avx2::<Two<$avx2>, S, WK>(st, sh, lanes, roads, grid) }
                 })),
-                _ => one((<$portable>::LANES, |sh, lanes, roads, grid| {
-                    integrate_block::<$portable, S, WK>(S::default(), sh, lanes, roads, grid)
+                _ => one((<$portable>::LANES, |st, sh, lanes, roads, grid| {
+                    integrate_block::<$portable, S, WK>(st, sh, lanes, roads, grid)
                 })),
             }
         }
@@ -252,24 +231,26 @@ mod x86 {
     /// The CPU must have AVX-512F, AVX-512DQ and FMA.
     #[target_feature(enable = "avx512f,avx512dq,avx2,fma")]
     pub unsafe fn avx512<P: Pack, S: Stepper, const WK: bool>(
+        stepper: S,
         sh: &Shared<P::Scalar>,
         lanes: &[Lane<P::Scalar>],
         roads: &[&[f64]],
         grid: &Grid,
     ) -> Vec<Metrics> {
-        integrate_block::<P, S, WK>(S::default(), sh, lanes, roads, grid)
+        integrate_block::<P, S, WK>(stepper, sh, lanes, roads, grid)
     }
 
     /// # Safety
     /// The CPU must have AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
     pub unsafe fn avx2<P: Pack, S: Stepper, const WK: bool>(
+        stepper: S,
         sh: &Shared<P::Scalar>,
         lanes: &[Lane<P::Scalar>],
         roads: &[&[f64]],
         grid: &Grid,
     ) -> Vec<Metrics> {
-        integrate_block::<P, S, WK>(S::default(), sh, lanes, roads, grid)
+        integrate_block::<P, S, WK>(stepper, sh, lanes, roads, grid)
     }
 }
 
@@ -318,7 +299,12 @@ fn tasks(prepared: &Prepared, items: &[Item], lanes: usize, narrow: Option<usize
     out
 }
 
-fn run<T: Real>(prepared: &Prepared, items: &[Item], blocks: Blocks<T>) -> Vec<Metrics> {
+fn run<S: Stepper, T: Real>(
+    prepared: &Prepared,
+    items: &[Item],
+    stepper: S,
+    blocks: Blocks<S, T>,
+) -> Vec<Metrics> {
     let sc = &prepared.scenario;
     let shared = Shared::<T>::new(&sc.car, &sc.damper);
     let roads = prepared.realisations();
@@ -338,7 +324,8 @@ fn run<T: Real>(prepared: &Prepared, items: &[Item], blocks: Blocks<T>) -> Vec<M
             let samples = &prepared.samples()[task.speed];
             let lane_roads: Vec<&[f64]> =
                 (0..lanes).map(|l| samples[pick(l).1].as_slice()).collect();
-            let m = block(&shared, &designs, &lane_roads, &prepared.grids[task.speed]);
+            let grid = &prepared.grids[task.speed];
+            let m = block(stepper, &shared, &designs, &lane_roads, grid);
             (task, m)
         })
         .collect();

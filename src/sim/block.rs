@@ -5,10 +5,10 @@
 use super::kernel::{sampled, weigh, Lane, Rates, Shared, State, Stepper, Weighting, WkState};
 use super::simd::Pack;
 use super::wgsl::wgsl_struct;
+use super::MetricSet;
 use super::Real;
-use crate::batch::MetricSet;
 use crate::model::Metrics;
-use num_traits::{One, Zero};
+use num_traits::Zero;
 
 /// Suspension travel beyond which a trajectory is reported as failed, m: no road vehicle's
 /// suspension strokes a metre, so such a result is a numerical failure, not physics.
@@ -249,6 +249,100 @@ pub fn at_rest<P: Pack>(zr0: P) -> State<P> {
     }
 }
 
+/// Road heights at the half steps of a run: z_r (m) at half step i, in every lane.
+pub trait Road<P: Pack> {
+    fn at(&self, i: usize) -> P;
+}
+
+/// One trajectory's samples at every half step.
+impl Road<f64> for &[f64] {
+    #[inline(always)]
+    fn at(&self, i: usize) -> f64 {
+        self[i]
+    }
+}
+
+/// What a run does with its nodes: it sees each step's start node (the state after the
+/// controller's sample, and the rates there), and may set the lane before each step.
+pub trait Nodes<P: Pack> {
+    /// Before step n (n = total steps: before the last node): the drive's scheduled k_s.
+    #[inline(always)]
+    fn lane(&mut self, _n: usize, _ln: &mut Lane<P>) {}
+    /// Node n, the start of step n, of a run with the shared parameters `sh`.
+    fn node(&mut self, sh: &Shared<P::Scalar>, n: usize, st: &State<P>, r: &Rates<P>);
+}
+
+/// A pack's integration in progress: the loop that the batch, the trace and the drive run,
+/// each with its own [`Road`] and [`Nodes`]. The shared parameters are an argument of every
+/// call, not a field: as a function's `&` argument LLVM knows that nothing in the loop writes
+/// them and keeps them in registers (held in the struct, W1 exact-w lost 10-20 %).
+pub struct Run<P: Pack, S: Stepper, R: Road<P>> {
+    stepper: S,
+    ln: Lane<P>,
+    road: R,
+    control_steps: u64,
+    h: P::Scalar,
+    /// The state at the next step's start, before the controller's sample.
+    pub st: State<P>,
+    /// The road height there.
+    z_start: P,
+}
+
+impl<P: Pack, S: Stepper, R: Road<P>> Run<P, S, R> {
+    /// At rest on the road's first sample, the coil settled, on `grid`'s step and control
+    /// period. Inlined, so that the run's fields become registers in the caller's loop.
+    #[inline(always)]
+    pub fn new(stepper: S, sh: &Shared<P::Scalar>, ln: Lane<P>, road: R, grid: &Grid) -> Self {
+        let z_start = road.at(0);
+        Run {
+            stepper,
+            st: stepper.settle(sh, &ln, at_rest(z_start)),
+            ln,
+            road,
+            control_steps: grid.control_steps,
+            h: P::Scalar::of(grid.dt),
+            z_start,
+        }
+    }
+
+    /// Steps `nodes`, handing each start node to `out`. Inlined into each caller, so that what
+    /// `out` does (a constant trapezoid weight, say) is folded into the loop.
+    #[inline(always)]
+    pub fn steps<N: Nodes<P>>(
+        &mut self,
+        sh: &Shared<P::Scalar>,
+        nodes: std::ops::Range<usize>,
+        out: &mut N,
+    ) {
+        for n in nodes {
+            out.lane(n, &mut self.ln);
+            let z_mid = self.road.at(2 * n + 1);
+            let z_end = self.road.at(2 * n + 2);
+            let st = sampled(
+                self.stepper,
+                sh,
+                &self.ln,
+                self.st,
+                n as u64,
+                self.control_steps,
+            );
+            let (next, r) =
+                self.stepper
+                    .step(sh, &self.ln, &st, [self.z_start, z_mid, z_end], self.h);
+            out.node(sh, n, &st, &r);
+            self.st = next;
+            self.z_start = z_end;
+        }
+    }
+
+    /// The rates at the last node n (after the last step), the lane set by `out` first.
+    #[inline(always)]
+    pub fn last<N: Nodes<P>>(&mut self, sh: &Shared<P::Scalar>, n: usize, out: &mut N) -> Rates<P> {
+        out.lane(n, &mut self.ln);
+        self.stepper.rates(sh, &self.ln, &self.st, self.z_start)
+    }
+}
+
 /// The road heights of a block's lanes: the lanes form runs that share a realisation (one run
 /// when the whole block does), and each run's sample is read once and broadcast into its lanes.
 /// Measured on W1: a lane-by-lane gather made blocks that mix roads 15 % slower.
@@ -272,7 +366,9 @@ impl<'a, P: Pack> BlockRoads<'a, P> {
             rest,
         }
     }
+}
 
+impl<P: Pack> Road<P> for BlockRoads<'_, P> {
     #[inline(always)]
     fn at(&self, i: usize) -> P {
         let mut z = P::splat(P::Scalar::of(self.first[i]));
@@ -296,56 +392,28 @@ fn weighted_force<P: Pack, const WK: bool>(
     }
 }
 
-/// A pack's integration in progress: the state, the road height at the next step's start and
-/// the metric sums.
-struct Run<'r, P: Pack, S: Stepper> {
-    stepper: S,
-    ln: Lane<P>,
-    roads: BlockRoads<'r, P>,
-    control_steps: u64,
-    h: P::Scalar,
+/// A block's metric sums: the Wk cascade at every node (where `WK`: a run-time flag cost W1
+/// exact-w 10 % on AVX2), the plain sums of nodes of trapezoid weight `wgt` (`None`: the
+/// warm-up, not summed), folded every [`FOLD`] nodes. The caller sets the weight between the
+/// runs of nodes it splits the grid into, so that after inlining it is a constant of each
+/// run's loop: no branch per step, and no multiply by 1 in the measured part.
+struct Sums<P: Pack, const WK: bool> {
     wk: Weighting<P::Scalar>,
-    st: State<P>,
-    z_start: P,
+    wk_state: WkState<P>,
     acc: Accumulator<P>,
     part: Partial<P>,
-    wk_state: WkState<P>,
+    wgt: Option<P::Scalar>,
 }
 
-impl<P: Pack, S: Stepper> Run<'_, P, S> {
-    /// Steps `nodes`, whose start nodes all have trapezoid weight `wgt` (`None`: 0, the
-    /// warm-up). The caller splits the grid by weight, so that after inlining the weight is a
-    /// constant of each loop: no branch per step, and no multiply by 1 in the measured part.
+impl<P: Pack, const WK: bool> Nodes<P> for Sums<P, WK> {
     #[inline(always)]
-    fn steps<const WK: bool>(
-        &mut self,
-        sh: &Shared<P::Scalar>,
-        nodes: std::ops::Range<usize>,
-        wgt: Option<P::Scalar>,
-    ) {
-        for n in nodes {
-            let z_mid = self.roads.at(2 * n + 1);
-            let z_end = self.roads.at(2 * n + 2);
-            let st = sampled(
-                self.stepper,
-                sh,
-                &self.ln,
-                self.st,
-                n as u64,
-                self.control_steps,
-            );
-            let (next, r) =
-                self.stepper
-                    .step(sh, &self.ln, &st, [self.z_start, z_mid, z_end], self.h);
-            let weighted = weighted_force::<P, WK>(&self.wk, &mut self.wk_state, r.sprung_force);
-            if let Some(wgt) = wgt {
-                self.part.add::<WK>(sh, &r, weighted, st.zs - st.zu, wgt);
-            }
-            if n % FOLD == FOLD - 1 {
-                self.acc.fold::<WK>(&mut self.part);
-            }
-            self.st = next;
-            self.z_start = z_end;
+    fn node(&mut self, sh: &Shared<P::Scalar>, n: usize, st: &State<P>, r: &Rates<P>) {
+        let weighted = weighted_force::<P, WK>(&self.wk, &mut self.wk_state, r.sprung_force);
+        if let Some(wgt) = self.wgt {
+            self.part.add::<WK>(sh, r, weighted, st.zs - st.zu, wgt);
+        }
+        if n % FOLD == FOLD - 1 {
+            self.acc.fold::<WK>(&mut self.part);
         }
     }
 }
@@ -355,9 +423,10 @@ impl<P: Pack, S: Stepper> Run<'_, P, S> {
 /// Both slices hold exactly `P::LANES` entries. With `WK` ([`MetricSet::All`]) m_s z̈_s, the
 /// force J1 reads, runs through the Wk cascade at every node, the warm-up's included, from rest
 /// (Wk is linear: the weighted force is m_s times the weighted z̈_s, and one multiply per node
-/// less); without it the cascade is not compiled in. The sums of each [`FOLD`] nodes are folded
-/// into the compensated sums after the block's last node (n % FOLD = FOLD - 1) and at the end.
-/// The shader's `integrate` loops over the same nodes with `Grid::weight` per node.
+/// less); without it the cascade is not compiled in. The
+/// sums of each [`FOLD`] nodes are folded into the compensated sums after the block's last node
+/// (n % FOLD = FOLD - 1) and at the end. The shader's `integrate` loops over the same nodes with
+/// `Grid::weight` per node.
 #[inline(always)]
 pub fn integrate_block<P: Pack, S: Stepper, const WK: bool>(
     stepper: S,
@@ -375,49 +444,53 @@ pub fn integrate_block<P: Pack, S: Stepper, const WK: bool>(
             "road samples do not match the grid"
         );
     }
-    let roads = BlockRoads::<P>::new(roads);
     let ln = Lane::<P>::pack(|l| lanes[l]);
-    let z_start = roads.at(0);
-    let mut run = Run {
-        stepper,
-        st: stepper.settle(sh, &ln, at_rest(z_start)),
-        ln,
-        roads,
-        control_steps: grid.control_steps,
-        h: P::Scalar::of(grid.dt),
-        wk: Weighting::<P::Scalar>::new(grid.dt),
-        z_start,
-        acc: Accumulator::<P>::zero(),
-        part: Partial::<P>::zero(),
-        wk_state: WkState::<P>::at_rest(),
-    };
+    let mut run = Run::new(stepper, sh, ln, BlockRoads::<P>::new(roads), grid);
     let warm = grid.warm_steps as usize;
     let first = (warm + 1).min(total);
-    let half = P::Scalar::of(0.5);
-    run.steps::<WK>(sh, 0..warm, None);
-    run.steps::<WK>(sh, warm..first, Some(half));
-    run.steps::<WK>(sh, first..total, Some(P::Scalar::one()));
-    let Run {
-        st,
-        z_start,
+    let mut sums = Sums::<P, WK> {
+        wk: Weighting::<P::Scalar>::new(grid.dt),
+        wk_state: WkState::<P>::at_rest(),
+        acc: Accumulator::<P>::zero(),
+        part: Partial::<P>::zero(),
+        wgt: None,
+    };
+    run.steps(sh, 0..warm, &mut sums);
+    sums.wgt = Some(P::Scalar::of(0.5));
+    run.steps(sh, warm..first, &mut sums);
+    sums.wgt = Some(P::Scalar::of(1.0));
+    run.steps(sh, first..total, &mut sums);
+    let r = run.last(sh, total, &mut NoNodes);
+    let st = run.st;
+    let Sums {
+        wk,
+        mut wk_state,
         mut acc,
         mut part,
-        mut wk_state,
-        wk,
-        ln,
         ..
-    } = run;
-    let r = stepper.rates(sh, &ln, &st, z_start);
+    } = sums;
     let weighted = weighted_force::<P, WK>(&wk, &mut wk_state, r.sprung_force);
-    part.add::<WK>(sh, &r, weighted, st.zs - st.zu, half);
+    part.add::<WK>(sh, &r, weighted, st.zs - st.zu, P::Scalar::of(0.5));
     acc.fold::<WK>(&mut part);
-    let set = MetricSet::weighing(WK);
+    let set = if WK {
+        MetricSet::All
+    } else {
+        MetricSet::Unweighted
+    };
     (0..P::LANES)
         .map(|l| {
             acc.lane(l)
                 .metrics_of(set, grid, &st.lane(l), sh.sprung_mass.to_f64())
         })
         .collect()
+}
+
+/// Nodes nobody reads.
+struct NoNodes;
+
+impl<P: Pack> Nodes<P> for NoNodes {
+    #[inline(always)]
+    fn node(&mut self, _sh: &Shared<P::Scalar>, _n: usize, _st: &State<P>, _r: &Rates<P>) {}
 }
 
 #[cfg(test)]

@@ -5,14 +5,13 @@
 //! over a [`Pack`] of trajectories (one trajectory is the pack `f32` or `f64`); parameters the
 //! batch shares stay scalars in [`Shared`].
 
-use super::control::Law;
+use super::control;
 use super::simd::{exp2_nonpos, Pack};
 use super::wgsl::wgsl_struct;
 use super::Real;
 use crate::model::spencer::Semiactive;
-use crate::model::{iso2631, BoucWen, Design, Model, QuarterCar};
+use crate::model::{iso2631, BoucWen, ControlLaw, Design, Model, QuarterCar};
 use num_traits::{Float, One, Zero};
-use std::marker::PhantomData;
 
 wgsl_struct! {
     /// Parameters every trajectory of a batch shares, in the kernel's float type; the shader's
@@ -389,22 +388,28 @@ pub fn damper_rates<P: Pack>(
     (yd, u, k.c1.mul_add(yd, all::<P>(sh.k1) * x))
 }
 
-/// Which MR damper a stepper integrates: its coefficients and coil rate at a state. A type,
-/// so that the choice is made per pipeline and nothing branches per step.
-pub trait Damper: Copy + Default + Send + Sync + 'static {
+/// Which MR damper a stepper integrates: its coefficients and coil rate at a state. The fixed
+/// and the controlled damper are types (the fixed one skips the coil and the command at compile
+/// time); the control law is a value, read only where the controller samples.
+pub trait Damper: Copy + Send + Sync + 'static {
     /// Whether the damper has a coil and a controller: without, the steps skip the coil and
     /// the command at compile time.
     const COIL: bool;
     /// The coefficients at state `s` and the coil rate u̇_c (V/s).
-    fn field<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>) -> (Coefficients<P>, P);
+    fn field<P: Pack>(
+        &self,
+        sh: &Shared<P::Scalar>,
+        ln: &Lane<P>,
+        s: &State<P>,
+    ) -> (Coefficients<P>, P);
     /// The state with the command resampled from it (the controller's sample).
     #[inline(always)]
-    fn hold<P: Pack>(_sh: &Shared<P::Scalar>, _ln: &Lane<P>, s: State<P>) -> State<P> {
+    fn hold<P: Pack>(&self, _sh: &Shared<P::Scalar>, _ln: &Lane<P>, s: State<P>) -> State<P> {
         s
     }
     /// The state at rest with the coil settled at its command there.
     #[inline(always)]
-    fn settle<P: Pack>(_sh: &Shared<P::Scalar>, _ln: &Lane<P>, s: State<P>) -> State<P> {
+    fn settle<P: Pack>(&self, _sh: &Shared<P::Scalar>, _ln: &Lane<P>, s: State<P>) -> State<P> {
         s
     }
 }
@@ -413,36 +418,48 @@ pub trait Damper: Copy + Default + Send + Sync + 'static {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct FixedDamper;
 
-/// Spencer's damper under the control law `L`: u̇_c = η (v − u_c), v the command `L::command`
-/// held since the controller's last sample.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct SpencerDamper<L>(PhantomData<L>);
+/// Spencer's damper under the control law `law`: u̇_c = η (v − u_c), v the command
+/// [`control::command`] held since the controller's last sample.
+#[derive(Clone, Copy, Debug)]
+pub struct SpencerDamper {
+    pub law: ControlLaw,
+}
 
 impl Damper for FixedDamper {
     const COIL: bool = false;
     #[inline(always)]
-    fn field<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, _s: &State<P>) -> (Coefficients<P>, P) {
+    fn field<P: Pack>(
+        &self,
+        sh: &Shared<P::Scalar>,
+        ln: &Lane<P>,
+        _s: &State<P>,
+    ) -> (Coefficients<P>, P) {
         (Coefficients::fixed(sh, ln), all(P::Scalar::zero()))
     }
 }
 
-impl<L: Law> Damper for SpencerDamper<L> {
+impl Damper for SpencerDamper {
     const COIL: bool = true;
     #[inline(always)]
-    fn field<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>) -> (Coefficients<P>, P) {
+    fn field<P: Pack>(
+        &self,
+        sh: &Shared<P::Scalar>,
+        ln: &Lane<P>,
+        s: &State<P>,
+    ) -> (Coefficients<P>, P) {
         let coil_rate = all::<P>(sh.eta) * (s.command - s.coil);
         (Coefficients::spencer(sh, ln, s.coil), coil_rate)
     }
     #[inline(always)]
-    fn hold<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
+    fn hold<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
         State {
-            command: L::command(sh, ln, &s),
+            command: control::command(self.law, sh, ln, &s),
             ..s
         }
     }
     #[inline(always)]
-    fn settle<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
-        let command = L::command(sh, ln, &s);
+    fn settle<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
+        let command = control::command(self.law, sh, ln, &s);
         State {
             coil: command,
             command,
@@ -463,6 +480,7 @@ pub fn w_rate<P: Pack>(sh: &Shared<P::Scalar>, u: P, w: P) -> P {
 /// MR model: spring k_s in parallel with the modified Bouc-Wen damper `D`.
 #[inline(always)]
 pub fn rates_mr<P: Pack, D: Damper>(
+    damper: &D,
     sh: &Shared<P::Scalar>,
     ln: &Lane<P>,
     s: &State<P>,
@@ -470,7 +488,7 @@ pub fn rates_mr<P: Pack, D: Damper>(
 ) -> Rates<P> {
     let x = s.zs - s.zu;
     let xd = s.vs - s.vu;
-    let (k, coil_rate) = D::field(sh, ln, s);
+    let (k, coil_rate) = damper.field(sh, ln, s);
     let (yd, u, force) = damper_rates(sh, &k, x, xd, s.y, s.w);
     let suspension = ln.ks.mul_add(x, force);
     let tyre = all::<P>(sh.tyre_stiffness) * (s.zu - zr);
@@ -498,7 +516,8 @@ pub fn rates_mr<P: Pack, D: Damper>(
 /// a (t0 (1 + e) + m) / (1 + e + t0 m), m = sgn(ds) (1 - e): the sign of the slip enters once.
 ///
 /// `BACK_TANH` is whether β > γ (a tanh back branch, with an atanh) or β = γ (linear): a
-/// compile-time choice, so the default damper's step has no call and no uniform branch.
+/// compile-time choice, so the default damper's step has no call and no uniform branch (a
+/// branch on a run-time flag, always predicted, cost W1 exact-w 10 % on AVX2).
 #[inline(always)]
 pub fn advance_w<P: Pack, const BACK_TANH: bool>(
     sh: &Shared<P::Scalar>,
@@ -657,7 +676,7 @@ fn combine<P: Pack, S: Stepper>(
 
 /// One integrator step of one model on a pack of trajectories; returns the new state and the
 /// rates at the step's start node (which the metrics read, so no extra evaluation is needed).
-pub trait Stepper: Copy + Default + Send + Sync + 'static {
+pub trait Stepper: Copy + Send + Sync + 'static {
     /// Whether a step's dependency chains are long (exp, divisions in series), so that the CPU
     /// interleaves more independent packs to hide their latency. Measured on W1 with AVX-512:
     /// exact-w +13 % with four register sets instead of two, classic RK4 -15 %.
@@ -717,13 +736,17 @@ pub struct LinearRk4;
 /// Classic RK4 of the MR model with damper `D` (w and the coil integrated like the other
 /// states).
 #[derive(Clone, Copy, Debug, Default)]
-pub struct MrRk4<D = FixedDamper>(PhantomData<D>);
+pub struct MrRk4<D = FixedDamper> {
+    pub damper: D,
+}
 
 /// RK4 of the MR model with damper `D` in the mechanical states, the coil and the slip, w exact
 /// (see [`advance_w`]: A, β, γ do not depend on the field, so the flow in the slip is the same
 /// whatever the coil does); `BACK_TANH` = β > γ.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct MrExactW<const BACK_TANH: bool, D = FixedDamper>(PhantomData<D>);
+pub struct MrExactW<const BACK_TANH: bool, D = FixedDamper> {
+    pub damper: D,
+}
 
 /// Classic RK4 of a stepper's rates. (Rates come through the trait, not a closure: closures are
 /// not inlined into the vector code.)
@@ -783,15 +806,15 @@ impl<D: Damper> Stepper for MrRk4<D> {
         s: &State<P>,
         zr: P,
     ) -> Rates<P> {
-        rates_mr::<P, D>(sh, ln, s, zr)
+        rates_mr(&self.damper, sh, ln, s, zr)
     }
     #[inline(always)]
     fn settle<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
-        D::settle(sh, ln, s)
+        self.damper.settle(sh, ln, s)
     }
     #[inline(always)]
     fn hold<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
-        D::hold(sh, ln, s)
+        self.damper.hold(sh, ln, s)
     }
 }
 
@@ -806,15 +829,15 @@ impl<const BACK_TANH: bool, D: Damper> Stepper for MrExactW<BACK_TANH, D> {
         s: &State<P>,
         zr: P,
     ) -> Rates<P> {
-        rates_mr::<P, D>(sh, ln, s, zr)
+        rates_mr(&self.damper, sh, ln, s, zr)
     }
     #[inline(always)]
     fn settle<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
-        D::settle(sh, ln, s)
+        self.damper.settle(sh, ln, s)
     }
     #[inline(always)]
     fn hold<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
-        D::hold(sh, ln, s)
+        self.damper.hold(sh, ln, s)
     }
     #[inline(always)]
     fn step<P: Pack>(

@@ -3,13 +3,16 @@
 
 pub mod block;
 pub mod control;
+pub mod dispatch;
 pub mod kernel;
 pub mod simd;
 pub mod stroke;
 pub mod trace;
 pub mod wgsl;
 
-use crate::model::ControlLaw;
+use crate::error::{Error, Result};
+use crate::model::objective::Comfort;
+use crate::model::{ControlLaw, Weights};
 use serde::{Deserialize, Serialize};
 
 /// Floating-point type of the time-domain kernel: f32 to match a GPU, f64 to measure accuracy.
@@ -77,6 +80,65 @@ impl Real for f64 {
         7.072_585_949_269_223e-9,
         4.454_960_598_186_518_6e-10,
     ];
+}
+
+/// Which metrics a batch computes. The ISO 2631-1 Wk cascade (j1_wk, a_w) is about a fifth of
+/// an RK4 step's operations, and most of a study's batches never read it: the GPU builds one
+/// pipeline per set, the CPU branches once per node on it, and the road tables serve both.
+///
+/// A batch of [`MetricSet::Unweighted`] holds NaN in j1_wk and a_w. What is reported (the
+/// optima and classic designs, fronts, `eval`, `designs`, Python) is evaluated with
+/// [`MetricSet::All`]; a search batch asks for [`MetricSet::read_by`] its objective, and an
+/// objective that reads the weighted metrics from a batch without them is refused.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, clap::ValueEnum)]
+pub enum MetricSet {
+    /// J1 (raw), J2, travel, lift-off: the Wk cascade skipped.
+    Unweighted,
+    /// Every metric, j1_wk and a_w included.
+    #[default]
+    All,
+}
+
+impl MetricSet {
+    /// What J under `weights` reads.
+    pub fn read_by(weights: &Weights) -> Self {
+        match weights.comfort_measure {
+            Comfort::Raw => MetricSet::Unweighted,
+            Comfort::Wk => MetricSet::All,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            MetricSet::Unweighted => "unweighted",
+            MetricSet::All => "all",
+        }
+    }
+
+    /// Whether the Wk cascade runs.
+    pub const fn weighs(self) -> bool {
+        matches!(self, MetricSet::All)
+    }
+
+    /// What both sets hold.
+    pub fn with(self, other: Self) -> Self {
+        match (self, other) {
+            (MetricSet::Unweighted, MetricSet::Unweighted) => MetricSet::Unweighted,
+            _ => MetricSet::All,
+        }
+    }
+
+    /// Refuses J under `weights` from a batch of this set.
+    pub fn check(self, weights: &Weights) -> Result<()> {
+        if MetricSet::read_by(weights).with(self) != self {
+            return Err(Error::invalid(
+                "metric set",
+                format!("{self:?}"),
+                "J1 under comfort_measure \"wk\" reads the Wk-weighted force: evaluate with MetricSet::All",
+            ));
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

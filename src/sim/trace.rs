@@ -3,16 +3,12 @@
 //! [`super::block::integrate_block`] for one lane, on the same road samples as a batch, recording
 //! every node of a window instead of summing the metrics.
 
-use super::block::at_rest;
-use super::control;
-use super::kernel::{
-    sampled, FixedDamper, Lane, LinearRk4, MrExactW, MrRk4, Rates, Shared, SpencerDamper, State,
-    Stepper,
-};
-use super::Integrator;
+use super::block::{Grid, Nodes, Run};
+use super::dispatch::{StepperKind, WithStepper};
+use super::kernel::{Lane, Rates, Shared, State, Stepper};
 use crate::batch::Scenario;
 use crate::error::{positive, Error, Result};
-use crate::model::{ControlLaw, Design, Model};
+use crate::model::Design;
 
 /// The car at one node of the time grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,83 +71,74 @@ pub fn trace(
         .into_iter()
         .map(|z| scale * z)
         .collect();
-    let run = Run {
+    let recording = Recording {
         shared: Shared::new(&scenario.car, &scenario.damper),
         lane: Lane::new(scenario.model, &scenario.damper, design),
         z,
-        dt: grid.dt,
-        control_steps: grid.control_steps,
+        grid,
         first: total.saturating_sub((window / grid.dt).round() as usize),
     };
-    let law = scenario.damper.semiactive.map(|f| f.law);
-    Ok(match (scenario.model, law) {
-        (Model::Linear, _) => run.record(LinearRk4),
-        (Model::Mr, None) => run.mr::<FixedDamper>(scenario),
-        (Model::Mr, Some(ControlLaw::Passive)) => {
-            run.mr::<SpencerDamper<control::Passive>>(scenario)
-        }
-        (Model::Mr, Some(ControlLaw::Skyhook)) => {
-            run.mr::<SpencerDamper<control::Skyhook>>(scenario)
-        }
-        (Model::Mr, Some(ControlLaw::SkyhookContinuous)) => {
-            run.mr::<SpencerDamper<control::SkyhookContinuous>>(scenario)
-        }
-        (Model::Mr, Some(ControlLaw::Groundhook)) => {
-            run.mr::<SpencerDamper<control::Groundhook>>(scenario)
-        }
-        (Model::Mr, Some(ControlLaw::Hybrid)) => run.mr::<SpencerDamper<control::Hybrid>>(scenario),
-    })
+    Ok(StepperKind::of(scenario.model, &scenario.damper, scenario.integrator).with(recording))
 }
 
-/// One lane on one road's half-step samples `z` (m), recording from node `first`.
-struct Run {
+/// One lane on one road's half-step samples `z` (m) over `grid`, recording from node `first`.
+struct Recording {
     shared: Shared<f64>,
     lane: Lane<f64>,
     z: Vec<f64>,
-    /// s.
-    dt: f64,
-    /// Steps per control period (the controller's zero-order hold).
-    control_steps: u64,
+    grid: Grid,
     first: usize,
 }
 
-impl Run {
-    /// The MR model's stepper for damper `D`, as the CPU evaluator picks it.
-    fn mr<D: super::kernel::Damper>(&self, scenario: &Scenario) -> Vec<TraceNode> {
-        let back_tanh = scenario.damper.beta > scenario.damper.gamma;
-        match (scenario.integrator, back_tanh) {
-            (Integrator::Rk4, _) => self.record(MrRk4::<D>::default()),
-            (Integrator::ExactW, true) => self.record(MrExactW::<true, D>::default()),
-            (Integrator::ExactW, false) => self.record(MrExactW::<false, D>::default()),
-        }
-    }
+/// The nodes from `first` on, as they pass.
+struct Recorder {
+    lane: Lane<f64>,
+    dt: f64,
+    first: usize,
+    nodes: Vec<TraceNode>,
+}
 
-    fn node(&self, n: usize, state: State<f64>, r: &Rates<f64>) -> TraceNode {
+impl Recorder {
+    fn push(&mut self, n: usize, state: State<f64>, r: &Rates<f64>) {
         let x = state.zs - state.zu;
-        TraceNode {
+        self.nodes.push(TraceNode {
             t: n as f64 * self.dt,
             state,
             sprung_force: r.sprung_force,
             force: -r.sprung_force - self.lane.ks * x,
+        });
+    }
+}
+
+impl Nodes<f64> for Recorder {
+    fn node(&mut self, _sh: &Shared<f64>, n: usize, st: &State<f64>, r: &Rates<f64>) {
+        if n >= self.first {
+            self.push(n, *st, r);
         }
     }
+}
 
-    fn record<S: Stepper>(&self, stepper: S) -> Vec<TraceNode> {
-        let (sh, ln, z) = (&self.shared, &self.lane, &self.z);
-        let total = (z.len() - 1) / 2;
-        let mut st = stepper.settle(sh, ln, at_rest(z[0]));
-        let mut nodes = Vec::with_capacity(total + 1 - self.first.min(total));
-        for n in 0..total {
-            st = sampled(stepper, sh, ln, st, n as u64, self.control_steps);
-            let (next, r) =
-                stepper.step(sh, ln, &st, [z[2 * n], z[2 * n + 1], z[2 * n + 2]], self.dt);
-            if n >= self.first {
-                nodes.push(self.node(n, st, &r));
-            }
-            st = next;
-        }
-        let r = stepper.rates(sh, ln, &st, z[2 * total]);
-        nodes.push(self.node(total, st, &r));
-        nodes
+impl WithStepper for Recording {
+    type Output = Vec<TraceNode>;
+
+    fn run<S: Stepper>(self, stepper: S) -> Vec<TraceNode> {
+        let total = (self.z.len() - 1) / 2;
+        let mut out = Recorder {
+            lane: self.lane,
+            dt: self.grid.dt,
+            first: self.first,
+            nodes: Vec::with_capacity(total + 1 - self.first.min(total)),
+        };
+        let mut run = Run::new(
+            stepper,
+            &self.shared,
+            self.lane,
+            self.z.as_slice(),
+            &self.grid,
+        );
+        run.steps(&self.shared, 0..total, &mut out);
+        let r = run.last(&self.shared, total, &mut out);
+        out.push(total, run.st, &r);
+        out.nodes
     }
 }

@@ -19,8 +19,8 @@
 //! - Host phase timers, and GPU timestamps where the adapter has `TIMESTAMP_QUERY`, time every
 //!   batch ([`Phases`]).
 //! - The road tables (f32) are uploaded once per [`Prepared`] and cached, keyed by the
-//!   Prepared's address, its scenario's grid, its table lengths and a fingerprint of the
-//!   samples (`plan::RoadKey`): the GA's repeated batches upload only the per-item parameters.
+//!   Prepared's unique id (its tables never change after `prepare`) and the page limit they were
+//!   packed for (`plan::RoadKey`): the GA's repeated batches upload only the per-item parameters.
 //! - A batch larger than one binding or one dispatch is split into sub-batches; road tables are
 //!   packed into pages of at most one binding each, and a sub-batch reads one page.
 //! - Validation errors, out-of-memory and device loss become [`Error::Gpu`], never numbers.
@@ -31,11 +31,12 @@ mod plan;
 use super::{Evaluator, Phases};
 use crate::batch::{Item, MetricSet, Prepared};
 use crate::error::{Error, Result};
-use crate::model::{BoucWen, ControlLaw, Metrics, Model};
+use crate::model::{ControlLaw, Metrics};
+use crate::sim::dispatch::StepperKind;
 use crate::sim::kernel;
-use crate::sim::Integrator;
 use plan::{RoadKey, RoadLayout, SubBatch};
 use rayon::prelude::*;
+use std::collections::HashMap;
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -43,7 +44,8 @@ use std::time::{Duration, Instant};
 pub const SHADER: &str = include_str!("../../../shaders/quarter_car.wgsl");
 
 /// Most steps one dispatch may do: below llvmpipe's cut of every shader loop at 65 535
-/// iterations (WGPU_NOTES.md, pitfall 1).
+/// iterations (llvmpipe ends a longer loop early without an error; the host's step counters
+/// catch it, see the shader's header).
 pub const MAX_STEPS_PER_DISPATCH: u32 = 65_000;
 
 /// Steps per dispatch on a CPU adapter: on lavapipe every K from 1 000 to 65 000 is within
@@ -181,37 +183,27 @@ pub struct RunStats {
     pub phases: Phases,
 }
 
-/// Which kernel.rs `Stepper` a pipeline runs (the shader's `override STEPPER`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Stepper {
-    LinearRk4 = 0,
-    MrRk4 = 1,
-    MrExactW = 2,
-}
-
-/// Pipelines: a stepper, `BACK_TANH`, the damper (fixed, or Spencer under one law) and the
-/// metric set (the shader's `WK`).
-const PIPELINES: usize = 3 * 2 * (1 + ControlLaw::ALL.len()) * 2;
-
-/// The shader's `override LAW`: 0 for the fixed damper, else 1 + the law's place in
-/// [`ControlLaw::ALL`].
-fn law_constant(damper: &BoucWen) -> usize {
-    damper.semiactive.map_or(0, |f| {
+/// The shader's pipeline constants for a stepper: `STEPPER` (0 = LinearRk4, 1 = MrRk4,
+/// 2 = MrExactW), `BACK_TANH`, and `LAW` (0 for the fixed damper, else 1 + the law's place in
+/// [`ControlLaw::ALL`]).
+fn stepper_constants(kind: StepperKind) -> [(&'static str, f64); 3] {
+    let stepper = match kind {
+        StepperKind::LinearRk4 => 0,
+        StepperKind::MrRk4 { .. } => 1,
+        StepperKind::MrExactW { .. } => 2,
+    };
+    let law = kind.law().map_or(0, |law| {
         1 + ControlLaw::ALL
             .iter()
-            .position(|&l| l == f.law)
+            .position(|&l| l == law)
             .expect("every law is in ALL")
-    })
-}
-
-impl Stepper {
-    fn of(model: Model, integrator: Integrator) -> Self {
-        match (model, integrator) {
-            (Model::Linear, _) => Stepper::LinearRk4,
-            (Model::Mr, Integrator::Rk4) => Stepper::MrRk4,
-            (Model::Mr, Integrator::ExactW) => Stepper::MrExactW,
-        }
-    }
+    });
+    let flag = |b: bool| if b { 1.0 } else { 0.0 };
+    [
+        ("STEPPER", f64::from(stepper)),
+        ("BACK_TANH", flag(kind.back_tanh())),
+        ("LAW", law as f64),
+    ]
 }
 
 /// What the device callbacks report (they run on wgpu's threads).
@@ -272,7 +264,7 @@ pub struct GpuEvaluator {
     module: wgpu::ShaderModule,
     bind_layout: wgpu::BindGroupLayout,
     pipeline_layout: wgpu::PipelineLayout,
-    pipelines: Vec<Option<wgpu::ComputePipeline>>,
+    pipelines: HashMap<(StepperKind, MetricSet), wgpu::ComputePipeline>,
     shared: wgpu::Buffer,
     slots: Vec<Slot>,
     roads: Option<RoadCache>,
@@ -415,7 +407,7 @@ impl GpuEvaluator {
             module,
             bind_layout,
             pipeline_layout,
-            pipelines: vec![None; PIPELINES],
+            pipelines: HashMap::new(),
             shared,
             slots: Vec::new(),
             roads: None,
@@ -442,7 +434,7 @@ impl GpuEvaluator {
         let workgroup = workgroup_size(&config, &self.info);
         check_workgroup(&self.device.limits(), workgroup)?;
         if workgroup != self.workgroup {
-            self.pipelines = vec![None; PIPELINES];
+            self.pipelines.clear();
         }
         self.config = config;
         self.workgroup = workgroup;
@@ -497,20 +489,19 @@ impl GpuEvaluator {
         Ok(())
     }
 
-    /// The pipeline of `stepper` (`back_tanh`: the shader's `BACK_TANH`, `law`: its `LAW`,
-    /// `set`: its `WK`), built on first use; returns its index in `pipelines`.
-    fn pipeline(&mut self, stepper: Stepper, back_tanh: bool, law: usize, set: MetricSet) -> usize {
-        let k = ((2 * stepper as usize + back_tanh as usize) * (1 + ControlLaw::ALL.len()) + law)
-            * 2
-            + set.weighs() as usize;
-        if self.pipelines[k].is_none() {
-            let flag = |b: bool| if b { 1.0 } else { 0.0 };
+    /// The pipeline of a stepper and a metric set (the shader's `WK`), built on first use.
+    fn pipeline(&mut self, kind: StepperKind, set: MetricSet) -> wgpu::ComputePipeline {
+        if let Some(p) = self.pipelines.get(&(kind, set)) {
+            return p.clone();
+        }
+        {
+            let [stepper, back_tanh, law] = stepper_constants(kind);
             let constants = [
                 ("WG", self.workgroup as f64),
-                ("STEPPER", stepper as u32 as f64),
-                ("BACK_TANH", flag(back_tanh)),
-                ("LAW", law as f64),
-                ("WK", flag(set.weighs())),
+                stepper,
+                back_tanh,
+                law,
+                ("WK", if set.weighs() { 1.0 } else { 0.0 }),
             ];
             let p = self
                 .device
@@ -525,9 +516,9 @@ impl GpuEvaluator {
                     },
                     cache: None,
                 });
-            self.pipelines[k] = Some(p);
+            self.pipelines.insert((kind, set), p.clone());
+            p
         }
-        k
     }
 
     /// Makes sure the Prepared's roads are on the GPU; returns whether they were uploaded.
@@ -721,14 +712,9 @@ impl GpuEvaluator {
     fn run(&mut self, prepared: &Prepared, items: &[Item], set: MetricSet) -> Result<Vec<Metrics>> {
         let sc = &prepared.scenario;
         self.stats = RunStats::default();
-        // The same choice of `BACK_TANH` as the CPU evaluator's.
-        let back_tanh = sc.damper.beta > sc.damper.gamma;
-        let pipeline = self.pipeline(
-            Stepper::of(sc.model, sc.integrator),
-            back_tanh,
-            law_constant(&sc.damper),
-            set,
-        );
+        // The same stepper as the CPU evaluator's.
+        let kind = StepperKind::of(sc.model, &sc.damper, sc.integrator);
+        let pipeline = self.pipeline(kind, set);
         let t = Instant::now();
         self.stats.road_uploaded = self.ensure_roads(prepared)?;
         let shared = kernel::Shared::<f32>::new(&sc.car, &sc.damper);
@@ -751,14 +737,13 @@ impl GpuEvaluator {
         prepared: &Prepared,
         items: &[Item],
         subs: &[SubBatch],
-        pipeline: usize,
+        pipeline: wgpu::ComputePipeline,
         set: MetricSet,
     ) -> Result<Vec<Metrics>> {
         let probe = self
             .steps_per_dispatch(subs[0].trajectories.len() as u32)
             .is_none();
         let ts = self.timestamps(subs.len() as u32 + probe as u32);
-        let pipeline = self.pipelines[pipeline].as_ref().expect("built above");
         let pages = &self.roads.as_ref().expect("roads were just ensured").pages;
         let start = Instant::now();
         let mut kernel_s = 0.0;
@@ -787,7 +772,7 @@ impl GpuEvaluator {
             let run = |encoder: &mut wgpu::CommandEncoder, dispatches: u32, pass: u32| {
                 encode_pass(
                     encoder,
-                    pipeline,
+                    &pipeline,
                     &bind,
                     groups,
                     dispatches,

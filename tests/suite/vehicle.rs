@@ -1,9 +1,7 @@
 //! The user's own vehicle in every command: the linear damping c and every MR damper parameter
 //! from flags and from the config file, validated; `--road-profile` reading `road`'s own output.
 
-mod common;
-
-use common::cli::*;
+use crate::common::cli::*;
 
 /// The first result of `eval ... --json`.
 fn first(args: &[&str]) -> serde_json::Value {

@@ -5,9 +5,7 @@
 //! Every time-domain command is run with `--backend cpu` and a tiny workload so that the suite
 //! needs no GPU and stays fast on 2 cores.
 
-mod common;
-
-use common::cli::*;
+use crate::common::cli::*;
 use std::process::Stdio;
 
 // ---------------------------------------------------------------------------------------------

@@ -6,9 +6,7 @@
 //! Tests that need an adapter and find none print "SKIPPED: no GPU adapter" and pass, unless
 //! `SUSPGPU_REQUIRE_GPU=1` (CI sets it), where they fail.
 
-mod common;
-
-use common::{
+use crate::common::{
     assert_none_failed, items, max_abs, max_or_nan, max_rel, prepare, roads, scenario, spaced,
 };
 use std::sync::OnceLock;

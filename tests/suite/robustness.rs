@@ -1,9 +1,7 @@
 //! Bad and extreme input gets a clear message within seconds, never a hang; exit statuses tell
 //! bad input (2) from failures at run time (1).
 
-mod common;
-
-use common::cli::run_within;
+use crate::common::cli::run_within;
 use std::process::{Command, Output};
 use std::time::Duration;
 

@@ -1,10 +1,8 @@
 //! `suspgpu drive`: the drive against the constant-speed evaluator, the exact distance of a
 //! ramp, the actuator's limits, the best fixed k_s against a brute-force scan, and bad input.
 
-mod common;
-
-use common::cli::{ok, s, usage_error};
-use common::{assert_none_failed, j1, j2, max_rel, roads, travel};
+use crate::common::cli::{ok, s, usage_error};
+use crate::common::{assert_none_failed, j1, j2, max_rel, roads, travel};
 use suspgpu::batch::Item;
 use suspgpu::config::Config;
 use suspgpu::drive::actuator::{Actuator, StiffnessLaw};

@@ -3,15 +3,13 @@
 //! law's command against a hand evaluation, skyhook stays dissipative over a cycle, and bad
 //! values are rejected with errors that name them.
 
-mod common;
-
-use common::{assert_none_failed, items, prepare, roads, scenario, spaced};
+use crate::common::{assert_none_failed, items, prepare, roads, scenario, spaced};
 use suspgpu::batch::Item;
 use suspgpu::config::{Config, Genome};
 use suspgpu::eval::{cpu::CpuEvaluator, Evaluator};
 use suspgpu::model::spencer::ControlLaw;
 use suspgpu::model::{Design, Model, QuarterCar, RoadClass, Spencer};
-use suspgpu::sim::control::{self, Law};
+use suspgpu::sim::control;
 use suspgpu::sim::kernel::{sampled, Lane, MrExactW, MrRk4, Shared, SpencerDamper, State, Stepper};
 use suspgpu::sim::{Integrator, Precision};
 
@@ -76,7 +74,11 @@ fn coil_lag_follows_its_closed_form_after_a_voltage_step() {
         ..Design::default()
     };
     let ln = Lane::<f64>::new(Model::Mr, &damper, &design);
-    let stepper = MrExactW::<false, SpencerDamper<control::Passive>>::default();
+    let stepper = MrExactW::<false, _> {
+        damper: SpencerDamper {
+            law: ControlLaw::Passive,
+        },
+    };
     let h = 1e-4;
     // The controller's first sample commands v; the coil starts at 0.
     let mut s = stepper.hold(&sh, &ln, State::<f64>::default());
@@ -115,13 +117,13 @@ fn the_controller_holds_its_command_between_samples() {
     };
     let road = |j: usize| 0.02 * (2.0 * std::f64::consts::PI * 3.0 * j as f64 * h / 2.0).sin();
     macro_rules! check {
-        ($law:ty, $variant:expr, $stepper:ty) => {{
+        ($variant:expr, $stepper:expr) => {{
             let damper = spencer.damper($variant);
             let period = damper.semiactive.unwrap().period_steps(h).unwrap();
             assert_eq!(period, 10);
             let sh = Shared::<f64>::new(&car, &damper);
             let ln = Lane::<f64>::new(Model::Mr, &damper, &design);
-            let stepper = <$stepper>::default();
+            let stepper = $stepper;
             let mut s = stepper.settle(&sh, &ln, State::<f64>::default());
             assert_eq!((s.coil, s.command), (0.0, 0.0), "at rest the law commands 0 V");
             let (mut t0, mut coil0) = (0.0, s.coil);
@@ -131,7 +133,7 @@ fn the_controller_holds_its_command_between_samples() {
                 s = sampled(stepper, &sh, &ln, s, n, period);
                 let t = n as f64 * h;
                 if n % period == 0 {
-                    assert_eq!(s.command, <$law>::command(&sh, &ln, &s), "step {n}");
+                    assert_eq!(s.command, control::command($variant, &sh, &ln, &s), "step {n}");
                     changes += usize::from(s.command != before);
                     (t0, coil0) = (t, s.coil);
                 } else {
@@ -144,23 +146,16 @@ fn the_controller_holds_its_command_between_samples() {
                     .step(&sh, &ln, &s, [road(j), road(j + 1), road(j + 2)], h)
                     .0;
             }
-            let what = stringify!($law $stepper);
+            let what = stringify!($variant $stepper);
             assert!(changes > 20, "{what}: the command changed only {changes} times");
             assert!(worst < 1e-9 && worst.is_finite(), "{what}: coil off by {worst:e} of v_max");
         }};
     }
-    check!(control::Skyhook, ControlLaw::Skyhook, MrExactW<false, SpencerDamper<control::Skyhook>>);
-    check!(
-        control::Skyhook,
-        ControlLaw::Skyhook,
-        MrRk4<SpencerDamper<control::Skyhook>>
-    );
-    check!(control::Hybrid, ControlLaw::Hybrid, MrExactW<false, SpencerDamper<control::Hybrid>>);
-    check!(
-        control::Hybrid,
-        ControlLaw::Hybrid,
-        MrRk4<SpencerDamper<control::Hybrid>>
-    );
+    for law in [ControlLaw::Skyhook, ControlLaw::Hybrid] {
+        let damper = SpencerDamper { law };
+        check!(law, MrExactW::<false, _> { damper });
+        check!(law, MrRk4 { damper });
+    }
 }
 
 /// The command of each law at states spread over every sign of ż_s, ż_u and ẋ, against the law
@@ -221,15 +216,7 @@ fn each_law_commands_what_its_definition_says() {
                     vu,
                     ..State::default()
                 };
-                let got = match law {
-                    ControlLaw::Passive => control::Passive::command(&sh, &ln, &s),
-                    ControlLaw::Skyhook => control::Skyhook::command(&sh, &ln, &s),
-                    ControlLaw::SkyhookContinuous => {
-                        control::SkyhookContinuous::command(&sh, &ln, &s)
-                    }
-                    ControlLaw::Groundhook => control::Groundhook::command(&sh, &ln, &s),
-                    ControlLaw::Hybrid => control::Hybrid::command(&sh, &ln, &s),
-                };
+                let got = control::command(*law, &sh, &ln, &s);
                 let want = hand(vs, vu);
                 assert!(
                     (got - want).abs() <= 1e-12 * vmax,
@@ -262,33 +249,27 @@ fn skyhook_damper_is_dissipative_over_a_cycle() {
         let mut s = State::<f64>::default();
         let mut w = 0.0;
         let (settle, measured) = (20 * period, 5 * period);
-        macro_rules! run {
-            ($law:ty) => {{
-                let stepper = MrExactW::<false, SpencerDamper<$law>>::default();
-                let period = damper.semiactive.unwrap().period_steps(h).unwrap();
-                s = stepper.settle(&sh, &ln, s);
-                for n in 0..settle + measured {
-                    s = sampled(stepper, &sh, &ln, s, n as u64, period);
-                    let (next, r) = stepper.step(
-                        &sh,
-                        &ln,
-                        &s,
-                        [road(2 * n), road(2 * n + 1), road(2 * n + 2)],
-                        h,
-                    );
-                    if n >= settle {
-                        // F = -(m_s z̈_s) - k_s x; trapezoid in time of F ẋ.
-                        let x = s.zs - s.zu;
-                        let force = -r.sprung_force - design.ks * x;
-                        w += force * (s.vs - s.vu) * h;
-                    }
-                    s = next;
-                }
-            }};
-        }
-        match law {
-            ControlLaw::Passive => run!(control::Passive),
-            _ => run!(control::Skyhook),
+        let stepper = MrExactW::<false, _> {
+            damper: SpencerDamper { law },
+        };
+        let control_period = damper.semiactive.unwrap().period_steps(h).unwrap();
+        s = stepper.settle(&sh, &ln, s);
+        for n in 0..settle + measured {
+            s = sampled(stepper, &sh, &ln, s, n as u64, control_period);
+            let (next, r) = stepper.step(
+                &sh,
+                &ln,
+                &s,
+                [road(2 * n), road(2 * n + 1), road(2 * n + 2)],
+                h,
+            );
+            if n >= settle {
+                // F = -(m_s z̈_s) - k_s x; trapezoid in time of F ẋ.
+                let x = s.zs - s.zu;
+                let force = -r.sprung_force - design.ks * x;
+                w += force * (s.vs - s.vu) * h;
+            }
+            s = next;
         }
         assert!(w.is_finite(), "{law:?}: work {w}");
         w / measured as f64 * period as f64
@@ -540,11 +521,8 @@ fn every_law_agrees_across_vector_units() {
             assert_none_failed(&format!("{law:?} portable"), &reference);
             for units in VectorUnits::ALL.into_iter().filter(|u| u.available()) {
                 let got = run(units);
-                let e = common::max_rel(&got, &reference, common::j1).max(common::max_rel(
-                    &got,
-                    &reference,
-                    common::j2,
-                ));
+                let e = crate::common::max_rel(&got, &reference, crate::common::j1)
+                    .max(crate::common::max_rel(&got, &reference, crate::common::j2));
                 assert!(e < tol, "{law:?} {precision:?} {units:?}: {e:e}");
             }
         }
@@ -555,9 +533,9 @@ fn every_law_agrees_across_vector_units() {
 /// refused up front, naming both.
 #[test]
 fn the_control_period_flag_is_checked_against_the_step() {
-    let dir = common::cli::Scratch::new("control-period");
+    let dir = crate::common::cli::Scratch::new("control-period");
     let out = dir.path("out");
-    common::cli::usage_error(
+    crate::common::cli::usage_error(
         &[
             "run",
             "--model",
@@ -580,10 +558,10 @@ fn the_control_period_flag_is_checked_against_the_step() {
 /// controller sampling every step), and no output folder is made.
 #[test]
 fn a_step_too_long_for_the_coil_lag_is_refused_up_front() {
-    let dir = common::cli::Scratch::new("coil-dt");
+    let dir = crate::common::cli::Scratch::new("coil-dt");
     let out = dir.path("out");
     let out_arg = out.to_str().unwrap();
-    common::cli::usage_error(
+    crate::common::cli::usage_error(
         &[
             "run",
             "--model",
@@ -643,11 +621,9 @@ fn every_law_keeps_the_step_study_accuracy() {
         loop {
             dt /= 2.0;
             let finer = run(Integrator::Rk4, dt);
-            let change = common::max_rel(&reference, &finer, common::j1).max(common::max_rel(
-                &reference,
-                &finer,
-                common::j2,
-            ));
+            let change = crate::common::max_rel(&reference, &finer, crate::common::j1).max(
+                crate::common::max_rel(&reference, &finer, crate::common::j2),
+            );
             reference = finer;
             assert!(
                 dt > 1e-6,
@@ -657,7 +633,7 @@ fn every_law_keeps_the_step_study_accuracy() {
                 break;
             }
         }
-        let error = |dt| common::max_rel(&run(Integrator::ExactW, dt), &reference, j);
+        let error = |dt| crate::common::max_rel(&run(Integrator::ExactW, dt), &reference, j);
         let dt = Integrator::ExactW.default_dt(Some(law));
         let default = error(dt);
         eprintln!("{law:?}: J off by {default:.2e} at its default step {dt:e} s");

@@ -4,10 +4,8 @@
 //! kernel's own quantities and the batch metrics, the figures' data against the outputs, and
 //! the refusals.
 
-mod common;
-
-use common::cli::{ok, usage_error, Scratch};
-use common::{roads, scenario};
+use crate::common::cli::{ok, usage_error, Scratch};
+use crate::common::{roads, scenario};
 use suspgpu::eval::{cpu::CpuEvaluator, Evaluator};
 use suspgpu::model::spencer::ControlLaw;
 use suspgpu::model::{Design, Model, RoadClass, Spencer};

@@ -2,9 +2,7 @@
 //! trajectories: the explicit-register kernels against the plain-array one, and every lane
 //! independent of the block it shares.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use suspgpu::eval::cpu::{CpuEvaluator, VectorUnits};
 use suspgpu::eval::Evaluator;
 use suspgpu::model::{Metrics, Model, RoadClass};

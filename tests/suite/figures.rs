@@ -1,9 +1,7 @@
 //! Figures, report.html, `suspgpu plot` and `suspgpu road`: the files exist, parse, carry the
 //! study's data, and the report is one self-contained page.
 
-mod common;
-
-use common::cli::run_within;
+use crate::common::cli::run_within;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;

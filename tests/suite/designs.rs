@@ -2,9 +2,7 @@
 //! design (bit for bit on the CPU path), per-road rows, standard input, JSON lines, `--out`
 //! written atomically, bad rows named with nothing written; and the library's chunking.
 
-mod common;
-
-use common::cli::*;
+use crate::common::cli::*;
 use std::collections::HashMap;
 use suspgpu::config::Config;
 use suspgpu::designs::{DesignEvaluator, Metric};

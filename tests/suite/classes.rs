@@ -3,8 +3,6 @@
 //! (2 per class) and the optimum k_s* is the same for every class; and a class's slot does not
 //! depend on the classes searched beside it.
 
-mod common;
-
 use std::sync::Arc;
 use suspgpu::config::{Config, Method, Models, Speeds};
 use suspgpu::eval::cpu::CpuEvaluator;

@@ -1,9 +1,7 @@
 //! The physics against independent computations: closed forms, finer integrations, the other
 //! domain. Each tolerance is stated next to its reason.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use nalgebra::{DMatrix, DVector, Matrix4, Vector4};
 use std::sync::Arc;
 use suspgpu::eval::{cpu::CpuEvaluator, Evaluator};

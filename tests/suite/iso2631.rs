@@ -2,9 +2,7 @@
 //! kernel's discrete cascade against it, and a_w of the linear model in the time domain against
 //! the frequency domain. Each tolerance is stated next to its reason.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use suspgpu::eval::{cpu::CpuEvaluator, Evaluator};
 use suspgpu::model::frequency::FreqSum;
 use suspgpu::model::iso2631::{wk_digital_gain, wk_gain};
@@ -198,7 +196,7 @@ fn time_domain_a_w_of_the_linear_model_matches_the_frequency_domain() {
 /// reaction of the a_w column.
 #[test]
 fn comfort_wk_makes_j1_the_sprung_mass_times_a_w() {
-    use common::cli::{json, num, ok, results, Scratch};
+    use crate::common::cli::{json, num, ok, results, Scratch};
     use suspgpu::model::iso2631::reaction_text;
     use suspgpu::output::files::ResultRow;
     let ms = QuarterCar::default().sprung_mass;

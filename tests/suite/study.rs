@@ -1,8 +1,6 @@
 //! The study against independent computations: a dense scan of J(k_s), the other optimiser,
 //! and its own files.
 
-mod common;
-
 use std::sync::Arc;
 use suspgpu::config::{Config, Models, Speeds};
 use suspgpu::eval::cpu::CpuEvaluator;

@@ -1,0 +1,26 @@
+//! Every integration test of suspgpu, in one binary: one link of the library, wgpu, naga and
+//! plotters instead of one per file. Each module is one area; `common` holds their helpers.
+
+mod classes;
+mod cli;
+mod common;
+mod constraints;
+mod control;
+mod designs;
+mod dispatch;
+mod drive;
+mod figures;
+mod gpu;
+mod help;
+mod iso2631;
+mod laws;
+mod metric_set;
+mod optim;
+mod pareto;
+mod physics;
+mod resume;
+mod robustness;
+mod shards;
+mod study;
+mod vector_units;
+mod vehicle;
