@@ -23,7 +23,7 @@ override STEPPER: u32 = 1u;
 // `w_back_rate > 0`) rather than linear (β = γ). The host sets it per pipeline.
 override BACK_TANH: bool = false;
 // Which damper of kernel.rs: 0 = FixedDamper, else SpencerDamper under the control law of
-// control.rs 1 = Passive, 2 = Skyhook, 3 = SkyhookContinuous, 4 = Groundhook, 5 = Hybrid
+// kernel.rs `command`: 1 = Passive, 2 = Skyhook, 3 = SkyhookContinuous, 4 = Groundhook, 5 = Hybrid
 // (`ControlLaw::ALL`). A pipeline constant like STEPPER.
 override LAW: u32 = 0u;
 // block.rs `WK`: whether the Wk cascade runs (`MetricSet::All`); without it the weighted sum
@@ -248,23 +248,23 @@ fn coefficients_spencer(ln: Lane, coil: f32) -> Coefficients {
     return Coefficients(alpha / sum, c0 / sum, ln.y_k0 / sum, ln.damping * c1);
 }
 
-// control.rs: whether a force along `demand` opposes the stroke rate.
+// kernel.rs `producible`: whether a force along `demand` opposes the stroke rate.
 fn producible(demand: f32, xd: f32) -> bool {
     return 0.0 < demand * xd;
 }
 
-// control.rs `on_off`.
+// kernel.rs `on_off`.
 fn on_off(demand: f32, xd: f32) -> f32 {
     return select(0.0, sh.v_max, producible(demand, xd));
 }
 
-// control.rs `continuous`.
+// kernel.rs `continuous`.
 fn continuous(ln: Lane, demand: f32, xd: f32) -> f32 {
     let v = min(ln.gain * abs(demand), sh.v_max);
     return select(0.0, v, producible(demand, xd));
 }
 
-// control.rs `Law::command` of the pipeline's law: the command voltage v (V).
+// kernel.rs `command` of the pipeline's law: the command voltage v (V).
 fn command(ln: Lane, s: State) -> f32 {
     let xd = s.vs - s.vu;
     if (LAW == 1u) {

@@ -3,10 +3,12 @@
 //! realisation. Results are indexed `item * realisations + road`.
 
 use crate::error::{positive, Error, Result};
-use crate::eval::Evaluator;
 use crate::model::spencer::Semiactive;
 use crate::model::{BoucWen, Design, Metrics, Model, QuarterCar, RoadSet};
 use crate::sim::block::Grid;
+use crate::sim::dispatch::StepperKind;
+use crate::sim::kernel::{Lane, Shared};
+use crate::sim::trace::{record, TraceNode};
 use crate::sim::Integrator;
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -414,37 +416,28 @@ impl Chunked {
         trajectory_steps(&self.grids, self.realisations(), items)
     }
 
-    /// Every item over every road on `evaluator`, every metric, indexed
-    /// `item * realisations + road`, as one batch per chunk (refused up front when the metrics
-    /// would not fit).
-    pub fn evaluate(&self, evaluator: &mut dyn Evaluator, items: &[Item]) -> Result<Vec<Metrics>> {
-        self.evaluate_set(evaluator, items, MetricSet::All)
+    /// The scenario prepared whole, where its tables fit at once.
+    pub fn whole(&self) -> Option<&Prepared> {
+        self.whole.as_ref()
     }
 
-    /// [`Chunked::evaluate`] computing only the metrics of `set`.
-    pub fn evaluate_set(
-        &self,
-        evaluator: &mut dyn Evaluator,
-        items: &[Item],
-        set: MetricSet,
-    ) -> Result<Vec<Metrics>> {
-        let roads = self.realisations();
-        check_results(items.len(), roads, 1, "the batch")?;
+    /// Prepares the chunks one after the other (the whole scenario once, where it was prepared
+    /// whole) and hands each to `f` with the index of its first road.
+    pub fn for_each_chunk(&self, mut f: impl FnMut(usize, &Prepared) -> Result<()>) -> Result<()> {
         if let Some(whole) = &self.whole {
-            return evaluator.evaluate_set(whole, items, set);
+            return f(0, whole);
         }
-        let mut out = vec![Metrics::default(); items.len() * roads];
+        let roads = self.realisations();
         for first in (0..roads).step_by(self.chunk) {
             let count = self.chunk.min(roads - first);
-            let part = self
-                .scenario
-                .prepare_roads(self.grids.clone(), first, count);
-            let metrics = evaluator.evaluate_set(&part, items, set)?;
-            for (item, m) in metrics.chunks(count).enumerate() {
-                out[item * roads + first..][..count].copy_from_slice(m);
-            }
+            f(
+                first,
+                &self
+                    .scenario
+                    .prepare_roads(self.grids.clone(), first, count),
+            )?;
         }
-        Ok(out)
+        Ok(())
     }
 }
 
@@ -492,10 +485,58 @@ impl Prepared {
     }
 }
 
+impl Scenario {
+    /// The nodes of the last `window` seconds (all of them on a shorter run) of `design` at
+    /// speed slot `slot` on road realisation `road`, integrated in f64 by the kernel's stepper
+    /// for the scenario's model, damper, law and integrator.
+    pub fn trace(
+        &self,
+        design: &Design,
+        slot: usize,
+        road: usize,
+        window: f64,
+    ) -> Result<Vec<TraceNode>> {
+        self.validate()?;
+        positive("trace window", window, "s")?;
+        let &speed = self.speeds.get(slot).ok_or_else(|| {
+            Error::invalid(
+                "speed slot",
+                slot,
+                &format!("the scenario has {} speed(s)", self.speeds.len()),
+            )
+        })?;
+        let profile = self.roads.profile(road).ok_or_else(|| {
+            Error::invalid(
+                "realisation",
+                road,
+                &format!("the road has {} realisation(s)", self.roads.len()),
+            )
+        })?;
+        let grid = self.grid(speed);
+        let total = grid.total_steps() as usize;
+        let scale = self.road_scale.get(slot).copied().unwrap_or(1.0);
+        // The samples a batch reads: z_r at every half step, scaled to the slot's class.
+        let z: Vec<f64> = profile
+            .sample_uniform(speed * grid.dt / 2.0, 2 * total + 1)
+            .into_iter()
+            .map(|z| scale * z)
+            .collect();
+        Ok(record(
+            StepperKind::of(self.model, &self.damper, self.integrator),
+            Shared::new(&self.car, &self.damper),
+            Lane::new(self.model, &self.damper, design),
+            z,
+            grid,
+            total.saturating_sub((window / grid.dt).round() as usize),
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::eval::cpu::CpuEvaluator;
+    use crate::eval::Evaluator;
     use crate::model::road::{Harmonics, PsdConvention};
     use crate::model::{RoadClass, RoadPsd};
     use crate::sim::Precision;

@@ -3,18 +3,19 @@
 
 use crate::batch::Scenario;
 use crate::error::{Error, Result};
+use crate::model::constraints::Constraints;
 use crate::model::damper::PaperBoucWen;
 use crate::model::frequency::FreqSum;
+pub use crate::model::objective::Method;
+use crate::model::objective::ParetoObjective;
 use crate::model::road::{read_phases, read_profile, Harmonics, PsdConvention};
+use crate::model::space::DesignGene;
 use crate::model::{
     BoucWen, ControlLaw, Model, Objective, Parameter, QuarterCar, RoadClass, RoadPsd, RoadSet,
     Spencer, Weights,
 };
 use crate::optim::{BrentConfig, GaConfig, Nsga2Config, OptimizerKind};
 use crate::sim::{Integrator, Precision};
-use crate::study::constraints::Constraints;
-use crate::study::pareto::ParetoObjective;
-use crate::study::space::DesignGene;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -299,7 +300,7 @@ pub struct Config {
     /// The field-dependent damper the MR model uses under a control law, SI units.
     pub spencer: Spencer,
     /// The semi-active control laws of the MR model's Spencer damper: none, the paper's fixed
-    /// damper; one; or several, compared on the same roads (`crate::study::laws`). Read from a
+    /// damper; one; or several, compared on the same roads (the study's `laws` module). Read from a
     /// law, a comma list or `all` (or a TOML list), written as a comma list.
     #[serde(with = "laws_text", skip_serializing_if = "Vec::is_empty")]
     pub control: Vec<ControlLaw>,
@@ -550,25 +551,6 @@ impl Default for ClassicValues {
             comfort: 8_045.0,
             tyre: 15_836.0,
             custom: 16_000.0,
-        }
-    }
-}
-
-/// How a design's J is computed: over road realisations in time, or from the road PSD.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    /// Integrate trajectories over the road realisations.
-    Time,
-    /// From the road PSD (linear model only).
-    Freq,
-}
-
-impl Method {
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Time => "time",
-            Method::Freq => "freq",
         }
     }
 }

@@ -1,5 +1,10 @@
-//! The sample statistics every layer uses (means over realisations, standard errors), in one
-//! place so that a table, a figure and a test compute them the same way, to the bit.
+//! The statistics every layer uses, in one place so that a table, a figure and a test compute
+//! them the same way, to the bit: means over realisations and standard errors, and what a study
+//! concludes from its per-road J as pure functions (the gain and its paired standard error, the
+//! bootstrap interval of an optimum, whether a schedule is resolved). No evaluation happens here.
+
+use rand::RngCore;
+use rand_chacha::ChaCha8Rng;
 
 /// Arithmetic mean, summed in order; NaN for no values.
 pub fn mean(xs: &[f64]) -> f64 {
@@ -19,6 +24,120 @@ pub fn standard_error(xs: &[f64]) -> f64 {
     (sample_variance(xs, mean(xs)) / xs.len() as f64).sqrt()
 }
 
+/// (J_classic - J_opt) / J_classic, %.
+pub fn improvement_pct(j_classic: f64, j_opt: f64) -> f64 {
+    (j_classic - j_opt) / j_classic * 100.0
+}
+
+/// The standard error (%) of the gain (J_base - J_other) / J_base from the per-road J (N) of
+/// two designs on the same roads: the standard error of the mean difference over the mean of
+/// J_base. None with one road, roads that do not pair up, or a failed road (None).
+pub fn paired_gain_stderr_j(base: &[Option<f64>], other: &[Option<f64>]) -> Option<f64> {
+    if base.len() < 2 || base.len() != other.len() {
+        return None;
+    }
+    let base: Vec<f64> = base.iter().copied().collect::<Option<_>>()?;
+    let other: Vec<f64> = other.iter().copied().collect::<Option<_>>()?;
+    let d: Vec<f64> = base.iter().zip(&other).map(|(b, o)| b - o).collect();
+    Some(standard_error(&d) / mean(&base) * 100.0)
+}
+
+/// Per speed, whether the interval of the optimum is narrower than the smallest change of the
+/// optimum to a neighbouring speed; None without an interval or a neighbour.
+pub fn resolved(optima: &[f64], intervals: &[Option<[f64; 2]>]) -> Vec<Option<bool>> {
+    (0..optima.len())
+        .map(|i| {
+            let change = [i.checked_sub(1), Some(i + 1).filter(|&j| j < optima.len())]
+                .into_iter()
+                .flatten()
+                .map(|j| (optima[j] - optima[i]).abs())
+                .reduce(f64::min)?;
+            intervals[i].map(|ci| ci[1] - ci[0] < change)
+        })
+        .collect()
+}
+
+/// Whether the interval `ci` lies within ±`pct` % of `value`.
+pub fn within(ci: [f64; 2], value: f64, pct: f64) -> bool {
+    let half = pct / 100.0 * value.abs();
+    value - ci[0] <= half && ci[1] - value <= half
+}
+
+/// `n` values from `low` to `high`, evenly spaced in log.
+pub fn log_scan(low: f64, high: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| low * (high / low).powf(i as f64 / (n - 1) as f64))
+        .collect()
+}
+
+/// Optimal k_s of a J curve sampled at `ks` (log-spaced): the best sample, refined by the
+/// vertex of the parabola in log k_s through it and its neighbours.
+pub fn curve_minimum(ks: &[f64], j: &[f64]) -> f64 {
+    let i = (0..j.len())
+        .min_by(|&a, &b| j[a].total_cmp(&j[b]))
+        .expect("non-empty scan");
+    if i == 0 || i + 1 == j.len() {
+        return ks[i];
+    }
+    let (x0, x1, x2) = (ks[i - 1].ln(), ks[i].ln(), ks[i + 1].ln());
+    let (y0, y1, y2) = (j[i - 1], j[i], j[i + 1]);
+    let denom = (x0 - x1) * (x0 - x2) * (x1 - x2);
+    let a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / denom;
+    let b = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / denom;
+    if a <= 0.0 {
+        return ks[i];
+    }
+    (-b / (2.0 * a)).clamp(x0, x2).exp()
+}
+
+/// The bootstrap's answer at one speed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval {
+    /// Optimum of the scan of the mean over every road, N/m (a check on the optimiser).
+    pub scan: f64,
+    /// 95 % bootstrap interval of the optimal k_s, N/m.
+    pub ci: [f64; 2],
+}
+
+/// The scan optimum of the mean and the 95 % bootstrap interval of the optimal k_s at one
+/// speed, from `j[k][r]` (J of scan stiffness `ks[k]` on road r; +inf where the road failed):
+/// each of `resamples` resamples of the roads is re-optimised on the same scan, so resampling
+/// costs no integration. None with fewer than two roads (one road has no spread to resample)
+/// or no resamples.
+pub fn bootstrap(
+    ks: &[f64],
+    j: &[Vec<f64>],
+    resamples: usize,
+    rng: &mut ChaCha8Rng,
+) -> Option<Interval> {
+    let roads = j.first().map_or(0, Vec::len);
+    if roads < 2 || resamples == 0 {
+        return None;
+    }
+    let mean_curve = |pick: &[usize]| -> Vec<f64> {
+        j.iter()
+            .map(|row| pick.iter().map(|&r| row[r]).sum::<f64>() / pick.len() as f64)
+            .collect()
+    };
+    let all: Vec<usize> = (0..roads).collect();
+    let scan = curve_minimum(ks, &mean_curve(&all));
+    let mut optima: Vec<f64> = (0..resamples)
+        .map(|_| {
+            let pick: Vec<usize> = (0..roads)
+                .map(|_| (rng.next_u64() % roads as u64) as usize)
+                .collect();
+            curve_minimum(ks, &mean_curve(&pick))
+        })
+        .collect();
+    optima.sort_by(f64::total_cmp);
+    let q =
+        |p: f64| optima[((p * (optima.len() - 1) as f64).round() as usize).min(optima.len() - 1)];
+    Some(Interval {
+        scan,
+        ci: [q(0.025), q(0.975)],
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -33,5 +152,30 @@ mod tests {
         assert_eq!(standard_error(&[3.0]), 0.0);
         assert!(mean(&[]).is_nan());
         assert!(standard_error(&[1.0, f64::NAN]).is_nan());
+    }
+
+    #[test]
+    fn resolved_compares_the_interval_with_the_nearest_change() {
+        let optima = [10.0, 14.0, 30.0];
+        let ci = [Some([8.0, 11.0]), Some([12.0, 17.0]), None];
+        // Changes: 4 at the first, min(4, 16) = 4 at the second; the third has no interval.
+        assert_eq!(resolved(&optima, &ci), vec![Some(true), Some(false), None]);
+        assert_eq!(resolved(&[10.0], &[Some([9.0, 11.0])]), vec![None]);
+    }
+
+    #[test]
+    fn within_checks_both_sides_of_the_interval() {
+        assert!(within([90.0, 110.0], 100.0, 10.0));
+        assert!(!within([89.0, 105.0], 100.0, 10.0));
+        assert!(!within([95.0, 111.0], 100.0, 10.0));
+        assert!(!within([f64::NAN, 100.0], 100.0, 10.0));
+    }
+
+    #[test]
+    fn one_road_gives_no_interval() {
+        let ks = log_scan(1e3, 1e5, 5);
+        let j: Vec<Vec<f64>> = ks.iter().map(|k| vec![*k]).collect();
+        let mut rng = rand::SeedableRng::seed_from_u64(1);
+        assert_eq!(bootstrap(&ks, &j, 100, &mut rng), None);
     }
 }

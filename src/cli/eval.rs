@@ -4,6 +4,7 @@
 use super::args::{load_config, BackendArgs, PhysicsArgs};
 use crate::batch::Item;
 use crate::config::{Config, Method};
+use crate::designs::single;
 use crate::designs::{frequency_domain, read_designs, write_rows, DesignEvaluator, Format};
 use crate::error::{Error, Result};
 use crate::eval::select::Backend;
@@ -11,7 +12,6 @@ use crate::model::frequency::FreqSum;
 use crate::model::{Design, Model};
 use crate::output::files::write_atomic;
 use crate::output::table::{eval_table, EvalReport};
-use crate::study::single;
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -181,7 +181,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
                 let items: Vec<Item> = (0..prepared.grids.len())
                     .map(|speed| Item { design, speed })
                     .collect();
-                Some(single::check_accuracy(
+                Some(crate::study::objective::check_accuracy(
                     evaluator.as_mut(),
                     &prepared.into(),
                     &items,

@@ -3,6 +3,7 @@
 use super::args::{load_study_config, BackendArgs, PhysicsArgs};
 use crate::config::{Config, Genome, Method, Models, Objectives, Shard};
 use crate::error::{Error, Result};
+use crate::model::objective::ParetoObjective;
 use crate::optim::OptimizerKind;
 use crate::output::checkpoint::{Checkpoint, Checkpointer};
 use crate::output::files::{
@@ -14,7 +15,7 @@ use crate::output::table::study_table;
 use crate::study::executor::Both;
 use crate::study::journal::Journal;
 use crate::study::laws::{compared, run_laws};
-use crate::study::pareto::{run_fronts, summary_lines, ParetoObjective};
+use crate::study::pareto::{run_fronts, summary_lines};
 use crate::study::run::run_study;
 use clap::Args;
 use signal_hook::consts::{SIGINT, SIGTERM};

@@ -8,7 +8,7 @@ use crate::error::Result;
 use crate::model::objective::Summary;
 use crate::model::{Design, Metrics, Weights};
 use crate::optim::brent_min;
-use crate::study::analysis::{improvement_pct, log_scan, paired_gain_stderr};
+use crate::stats::{improvement_pct, log_scan};
 
 /// Points of the log scan that brackets the best fixed k_s: J(k_s) is unimodal over the bounds,
 /// so the scan only has to find the cell the minimum is in, and Brent's method refines it.
@@ -73,7 +73,7 @@ impl Gain {
             Summary::of(reference, weights).j,
             Summary::of(drive, weights).j,
         );
-        let stderr_pct = paired_gain_stderr(drive, reference, weights);
+        let stderr_pct = weights.paired_gain_stderr(drive, reference);
         let ci_pct = stderr_pct.map(|se| {
             let half = student_t_975(drive.len() - 1) * se;
             [pct - half, pct + half]

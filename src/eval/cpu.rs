@@ -10,7 +10,9 @@ use crate::model::Metrics;
 use crate::sim::block::{integrate_block, Grid};
 use crate::sim::dispatch::{StepperKind, WithStepper};
 use crate::sim::kernel::{Lane, Shared, Stepper};
-use crate::sim::simd::{Lanes, Pack, Two};
+#[cfg(not(target_arch = "x86_64"))]
+use crate::sim::simd::Lanes;
+use crate::sim::simd::Pack;
 use crate::sim::{Precision, Real};
 use rayon::prelude::*;
 
@@ -45,11 +47,12 @@ impl CpuEvaluator {
 /// The vector units the CPU path runs on, widest first, detected at run time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum VectorUnits {
-    /// 512-bit registers (x86-64 AVX-512F and DQ, with FMA).
+    /// 512-bit registers (x86-64 AVX-512F and DQ, with AVX2 and FMA).
     Avx512,
     /// 256-bit registers (x86-64 AVX2 + FMA).
     Avx2,
-    /// Whatever the build target gives plain arrays (SSE2 on default x86-64, NEON on aarch64).
+    /// No vector units: one trajectory a block on x86-64, plain arrays elsewhere (NEON on
+    /// aarch64).
     Portable,
 }
 
@@ -58,12 +61,14 @@ impl VectorUnits {
         #[cfg(target_arch = "x86_64")]
         {
             let fma = std::arch::is_x86_feature_detected!("fma");
+            let avx2 = std::arch::is_x86_feature_detected!("avx2");
             let avx512 = std::arch::is_x86_feature_detected!("avx512f")
                 && std::arch::is_x86_feature_detected!("avx512dq");
-            if fma && avx512 {
+            // An AVX-512 CPU runs the blocks without an AVX-512 copy on AVX2.
+            if fma && avx2 && avx512 {
                 return VectorUnits::Avx512;
             }
-            if fma && std::arch::is_x86_feature_detected!("avx2") {
+            if fma && avx2 {
                 return VectorUnits::Avx2;
             }
         }
@@ -137,27 +142,20 @@ struct Batch<'a> {
 impl WithStepper for Batch<'_> {
     type Output = Vec<Metrics>;
 
-    /// Picks the block for the metric set (the Wk cascade compiled in or not), the precision
-    /// and the vector units: two registers' worth of lanes on x86-64 (see `sim::simd`; four on
-    /// AVX-512 for steppers with long dependency chains, with two for remainders), 8 f32 / 4 f64
-    /// lanes in plain arrays elsewhere.
+    /// Picks the block for the precision and the vector units: two registers' worth of lanes
+    /// on x86-64 (see `sim::simd`; four on AVX-512 for steppers with long dependency chains,
+    /// with two for remainders), the fallback ([`VectorUnits::Portable`]) without them.
     fn run<S: Stepper>(self, stepper: S) -> Vec<Metrics> {
-        let (p, items, u) = (self.prepared, self.items, self.units);
-        match (self.precision, self.set) {
-            (Precision::F32, MetricSet::All) => run(p, items, stepper, f32_block::<S, true>(u)),
-            (Precision::F32, MetricSet::Unweighted) => {
-                run(p, items, stepper, f32_block::<S, false>(u))
-            }
-            (Precision::F64, MetricSet::All) => run(p, items, stepper, f64_block::<S, true>(u)),
-            (Precision::F64, MetricSet::Unweighted) => {
-                run(p, items, stepper, f64_block::<S, false>(u))
-            }
+        let (p, items, set, u) = (self.prepared, self.items, self.set, self.units);
+        match self.precision {
+            Precision::F32 => run(p, items, stepper, set, f32_block::<S>(u)),
+            Precision::F64 => run(p, items, stepper, set, f64_block::<S>(u)),
         }
     }
 }
 
 /// A block of one pack type: `integrate_block` compiled for the vector units it needs.
-type BlockFn<S, T> = fn(S, &Shared<T>, &[Lane<T>], &[&[f64]], &Grid) -> Vec<Metrics>;
+type BlockFn<S, T> = fn(S, &Shared<T>, &[Lane<T>], &[&[f64]], &Grid, MetricSet) -> Vec<Metrics>;
 
 /// The blocks a batch runs on: `wide` of its lane count, and where that is four registers'
 /// worth a `narrow` one of two for a speed's last few trajectories, so that a remainder of 16
@@ -169,45 +167,64 @@ struct Blocks<S, T> {
     narrow: Option<(usize, BlockFn<S, T>)>,
 }
 
+/// Which blocks get an AVX-512 copy: a copy of the kernel per stepper and pack type is what the
+/// build costs (README, "Build cost"), so only the hot ones have one: f32 (the default), not the
+/// rare steppers (`Stepper::RARE`). The others run their AVX2 copy on an AVX-512 CPU.
 macro_rules! block_for_units {
-    ($name:ident, $t:ty, $avx512:ty, $avx2:ty, $portable:ty) => {
-        fn $name<S: Stepper, const WK: bool>(units: VectorUnits) -> Blocks<S, $t> {
-            #[cfg(target_arch = "x86_64")]
-            let two_avx512: (usize, BlockFn<S, $t>) =
-                (<Two<$avx512>>::LANES, |st, sh, lanes, roads, grid| {
-                    // SAFETY: `detect` found AVX-512F, AVX-512DQ and FMA on this CPU.
-                    unsafe { x86::avx512::<Two<$avx512>, S, WK>(st, sh, lanes, roads, grid) }
-                });
+    ($name:ident, $t:ty, $avx512_blocks:expr, $avx512:ty, $avx2:ty, $portable:ty) => {
+        fn $name<S: Stepper>(units: VectorUnits) -> Blocks<S, $t> {
             let one = |wide| Blocks { wide, narrow: None };
-            match units {
-                // 32 registers: room for four interleaved sets where the chains are long.
-                #[cfg(target_arch = "x86_64")]
-                VectorUnits::Avx512 if S::LONG_CHAINS => Blocks {
-                    wide: (<Two<Two<$avx512>>>::LANES, |st, sh, lanes, roads, grid| {
-                        // SAFETY: as above.
-                        unsafe {
-                            x86::avx512::<Two<Two<$avx512>>, S, WK>(st, sh, lanes, roads, grid)
-                        }
-                    }),
-                    narrow: Some(two_avx512),
-                },
-                #[cfg(target_arch = "x86_64")]
-                VectorUnits::Avx512 => one(two_avx512),
-                #[cfg(target_arch = "x86_64")]
-                VectorUnits::Avx2 => one((<Two<$avx2>>::LANES, |st, sh, lanes, roads, grid| {
-                    // SAFETY: `detect` found AVX2 and FMA on this CPU.
-                    unsafe { x86::avx2::<Two<$avx2>, S, WK>(st, sh, lanes, roads, grid) }
-                })),
-                _ => one((<$portable>::LANES, |st, sh, lanes, roads, grid| {
-                    integrate_block::<$portable, S, WK>(st, sh, lanes, roads, grid)
-                })),
+            // Each condition is a constant of the instance before the run-time one, so that the
+            // copies an instance never runs are not compiled. The library's own unit tests run
+            // the fallback blocks: the vector-unit copies are compiled once, into the library
+            // that the binary, the integration tests (tests/suite/vector_units.rs compares every
+            // unit) and the Python extension link.
+            #[cfg(all(target_arch = "x86_64", not(test)))]
+            {
+                if $avx512_blocks && !S::RARE && units == VectorUnits::Avx512 {
+                    let two: (usize, BlockFn<S, $t>) =
+                        (<Two<$avx512>>::LANES, |st, sh, lanes, roads, grid, set| {
+                            // SAFETY: `detect` found AVX-512F, AVX-512DQ, AVX2 and FMA.
+                            unsafe {
+                                x86::avx512::<Two<$avx512>, S>(st, sh, lanes, roads, grid, set)
+                            }
+                        });
+                    // 32 registers: room for four interleaved sets where the chains are long.
+                    if S::LONG_CHAINS {
+                        return Blocks {
+                            wide: (
+                                <Two<Two<$avx512>>>::LANES,
+                                |st, sh, lanes, roads, grid, set| {
+                                    // SAFETY: as above.
+                                    unsafe {
+                                        x86::avx512::<Two<Two<$avx512>>, S>(
+                                            st, sh, lanes, roads, grid, set,
+                                        )
+                                    }
+                                },
+                            ),
+                            narrow: Some(two),
+                        };
+                    }
+                    return one(two);
+                }
+                if units != VectorUnits::Portable {
+                    return one((<Two<$avx2>>::LANES, |st, sh, lanes, roads, grid, set| {
+                        // SAFETY: `detect` found AVX2 and FMA on this CPU.
+                        unsafe { x86::avx2::<Two<$avx2>, S>(st, sh, lanes, roads, grid, set) }
+                    }));
+                }
             }
+            let _ = units;
+            one((<$portable>::LANES, |st, sh, lanes, roads, grid, set| {
+                integrate_block::<$portable, S>(st, sh, lanes, roads, grid, set)
+            }))
         }
     };
 }
 
-#[cfg(target_arch = "x86_64")]
-use crate::sim::simd::{F32x16, F32x8, F64x4, F64x8};
+#[cfg(all(target_arch = "x86_64", not(test)))]
+use crate::sim::simd::{F32x16, F32x8, F64x4, F64x8, Two};
 #[cfg(not(target_arch = "x86_64"))]
 type F32x16 = Lanes<f32, 8>;
 #[cfg(not(target_arch = "x86_64"))]
@@ -217,12 +234,25 @@ type F64x8 = Lanes<f64, 4>;
 #[cfg(not(target_arch = "x86_64"))]
 type F64x4 = Lanes<f64, 4>;
 
-block_for_units!(f32_block, f32, F32x16, F32x8, Lanes<f32, 8>);
-block_for_units!(f64_block, f64, F64x8, F64x4, Lanes<f64, 4>);
-
+/// The fallback without vector units: on x86-64 (a CPU without AVX2 and FMA, rare since 2013)
+/// one trajectory a block, which keeps its copies of the kernel small (plain arrays of 8 cost
+/// a kernel edit's rebuild 50 s); elsewhere (aarch64's NEON, say) plain arrays, which LLVM
+/// vectorises.
 #[cfg(target_arch = "x86_64")]
+type Plain32 = f32;
+#[cfg(target_arch = "x86_64")]
+type Plain64 = f64;
+#[cfg(not(target_arch = "x86_64"))]
+type Plain32 = Lanes<f32, 8>;
+#[cfg(not(target_arch = "x86_64"))]
+type Plain64 = Lanes<f64, 4>;
+
+block_for_units!(f32_block, f32, true, F32x16, F32x8, Plain32);
+block_for_units!(f64_block, f64, false, F64x8, F64x4, Plain64);
+
+#[cfg(all(target_arch = "x86_64", not(test)))]
 mod x86 {
-    use super::{Grid, Metrics};
+    use super::{Grid, MetricSet, Metrics};
     use crate::sim::block::integrate_block;
     use crate::sim::kernel::{Lane, Shared, Stepper};
     use crate::sim::simd::Pack;
@@ -230,27 +260,29 @@ mod x86 {
     /// # Safety
     /// The CPU must have AVX-512F, AVX-512DQ and FMA.
     #[target_feature(enable = "avx512f,avx512dq,avx2,fma")]
-    pub unsafe fn avx512<P: Pack, S: Stepper, const WK: bool>(
+    pub unsafe fn avx512<P: Pack, S: Stepper>(
         stepper: S,
         sh: &Shared<P::Scalar>,
         lanes: &[Lane<P::Scalar>],
         roads: &[&[f64]],
         grid: &Grid,
+        set: MetricSet,
     ) -> Vec<Metrics> {
-        integrate_block::<P, S, WK>(stepper, sh, lanes, roads, grid)
+        integrate_block::<P, S>(stepper, sh, lanes, roads, grid, set)
     }
 
     /// # Safety
     /// The CPU must have AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
-    pub unsafe fn avx2<P: Pack, S: Stepper, const WK: bool>(
+    pub unsafe fn avx2<P: Pack, S: Stepper>(
         stepper: S,
         sh: &Shared<P::Scalar>,
         lanes: &[Lane<P::Scalar>],
         roads: &[&[f64]],
         grid: &Grid,
+        set: MetricSet,
     ) -> Vec<Metrics> {
-        integrate_block::<P, S, WK>(stepper, sh, lanes, roads, grid)
+        integrate_block::<P, S>(stepper, sh, lanes, roads, grid, set)
     }
 }
 
@@ -303,6 +335,7 @@ fn run<S: Stepper, T: Real>(
     prepared: &Prepared,
     items: &[Item],
     stepper: S,
+    set: MetricSet,
     blocks: Blocks<S, T>,
 ) -> Vec<Metrics> {
     let sc = &prepared.scenario;
@@ -325,7 +358,7 @@ fn run<S: Stepper, T: Real>(
             let lane_roads: Vec<&[f64]> =
                 (0..lanes).map(|l| samples[pick(l).1].as_slice()).collect();
             let grid = &prepared.grids[task.speed];
-            let m = block(stepper, &shared, &designs, &lane_roads, grid);
+            let m = block(stepper, &shared, &designs, &lane_roads, grid, set);
             (task, m)
         })
         .collect();

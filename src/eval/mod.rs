@@ -4,7 +4,7 @@ pub mod cpu;
 pub mod gpu;
 pub mod select;
 
-use crate::batch::{Item, MetricSet, Prepared};
+use crate::batch::{check_results, Chunked, Item, MetricSet, Prepared};
 use crate::error::Result;
 use crate::model::Metrics;
 pub use select::Backend;
@@ -71,4 +71,38 @@ pub fn ensure_runtime_dir() -> Option<tempfile::TempDir> {
         .ok()?;
     std::env::set_var("XDG_RUNTIME_DIR", dir.path());
     Some(dir)
+}
+
+/// The chunk loop: a batch over a scenario whose road tables are prepared chunk by chunk.
+impl Chunked {
+    /// Every item over every road on `evaluator`, every metric, indexed
+    /// `item * realisations + road`, as one batch per chunk (refused up front when the metrics
+    /// would not fit).
+    pub fn evaluate(&self, evaluator: &mut dyn Evaluator, items: &[Item]) -> Result<Vec<Metrics>> {
+        self.evaluate_set(evaluator, items, MetricSet::All)
+    }
+
+    /// [`Chunked::evaluate`] computing only the metrics of `set`.
+    pub fn evaluate_set(
+        &self,
+        evaluator: &mut dyn Evaluator,
+        items: &[Item],
+        set: MetricSet,
+    ) -> Result<Vec<Metrics>> {
+        let roads = self.realisations();
+        check_results(items.len(), roads, 1, "the batch")?;
+        if let Some(whole) = self.whole() {
+            return evaluator.evaluate_set(whole, items, set);
+        }
+        let mut out = vec![Metrics::default(); items.len() * roads];
+        self.for_each_chunk(|first, part| {
+            let count = part.realisations();
+            let metrics = evaluator.evaluate_set(part, items, set)?;
+            for (item, m) in metrics.chunks(count).enumerate() {
+                out[item * roads + first..][..count].copy_from_slice(m);
+            }
+            Ok(())
+        })?;
+        Ok(out)
+    }
 }

@@ -3,7 +3,7 @@
 //! Inside the program every parameter is SI. The paper publishes them per cm; [`BoucWen::from_paper_units`]
 //! converts once, at the edge.
 
-use super::spencer::Semiactive;
+use super::semiactive::Semiactive;
 use crate::error::{non_negative, positive, Error, Result};
 use serde::{Deserialize, Serialize};
 

@@ -2,8 +2,10 @@
 //! response is ∫ |H(2π v Ω)|² S(Ω) dΩ, Ω in cycles/m; its RMS is the square root.
 
 use super::iso2631;
+use super::objective::{Summary, Weights};
 use super::road::{Harmonics, RoadPsd};
 use super::{Design, QuarterCar};
+use crate::error::Error;
 use nalgebra::Complex;
 use serde::{Deserialize, Serialize};
 
@@ -282,4 +284,48 @@ fn erfc(x: f64) -> f64 {
     } else {
         2.0 - r
     }
+}
+/// The linear model's metrics at speed v from the road PSD (paper eq. 9); a_w from the Wk-weighted
+/// sprung-mass force, a_w² = ∫ |Wk|² |H_sprung|² S dΩ / m_s². Travel peak is not defined for a
+/// Gaussian process and is reported as 0; lift-off is the Gaussian tail.
+pub fn frequency_domain_summary(
+    car: &QuarterCar,
+    design: &Design,
+    psd: &RoadPsd,
+    harmonics: &Harmonics,
+    speed: f64,
+    form: FreqSum,
+    weights: &Weights,
+) -> crate::error::Result<Summary> {
+    let v = variances(
+        &LinearResponse::new(car, design),
+        psd,
+        harmonics,
+        speed,
+        form,
+    )
+    .map_err(|e| {
+        Error::invalid(
+            "linear-model inputs",
+            format!(
+                "v = {speed:?} m/s, ks = {:?} N/m, c = {:?} N s/m, S(Ω0) = {:?} m³, m_s = {:?} kg, m_u = {:?} kg, k_t = {:?} N/m",
+                design.ks, design.damping, psd.s0, car.sprung_mass, car.unsprung_mass, car.tyre_stiffness
+            ),
+            &format!("{e}: the inputs are out of the range the frequency domain can evaluate"),
+        )
+    })?;
+    let j1_wk = v.weighted.sqrt();
+    let j1 = weights.comfort_measure.pick(v.sprung.sqrt(), j1_wk);
+    let j2 = v.tyre.sqrt();
+    Ok(Summary {
+        j: weights.combine(j1, j2),
+        j1,
+        j2,
+        a_w: j1_wk / car.sprung_mass,
+        j_stderr: 0.0,
+        travel_rms: v.travel.sqrt(),
+        travel_peak: 0.0,
+        lift_off_fraction: gaussian_exceedance(car.static_wheel_load(), j2),
+        failed: 0,
+    })
 }

@@ -1,10 +1,13 @@
 //! The physics of MODEL.md: the quarter car, the MR damper, the road and the objective.
 
+pub mod constraints;
 pub mod damper;
 pub mod frequency;
 pub mod iso2631;
 pub mod objective;
 pub mod road;
+pub mod semiactive;
+pub mod space;
 pub mod spencer;
 pub mod vehicle;
 

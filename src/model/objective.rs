@@ -108,6 +108,17 @@ impl Weights {
     pub fn of(&self, m: &Metrics) -> f64 {
         self.combine(self.j1(m), m.j2)
     }
+
+    /// The standard error (%) of the improvement of `opt` over `classic` from the paired
+    /// per-road differences J_classic,r - J_opt,r (both designs drive the same roads, so this is
+    /// far smaller than the standard errors of the two Js); None with one road or when a road
+    /// failed.
+    pub fn paired_gain_stderr(&self, opt: &[Metrics], classic: &[Metrics]) -> Option<f64> {
+        let j = |m: &[Metrics]| -> Vec<Option<f64>> {
+            m.iter().map(|x| (!x.failed).then(|| self.of(x))).collect()
+        };
+        stats::paired_gain_stderr_j(&j(classic), &j(opt))
+    }
 }
 
 /// What one trajectory measured, over the measured part of the run (after any warm-up).
@@ -193,6 +204,79 @@ impl Summary {
             travel_peak: ok.iter().map(|m| m.travel_peak).fold(0.0, f64::max),
             lift_off_fraction: stats::mean(&field(|m| m.lift_off_fraction)),
             failed,
+        }
+    }
+}
+
+/// How a design's J is computed: over road realisations in time, or from the road PSD.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Integrate trajectories over the road realisations.
+    Time,
+    /// From the road PSD (linear model only).
+    Freq,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Time => "time",
+            Method::Freq => "freq",
+        }
+    }
+}
+
+/// What a front trades off; each minimised. (ISO 2631 a_w joins as one more arm.)
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+pub enum ParetoObjective {
+    /// Ride comfort: RMS sprung-mass force, N.
+    #[value(name = "J1")]
+    J1,
+    /// Road holding: RMS tyre dynamic load, N.
+    #[value(name = "J2")]
+    J2,
+    /// RMS suspension travel, m.
+    #[value(name = "travel_rms")]
+    #[serde(rename = "travel_rms")]
+    TravelRms,
+    /// ISO 2631-1 frequency-weighted RMS body acceleration a_w, m/s².
+    #[value(name = "a_w")]
+    #[serde(rename = "a_w")]
+    AW,
+}
+
+impl ParetoObjective {
+    pub fn name(self) -> &'static str {
+        match self {
+            ParetoObjective::J1 => "J1",
+            ParetoObjective::J2 => "J2",
+            ParetoObjective::TravelRms => "travel_rms",
+            ParetoObjective::AW => "a_w",
+        }
+    }
+
+    /// Its column in pareto.csv, with the unit.
+    pub fn column(self) -> &'static str {
+        match self {
+            ParetoObjective::J1 => "J1_n",
+            ParetoObjective::J2 => "J2_n",
+            ParetoObjective::TravelRms => "travel_rms_m",
+            ParetoObjective::AW => "a_w_m_s2",
+        }
+    }
+
+    /// Whether its value needs the Wk-weighted metrics from a batch.
+    pub fn weighted(self) -> bool {
+        matches!(self, ParetoObjective::AW)
+    }
+
+    pub fn value(self, s: &Summary) -> f64 {
+        match self {
+            ParetoObjective::J1 => s.j1,
+            ParetoObjective::J2 => s.j2,
+            ParetoObjective::TravelRms => s.travel_rms,
+            ParetoObjective::AW => s.a_w,
         }
     }
 }

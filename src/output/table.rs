@@ -1,8 +1,9 @@
 //! Readable tables for stdout.
 
+use crate::designs::single::SpeedResult;
 use crate::model::iso2631::reaction_text;
 use crate::model::{Model, Parameter};
-use crate::study::single::{AccuracyCheck, SpeedResult};
+use crate::study::objective::AccuracyCheck;
 use serde::Serialize;
 use std::fmt::Write;
 

@@ -392,12 +392,15 @@ fn weighted_force<P: Pack, const WK: bool>(
     }
 }
 
-/// A block's metric sums: the Wk cascade at every node (where `WK`: a run-time flag cost W1
-/// exact-w 10 % on AVX2), the plain sums of nodes of trapezoid weight `wgt` (`None`: the
-/// warm-up, not summed), folded every [`FOLD`] nodes. The caller sets the weight between the
-/// runs of nodes it splits the grid into, so that after inlining it is a constant of each
-/// run's loop: no branch per step, and no multiply by 1 in the measured part.
-struct Sums<P: Pack, const WK: bool> {
+/// A block's metric sums: the Wk cascade at every node where the batch reads it (`weighing`),
+/// the plain sums of nodes of trapezoid weight `wgt` (`None`: the warm-up, not summed), folded
+/// every [`FOLD`] nodes. The caller sets the weight between the runs of nodes it splits the grid
+/// into, so that after inlining it is a constant of each run's loop: no branch per step, and no
+/// multiply by 1 in the measured part. `weighing` is the same for the whole batch: the branch on
+/// it is always predicted, and it costs W1 nothing measurable (a copy per metric set doubled the
+/// build).
+struct Sums<P: Pack> {
+    weighing: bool,
     wk: Weighting<P::Scalar>,
     wk_state: WkState<P>,
     acc: Accumulator<P>,
@@ -405,35 +408,67 @@ struct Sums<P: Pack, const WK: bool> {
     wgt: Option<P::Scalar>,
 }
 
-impl<P: Pack, const WK: bool> Nodes<P> for Sums<P, WK> {
+impl<P: Pack> Sums<P> {
+    /// A node's metrics, with the Wk cascade compiled in (`WK`) or not.
     #[inline(always)]
-    fn node(&mut self, sh: &Shared<P::Scalar>, n: usize, st: &State<P>, r: &Rates<P>) {
+    fn add<const WK: bool>(&mut self, sh: &Shared<P::Scalar>, st: &State<P>, r: &Rates<P>) {
         let weighted = weighted_force::<P, WK>(&self.wk, &mut self.wk_state, r.sprung_force);
         if let Some(wgt) = self.wgt {
             self.part.add::<WK>(sh, r, weighted, st.zs - st.zu, wgt);
         }
-        if n % FOLD == FOLD - 1 {
-            self.acc.fold::<WK>(&mut self.part);
+    }
+
+    /// The last node (weight 1/2), then every sum folded. Inlined like every use of the sums,
+    /// so that they stay in registers through the loop (a call taking them cost W1 exact-w 5 %).
+    #[inline(always)]
+    fn last(mut self, sh: &Shared<P::Scalar>, st: &State<P>, r: &Rates<P>) -> Accumulator<P> {
+        self.wgt = Some(P::Scalar::of(0.5));
+        if self.weighing {
+            self.add::<true>(sh, st, r);
+            self.acc.fold::<true>(&mut self.part);
+        } else {
+            self.add::<false>(sh, st, r);
+            self.acc.fold::<false>(&mut self.part);
+        }
+        self.acc
+    }
+}
+
+impl<P: Pack> Nodes<P> for Sums<P> {
+    #[inline(always)]
+    fn node(&mut self, sh: &Shared<P::Scalar>, n: usize, st: &State<P>, r: &Rates<P>) {
+        let fold = n % FOLD == FOLD - 1;
+        if self.weighing {
+            self.add::<true>(sh, st, r);
+            if fold {
+                self.acc.fold::<true>(&mut self.part);
+            }
+        } else {
+            self.add::<false>(sh, st, r);
+            if fold {
+                self.acc.fold::<false>(&mut self.part);
+            }
         }
     }
 }
 
 /// Integrates one pack of trajectories over `grid`: lane l has the design `lanes[l]` and reads
 /// its road `roads[l]`, which holds z_r at every half step (2 · total steps + 1 samples, m).
-/// Both slices hold exactly `P::LANES` entries. With `WK` ([`MetricSet::All`]) m_s z̈_s, the
-/// force J1 reads, runs through the Wk cascade at every node, the warm-up's included, from rest
-/// (Wk is linear: the weighted force is m_s times the weighted z̈_s, and one multiply per node
-/// less); without it the cascade is not compiled in. The
+/// Both slices hold exactly `P::LANES` entries. With [`MetricSet::All`] m_s z̈_s, the force J1
+/// reads, runs through the Wk cascade at every node, the warm-up's included, from rest (Wk is
+/// linear: the weighted force is m_s times the weighted z̈_s, and one multiply per node less);
+/// without it the cascade is skipped. The
 /// sums of each [`FOLD`] nodes are folded into the compensated sums after the block's last node
 /// (n % FOLD = FOLD - 1) and at the end. The shader's `integrate` loops over the same nodes with
 /// `Grid::weight` per node.
 #[inline(always)]
-pub fn integrate_block<P: Pack, S: Stepper, const WK: bool>(
+pub fn integrate_block<P: Pack, S: Stepper>(
     stepper: S,
     sh: &Shared<P::Scalar>,
     lanes: &[Lane<P::Scalar>],
     roads: &[&[f64]],
     grid: &Grid,
+    set: MetricSet,
 ) -> Vec<Metrics> {
     assert!(lanes.len() == P::LANES && roads.len() == P::LANES);
     let total = grid.total_steps() as usize;
@@ -448,7 +483,8 @@ pub fn integrate_block<P: Pack, S: Stepper, const WK: bool>(
     let mut run = Run::new(stepper, sh, ln, BlockRoads::<P>::new(roads), grid);
     let warm = grid.warm_steps as usize;
     let first = (warm + 1).min(total);
-    let mut sums = Sums::<P, WK> {
+    let mut sums = Sums {
+        weighing: set.weighs(),
         wk: Weighting::<P::Scalar>::new(grid.dt),
         wk_state: WkState::<P>::at_rest(),
         acc: Accumulator::<P>::zero(),
@@ -462,21 +498,7 @@ pub fn integrate_block<P: Pack, S: Stepper, const WK: bool>(
     run.steps(sh, first..total, &mut sums);
     let r = run.last(sh, total, &mut NoNodes);
     let st = run.st;
-    let Sums {
-        wk,
-        mut wk_state,
-        mut acc,
-        mut part,
-        ..
-    } = sums;
-    let weighted = weighted_force::<P, WK>(&wk, &mut wk_state, r.sprung_force);
-    part.add::<WK>(sh, &r, weighted, st.zs - st.zu, P::Scalar::of(0.5));
-    acc.fold::<WK>(&mut part);
-    let set = if WK {
-        MetricSet::All
-    } else {
-        MetricSet::Unweighted
-    };
+    let acc = sums.last(sh, &st, &r);
     (0..P::LANES)
         .map(|l| {
             acc.lane(l)
@@ -526,9 +548,16 @@ mod tests {
         let sh = Shared::<f32>::new(&car, &damper);
         let lane = Lane::<f32>::new(Model::Mr, &damper, &Design::default().with_ks(18_000.0));
         let stepper = MrRk4::<crate::sim::kernel::FixedDamper>::default();
-        let got = integrate_block::<f32, _, true>(stepper, &sh, &[lane], &[&road], &grid)[0];
-        let unweighted =
-            integrate_block::<f32, _, false>(stepper, &sh, &[lane], &[&road], &grid)[0];
+        let got =
+            integrate_block::<f32, _>(stepper, &sh, &[lane], &[&road], &grid, MetricSet::All)[0];
+        let unweighted = integrate_block::<f32, _>(
+            stepper,
+            &sh,
+            &[lane],
+            &[&road],
+            &grid,
+            MetricSet::Unweighted,
+        )[0];
 
         let z = |k: usize| road[k] as f32;
         let wk = Weighting::<f32>::new(grid.dt);

@@ -5,7 +5,6 @@
 //! over a [`Pack`] of trajectories (one trajectory is the pack `f32` or `f64`); parameters the
 //! batch shares stay scalars in [`Shared`].
 
-use super::control;
 use super::simd::{exp2_nonpos, Pack};
 use super::wgsl::wgsl_struct;
 use super::Real;
@@ -419,7 +418,7 @@ pub trait Damper: Copy + Send + Sync + 'static {
 pub struct FixedDamper;
 
 /// Spencer's damper under the control law `law`: u̇_c = η (v − u_c), v the command
-/// [`control::command`] held since the controller's last sample.
+/// [`command`] held since the controller's last sample.
 #[derive(Clone, Copy, Debug)]
 pub struct SpencerDamper {
     pub law: ControlLaw,
@@ -453,17 +452,70 @@ impl Damper for SpencerDamper {
     #[inline(always)]
     fn hold<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
         State {
-            command: control::command(self.law, sh, ln, &s),
+            command: command(self.law, sh, ln, &s),
             ..s
         }
     }
     #[inline(always)]
     fn settle<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: State<P>) -> State<P> {
-        let command = control::command(self.law, sh, ln, &s);
+        let command = command(self.law, sh, ln, &s);
         State {
             coil: command,
             command,
             ..s
+        }
+    }
+}
+
+// The semi-active control laws of a Spencer damper (MODEL.md §12): the command voltage v from
+// the state, in [0, v_max]. The twin of the shader's `command`.
+
+/// Whether a damper force along the demand velocity `demand` (m/s) is one a semi-active damper
+/// can produce, i.e. opposes the stroke rate ẋ: demand · ẋ > 0.
+#[inline(always)]
+fn producible<P: Pack>(demand: P, xd: P) -> P::Mask {
+    P::splat(P::Scalar::zero()).lt(demand * xd)
+}
+
+/// v_max where the demand can be produced, else 0.
+#[inline(always)]
+fn on_off<P: Pack>(sh: &Shared<P::Scalar>, demand: P, xd: P) -> P {
+    let zero = P::splat(P::Scalar::zero());
+    P::select(producible(demand, xd), P::splat(sh.v_max), zero)
+}
+
+/// min(G |demand|, v_max) where the demand can be produced, else 0.
+#[inline(always)]
+fn continuous<P: Pack>(sh: &Shared<P::Scalar>, ln: &Lane<P>, demand: P, xd: P) -> P {
+    let zero = P::splat(P::Scalar::zero());
+    let v = (ln.gain * demand.abs()).min(P::splat(sh.v_max));
+    P::select(producible(demand, xd), v, zero)
+}
+
+/// The command voltage v (V) of `law` at state `s`. The law is the same for a whole batch and
+/// is read only where the controller samples (every control period), so the match costs nothing
+/// per step; the shader folds its twin on the pipeline constant `LAW`.
+#[inline(always)]
+pub fn command<P: Pack>(law: ControlLaw, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>) -> P {
+    let xd = s.vs - s.vu;
+    match law {
+        // A constant voltage, the lane's gene, clipped to [0, v_max].
+        ControlLaw::Passive => ln
+            .voltage
+            .max(P::splat(P::Scalar::zero()))
+            .min(P::splat(sh.v_max)),
+        // On-off skyhook: the demand velocity is ż_s.
+        ControlLaw::Skyhook => on_off(sh, s.vs, xd),
+        // Continuous skyhook: v = min(G |ż_s|, v_max) where the damper can push as the skyhook
+        // would.
+        ControlLaw::SkyhookContinuous => continuous(sh, ln, s.vs, xd),
+        // On-off groundhook: the demand velocity is −ż_u.
+        ControlLaw::Groundhook => on_off(sh, -s.vu, xd),
+        // Continuous hybrid: the demand velocity σ ż_s − (1 − σ) ż_u.
+        ControlLaw::Hybrid => {
+            let one = P::splat(P::Scalar::one());
+            let demand = ln.blend * s.vs - (one - ln.blend) * s.vu;
+            continuous(sh, ln, demand, xd)
         }
     }
 }
@@ -681,6 +733,9 @@ pub trait Stepper: Copy + Send + Sync + 'static {
     /// interleaves more independent packs to hide their latency. Measured on W1 with AVX-512:
     /// exact-w +13 % with four register sets instead of two, classic RK4 -15 %.
     const LONG_CHAINS: bool = false;
+    /// Whether batches of this stepper are rare: β > γ, a damper fitted so (the paper's and
+    /// Spencer's have β = γ). The CPU compiles no AVX-512 copy of a rare stepper.
+    const RARE: bool = false;
     /// Whether the damper has a coil and a controller ([`Damper::COIL`]).
     const COIL: bool = false;
     fn rates<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>, zr: P)
@@ -820,6 +875,7 @@ impl<D: Damper> Stepper for MrRk4<D> {
 
 impl<const BACK_TANH: bool, D: Damper> Stepper for MrExactW<BACK_TANH, D> {
     const LONG_CHAINS: bool = true;
+    const RARE: bool = BACK_TANH;
     const COIL: bool = D::COIL;
     #[inline(always)]
     fn rates<P: Pack>(

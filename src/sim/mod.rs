@@ -2,7 +2,6 @@
 //! `shaders/quarter_car.wgsl`) and the lane-block driver that runs it over a road.
 
 pub mod block;
-pub mod control;
 pub mod dispatch;
 pub mod kernel;
 pub mod simd;

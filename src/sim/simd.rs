@@ -385,7 +385,10 @@ impl<P: Pack> Pack for Two<P> {
     }
 }
 
+// The library's unit tests run the CPU evaluator's fallback blocks only (eval/cpu.rs), so there
+// the register packs go unused.
 #[cfg(target_arch = "x86_64")]
+#[cfg_attr(test, allow(unused_imports))]
 pub(crate) use x86::{F32x16, F32x8, F64x4, F64x8};
 
 /// AVX2+FMA and AVX-512 registers.
@@ -394,6 +397,7 @@ pub(crate) use x86::{F32x16, F32x8, F64x4, F64x8};
 /// made (by `splat`/`from_fn`) inside code the CPU evaluator enters after checking the features
 /// at run time (`eval::cpu`); the types are private to the crate for that reason.
 #[cfg(target_arch = "x86_64")]
+#[cfg_attr(test, allow(dead_code))]
 mod x86 {
     use super::Pack;
     use std::arch::x86_64::*;

@@ -1,14 +1,12 @@
 //! One trajectory in f64, node by node: what the damper does along a road, e.g. its force
 //! against the stroke velocity (the force–velocity loop). The loop of
 //! [`super::block::integrate_block`] for one lane, on the same road samples as a batch, recording
-//! every node of a window instead of summing the metrics.
+//! every node of a window instead of summing the metrics (`batch::Scenario::trace` samples the
+//! road of a scenario's speed slot).
 
 use super::block::{Grid, Nodes, Run};
 use super::dispatch::{StepperKind, WithStepper};
 use super::kernel::{Lane, Rates, Shared, State, Stepper};
-use crate::batch::Scenario;
-use crate::error::{positive, Error, Result};
-use crate::model::Design;
 
 /// The car at one node of the time grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -36,49 +34,24 @@ impl TraceNode {
     }
 }
 
-/// The nodes of the last `window` seconds (all of them on a shorter run) of `design` at the
-/// scenario's speed slot `slot` on road realisation `road`, integrated in f64 by the kernel's
-/// stepper for the scenario's model, damper, law and integrator.
-pub fn trace(
-    scenario: &Scenario,
-    design: &Design,
-    slot: usize,
-    road: usize,
-    window: f64,
-) -> Result<Vec<TraceNode>> {
-    scenario.validate()?;
-    positive("trace window", window, "s")?;
-    let &speed = scenario.speeds.get(slot).ok_or_else(|| {
-        Error::invalid(
-            "speed slot",
-            slot,
-            &format!("the scenario has {} speed(s)", scenario.speeds.len()),
-        )
-    })?;
-    let profile = scenario.roads.profile(road).ok_or_else(|| {
-        Error::invalid(
-            "realisation",
-            road,
-            &format!("the road has {} realisation(s)", scenario.roads.len()),
-        )
-    })?;
-    let grid = scenario.grid(speed);
-    let total = grid.total_steps() as usize;
-    let scale = scenario.road_scale.get(slot).copied().unwrap_or(1.0);
-    // The samples a batch reads: z_r at every half step, scaled to the slot's class.
-    let z: Vec<f64> = profile
-        .sample_uniform(speed * grid.dt / 2.0, 2 * total + 1)
-        .into_iter()
-        .map(|z| scale * z)
-        .collect();
-    let recording = Recording {
-        shared: Shared::new(&scenario.car, &scenario.damper),
-        lane: Lane::new(scenario.model, &scenario.damper, design),
+/// The nodes from node `first` on of one trajectory (`sh`, `lane`) on the half-step road
+/// samples `z` (m, 2 · total steps + 1 of them) over `grid`, integrated in f64 by the stepper
+/// `kind`: what the batch's loop computes for that lane, node by node.
+pub fn record(
+    kind: StepperKind,
+    sh: Shared<f64>,
+    lane: Lane<f64>,
+    z: Vec<f64>,
+    grid: Grid,
+    first: usize,
+) -> Vec<TraceNode> {
+    kind.with(Recording {
+        shared: sh,
+        lane,
         z,
         grid,
-        first: total.saturating_sub((window / grid.dt).round() as usize),
-    };
-    Ok(StepperKind::of(scenario.model, &scenario.damper, scenario.integrator).with(recording))
+        first,
+    })
 }
 
 /// One lane on one road's half-step samples `z` (m) over `grid`, recording from node `first`.

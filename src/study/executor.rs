@@ -2,12 +2,12 @@
 //! asks of a generation into ONE bulk evaluation, and tells observers how it goes. It owns the
 //! loop; the optimisers own their state and their stopping rules.
 
-use super::constraints::Constraints;
 use super::objective::BulkObjective;
-use super::run::ModelRun;
-use super::space::{design_from, DesignGene};
+use super::results::ModelRun;
 use crate::batch::{Item, MetricSet};
 use crate::error::{Error, Result};
+use crate::model::constraints::Constraints;
+use crate::model::space::{design_from, DesignGene};
 use crate::model::{Design, Weights};
 use crate::optim::{AskTell, Fitness};
 

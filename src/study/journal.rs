@@ -3,7 +3,7 @@
 //! their seeds and what they were told, so replaying it restores them bit for bit, random
 //! generators included, without storing their internals.
 
-use super::run::ModelRun;
+use super::results::ModelRun;
 use crate::optim::Fitness;
 use serde::{Deserialize, Serialize};
 

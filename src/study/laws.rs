@@ -5,19 +5,18 @@
 //! the optimum, the 95 % bootstrap interval of every optimum gene, and the gain over the best
 //! passive design with its paired standard error over the roads.
 
-use super::analysis::{self, log_scan};
 use super::executor::{Observer, Stage};
 use super::journal::Journal;
 use super::objective::{BulkObjective, TimeDomain};
 use super::run::{run_study, scan_table, ModelRun};
-use super::space::DesignGene;
 use crate::batch::{Item, MetricSet, Scenario, TABLE_MEMORY};
 use crate::config::{laws_text, Config, Genome, Models, Objectives};
 use crate::error::{Error, Result};
 use crate::eval::Evaluator;
 use crate::model::objective::Summary;
+use crate::model::space::DesignGene;
 use crate::model::{ControlLaw, Design, Model, Objective, Parameter, RoadSet};
-use crate::sim::trace::trace;
+use crate::stats::{self, log_scan};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -225,8 +224,8 @@ fn law_optima(
             optimum: s.optimum,
             genes,
             opt: s.opt.clone(),
-            gain_pct: analysis::improvement_pct(p.opt.j, s.opt.j),
-            gain_stderr_pct: analysis::paired_gain_stderr_j(&p.opt_j_per_road, &s.opt_j_per_road),
+            gain_pct: stats::improvement_pct(p.opt.j, s.opt.j),
+            gain_stderr_pct: stats::paired_gain_stderr_j(&p.opt_j_per_road, &s.opt_j_per_road),
         })
         .collect()
 }
@@ -259,7 +258,7 @@ fn scan(gene: &DesignGene, points: usize) -> Vec<f64> {
     }
 }
 
-/// The scan as [`analysis::bootstrap`] reads it, and back: it refines the best point by a
+/// The scan as [`stats::bootstrap`] reads it, and back: it refines the best point by a
 /// parabola in the log of its abscissa, so an evenly spaced gene enters as e^t,
 /// t = (x − low) / (high − low) (the parabola is then one in x).
 fn to_axis(gene: &DesignGene, x: f64) -> f64 {
@@ -280,7 +279,7 @@ fn from_axis(gene: &DesignGene, a: f64) -> f64 {
 
 /// Per speed of `run` and gene: the 95 % bootstrap interval of the optimum gene, from one scan
 /// of the gene over its bounds per road with the other genes at the optimum (the study's k_s
-/// bootstrap, [`analysis::bootstrap`], for every gene).
+/// bootstrap, [`stats::bootstrap`], for every gene).
 fn gene_intervals(
     config: &Config,
     roads: Arc<RoadSet>,
@@ -327,7 +326,7 @@ fn gene_intervals(
                         // ran beside it.
                         let mut rng = ChaCha8Rng::seed_from_u64(config.search.seed ^ 0x1a55_b007);
                         rng.set_stream((s * genes + g) as u64);
-                        analysis::bootstrap(&axis, &j, config.search.bootstrap, &mut rng)
+                        stats::bootstrap(&axis, &j, config.search.bootstrap, &mut rng)
                             .map(|i| i.ci.map(|a| from_axis(gene, a)))
                     });
                     GeneInterval {
@@ -381,13 +380,7 @@ fn force_velocity(
         .into_iter()
         .map(|o| -> Result<ForceLoop> {
             let one = config.with_speeds(&[slot])?.with_law(o.law);
-            let nodes = trace(
-                &law_scenario(&one, roads.clone())?,
-                &o.optimum,
-                0,
-                0,
-                LOOP_WINDOW,
-            )?;
+            let nodes = law_scenario(&one, roads.clone())?.trace(&o.optimum, 0, 0, LOOP_WINDOW)?;
             Ok(ForceLoop {
                 law: o.law,
                 design: o.optimum,

@@ -1,19 +1,16 @@
 //! What the commands compute, in layers: bulk objectives that score a population in one call
 //! ([`objective`]), the executor that drives ask/tell optimisers over every speed ([`executor`]),
-//! the pure post-processing of per-road metrics ([`analysis`]), and the study that composes them
-//! ([`run`]); one design evaluated per speed for `eval` ([`single`]).
+//! the pure post-processing of per-road metrics ([`crate::stats`]), and the study that composes them
+//! ([`run`]).
 
-pub mod analysis;
-pub mod constraints;
 pub mod executor;
 pub mod journal;
 pub mod laws;
 pub mod merge;
 pub mod objective;
 pub mod pareto;
+pub mod results;
 pub mod run;
-pub mod single;
-pub mod space;
 
 use run::ModelRun;
 
@@ -122,7 +119,7 @@ pub fn infeasible_notes(runs: &[ModelRun]) -> Vec<String> {
 /// Under constraints: which limits are active where, that the frequency domain's peak travel
 /// and lift-off are Gaussian-tail estimates, and where no design is feasible.
 fn constraint_notes(r: &ModelRun, label: &str) -> Vec<String> {
-    use constraints::Constraint;
+    use crate::model::constraints::{self, Constraint};
     let limits = r.constraints.limits();
     if limits.is_empty() {
         return Vec::new();

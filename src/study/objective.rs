@@ -3,11 +3,11 @@
 //! [`Evaluator`]; the frequency domain computes the linear model's response from the road PSD.
 //! The executor and the post-processing see only this trait.
 
-use super::single::frequency_domain_summary;
 use crate::batch::{check_results, Chunked, Item, MetricSet, Scenario, TABLE_MEMORY};
 use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
+use crate::model::frequency::frequency_domain_summary;
 use crate::model::frequency::FreqSum;
 use crate::model::objective::Summary;
 use crate::model::road::Harmonics;

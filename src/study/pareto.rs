@@ -4,78 +4,20 @@
 //! each front: the paper's weighted optimum and the classic design of the weighted study that
 //! runs first, on the same roads.
 
-use super::constraints::Constraints;
 use super::objective::{BulkObjective, TimeDomain};
 use super::run::{frequency_domain, ModelRun};
-use super::space::{design_from, genes, DesignGene};
 use crate::batch::{Item, MetricSet, TABLE_MEMORY};
-use crate::config::{Config, Method};
+use crate::config::Config;
 use crate::error::Result;
 use crate::eval::Evaluator;
+use crate::model::constraints::Constraints;
 use crate::model::objective::Summary;
+use crate::model::objective::{Method, ParetoObjective};
+use crate::model::space::{design_from, genes, DesignGene};
 use crate::model::{Design, Model, RoadSet, Weights};
 use crate::optim::nsga2::{by_first_objective, Point};
 use crate::optim::{Nsga2, ParetoFitness};
 use serde::{Deserialize, Serialize};
-
-/// What a front trades off; each minimised. (ISO 2631 a_w joins as one more arm.)
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-pub enum ParetoObjective {
-    /// Ride comfort: RMS sprung-mass force, N.
-    #[value(name = "J1")]
-    J1,
-    /// Road holding: RMS tyre dynamic load, N.
-    #[value(name = "J2")]
-    J2,
-    /// RMS suspension travel, m.
-    #[value(name = "travel_rms")]
-    #[serde(rename = "travel_rms")]
-    TravelRms,
-    /// ISO 2631-1 frequency-weighted RMS body acceleration a_w, m/s².
-    #[value(name = "a_w")]
-    #[serde(rename = "a_w")]
-    AW,
-}
-
-impl ParetoObjective {
-    pub fn name(self) -> &'static str {
-        match self {
-            ParetoObjective::J1 => "J1",
-            ParetoObjective::J2 => "J2",
-            ParetoObjective::TravelRms => "travel_rms",
-            ParetoObjective::AW => "a_w",
-        }
-    }
-
-    /// Its column in pareto.csv, with the unit.
-    pub fn column(self) -> &'static str {
-        match self {
-            ParetoObjective::J1 => "J1_n",
-            ParetoObjective::J2 => "J2_n",
-            ParetoObjective::TravelRms => "travel_rms_m",
-            ParetoObjective::AW => "a_w_m_s2",
-        }
-    }
-
-    /// The metrics its value needs from a batch.
-    pub fn reads(self) -> MetricSet {
-        match self {
-            ParetoObjective::AW => MetricSet::All,
-            ParetoObjective::J1 | ParetoObjective::J2 | ParetoObjective::TravelRms => {
-                MetricSet::Unweighted
-            }
-        }
-    }
-
-    pub fn value(self, s: &Summary) -> f64 {
-        match self {
-            ParetoObjective::J1 => s.j1,
-            ParetoObjective::J2 => s.j2,
-            ParetoObjective::TravelRms => s.travel_rms,
-            ParetoObjective::AW => s.a_w,
-        }
-    }
-}
 
 /// A design beside a front, with its results on the study's roads.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -182,7 +124,13 @@ fn fronts(config: &Config, weighted: &ModelRun, bulk: &mut dyn BulkObjective) ->
         .collect::<Result<_>>()?;
     let set = objectives
         .iter()
-        .fold(MetricSet::read_by(&weights), |set, o| set.with(o.reads()));
+        .fold(MetricSet::read_by(&weights), |set, o| {
+            set.with(if o.weighted() {
+                MetricSet::All
+            } else {
+                MetricSet::Unweighted
+            })
+        });
     while searches.iter().any(|s| !s.is_done()) {
         let asks: Vec<Vec<Vec<f64>>> = searches.iter_mut().map(Nsga2::ask).collect();
         let summaries = bulk

@@ -5,133 +5,24 @@
 //! [`BulkObjective`] (one batch per generation: population × speeds × realisations, the same
 //! realisations for every candidate), then the optima and the classic design are evaluated on the
 //! same roads, a scan of k_s feeds the bootstrap, the optima are re-run at half the step, and
-//! [`analysis`] turns the per-road metrics into the results.
+//! [`crate::stats`] turns the per-road metrics into the results.
 
-use super::analysis::{self, Interval};
-use super::constraints::{Constraints, Feasibility};
 use super::executor::{Executor, Observer, Search, Stage};
 use super::journal::Journal;
 use super::objective::{AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, TimeDomain};
-use super::space::{genes, DesignGene};
+pub use super::results::{ModelRun, SpeedOptimum};
 use crate::batch::{Chunked, Item, MetricSet, Scenario, TABLE_MEMORY};
 use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
-use crate::model::objective::Summary;
-use crate::model::{ControlLaw, Design, Model, Objective, RoadClass, RoadSet, Weights};
-use crate::optim::{AskTell, Brent, BrentConfig, Fitness, Ga, GenerationRecord, OptimizerKind};
+use crate::model::space::{genes, DesignGene};
+use crate::model::{Design, Model, Objective, RoadClass, RoadSet, Weights};
+use crate::optim::{AskTell, Brent, BrentConfig, Fitness, Ga, OptimizerKind};
+use crate::stats::{self, Interval};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::Instant;
-
-/// The optimum at one speed.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct SpeedOptimum {
-    /// m/s.
-    pub speed: f64,
-    /// The road class of this slot in a study over several classes (None: the study's one
-    /// class, `road.class`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub class: Option<RoadClass>,
-    /// The optimal design (genes not optimised keep their defaults).
-    pub optimum: Design,
-    pub opt: Summary,
-    /// J (N) of the optimum on each road (time domain; empty in the frequency domain; None
-    /// where the road failed).
-    #[serde(default)]
-    pub opt_j_per_road: Vec<Option<f64>>,
-    /// The classic stiffness (N/m) and its result on the same roads.
-    pub ks_classic: f64,
-    pub classic: Summary,
-    /// J (N) of the classic design on each road (time domain).
-    #[serde(default)]
-    pub classic_j_per_road: Vec<Option<f64>>,
-    /// (J_classic - J_opt) / J_classic, %.
-    #[serde(deserialize_with = "crate::serde_float::nan_if_null")]
-    pub improvement_pct: f64,
-    /// Standard error of the improvement, %, from the paired per-road differences.
-    pub improvement_stderr_pct: Option<f64>,
-    /// 95 % bootstrap interval of the optimal k_s over the realisations, N/m (time domain,
-    /// stiffness genome, two roads or more).
-    pub ks_ci: Option<[f64; 2]>,
-    /// Optimum of the bootstrap's scan of the full mean (a check on the optimiser), N/m.
-    pub ks_scan: Option<f64>,
-    /// Whether the interval is narrower than the change of the optimum to the neighbouring
-    /// speeds (None without an interval or with one speed).
-    pub resolved: Option<bool>,
-    /// Road realisations behind the optimum (0 in the frequency domain).
-    #[serde(default)]
-    pub realisations: usize,
-    /// With `--target-ci`: whether the interval of k_s* came within the target.
-    #[serde(default)]
-    pub target_met: Option<bool>,
-    /// How the optimum stands against the constraints (None without constraints). Where no
-    /// design is feasible the optimum is the least-violating design found.
-    #[serde(default)]
-    pub feasibility: Option<Feasibility>,
-    /// Designs whose cost was asked for at this speed (the GA's and the polish's).
-    pub evaluations: usize,
-    pub generations: usize,
-    pub history: Vec<GenerationRecord>,
-}
-
-/// One model under one objective.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct ModelRun {
-    pub model: Model,
-    /// The MR model's control law (None: the fixed damper, or the linear model).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub law: Option<ControlLaw>,
-    pub objective: Objective,
-    pub weights: Weights,
-    pub method: Method,
-    pub genes: Vec<DesignGene>,
-    pub speeds: Vec<SpeedOptimum>,
-    /// The limits the optima were held to.
-    #[serde(default)]
-    pub constraints: Constraints,
-    /// Trajectories integrated (time domain), including the bootstrap scan and the check.
-    pub trajectories: u64,
-    /// The optima re-run at half the step (time domain): the estimated integration error.
-    pub accuracy: Option<AccuracyCheck>,
-    pub wall_s: f64,
-}
-
-impl ModelRun {
-    /// "mr mixed" and the like; "mr skyhook mixed" under a control law; "mr mixed, class B"
-    /// for one class of several.
-    pub fn label(&self) -> String {
-        let law = self.law.map_or(String::new(), |l| format!(" {}", l.name()));
-        let name = format!("{}{law} {}", self.model.name(), self.objective.name());
-        match self.class() {
-            Some(c) => format!("{name}, class {c:?}"),
-            None => name,
-        }
-    }
-
-    /// The road class every slot of this run shares, in a study over several classes.
-    pub fn class(&self) -> Option<RoadClass> {
-        let first = self.speeds.first()?.class?;
-        self.speeds
-            .iter()
-            .all(|s| s.class == Some(first))
-            .then_some(first)
-    }
-
-    /// This run as one run per road class (itself where it has one): what is said per speed
-    /// (notes, curves) is said per class.
-    pub fn by_class(&self) -> Vec<ModelRun> {
-        self.speeds
-            .chunk_by(|a, b| a.class == b.class)
-            .map(|slots| ModelRun {
-                speeds: slots.to_vec(),
-                ..self.clone()
-            })
-            .collect()
-    }
-}
 
 /// Runs every model and objective of `config` on `roads` (shared by all of them; with a target
 /// interval, the time-domain runs draw their own in rounds), continuing from `journal`: its
@@ -285,7 +176,7 @@ fn to_target(
         for (&p, s) in pending.iter().zip(&run.speeds) {
             let met = s
                 .ks_ci
-                .is_some_and(|ci| analysis::within(ci, s.optimum.ks, target));
+                .is_some_and(|ci| stats::within(ci, s.optimum.ks, target));
             if met || final_round {
                 done[p] = Some(SpeedOptimum {
                     target_met: Some(met),
@@ -311,13 +202,13 @@ fn to_target(
     })
 }
 
-/// Marks each speed's optimum as resolved by its interval or not (see [`analysis::resolved`]),
+/// Marks each speed's optimum as resolved by its interval or not (see [`stats::resolved`]),
 /// against the neighbouring speeds of its own road class (the slots are class-major).
 pub fn mark_resolved(speeds: &mut [SpeedOptimum]) {
     for class in speeds.chunk_by_mut(|a, b| a.class == b.class) {
         let ks: Vec<f64> = class.iter().map(|s| s.optimum.ks).collect();
         let ci: Vec<Option<[f64; 2]>> = class.iter().map(|s| s.ks_ci).collect();
-        for (s, r) in class.iter_mut().zip(analysis::resolved(&ks, &ci)) {
+        for (s, r) in class.iter_mut().zip(stats::resolved(&ks, &ci)) {
             s.resolved = r;
         }
     }
@@ -498,9 +389,10 @@ fn optimise(
                 speed: speeds[s],
                 class: (!config.study.classes.is_empty()).then_some(goal.classes[s]),
                 optimum: optima[s],
-                improvement_pct: analysis::improvement_pct(cl.j, opt.j),
+                improvement_pct: stats::improvement_pct(cl.j, opt.j),
                 improvement_stderr_pct: scores.per_road.as_ref().and_then(|p| {
-                    analysis::paired_gain_stderr(p.item(2 * s), p.item(2 * s + 1), &goal.weights)
+                    goal.weights
+                        .paired_gain_stderr(p.item(2 * s), p.item(2 * s + 1))
                 }),
                 opt,
                 opt_j_per_road: per_road_j(2 * s),
@@ -563,7 +455,7 @@ fn bootstrap(
     bulk: &mut dyn BulkObjective,
 ) -> Result<Vec<Option<Interval>>> {
     let speeds = config.speeds.values.len();
-    let ks = analysis::log_scan(gene.low, gene.high, config.search.scan_points);
+    let ks = stats::log_scan(gene.low, gene.high, config.search.scan_points);
     let items: Vec<Item> = (0..speeds)
         .flat_map(|speed| {
             ks.iter().map(move |&k| Item {
@@ -583,7 +475,7 @@ fn bootstrap(
             // speeds ran beside it (a shard, a round).
             let mut rng = ChaCha8Rng::seed_from_u64(config.search.seed ^ 0x5eed_b007);
             rng.set_stream(speed_ids[s] as u64);
-            analysis::bootstrap(&ks, &j, config.search.bootstrap, &mut rng)
+            stats::bootstrap(&ks, &j, config.search.bootstrap, &mut rng)
         })
         .collect())
 }

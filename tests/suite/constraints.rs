@@ -5,16 +5,16 @@
 use std::sync::Arc;
 use suspgpu::config::{Config, Genome, Models, Speeds};
 use suspgpu::eval::cpu::CpuEvaluator;
+use suspgpu::model::constraints::{Constraint, Constraints};
+use suspgpu::model::frequency::frequency_domain_summary;
 use suspgpu::model::frequency::FreqSum;
 use suspgpu::model::objective::Summary;
 use suspgpu::model::{Design, Parameter};
 use suspgpu::optim::OptimizerKind;
 use suspgpu::sim::Precision;
-use suspgpu::study::constraints::{Constraint, Constraints};
 use suspgpu::study::executor::Unobserved;
 use suspgpu::study::journal::Journal;
 use suspgpu::study::run::{run_study, ModelRun};
-use suspgpu::study::single::frequency_domain_summary;
 
 fn linear_config(speeds: &str, genome: Genome, constraints: Constraints) -> Config {
     let mut cfg = Config {

@@ -9,8 +9,9 @@ use suspgpu::config::{Config, Genome};
 use suspgpu::eval::{cpu::CpuEvaluator, Evaluator};
 use suspgpu::model::spencer::ControlLaw;
 use suspgpu::model::{Design, Model, QuarterCar, RoadClass, Spencer};
-use suspgpu::sim::control;
-use suspgpu::sim::kernel::{sampled, Lane, MrExactW, MrRk4, Shared, SpencerDamper, State, Stepper};
+use suspgpu::sim::kernel::{
+    command, sampled, Lane, MrExactW, MrRk4, Shared, SpencerDamper, State, Stepper,
+};
 use suspgpu::sim::{Integrator, Precision};
 
 /// Spencer's damper under the passive law at voltage v, with the coil settled at v from the
@@ -133,7 +134,7 @@ fn the_controller_holds_its_command_between_samples() {
                 s = sampled(stepper, &sh, &ln, s, n, period);
                 let t = n as f64 * h;
                 if n % period == 0 {
-                    assert_eq!(s.command, control::command($variant, &sh, &ln, &s), "step {n}");
+                    assert_eq!(s.command, command($variant, &sh, &ln, &s), "step {n}");
                     changes += usize::from(s.command != before);
                     (t0, coil0) = (t, s.coil);
                 } else {
@@ -216,7 +217,7 @@ fn each_law_commands_what_its_definition_says() {
                     vu,
                     ..State::default()
                 };
-                let got = control::command(*law, &sh, &ln, &s);
+                let got = command(*law, &sh, &ln, &s);
                 let want = hand(vs, vu);
                 assert!(
                     (got - want).abs() <= 1e-12 * vmax,

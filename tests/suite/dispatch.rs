@@ -9,7 +9,6 @@ use suspgpu::batch::{Item, Scenario};
 use suspgpu::eval::{cpu::CpuEvaluator, Evaluator};
 use suspgpu::model::{Design, Model, RoadClass, Spencer};
 use suspgpu::sim::dispatch::StepperKind;
-use suspgpu::sim::trace::trace;
 use suspgpu::sim::{Integrator, Precision};
 
 /// A short scenario that resolves to `kind`.
@@ -61,7 +60,7 @@ fn every_stepper_kind_resolves_and_the_trace_runs_the_batchs_stepper() {
             kind,
             "the scenario built for {kind:?}"
         );
-        let nodes = trace(&sc, &design, 0, 0, 1e9).unwrap();
+        let nodes = sc.trace(&design, 0, 0, 1e9).unwrap();
         let grid = sc.grid(20.0);
         assert_eq!(nodes.len() as u64, grid.total_steps() + 1, "{kind:?}");
         let tyre = sc.car.tyre_stiffness;

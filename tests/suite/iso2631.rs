@@ -4,13 +4,13 @@
 
 use crate::common::*;
 use suspgpu::eval::{cpu::CpuEvaluator, Evaluator};
+use suspgpu::model::frequency::frequency_domain_summary;
 use suspgpu::model::frequency::FreqSum;
 use suspgpu::model::iso2631::{wk_digital_gain, wk_gain};
 use suspgpu::model::road::Harmonics;
 use suspgpu::model::{Design, Model, QuarterCar, RoadClass, RoadPsd, Weights};
 use suspgpu::sim::kernel::{weigh, Weighting, WkState};
 use suspgpu::sim::{Integrator, Precision, Real};
-use suspgpu::study::single::frequency_domain_summary;
 
 /// |Wk(f)|² from Annex A written in real arithmetic in Hz, section by section: the squared
 /// magnitudes of the standard's four transfer functions at s = j2πf (the 2π cancels in each).

@@ -12,7 +12,6 @@ use suspgpu::model::{Design, Model, RoadClass, Spencer};
 use suspgpu::output::figures::{force_velocity_figure, laws_j_figure};
 use suspgpu::output::files::{LawRow, StudyOutput};
 use suspgpu::sim::kernel::{damper_rates, Coefficients, Lane, Shared};
-use suspgpu::sim::trace::trace;
 use suspgpu::sim::{Integrator, Precision};
 
 /// A short study's flags: 3 roads of 20 m, a small GA, the CPU.
@@ -200,7 +199,7 @@ fn the_trace_is_the_kernels_trajectory() {
         blend: 0.6,
         ..Design::default()
     };
-    let nodes = trace(&sc, &design, 0, 1, 1e9).unwrap();
+    let nodes = sc.trace(&design, 0, 1, 1e9).unwrap();
     let sh = Shared::<f64>::new(&sc.car, &sc.damper);
     let ln = Lane::<f64>::new(Model::Mr, &sc.damper, &design);
     for n in &nodes {
@@ -246,7 +245,7 @@ fn the_trace_is_the_kernels_trajectory() {
     let loop_of = |damper| {
         let mut s = sc.clone();
         s.damper = damper;
-        trace(&s, &passive, 0, 0, 2.0).unwrap()
+        s.trace(&passive, 0, 0, 2.0).unwrap()
     };
     let (a, b) = (
         loop_of(spencer.damper(ControlLaw::Passive)),

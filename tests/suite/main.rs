@@ -14,6 +14,7 @@ mod gpu;
 mod help;
 mod iso2631;
 mod laws;
+mod layers;
 mod metric_set;
 mod optim;
 mod pareto;

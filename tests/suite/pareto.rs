@@ -181,13 +181,13 @@ mod study {
     use std::sync::Arc;
     use suspgpu::config::{Config, Models, Objectives, Speeds};
     use suspgpu::eval::cpu::CpuEvaluator;
+    use suspgpu::model::frequency::frequency_domain_summary;
     use suspgpu::model::frequency::FreqSum;
     use suspgpu::sim::Precision;
     use suspgpu::study::executor::Unobserved;
     use suspgpu::study::journal::Journal;
     use suspgpu::study::pareto::{run_fronts, ParetoRun};
     use suspgpu::study::run::run_study;
-    use suspgpu::study::single::frequency_domain_summary;
 
     fn fronts(cfg: &Config) -> Vec<ParetoRun> {
         cfg.validate().unwrap();

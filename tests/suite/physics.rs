@@ -362,7 +362,7 @@ fn rk4_past_its_stability_limit_is_caught_by_the_half_step_check() {
     let roads = roads(RoadClass::C, 1, 9);
     let sc = scenario(Model::Mr, roads, &[40.0], Integrator::Rk4, 1e-4);
     let items = items(&[16_000.0], 1);
-    let check = suspgpu::study::single::check_accuracy(
+    let check = suspgpu::study::objective::check_accuracy(
         &mut CpuEvaluator::new(Precision::F64),
         &prepare(sc).into(),
         &items,

@@ -4,16 +4,16 @@
 use std::sync::Arc;
 use suspgpu::config::{Config, Models, Speeds};
 use suspgpu::eval::cpu::CpuEvaluator;
+use suspgpu::model::frequency::frequency_domain_summary;
 use suspgpu::model::frequency::FreqSum;
 use suspgpu::model::{Design, QuarterCar};
 use suspgpu::optim::OptimizerKind;
 use suspgpu::output::files::ResultRow;
 use suspgpu::sim::Precision;
-use suspgpu::study::analysis::curve_minimum;
+use suspgpu::stats::curve_minimum;
 use suspgpu::study::executor::Unobserved;
 use suspgpu::study::journal::Journal;
 use suspgpu::study::run::{run_study, ModelRun};
-use suspgpu::study::single::frequency_domain_summary;
 
 fn linear_config(optimizer: OptimizerKind) -> Config {
     let mut cfg = Config {

@@ -2,6 +2,7 @@
 //! quantity and unit. The builders of the figures produce it and the tests read it; only
 //! [`render`](super::render) turns it into SVG.
 
+use crate::model::objective::Method;
 use crate::model::{Model, Objective};
 
 /// Colours (RGB).
@@ -241,5 +242,13 @@ impl Figure {
             title,
             panels,
         }
+    }
+}
+
+/// How the runs of a study were evaluated, for a title.
+pub(super) fn method_text(method: Method, realisations: usize) -> String {
+    match method {
+        Method::Freq => "frequency domain".into(),
+        Method::Time => format!("time domain, {realisations} roads"),
     }
 }

@@ -1,8 +1,9 @@
 //! The figures of a comparison of control laws: J* against speed per law with the gain over the
 //! best passive design, and the damper's force–velocity loops.
 
-use super::data::{num, Axis, Figure, Panel, Rgb, Series, Stroke, BLUE, GREEN, GREY, ORANGE, RED};
-use super::study::method_text;
+use super::data::{
+    method_text, num, Axis, Figure, Panel, Rgb, Series, Stroke, BLUE, GREEN, GREY, ORANGE, RED,
+};
 use crate::model::{ControlLaw, Objective};
 use crate::output::files::StudyOutput;
 use crate::study::laws::{ForceLoop, LawOptimum};

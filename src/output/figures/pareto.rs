@@ -3,8 +3,9 @@
 //! circle) of each speed on the same axes.
 
 use super::data::{num, ramp, Axis, Figure, Panel, Series, Stroke, BLACK, GREY};
+use crate::model::objective::ParetoObjective;
 use crate::output::files::StudyOutput;
-use crate::study::pareto::{FrontPoint, ParetoObjective, ParetoRun};
+use crate::study::pareto::{FrontPoint, ParetoRun};
 
 /// One figure per model with fronts.
 pub fn pareto_figures(out: &StudyOutput) -> Vec<Figure> {

@@ -4,8 +4,8 @@
 
 use super::axis::power_of_ten;
 use super::data::{
-    num, ramp, run_color, sig4, Axis, Band, Figure, Panel, Rgb, Series, Stroke, BLACK, BLUE, GREY,
-    ORANGE,
+    method_text, num, ramp, run_color, sig4, Axis, Band, Figure, Panel, Rgb, Series, Stroke, BLACK,
+    BLUE, GREY, ORANGE,
 };
 use super::road::{psd_name, road_profiles_figure, road_psd_figure};
 use crate::config::Method;
@@ -268,14 +268,6 @@ fn gain_panel(r: &ModelRun, m: Measure) -> Panel {
             )
             .markers(),
         ],
-    }
-}
-
-/// How the runs of a study were evaluated, for a title.
-pub(super) fn method_text(method: Method, realisations: usize) -> String {
-    match method {
-        Method::Freq => "frequency domain".into(),
-        Method::Time => format!("time domain, {realisations} roads"),
     }
 }
 

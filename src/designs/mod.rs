@@ -3,17 +3,19 @@
 //! [`TABLE_MEMORY`], and the evaluator (GPU buffers, compiled pipelines) kept, so each call is
 //! one batch of designs × speeds × roads, split into chunks of designs that bound the working
 //! memory; the per-road results are refused up front beyond [`crate::batch::RESULT_MEMORY`]. `suspgpu eval --designs` and the Python package are thin
-//! layers over [`DesignEvaluator`] and [`frequency_domain`].
+//! layers over [`DesignEvaluator`] and [`frequency_domain`]; [`single`] is one design at every
+//! speed, for `eval`.
+
+pub mod single;
 
 use crate::batch::{check_results, Chunked, Item, TABLE_MEMORY};
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::eval::select::Backend;
 use crate::eval::Evaluator;
-use crate::model::frequency::FreqSum;
+use crate::model::frequency::{frequency_domain_summary, FreqSum};
 use crate::model::objective::Summary;
 use crate::model::{Design, Metrics, Model, QuarterCar, Weights};
-use crate::study::single::frequency_domain_summary;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;

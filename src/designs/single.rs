@@ -2,9 +2,9 @@
 //! linear model, in the frequency domain.
 
 use crate::batch::{Item, Prepared};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::eval::Evaluator;
-use crate::model::frequency::{gaussian_exceedance, variances, FreqSum, LinearResponse};
+use crate::model::frequency::{frequency_domain_summary, FreqSum};
 use crate::model::objective::Summary;
 use crate::model::road::Harmonics;
 use crate::model::{Design, QuarterCar, RoadPsd, Weights};
@@ -95,51 +95,6 @@ pub fn time_domain(
         .collect())
 }
 
-/// The linear model's metrics at speed v from the road PSD (paper eq. 9); a_w from the Wk-weighted
-/// sprung-mass force, a_w² = ∫ |Wk|² |H_sprung|² S dΩ / m_s². Travel peak is not defined for a
-/// Gaussian process and is reported as 0; lift-off is the Gaussian tail.
-pub fn frequency_domain_summary(
-    car: &QuarterCar,
-    design: &Design,
-    psd: &RoadPsd,
-    harmonics: &Harmonics,
-    speed: f64,
-    form: FreqSum,
-    weights: &Weights,
-) -> Result<Summary> {
-    let v = variances(
-        &LinearResponse::new(car, design),
-        psd,
-        harmonics,
-        speed,
-        form,
-    )
-    .map_err(|e| {
-        Error::invalid(
-            "linear-model inputs",
-            format!(
-                "v = {speed:?} m/s, ks = {:?} N/m, c = {:?} N s/m, S(Ω0) = {:?} m³, m_s = {:?} kg, m_u = {:?} kg, k_t = {:?} N/m",
-                design.ks, design.damping, psd.s0, car.sprung_mass, car.unsprung_mass, car.tyre_stiffness
-            ),
-            &format!("{e}: the inputs are out of the range the frequency domain can evaluate"),
-        )
-    })?;
-    let j1_wk = v.weighted.sqrt();
-    let j1 = weights.comfort_measure.pick(v.sprung.sqrt(), j1_wk);
-    let j2 = v.tyre.sqrt();
-    Ok(Summary {
-        j: weights.combine(j1, j2),
-        j1,
-        j2,
-        a_w: j1_wk / car.sprung_mass,
-        j_stderr: 0.0,
-        travel_rms: v.travel.sqrt(),
-        travel_peak: 0.0,
-        lift_off_fraction: gaussian_exceedance(car.static_wheel_load(), j2),
-        failed: 0,
-    })
-}
-
 /// `design` at every speed, frequency domain (linear model).
 pub fn frequency_domain(
     car: &QuarterCar,
@@ -161,4 +116,3 @@ pub fn frequency_domain(
         })
         .collect()
 }
-pub use super::objective::{check_accuracy, AccuracyCheck};

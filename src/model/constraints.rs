@@ -8,7 +8,7 @@
 //! of the tyre load beyond the static wheel load, and the peak travel is the level that |x|
 //! exceeds 0.27 % of the time, [`GAUSSIAN_PEAK_SIGMAS`] standard deviations.
 
-use crate::config::Method;
+use super::objective::Method;
 use crate::error::{positive, Error, Result};
 use crate::model::objective::Summary;
 use crate::optim::Fitness;
