@@ -59,7 +59,7 @@ sample_rustc() {
 gib() { echo "$1" | awk '{printf "%.1f GiB", $1 / 1048576}'; }
 
 # The library's rlib, newest first (one file: features do not split the build).
-rlib() { ls -t "$target"/release/deps/libsuspgpu-*.rlib 2>/dev/null | head -1 | xargs -r stat -c '%n %Y'; }
+rlib() { { ls -t "$target"/release/deps/libsuspgpu-*.rlib 2>/dev/null || true; } | head -1 | xargs -r stat -c '%n %Y'; }
 
 # stage NAME CARGO_ARGS...: one timed cargo command and its table row.
 stage() {
