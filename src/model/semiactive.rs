@@ -7,7 +7,8 @@ use super::vehicle::Parameter;
 use crate::error::{non_negative, positive, Error, Result};
 use serde::{Deserialize, Serialize};
 
-/// How the command voltage v is chosen from the state (per pipeline, never per step).
+/// How the command voltage v is chosen from the state (where the controller samples, never per
+/// step).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum ControlLaw {
