@@ -59,7 +59,8 @@ class Results:
         """Mean RMS suspension travel, m."""
     @property
     def travel_peak(self) -> npt.NDArray[np.float64]:
-        """Largest |suspension travel| over the roads, m (0 in the frequency domain)."""
+        """Largest |suspension travel| over the roads, m (in the frequency domain 3 × the RMS
+        travel, the level the Gaussian travel exceeds 0.27 % of the time)."""
     @property
     def lift_off_fraction(self) -> npt.NDArray[np.float64]:
         """Mean fraction of time the tyre would leave the road."""

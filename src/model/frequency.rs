@@ -1,6 +1,7 @@
 //! The linear quarter car in the frequency domain (paper eq. 9, MODEL.md §4): the variance of a
 //! response is ∫ |H(2π v Ω)|² S(Ω) dΩ, Ω in cycles/m; its RMS is the square root.
 
+use super::constraints::GAUSSIAN_PEAK_SIGMAS;
 use super::iso2631;
 use super::objective::{Summary, Weights};
 use super::road::{Harmonics, RoadPsd};
@@ -286,8 +287,10 @@ fn erfc(x: f64) -> f64 {
     }
 }
 /// The linear model's metrics at speed v from the road PSD (paper eq. 9); a_w from the Wk-weighted
-/// sprung-mass force, a_w² = ∫ |Wk|² |H_sprung|² S dΩ / m_s². Travel peak is not defined for a
-/// Gaussian process and is reported as 0; lift-off is the Gaussian tail.
+/// sprung-mass force, a_w² = ∫ |Wk|² |H_sprung|² S dΩ / m_s². A Gaussian process has no
+/// largest value: the peak travel is the level exceeded 0.27 % of the time,
+/// [`GAUSSIAN_PEAK_SIGMAS`] × the RMS travel (what the constraints hold it to); lift-off is the
+/// Gaussian tail.
 pub fn frequency_domain_summary(
     car: &QuarterCar,
     design: &Design,
@@ -324,7 +327,7 @@ pub fn frequency_domain_summary(
         a_w: j1_wk / car.sprung_mass,
         j_stderr: 0.0,
         travel_rms: v.travel.sqrt(),
-        travel_peak: 0.0,
+        travel_peak: GAUSSIAN_PEAK_SIGMAS * v.travel.sqrt(),
         lift_off_fraction: gaussian_exceedance(car.static_wheel_load(), j2),
         failed: 0,
     })

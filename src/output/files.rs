@@ -64,7 +64,8 @@ pub fn write_error(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
 
 /// Writes `contents` to `path` atomically: a temporary file in the same folder, renamed over
 /// `path` once complete (removed on any error). Never writes through what is not a regular
-/// file (a device such as /dev/null, a folder, a link).
+/// file (a device such as /dev/null, a folder, a link). The file gets the mode any new file
+/// gets (0666 less the umask; a temporary file alone would be 0600).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
     if let Ok(m) = std::fs::symlink_metadata(path) {
         if !m.is_file() {
@@ -79,11 +80,11 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".suspgpu-")
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(write_error(path))?;
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".suspgpu-").suffix(".tmp");
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+    let mut tmp = builder.tempfile_in(dir).map_err(write_error(path))?;
     tmp.write_all(contents).map_err(write_error(path))?;
     tmp.persist(path).map_err(|e| Error::Write {
         path: path.to_path_buf(),

@@ -142,11 +142,15 @@ fn refuse_other_runs(target: &Path, resuming: bool, force: bool) -> Result<()> {
     if entries.is_empty() || resuming || force {
         return Ok(());
     }
-    Err(Error::invalid(
-        "out",
-        target.display(),
-        "holds another run's results: use --force to replace them, or another --out",
-    ))
+    let why = if entries.iter().any(|n| n == CHECKPOINT_FILE) {
+        format!(
+            "holds an unfinished run's checkpoint: use --resume {} to finish it, --force to start over, or another --out",
+            target.display()
+        )
+    } else {
+        "holds another run's results: use --force to replace them, or another --out".to_string()
+    };
+    Err(Error::invalid("out", target.display(), &why))
 }
 
 #[cfg(test)]

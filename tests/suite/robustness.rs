@@ -291,3 +291,95 @@ fn a_study_in_road_chunks_runs_end_to_end() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Result files get the mode any new file gets under the caller's umask (0644 under 022, 0600
+/// under 077), also where they replace an older file, and not the 0600 of a temporary file.
+#[cfg(unix)]
+#[test]
+fn result_files_follow_the_umask() {
+    use crate::common::cli::{Scratch, BIN};
+    use std::os::unix::fs::PermissionsExt;
+    let dir = Scratch::new("umask");
+    let out = dir.path("road.csv");
+    let mode = |umask: &str| {
+        let script = format!("umask {umask} && exec \"$0\" \"$@\"");
+        let status = std::process::Command::new("sh")
+            .args([
+                "-c", &script, BIN, "road", "--speeds", "10", "--length", "20",
+            ])
+            .arg("--out")
+            .arg(&out)
+            .env_remove("SUSPGPU_BACKEND")
+            .status()
+            .expect("sh runs");
+        assert!(status.success(), "road under umask {umask}: {status:?}");
+        let svg = out.with_extension("svg");
+        let modes =
+            [&out, &svg].map(|p| std::fs::metadata(p).unwrap().permissions().mode() & 0o777);
+        assert_eq!(modes[0], modes[1], "the CSV and its figure");
+        modes[0]
+    };
+    assert_eq!(mode("022"), 0o644);
+    // Replacing the 0644 file: the new one takes the umask's mode, not the old one's.
+    assert_eq!(mode("077"), 0o600);
+    assert_eq!(mode("022"), 0o644);
+}
+
+/// A folder that a killed run left with its checkpoint is refused with a pointer to --resume
+/// (the folder of a finished run has no checkpoint: the study removes it); one with results only
+/// points to --force.
+#[test]
+fn an_unfinished_runs_folder_points_to_resume() {
+    use crate::common::cli::{usage_error, Scratch};
+    let dir = Scratch::new("unfinished");
+    let out = dir.path("study");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("checkpoint.json"), "{}").unwrap();
+    let folder = out.to_str().unwrap();
+    let args = ["run", "--backend", "cpu", "--speeds", "10", "--out", folder];
+    let resume = format!("--resume {folder}");
+    usage_error(&args, &["unfinished run's checkpoint", &resume, "--force"]);
+    std::fs::remove_file(out.join("checkpoint.json")).unwrap();
+    std::fs::write(out.join("results.json"), "{}").unwrap();
+    let line = usage_error(&args, &["holds another run's results", "--force"]);
+    assert!(!line.contains("--resume"), "{line}");
+}
+
+/// The frequency domain's peak travel is the level the Gaussian travel exceeds 0.27 % of the
+/// time, 3 × its RMS (as the constraints read it), in `eval` and in `eval --designs`; never 0
+/// beside a non-zero RMS.
+#[test]
+fn frequency_domain_peak_travel_is_three_rms() {
+    use crate::common::cli::{json, num, ok, results, Scratch};
+    let v = json(&ok(&[
+        "eval", "--model", "linear", "--speeds", "10,30", "--json",
+    ]));
+    for r in results(&v) {
+        let (rms, peak) = (num(r, "travel_rms"), num(r, "travel_peak"));
+        assert!(rms > 0.0 && peak == 3.0 * rms, "{r}");
+    }
+    let dir = Scratch::new("freq_peak");
+    let designs = dir.file("designs.csv", "ks,c\n16000,1425\n");
+    let designs = designs.to_str().unwrap();
+    let csv = ok(&[
+        "eval",
+        "--model",
+        "linear",
+        "--speeds",
+        "10",
+        "--designs",
+        designs,
+    ]);
+    let rows: Vec<&str> = csv.lines().collect();
+    let header: Vec<&str> = rows[0].split(',').collect();
+    let at = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let row: Vec<f64> = rows[1]
+        .split(',')
+        .map(|x| x.parse().unwrap_or(f64::NAN))
+        .collect();
+    let (rms, peak) = (row[at("travel_rms_m")], row[at("travel_peak_m")]);
+    assert!(
+        rms > 0.0 && (peak - 3.0 * rms).abs() <= 1e-12 * peak,
+        "{csv}"
+    );
+}
