@@ -409,12 +409,32 @@ struct Sums<P: Pack> {
 }
 
 impl<P: Pack> Sums<P> {
-    /// A node's metrics, with the Wk cascade compiled in (`WK`) or not.
+    /// A node's metrics, with the Wk cascade compiled in (`WK`) or not, then the fold of the
+    /// plain sums where `fold`.
     #[inline(always)]
-    fn add<const WK: bool>(&mut self, sh: &Shared<P::Scalar>, st: &State<P>, r: &Rates<P>) {
+    fn add<const WK: bool>(
+        &mut self,
+        sh: &Shared<P::Scalar>,
+        st: &State<P>,
+        r: &Rates<P>,
+        fold: bool,
+    ) {
         let weighted = weighted_force::<P, WK>(&self.wk, &mut self.wk_state, r.sprung_force);
         if let Some(wgt) = self.wgt {
             self.part.add::<WK>(sh, r, weighted, st.zs - st.zu, wgt);
+        }
+        if fold {
+            self.acc.fold::<WK>(&mut self.part);
+        }
+    }
+
+    /// A node's metrics, the branch on the metric set taken once per node.
+    #[inline(always)]
+    fn add_node(&mut self, sh: &Shared<P::Scalar>, st: &State<P>, r: &Rates<P>, fold: bool) {
+        if self.weighing {
+            self.add::<true>(sh, st, r, fold);
+        } else {
+            self.add::<false>(sh, st, r, fold);
         }
     }
 
@@ -423,13 +443,7 @@ impl<P: Pack> Sums<P> {
     #[inline(always)]
     fn last(mut self, sh: &Shared<P::Scalar>, st: &State<P>, r: &Rates<P>) -> Accumulator<P> {
         self.wgt = Some(P::Scalar::of(0.5));
-        if self.weighing {
-            self.add::<true>(sh, st, r);
-            self.acc.fold::<true>(&mut self.part);
-        } else {
-            self.add::<false>(sh, st, r);
-            self.acc.fold::<false>(&mut self.part);
-        }
+        self.add_node(sh, st, r, true);
         self.acc
     }
 }
@@ -437,18 +451,7 @@ impl<P: Pack> Sums<P> {
 impl<P: Pack> Nodes<P> for Sums<P> {
     #[inline(always)]
     fn node(&mut self, sh: &Shared<P::Scalar>, n: usize, st: &State<P>, r: &Rates<P>) {
-        let fold = n % FOLD == FOLD - 1;
-        if self.weighing {
-            self.add::<true>(sh, st, r);
-            if fold {
-                self.acc.fold::<true>(&mut self.part);
-            }
-        } else {
-            self.add::<false>(sh, st, r);
-            if fold {
-                self.acc.fold::<false>(&mut self.part);
-            }
-        }
+        self.add_node(sh, st, r, n % FOLD == FOLD - 1);
     }
 }
 
@@ -457,10 +460,9 @@ impl<P: Pack> Nodes<P> for Sums<P> {
 /// Both slices hold exactly `P::LANES` entries. With [`MetricSet::All`] m_s z̈_s, the force J1
 /// reads, runs through the Wk cascade at every node, the warm-up's included, from rest (Wk is
 /// linear: the weighted force is m_s times the weighted z̈_s, and one multiply per node less);
-/// without it the cascade is skipped. The
-/// sums of each [`FOLD`] nodes are folded into the compensated sums after the block's last node
-/// (n % FOLD = FOLD - 1) and at the end. The shader's `integrate` loops over the same nodes with
-/// `Grid::weight` per node.
+/// without it the cascade is skipped. The sums of each [`FOLD`] nodes are folded into the
+/// compensated sums after the block's last node (n % FOLD = FOLD - 1) and at the end. The
+/// shader's `integrate` loops over the same nodes with `Grid::weight` per node.
 #[inline(always)]
 pub fn integrate_block<P: Pack, S: Stepper>(
     stepper: S,
