@@ -1,10 +1,8 @@
-use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let _runtime_dir = suspgpu::eval::ensure_runtime_dir();
-    let cli = suspgpu::cli::Cli::parse();
-    match suspgpu::cli::run(cli) {
+    match suspgpu::cli::main() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

@@ -78,6 +78,17 @@ pub fn emit(text: &str) -> Result<()> {
     }
 }
 
+/// Parses the command line (exit 2 with clap's message on bad flags) and runs the command.
+pub fn main() -> Result<()> {
+    use clap::FromArgMatches;
+    let matches = Cli::command().get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    if let Some(("run", run)) = matches.subcommand() {
+        run::check_resume_flags(run)?;
+    }
+    self::run(cli)
+}
+
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {

@@ -3,9 +3,11 @@
 use super::args::{load_study_config, BackendArgs, PhysicsArgs};
 use crate::config::{Config, Genome, Method, Models, Objectives, Shard};
 use crate::error::{Error, Result};
+use crate::eval::select::{self, Backend};
+use crate::eval::Evaluator;
 use crate::model::objective::ParetoObjective;
 use crate::optim::OptimizerKind;
-use crate::output::checkpoint::{Checkpoint, Checkpointer};
+use crate::output::checkpoint::{Checkpoint, Checkpointer, RunOn};
 use crate::output::files::{
     default_out_dir, pareto_rows, to_csv, write_atomic, write_error, write_study, StudyOutput,
 };
@@ -14,9 +16,8 @@ use crate::output::progress::ProgressLine;
 use crate::output::table::study_table;
 use crate::study::executor::Both;
 use crate::study::journal::Journal;
-use crate::study::laws::{compared, run_laws};
-use crate::study::pareto::{run_fronts, summary_lines};
-use crate::study::run::run_study;
+use crate::study::pareto::summary_lines;
+use crate::study::{Outcome, Plan};
 use clap::Args;
 use signal_hook::consts::{SIGINT, SIGTERM};
 use std::path::PathBuf;
@@ -126,9 +127,10 @@ pub struct RunArgs {
     /// Keep the GA's best as it is: no local refinement by Brent's method on the same roads.
     #[arg(long, help_heading = "Genetic algorithm")]
     pub no_polish: bool,
-    /// Continue the interrupted study in DIR from its checkpoint.json (its configuration, its
-    /// output folder; no other flag applies).
-    #[arg(long, value_name = "DIR", exclusive = true, help_heading = "Output")]
+    /// Continue the interrupted study in DIR from its checkpoint.json: its configuration, its
+    /// output folder, and the backend and adapter it ran on (or --backend/--adapter, which may
+    /// change the last bits); no other flag applies.
+    #[arg(long, value_name = "DIR", help_heading = "Output")]
     pub resume: Option<PathBuf>,
     /// Output folder [default: a new folder suspgpu-out/run-<UTC time>].
     #[arg(short, long, value_name = "DIR", help_heading = "Output")]
@@ -288,11 +290,6 @@ impl RunArgs {
         if self.out.is_some() {
             cfg.study.out = self.out.clone();
         }
-        cfg.validate()?;
-        crate::study::laws::check(&cfg)?;
-        for law in compared(&cfg) {
-            cfg.with_law(law).validate()?;
-        }
         Ok(cfg)
     }
 }
@@ -332,84 +329,107 @@ fn study(a: &RunArgs, started: SystemTime) -> Result<(PathBuf, Checkpoint)> {
             started: humantime::format_rfc3339_seconds(started).to_string(),
             config: cfg,
             journal: Journal::default(),
+            backend: None,
         },
     ))
 }
 
+/// The flags that apply beside `--resume`: which backend continues, and the progress.
+const WITH_RESUME: [&str; 4] = ["resume", "backend", "adapter", "quiet"];
+
+/// Refuses, beside `--resume`, a flag that would change the study (its checkpoint's
+/// configuration is the one that runs).
+pub fn check_resume_flags(matches: &clap::ArgMatches) -> Result<()> {
+    if !matches.contains_id("resume") {
+        return Ok(());
+    }
+    let run = <RunArgs as clap::Args>::augment_args(clap::Command::new("run"));
+    let given = run
+        .get_arguments()
+        .map(|a| a.get_id().as_str())
+        .find(|&id| {
+            !WITH_RESUME.contains(&id)
+                && matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine)
+        });
+    match given {
+        Some(id) => Err(Error::invalid(
+            &id.replace('_', "-"),
+            "(given with --resume)",
+            "a resumed study runs its checkpoint's configuration: beside --resume only --backend, --adapter and --quiet apply",
+        )),
+        None => Ok(()),
+    }
+}
+
+/// The evaluator: the flags' backend for a new study; for a resumed one the backend and adapter
+/// its checkpoint names, or, with `--backend`, the one asked for, with a note that the bits may
+/// differ from an uninterrupted run.
+fn evaluator(a: &RunArgs, checkpoint: &mut Checkpoint) -> Result<(Box<dyn Evaluator>, String)> {
+    let precision = checkpoint.config.integration.precision;
+    let Some(ran) = checkpoint.backend.clone().filter(|_| a.resume.is_some()) else {
+        let (evaluator, reason) = a.backend.open(precision)?;
+        checkpoint.backend = Some(RunOn::of(evaluator.as_ref()));
+        return Ok((evaluator, reason));
+    };
+    if a.backend.backend.is_some() || a.backend.adapter.is_some() {
+        let (evaluator, reason) = a.backend.open(precision)?;
+        let now = RunOn::of(evaluator.as_ref());
+        if now != ran {
+            eprintln!(
+                "note: the study started on {}; it continues on {}: its results may differ in the last bits from an uninterrupted run's",
+                ran.device, now.device
+            );
+        }
+        return Ok((evaluator, reason));
+    }
+    let filter = (ran.backend == Backend::Gpu).then(|| ran.adapter_name());
+    select::open(ran.backend, filter, precision)
+        .map(|(evaluator, reason)| (evaluator, format!("{reason} (as the checkpoint ran)")))
+        .map_err(|e| {
+            Error::invalid(
+                "resume",
+                &ran.device,
+                &format!(
+                    "is the backend this study ran on, and it cannot open here ({e}): resume where it is, or give --backend (cpu, or gpu with --adapter) to continue elsewhere; the results may then differ in the last bits"
+                ),
+            )
+        })
+}
+
 pub fn run(a: RunArgs) -> Result<()> {
     let start = Instant::now();
-    let (dir, checkpoint) = study(&a, SystemTime::now())?;
-    let cfg = checkpoint.config.clone();
-    let roads = Arc::new(cfg.road.build()?);
-    let laws = compared(&cfg);
-    // A comparison of laws plans and reports its damper as its passive baseline's.
-    let single = laws
-        .first()
-        .map_or_else(|| cfg.clone(), |&l| cfg.with_law(l));
-    crate::study::objective::memory_plan(&single, &roads)?;
+    let (dir, mut checkpoint) = study(&a, SystemTime::now())?;
+    let plan = crate::study::plan(&checkpoint.config)?;
     let folder = RunFolder::open(&dir, a.resume.is_some(), a.force)?;
-    let (mut evaluator, reason) = a.backend.open(cfg.integration.precision)?;
+    let (mut evaluator, reason) = evaluator(&a, &mut checkpoint)?;
     if !a.quiet {
         eprintln!("{reason}");
     }
     let journal = checkpoint.journal.clone();
     let mut progress = ProgressLine::new(a.quiet);
-    let mut keeper = Checkpointer::new(
-        &dir,
-        checkpoint,
-        cfg.study.checkpoint_every,
-        stop_on_signals()?,
-    );
+    let every = plan.config.study.checkpoint_every;
+    let mut keeper = Checkpointer::new(&dir, checkpoint, every, stop_on_signals()?);
     let observer = &mut Both(&mut progress, &mut keeper);
-    let result = match laws.is_empty() {
-        true => run_study(&cfg, roads.clone(), evaluator.as_mut(), observer, &journal)
-            .map(|runs| (runs, None, Vec::new())),
-        false => run_laws(&cfg, roads.clone(), evaluator.as_mut(), observer, &journal)
-            .map(|s| (s.runs, Some(s.results), s.notes)),
-    };
-    let (runs, law_results, law_notes, partial) = match result {
-        Ok((runs, results, notes)) => (runs, results, notes, None),
-        Err(e @ Error::Interrupted { .. }) => (
-            keeper.checkpoint.journal.runs.clone(),
-            None,
-            Vec::new(),
-            Some(e),
-        ),
-        Err(e) => return Err(e),
-    };
-    let c = &keeper.checkpoint;
-    let mut out = StudyOutput {
-        tool: "suspgpu".into(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        command_line: c.command_line.clone(),
-        started: c.started.clone(),
-        partial: partial.is_some(),
-        backend: evaluator.backend(),
-        adapter: evaluator.device(),
-        backend_reason: reason,
-        realisations: roads.len(),
-        damper_static_preload: Some(single.mr_damper()?.static_preload()),
-        config: cfg.clone(),
-        wall_s: 0.0,
-        runs,
-        pareto: Vec::new(),
-        laws: law_results,
-        notes: Vec::new(),
-    };
-    out.notes = crate::study::notes(&out.runs, roads.len());
-    out.notes.extend(law_notes);
+    let outcome = crate::study::run(&plan, evaluator.as_mut(), observer, &journal)?;
+    if outcome.interrupted.is_some() {
+        keeper.save()?;
+    }
+    let out = study_output(
+        &plan,
+        outcome.clone(),
+        &keeper.checkpoint,
+        evaluator.as_ref(),
+        reason,
+        &dir,
+        start,
+    )?;
     for line in crate::study::infeasible_notes(&out.runs) {
         eprintln!("warning: {line}");
     }
-    if partial.is_some() {
-        out.notes.insert(0, format!("PARTIAL: the study was interrupted; these are its complete runs; continue with `suspgpu run --resume {}`", dir.display()));
-    }
-    if let (Objectives::Pareto, None) = (cfg.study.objective, &partial) {
-        out.pareto = run_fronts(&cfg, &roads, evaluator.as_mut(), &out.runs)?;
+    if !out.pareto.is_empty() {
         let path = folder.staging().join("pareto.csv");
         write_atomic(&path, to_csv(&pareto_rows(&out.pareto)).as_bytes())?;
     }
-    out.wall_s = start.elapsed().as_secs_f64();
     write_study(folder.staging(), &out)?;
     let written = crate::output::report::write_figures_and_report(folder.staging(), &out)?;
     for s in &written.skipped {
@@ -428,13 +448,47 @@ pub fn run(a: RunArgs) -> Result<()> {
             .collect::<Vec<_>>()
             .join(", ")
     ))?;
-    if let Some(e) = partial {
+    if let Some(signal) = outcome.interrupted {
         eprintln!(
             "interrupted: the checkpoint is in {}; continue with `suspgpu run --resume {}`",
             keeper.path().display(),
             dir.display()
         );
-        return Err(e);
+        return Err(Error::Interrupted { signal });
     }
     std::fs::remove_file(keeper.path()).map_err(write_error(keeper.path()))
+}
+
+/// results.json of `outcome`: what ran, on what, and what it found.
+fn study_output(
+    plan: &Plan,
+    outcome: Outcome,
+    checkpoint: &Checkpoint,
+    evaluator: &dyn Evaluator,
+    backend_reason: String,
+    dir: &std::path::Path,
+    start: Instant,
+) -> Result<StudyOutput> {
+    let mut notes = outcome.notes;
+    if outcome.interrupted.is_some() {
+        notes.insert(0, format!("PARTIAL: the study was interrupted; these are its complete runs and fronts; continue with `suspgpu run --resume {}`", dir.display()));
+    }
+    Ok(StudyOutput {
+        tool: "suspgpu".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        command_line: checkpoint.command_line.clone(),
+        started: checkpoint.started.clone(),
+        partial: outcome.interrupted.is_some(),
+        backend: evaluator.backend(),
+        adapter: evaluator.device(),
+        backend_reason,
+        realisations: plan.roads.len(),
+        damper_static_preload: Some(plan.baseline.mr_damper()?.static_preload()),
+        config: plan.config.clone(),
+        wall_s: start.elapsed().as_secs_f64(),
+        runs: outcome.runs,
+        pareto: outcome.fronts,
+        laws: outcome.laws,
+        notes,
+    })
 }

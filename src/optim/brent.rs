@@ -11,6 +11,7 @@
 
 use super::{
     check_told, mean_finite, minimize, validate_genes, AskTell, Fitness, Gene, GenerationRecord,
+    Minimizer,
 };
 use crate::error::{positive, Error, Result};
 use serde::{Deserialize, Serialize};
@@ -296,6 +297,8 @@ fn first_point(gene: &Gene) -> f64 {
 }
 
 impl AskTell for Brent {
+    type Told = Fitness;
+
     fn ask(&mut self) -> Vec<Vec<f64>> {
         let Some(next) = self.next else {
             return Vec::new();
@@ -326,13 +329,6 @@ impl AskTell for Brent {
         Ok(())
     }
 
-    fn best(&self) -> (Vec<f64>, Fitness) {
-        match self.best {
-            Some((x, fitness)) => (vec![x], fitness),
-            None => (vec![first_point(&self.gene)], Fitness::FAILED),
-        }
-    }
-
     fn is_done(&self) -> bool {
         self.next.is_none()
     }
@@ -344,6 +340,19 @@ impl AskTell for Brent {
     /// One cost per generation.
     fn evaluations(&self) -> usize {
         self.history.len()
+    }
+
+    fn lowest(&self) -> f64 {
+        self.best().1.cost
+    }
+}
+
+impl Minimizer for Brent {
+    fn best(&self) -> (Vec<f64>, Fitness) {
+        match self.best {
+            Some((x, fitness)) => (vec![x], fitness),
+            None => (vec![first_point(&self.gene)], Fitness::FAILED),
+        }
     }
 
     fn history(&self) -> &[GenerationRecord] {

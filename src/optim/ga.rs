@@ -17,7 +17,9 @@
 //! Under constraints the individuals rank by [`Fitness`] (Deb's feasibility rules) wherever they
 //! would rank by cost: elites, tournaments, migrants, the best and the stall rule.
 
-use super::{check_told, mean_finite, validate_genes, AskTell, Fitness, Gene, GenerationRecord};
+use super::{
+    check_told, mean_finite, validate_genes, AskTell, Fitness, Gene, GenerationRecord, Minimizer,
+};
 use crate::error::{non_negative, Error, Result};
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -372,6 +374,8 @@ impl Ga {
 }
 
 impl AskTell for Ga {
+    type Told = Fitness;
+
     fn ask(&mut self) -> Vec<Vec<f64>> {
         if self.done {
             return Vec::new();
@@ -413,10 +417,6 @@ impl AskTell for Ga {
         Ok(())
     }
 
-    fn best(&self) -> (Vec<f64>, Fitness) {
-        self.best.clone()
-    }
-
     fn is_done(&self) -> bool {
         self.done
     }
@@ -427,6 +427,16 @@ impl AskTell for Ga {
 
     fn evaluations(&self) -> usize {
         self.evaluations
+    }
+
+    fn lowest(&self) -> f64 {
+        self.best.1.cost
+    }
+}
+
+impl Minimizer for Ga {
+    fn best(&self) -> (Vec<f64>, Fitness) {
+        self.best.clone()
     }
 
     fn history(&self) -> &[GenerationRecord] {

@@ -2,9 +2,9 @@
 //!
 //! The study runs one optimiser per vehicle speed in lockstep and packs every speed's genomes into
 //! one batch evaluation per generation, so an optimiser never calls a cost function: it says what
-//! it needs ([`AskTell::ask`]), is told the fitness of each genome ([`AskTell::tell`]: its cost
-//! and how far it violates the constraints), and the driver owns the loop ([`minimize`] is the
-//! plain one).
+//! it needs ([`AskTell::ask`]), is told what each genome scored ([`AskTell::tell`]: its cost, or
+//! NSGA-II's objectives, and how far it violates the constraints), and the driver owns the loop
+//! (the study's executor; [`minimize`] is the plain one).
 
 pub mod brent;
 mod fitness;
@@ -96,30 +96,39 @@ pub struct GenerationRecord {
     pub evaluations: usize,
 }
 
-/// An optimiser driven from outside: ask for genomes, evaluate them in one batch, tell their
-/// fitness.
+/// An optimiser driven from outside: ask for genomes, evaluate them in one batch, tell what
+/// each scored.
 pub trait AskTell {
-    /// Genomes (physical units, within bounds) that need a cost now, each asked once. Asking again
-    /// before telling returns the same genomes. Empty when done, or when every genome of the
-    /// generation already has a known cost (then `tell(&[])` moves on).
+    /// What a genome's evaluation is told as: a [`Fitness`] (one cost) or a [`ParetoFitness`].
+    type Told;
+    /// Genomes (physical units, within bounds) that need a score now, each asked once. Asking
+    /// again before telling returns the same genomes. Empty when done, or when every genome of
+    /// the generation already has a known score (then `tell(&[])` moves on).
     fn ask(&mut self) -> Vec<Vec<f64>>;
-    /// Fitness of the last ask, in its order.
-    fn tell(&mut self, told: &[Fitness]) -> Result<()>;
-    /// Best genome and its fitness so far, by [`Fitness`]'s order ([`Fitness::FAILED`] before
-    /// anything is told).
-    fn best(&self) -> (Vec<f64>, Fitness);
+    /// The scores of the last ask, in its order.
+    fn tell(&mut self, told: &[Self::Told]) -> Result<()>;
     fn is_done(&self) -> bool;
     /// Generations told so far.
     fn generation(&self) -> usize;
-    /// Costs told so far.
+    /// Scores told so far.
     fn evaluations(&self) -> usize;
+    /// The lowest (first) cost held, for progress: a single-objective search's best cost, the
+    /// lowest first objective on NSGA-II's feasible front (+inf while there is none).
+    fn lowest(&self) -> f64;
+}
+
+/// A single-objective optimiser: it holds one best genome, and a history of its generations.
+pub trait Minimizer: AskTell<Told = Fitness> {
+    /// Best genome and its fitness so far, by [`Fitness`]'s order ([`Fitness::FAILED`] before
+    /// anything is told).
+    fn best(&self) -> (Vec<f64>, Fitness);
     fn history(&self) -> &[GenerationRecord];
 }
 
 /// Runs `opt` to the end, evaluating each ask with one call of `f` (plain costs, or
 /// [`Fitness`] under constraints); returns the best genome and its fitness. Fails only if `f`
 /// returns the wrong number of values.
-pub fn minimize<O: AskTell + ?Sized, F: Into<Fitness>>(
+pub fn minimize<O: Minimizer + ?Sized, F: Into<Fitness>>(
     opt: &mut O,
     mut f: impl FnMut(&[Vec<f64>]) -> Vec<F>,
 ) -> Result<(Vec<f64>, Fitness)> {

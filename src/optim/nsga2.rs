@@ -10,7 +10,7 @@
 //! decides. Seeded and deterministic: the same seed and the same values told give the same run.
 
 use super::ga::{at_least, fraction, uniform_genomes, unit};
-use super::{check_told, validate_genes, Gene};
+use super::{check_told, validate_genes, AskTell, Gene};
 use crate::error::{positive, Error, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -73,7 +73,9 @@ impl Nsga2Config {
 /// violation (0 when feasible).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ParetoFitness {
+    #[serde(deserialize_with = "crate::serde_float::infs_if_null")]
     pub objectives: Vec<f64>,
+    #[serde(deserialize_with = "crate::serde_float::inf_if_null")]
     pub violation: f64,
 }
 
@@ -155,49 +157,6 @@ impl Nsga2 {
         })
     }
 
-    /// The genomes to score now (empty when done); asking again before telling repeats them.
-    pub fn ask(&mut self) -> Vec<Vec<f64>> {
-        if self.done {
-            return Vec::new();
-        }
-        self.asked = true;
-        self.offspring.clone()
-    }
-
-    /// ParetoFitness of the last ask, in its order: selects the next parents and breeds.
-    pub fn tell(&mut self, scores: &[ParetoFitness]) -> Result<()> {
-        check_told(self.asked.then_some(self.offspring.len()), scores.len())?;
-        if let Some(s) = scores
-            .iter()
-            .find(|s| s.objectives.len() != scores[0].objectives.len() || s.objectives.is_empty())
-        {
-            return Err(Error::invalid(
-                "NSGA-II objectives",
-                s.objectives.len(),
-                "every point needs the same number (>= 1) of objectives",
-            ));
-        }
-        self.asked = false;
-        self.evaluations += scores.len();
-        let mut pool: Vec<Point> = self.parents.drain(..).map(|m| m.point).collect();
-        pool.extend(
-            std::mem::take(&mut self.offspring)
-                .into_iter()
-                .zip(scores)
-                .map(|(genome, s)| Point {
-                    genome,
-                    fitness: ParetoFitness::new(s.objectives.clone(), s.violation),
-                }),
-        );
-        self.parents = survivors(pool, self.config.population);
-        self.done = self.generation >= self.config.generations;
-        self.generation += 1;
-        if !self.done {
-            self.offspring = self.breed();
-        }
-        Ok(())
-    }
-
     /// The current non-dominated front (rank 0 of the parents): under constraints the feasible
     /// non-dominated points, or, with none feasible, the least-violating ones.
     pub fn front(&self) -> Vec<Point> {
@@ -206,20 +165,6 @@ impl Nsga2 {
             .filter(|m| m.rank == 0)
             .map(|m| m.point.clone())
             .collect()
-    }
-
-    pub fn is_done(&self) -> bool {
-        self.done
-    }
-
-    /// Generations told so far.
-    pub fn generation(&self) -> usize {
-        self.generation
-    }
-
-    /// ParetoFitness told so far.
-    pub fn evaluations(&self) -> usize {
-        self.evaluations
     }
 
     /// `population` children: pairs of tournament winners crossed by SBX, each child mutated.
@@ -262,6 +207,75 @@ impl Nsga2 {
         let (ma, mb) = (&self.parents[a], &self.parents[b]);
         let b_wins = mb.rank < ma.rank || (mb.rank == ma.rank && mb.crowding > ma.crowding);
         if b_wins { &mb.point } else { &ma.point }.genome.clone()
+    }
+}
+
+impl AskTell for Nsga2 {
+    type Told = ParetoFitness;
+
+    /// The genomes to score now (empty when done); asking again before telling repeats them.
+    fn ask(&mut self) -> Vec<Vec<f64>> {
+        if self.done {
+            return Vec::new();
+        }
+        self.asked = true;
+        self.offspring.clone()
+    }
+
+    /// ParetoFitness of the last ask, in its order: selects the next parents and breeds.
+    fn tell(&mut self, scores: &[ParetoFitness]) -> Result<()> {
+        check_told(self.asked.then_some(self.offspring.len()), scores.len())?;
+        if let Some(s) = scores
+            .iter()
+            .find(|s| s.objectives.len() != scores[0].objectives.len() || s.objectives.is_empty())
+        {
+            return Err(Error::invalid(
+                "NSGA-II objectives",
+                s.objectives.len(),
+                "every point needs the same number (>= 1) of objectives",
+            ));
+        }
+        self.asked = false;
+        self.evaluations += scores.len();
+        let mut pool: Vec<Point> = self.parents.drain(..).map(|m| m.point).collect();
+        pool.extend(
+            std::mem::take(&mut self.offspring)
+                .into_iter()
+                .zip(scores)
+                .map(|(genome, s)| Point {
+                    genome,
+                    fitness: ParetoFitness::new(s.objectives.clone(), s.violation),
+                }),
+        );
+        self.parents = survivors(pool, self.config.population);
+        self.done = self.generation >= self.config.generations;
+        self.generation += 1;
+        if !self.done {
+            self.offspring = self.breed();
+        }
+        Ok(())
+    }
+
+    fn is_done(&self) -> bool {
+        self.done
+    }
+
+    /// Generations told so far.
+    fn generation(&self) -> usize {
+        self.generation
+    }
+
+    /// ParetoFitness told so far.
+    fn evaluations(&self) -> usize {
+        self.evaluations
+    }
+
+    fn lowest(&self) -> f64 {
+        self.parents
+            .iter()
+            .filter(|m| m.rank == 0 && m.point.fitness.is_feasible())
+            .map(|m| m.point.fitness.objectives[0])
+            .fold(f64::INFINITY, f64::min)
     }
 }
 

@@ -5,10 +5,12 @@
 use super::files::write_atomic;
 use crate::config::Config;
 use crate::error::{Error, Result};
-use crate::optim::Fitness;
-use crate::study::executor::{Observer, Stage};
+use crate::eval::select::Backend;
+use crate::eval::Evaluator;
+use crate::study::executor::{Observer, Stage, Told};
 use crate::study::journal::Journal;
-use crate::study::run::ModelRun;
+use crate::study::results::ModelRun;
+use crate::study::results::ParetoRun;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -27,6 +29,33 @@ pub struct Checkpoint {
     pub started: String,
     pub config: Config,
     pub journal: Journal,
+    /// What the study runs on; a resume continues there.
+    #[serde(default)]
+    pub backend: Option<RunOn>,
+}
+
+/// The backend and adapter a study runs on.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RunOn {
+    pub backend: Backend,
+    /// The evaluator's description: an adapter's "name (type, API)", or the CPU's threads.
+    pub device: String,
+}
+
+impl RunOn {
+    pub fn of(evaluator: &dyn Evaluator) -> Self {
+        RunOn {
+            backend: evaluator.backend(),
+            device: evaluator.device(),
+        }
+    }
+
+    /// The adapter's name, to find it again: the description before its " (type, API)".
+    pub fn adapter_name(&self) -> &str {
+        self.device
+            .rsplit_once(" (")
+            .map_or(self.device.as_str(), |(name, _)| name)
+    }
 }
 
 impl Checkpoint {
@@ -63,7 +92,8 @@ pub struct Checkpointer {
     path: PathBuf,
     every: usize,
     pub checkpoint: Checkpoint,
-    recording: bool,
+    /// The stage whose generations are journaled: a search or the fronts, while they run.
+    recording: Option<Stage>,
     since_save: usize,
     signal: Arc<AtomicUsize>,
 }
@@ -75,7 +105,7 @@ impl Checkpointer {
             path: dir.join(CHECKPOINT_FILE),
             every: every.max(1),
             checkpoint,
-            recording: false,
+            recording: None,
             since_save: 0,
             signal,
         }
@@ -89,6 +119,13 @@ impl Checkpointer {
     /// The checkpoint's path, to remove once the study is complete.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// A run or a model's fronts are complete: saved at once.
+    fn saved_at_the_end_of_a_part(&mut self) -> Result<()> {
+        self.since_save = 0;
+        self.save()?;
+        self.stop_if_signalled()
     }
 
     /// A signal arrived: save, and stop the study.
@@ -105,29 +142,35 @@ impl Checkpointer {
 
 impl Observer for Checkpointer {
     fn stage(&mut self, stage: Stage, _: &str, _: Option<usize>) {
-        self.recording = stage == Stage::Search;
+        self.recording = matches!(stage, Stage::Search | Stage::Fronts).then_some(stage);
     }
 
-    fn generation(&mut self, _: usize, _: &[f64], told: &[Vec<Fitness>]) -> Result<()> {
-        if self.recording {
-            self.checkpoint.journal.told(told);
-            self.since_save += 1;
-            if self.since_save >= self.every {
-                self.save()?;
-                self.since_save = 0;
-            }
+    fn generation(&mut self, _: usize, _: &[f64], told: Told<'_>) -> Result<()> {
+        let journal = &mut self.checkpoint.journal;
+        match (self.recording, told) {
+            (Some(Stage::Search), Told::Costs(t)) => journal.told.push(t.to_vec()),
+            (Some(Stage::Fronts), Told::Objectives(t)) => journal.fronts_told.push(t.to_vec()),
+            _ => return self.stop_if_signalled(),
+        }
+        self.since_save += 1;
+        if self.since_save >= self.every {
+            self.save()?;
+            self.since_save = 0;
         }
         self.stop_if_signalled()
     }
 
     fn done(&mut self) {
-        self.recording = false;
+        self.recording = None;
     }
 
     fn finished(&mut self, run: &ModelRun) -> Result<()> {
         self.checkpoint.journal.finished(run);
-        self.since_save = 0;
-        self.save()?;
-        self.stop_if_signalled()
+        self.saved_at_the_end_of_a_part()
+    }
+
+    fn fronts_finished(&mut self, fronts: &ParetoRun) -> Result<()> {
+        self.checkpoint.journal.fronts_finished(fronts);
+        self.saved_at_the_end_of_a_part()
     }
 }

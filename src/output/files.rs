@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 use crate::model::iso2631::reaction_text;
 use crate::model::{ControlLaw, Model, Objective, Parameter, RoadClass};
 use crate::study::laws::LawOptimum;
-use crate::study::run::ModelRun;
+use crate::study::results::ModelRun;
 use serde::{Deserialize, Serialize};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -45,7 +45,7 @@ pub struct StudyOutput {
     pub runs: Vec<ModelRun>,
     /// `--objective pareto`: the fronts, per model.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub pareto: Vec<crate::study::pareto::ParetoRun>,
+    pub pareto: Vec<crate::study::results::ParetoRun>,
     /// A comparison of control laws (`--control` with several): per law the optima, the gains
     /// over the best passive design and the force–velocity loops.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -445,9 +445,9 @@ pub struct ParetoRow {
 }
 
 /// Every row of pareto.csv: per model and speed, the front then the two marked designs.
-pub fn pareto_rows(runs: &[crate::study::pareto::ParetoRun]) -> Vec<ParetoRow> {
+pub fn pareto_rows(runs: &[crate::study::results::ParetoRun]) -> Vec<ParetoRow> {
     let row =
-        |model: Model, speed: f64, point: &str, p: &crate::study::pareto::FrontPoint| ParetoRow {
+        |model: Model, speed: f64, point: &str, p: &crate::study::results::FrontPoint| ParetoRow {
             model,
             speed_m_s: speed,
             point: point.to_string(),

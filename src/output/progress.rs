@@ -3,15 +3,15 @@
 //! (bootstrap scan, half-step check), cleared when done; drawn only on a terminal.
 
 use crate::error::Result;
-use crate::optim::Fitness;
-use crate::study::executor::{Observer, Stage};
-use crate::study::run::ModelRun;
+use crate::study::executor::{Observer, Stage, Told};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::time::Duration;
 
 /// The study's progress line.
 pub struct ProgressLine {
     visible: bool,
+    /// What the lowest cost held is, in the stage drawn.
+    lowest: &'static str,
     bar: Option<ProgressBar>,
 }
 
@@ -20,6 +20,7 @@ impl ProgressLine {
     pub fn new(quiet: bool) -> Self {
         ProgressLine {
             visible: !quiet,
+            lowest: "best J",
             bar: None,
         }
     }
@@ -34,8 +35,12 @@ impl ProgressLine {
 }
 
 impl Observer for ProgressLine {
-    fn stage(&mut self, _: Stage, label: &str, limit: Option<usize>) {
+    fn stage(&mut self, stage: Stage, label: &str, limit: Option<usize>) {
         self.done();
+        self.lowest = match stage {
+            Stage::Fronts => "lowest first objective on the fronts",
+            _ => "best J",
+        };
         let bar = match limit {
             Some(n) => ProgressBar::with_draw_target(Some(n as u64), self.target()).with_style(
                 ProgressStyle::with_template(
@@ -57,12 +62,12 @@ impl Observer for ProgressLine {
         self.bar = Some(bar);
     }
 
-    fn generation(&mut self, step: usize, best: &[f64], _: &[Vec<Fitness>]) -> Result<()> {
+    fn generation(&mut self, step: usize, lowest: &[f64], _: Told<'_>) -> Result<()> {
         if let Some(bar) = &self.bar {
-            let lo = best.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = best.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let lo = lowest.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = lowest.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             bar.set_position(step as u64);
-            bar.set_message(format!("best J over speeds {lo:.2}..{hi:.2} N"));
+            bar.set_message(format!("{} over speeds {lo:.2}..{hi:.2} N", self.lowest));
         }
         Ok(())
     }
@@ -71,9 +76,5 @@ impl Observer for ProgressLine {
         if let Some(bar) = self.bar.take() {
             bar.finish_and_clear();
         }
-    }
-
-    fn finished(&mut self, _: &ModelRun) -> Result<()> {
-        Ok(())
     }
 }

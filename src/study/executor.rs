@@ -1,15 +1,18 @@
 //! The executor: drives one ask/tell optimiser per speed in lockstep, packing every speed's
 //! asks of a generation into ONE bulk evaluation, and tells observers how it goes. It owns the
-//! loop; the optimisers own their state and their stopping rules.
+//! loop for every optimiser of a study (the GA, Brent's polish, NSGA-II's fronts); the
+//! optimisers own their state and their stopping rules.
 
 use super::objective::BulkObjective;
 use super::results::ModelRun;
+use super::results::ParetoRun;
 use crate::batch::{Item, MetricSet};
 use crate::error::{Error, Result};
 use crate::model::constraints::Constraints;
+use crate::model::objective::{Method, ParetoObjective, Summary};
 use crate::model::space::{design_from, DesignGene};
 use crate::model::{Design, Weights};
-use crate::optim::{AskTell, Fitness};
+use crate::optim::{AskTell, Fitness, Minimizer, ParetoFitness};
 
 /// What a stage of a study runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -24,6 +27,34 @@ pub enum Stage {
     Bootstrap,
     /// The optima re-run at half the step.
     HalfStepCheck,
+    /// NSGA-II's fronts, resumable from the objectives they were told.
+    Fronts,
+}
+
+/// What a generation's optimisers were told, speed by speed (empty where one was done).
+#[derive(Clone, Copy, Debug)]
+pub enum Told<'a> {
+    /// Costs (the GA, Brent).
+    Costs(&'a [Vec<Fitness>]),
+    /// Objectives (NSGA-II).
+    Objectives(&'a [Vec<ParetoFitness>]),
+}
+
+/// A score the journal keeps: it names its kind for the observers.
+pub trait Journaled: Sized {
+    fn told(generation: &[Vec<Self>]) -> Told<'_>;
+}
+
+impl Journaled for Fitness {
+    fn told(generation: &[Vec<Self>]) -> Told<'_> {
+        Told::Costs(generation)
+    }
+}
+
+impl Journaled for ParetoFitness {
+    fn told(generation: &[Vec<Self>]) -> Told<'_> {
+        Told::Objectives(generation)
+    }
 }
 
 /// Watches a study: what stage it is in, how each generation went, which runs are complete.
@@ -31,29 +62,28 @@ pub enum Stage {
 pub trait Observer {
     /// A stage starts: `label` says what runs; `limit` is the most steps it can take (it may
     /// stop sooner, e.g. a GA on stall), None when unknown.
-    fn stage(&mut self, stage: Stage, label: &str, limit: Option<usize>);
-    /// A generation was told: the step reached, the best J (N) held at each speed, and what
-    /// each speed's optimiser was told (empty where it was done).
-    fn generation(&mut self, step: usize, best: &[f64], told: &[Vec<Fitness>]) -> Result<()>;
+    fn stage(&mut self, _stage: Stage, _label: &str, _limit: Option<usize>) {}
+    /// A generation was told: the step reached, the lowest cost held at each speed (see
+    /// [`AskTell::lowest`]), and what each speed's optimiser was told.
+    fn generation(&mut self, _step: usize, _lowest: &[f64], _told: Told<'_>) -> Result<()> {
+        Ok(())
+    }
     /// The stage is done.
-    fn done(&mut self);
+    fn done(&mut self) {}
     /// A model × objective run is complete.
-    fn finished(&mut self, run: &ModelRun) -> Result<()>;
+    fn finished(&mut self, _run: &ModelRun) -> Result<()> {
+        Ok(())
+    }
+    /// A model's fronts are complete.
+    fn fronts_finished(&mut self, _fronts: &ParetoRun) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// Watches nothing.
 pub struct Unobserved;
 
-impl Observer for Unobserved {
-    fn stage(&mut self, _: Stage, _: &str, _: Option<usize>) {}
-    fn generation(&mut self, _: usize, _: &[f64], _: &[Vec<Fitness>]) -> Result<()> {
-        Ok(())
-    }
-    fn done(&mut self) {}
-    fn finished(&mut self, _: &ModelRun) -> Result<()> {
-        Ok(())
-    }
-}
+impl Observer for Unobserved {}
 
 /// Two observers, told in turn.
 pub struct Both<'a>(pub &'a mut dyn Observer, pub &'a mut dyn Observer);
@@ -63,9 +93,9 @@ impl Observer for Both<'_> {
         self.0.stage(stage, label, limit);
         self.1.stage(stage, label, limit);
     }
-    fn generation(&mut self, step: usize, best: &[f64], told: &[Vec<Fitness>]) -> Result<()> {
-        self.0.generation(step, best, told)?;
-        self.1.generation(step, best, told)
+    fn generation(&mut self, step: usize, lowest: &[f64], told: Told<'_>) -> Result<()> {
+        self.0.generation(step, lowest, told)?;
+        self.1.generation(step, lowest, told)
     }
     fn done(&mut self) {
         self.0.done();
@@ -75,22 +105,92 @@ impl Observer for Both<'_> {
         self.0.finished(run)?;
         self.1.finished(run)
     }
+    fn fronts_finished(&mut self, fronts: &ParetoRun) -> Result<()> {
+        self.0.fronts_finished(fronts)?;
+        self.1.fronts_finished(fronts)
+    }
+}
+
+/// How a design's summary becomes what the optimisers are told.
+pub trait Scoring {
+    type Told: Journaled;
+    /// The weights the batch is evaluated under.
+    fn weights(&self) -> &Weights;
+    /// The metrics the scores read.
+    fn metric_set(&self) -> MetricSet;
+    fn score(&self, summary: &Summary, method: Method) -> Self::Told;
+}
+
+/// The weighted J under the constraints: what the GA and Brent minimise.
+pub struct WeightedJ {
+    pub weights: Weights,
+    pub constraints: Constraints,
+}
+
+impl Scoring for WeightedJ {
+    type Told = Fitness;
+    fn weights(&self) -> &Weights {
+        &self.weights
+    }
+    fn metric_set(&self) -> MetricSet {
+        MetricSet::read_by(&self.weights)
+    }
+    fn score(&self, summary: &Summary, method: Method) -> Fitness {
+        self.constraints.fitness(summary, method)
+    }
+}
+
+/// Two objectives under the constraints: what NSGA-II trades off.
+pub struct TwoObjectives {
+    pub objectives: [ParetoObjective; 2],
+    pub constraints: Constraints,
+    /// The weights a weighted objective (J) reads.
+    pub weights: Weights,
+}
+
+impl Scoring for TwoObjectives {
+    type Told = ParetoFitness;
+    fn weights(&self) -> &Weights {
+        &self.weights
+    }
+    fn metric_set(&self) -> MetricSet {
+        self.objectives
+            .iter()
+            .fold(MetricSet::read_by(&self.weights), |set, o| {
+                set.with(match o.weighted() {
+                    true => MetricSet::All,
+                    false => MetricSet::Unweighted,
+                })
+            })
+    }
+    /// The objectives and the violation; a failure is +inf in both.
+    fn score(&self, s: &Summary, method: Method) -> ParetoFitness {
+        if s.failed > 0 {
+            return ParetoFitness::new(vec![f64::INFINITY; 2], f64::INFINITY);
+        }
+        ParetoFitness::new(
+            self.objectives.iter().map(|o| o.value(s)).collect(),
+            self.constraints.violation(s, method),
+        )
+    }
 }
 
 /// What one speed's optimiser searches: the genes it varies, on a base design.
-pub struct Search {
-    pub optimiser: Box<dyn AskTell>,
+pub struct Search<O: ?Sized> {
+    pub optimiser: Box<O>,
     /// The design whose `space` genes the genome replaces.
     pub base: Design,
     pub space: Vec<DesignGene>,
 }
 
-impl Search {
+impl<O: ?Sized> Search<O> {
     /// The design of genome `x`.
     pub fn design(&self, x: &[f64]) -> Design {
         design_from(self.base, &self.space, x)
     }
+}
 
+impl Search<dyn Minimizer> {
     /// The best design found so far and its fitness.
     pub fn best(&self) -> (Design, Fitness) {
         let (x, fitness) = self.optimiser.best();
@@ -98,18 +198,21 @@ impl Search {
     }
 }
 
-/// One search per speed (index = `Item::speed`), all under the same constraints.
-pub struct Executor {
-    pub searches: Vec<Search>,
-    pub constraints: Constraints,
+/// One search per speed (index = `Item::speed`).
+pub struct Executor<O: ?Sized> {
+    pub searches: Vec<Search<O>>,
 }
 
-impl Executor {
-    /// Runs every optimiser to its end; each generation is one call of `objective`.
+impl<O: AskTell + ?Sized> Executor<O>
+where
+    O::Told: Journaled,
+{
+    /// Runs every optimiser to its end; each generation is one call of `objective`, scored by
+    /// `scoring`.
     pub fn run(
         &mut self,
         objective: &mut dyn BulkObjective,
-        weights: &Weights,
+        scoring: &dyn Scoring<Told = O::Told>,
         observer: &mut dyn Observer,
     ) -> Result<()> {
         while self.searches.iter().any(|s| !s.optimiser.is_done()) {
@@ -125,38 +228,32 @@ impl Executor {
             let summaries = if items.is_empty() {
                 Vec::new()
             } else {
-                let set = MetricSet::read_by(weights);
+                let (weights, set) = (scoring.weights(), scoring.metric_set());
                 objective.evaluate(&items, weights, set)?.summaries
             };
             let method = objective.method();
-            let mut fitness = summaries
+            let mut scores = summaries.iter().map(|s| scoring.score(s, method));
+            let told: Vec<Vec<O::Told>> = asks
                 .iter()
-                .map(|s| self.constraints.fitness(s, method));
-            let told: Vec<Vec<Fitness>> = asks
-                .iter()
-                .map(|a| fitness.by_ref().take(a.len()).collect())
+                .map(|a| scores.by_ref().take(a.len()).collect())
                 .collect();
             for (s, c) in self.searches.iter_mut().zip(&told) {
                 if !s.optimiser.is_done() {
                     s.optimiser.tell(c)?;
                 }
             }
-            let best: Vec<f64> = self
-                .searches
-                .iter()
-                .map(|s| s.optimiser.best().1.cost)
-                .collect();
+            let lowest: Vec<f64> = self.searches.iter().map(|s| s.optimiser.lowest()).collect();
             let step = self.searches.iter().map(|s| s.optimiser.generation()).max();
-            observer.generation(step.unwrap_or(0), &best, &told)?;
+            observer.generation(step.unwrap_or(0), &lowest, O::Told::told(&told))?;
         }
         Ok(())
     }
 
-    /// Tells the optimisers the fitness of earlier generations (`told[generation][speed]`, as
+    /// Tells the optimisers the scores of earlier generations (`told[generation][speed]`, as
     /// observed) without evaluating anything: the optimisers are deterministic given their
     /// seeds and what they are told, so this restores their state bit for bit. A recorded
     /// generation that does not answer what is asked (another configuration) is an error.
-    pub fn replay(&mut self, told: &[Vec<Vec<Fitness>>]) -> Result<()> {
+    pub fn replay(&mut self, told: &[Vec<Vec<O::Told>>]) -> Result<()> {
         let mismatch = |what: String| {
             Error::invalid(
                 "checkpoint",

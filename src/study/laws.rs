@@ -8,7 +8,8 @@
 use super::executor::{Observer, Stage};
 use super::journal::Journal;
 use super::objective::{BulkObjective, TimeDomain};
-use super::run::{run_study, scan_table, ModelRun};
+use super::results::ModelRun;
+use super::weighted::{run_study, scan_table};
 use crate::batch::{Item, MetricSet, Scenario, TABLE_MEMORY};
 use crate::config::{laws_text, Config, Genome, Models, Objectives};
 use crate::error::{Error, Result};
@@ -202,6 +203,7 @@ fn law_journal(journal: &Journal, i: usize, per_law: usize) -> Journal {
             true => journal.told.clone(),
             false => Vec::new(),
         },
+        ..Journal::default()
     }
 }
 

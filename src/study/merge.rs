@@ -3,7 +3,8 @@
 //! speeds (whether the schedule is resolved) is decided again over all of them.
 
 use super::objective::AccuracyCheck;
-use super::run::{mark_resolved, ModelRun, SpeedOptimum};
+use super::results::{ModelRun, SpeedOptimum};
+use super::weighted::mark_resolved;
 use crate::config::Config;
 use crate::error::{Error, Result};
 

@@ -1,7 +1,8 @@
 //! What the commands compute, in layers: bulk objectives that score a population in one call
 //! ([`objective`]), the executor that drives ask/tell optimisers over every speed ([`executor`]),
-//! the pure post-processing of per-road metrics ([`crate::stats`]), and the study that composes them
-//! ([`run`]).
+//! the pure post-processing of per-road metrics ([`crate::stats`]), the stages (the weighted
+//! runs in [`weighted`], the comparison of laws in [`laws`], the fronts in [`pareto`]), and the
+//! study's one entry point that plans and runs them ([`plan()`], [`run()`]).
 
 pub mod executor;
 pub mod journal;
@@ -9,10 +10,13 @@ pub mod laws;
 pub mod merge;
 pub mod objective;
 pub mod pareto;
+pub mod plan;
 pub mod results;
-pub mod run;
+pub mod weighted;
 
-use run::ModelRun;
+pub use plan::{plan, run, Outcome, Plan};
+
+use results::ModelRun;
 
 /// What a study says about its own answer: whether each schedule is resolved by its confidence
 /// intervals, and where the optimum sits on a bound.

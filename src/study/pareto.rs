@@ -1,156 +1,136 @@
 //! Pareto fronts (`suspgpu run --objective pareto`): per model and speed, the designs of the
 //! genome that trade two objectives off (`--pareto-objectives`, J1 and J2 by default), found by
-//! NSGA-II with one batch per generation over all speeds, under the study's constraints. Beside
+//! NSGA-II with one batch per generation over all speeds (the study's executor: progress,
+//! checkpoints and signals as for every search), under the study's constraints. Beside
 //! each front: the paper's weighted optimum and the classic design of the weighted study that
 //! runs first, on the same roads.
 
+use super::executor::{Executor, Observer, Search, Stage, TwoObjectives};
+use super::journal::Journal;
 use super::objective::{BulkObjective, TimeDomain};
-use super::run::{frequency_domain, ModelRun};
+use super::results::{FrontPoint, ModelRun, ParetoRun, SpeedFront};
+use super::weighted::frequency_domain;
 use crate::batch::{Item, MetricSet, TABLE_MEMORY};
 use crate::config::Config;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::eval::Evaluator;
-use crate::model::constraints::Constraints;
-use crate::model::objective::Summary;
-use crate::model::objective::{Method, ParetoObjective};
+use crate::model::objective::{Method, ParetoObjective, Summary};
 use crate::model::space::{design_from, genes, DesignGene};
-use crate::model::{Design, Model, RoadSet, Weights};
+use crate::model::{Design, RoadSet, Weights};
 use crate::optim::nsga2::{by_first_objective, Point};
 use crate::optim::{Nsga2, ParetoFitness};
-use serde::{Deserialize, Serialize};
-
-/// A design beside a front, with its results on the study's roads.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FrontPoint {
-    pub design: Design,
-    pub summary: Summary,
-    /// Keeps every constraint (true without constraints).
-    pub feasible: bool,
-}
-
-/// One speed's front, ordered by the first objective.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct SpeedFront {
-    /// m/s.
-    pub speed: f64,
-    pub front: Vec<FrontPoint>,
-    /// The weighted study's optimum and classic design at this speed.
-    pub weighted: FrontPoint,
-    pub classic: FrontPoint,
-}
-
-/// One model's fronts.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct ParetoRun {
-    pub model: Model,
-    pub method: Method,
-    pub genes: Vec<DesignGene>,
-    pub objectives: [ParetoObjective; 2],
-    pub speeds: Vec<SpeedFront>,
-}
-
-impl SpeedFront {
-    /// (low, high) of `objective` over the front.
-    pub fn span(&self, objective: ParetoObjective) -> (f64, f64) {
-        self.front
-            .iter()
-            .map(|p| objective.value(&p.summary))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-                (lo.min(v), hi.max(v))
-            })
-    }
-}
+use std::sync::Arc;
 
 /// The fronts of every model of `config` on `roads`, beside `weighted` (the mixed study's runs
-/// of the same models, on the same roads).
+/// of the same models, on the same roads), continuing from `journal`: its complete fronts are
+/// taken as they are, and what its NSGA-IIs were told is replayed into the next model's.
 pub fn run_fronts(
     config: &Config,
-    roads: &std::sync::Arc<RoadSet>,
+    roads: &Arc<RoadSet>,
     evaluator: &mut dyn Evaluator,
     weighted: &[ModelRun],
+    observer: &mut dyn Observer,
+    journal: &Journal,
 ) -> Result<Vec<ParetoRun>> {
-    config
+    let runs = config
         .study
         .models
         .list()
         .into_iter()
-        .filter_map(|model| weighted.iter().find(|r| r.model == model))
-        .map(|w| match w.method {
+        .filter_map(|model| weighted.iter().find(|r| r.model == model));
+    let mut done = Vec::new();
+    for (k, w) in runs.enumerate() {
+        if let Some(fronts) = journal.fronts.get(k) {
+            done.push(fronts.clone());
+            continue;
+        }
+        let replay = match k == journal.fronts.len() {
+            true => &journal.fronts_told[..],
+            false => &[],
+        };
+        let ids = speed_ids(config, w)?;
+        let sub = config.with_speeds(&ids)?;
+        let fronts = match w.method {
             Method::Freq => {
-                let classes = vec![config.road.class; config.speeds.values.len()];
-                fronts(config, w, &mut frequency_domain(config, roads, &classes))
+                let classes = vec![config.road.class; ids.len()];
+                let bulk = &mut frequency_domain(&sub, roads, &classes);
+                fronts(config, w, &ids, bulk, observer, replay)?
             }
             Method::Time => {
-                let prepared = config
+                let prepared = sub
                     .scenario(w.model, roads.clone())?
                     .chunked(TABLE_MEMORY)?;
-                fronts(config, w, &mut TimeDomain::new(&mut *evaluator, &prepared))
+                let bulk = &mut TimeDomain::new(&mut *evaluator, &prepared);
+                fronts(config, w, &ids, bulk, observer, replay)?
             }
-        })
-        .collect()
-}
-
-/// What NSGA-II is told of `s`: the objectives and the violation; a failure is +inf in both.
-fn pareto_fitness(
-    s: &Summary,
-    objectives: [ParetoObjective; 2],
-    constraints: &Constraints,
-    method: Method,
-) -> ParetoFitness {
-    if s.failed > 0 {
-        return ParetoFitness::new(vec![f64::INFINITY; 2], f64::INFINITY);
+        };
+        observer.fronts_finished(&fronts)?;
+        done.push(fronts);
     }
-    ParetoFitness::new(
-        objectives.iter().map(|o| o.value(s)).collect(),
-        constraints.violation(s, method),
-    )
+    Ok(done)
 }
 
-/// One NSGA-II per speed (speed i seeded with seed + i) over the model's genome, in lockstep.
-fn fronts(config: &Config, weighted: &ModelRun, bulk: &mut dyn BulkObjective) -> Result<ParetoRun> {
+/// One NSGA-II per speed of `weighted` (index `speed_ids` in the study: speed i is seeded with
+/// seed + i) over the model's genome, in lockstep, after replaying `replay` into them.
+fn fronts(
+    config: &Config,
+    weighted: &ModelRun,
+    speed_ids: &[usize],
+    bulk: &mut dyn BulkObjective,
+    observer: &mut dyn Observer,
+    replay: &[Vec<Vec<ParetoFitness>>],
+) -> Result<ParetoRun> {
     let space = config.genes(weighted.model)?;
     let base = config.vehicle.design(Design::default().ks);
-    let objectives = config.study.pareto_objectives;
+    let [a, b] = config.study.pareto_objectives;
     let method = bulk.method();
-    let weights = Weights::default();
-    let mut searches: Vec<Nsga2> = (0..config.speeds.values.len())
-        .map(|i| {
-            Nsga2::seeded(
-                &genes(&space),
-                &config.search.nsga2,
-                config.search.seed + i as u64,
-            )
-        })
-        .collect::<Result<_>>()?;
-    let set = objectives
-        .iter()
-        .fold(MetricSet::read_by(&weights), |set, o| {
-            set.with(if o.weighted() {
-                MetricSet::All
-            } else {
-                MetricSet::Unweighted
-            })
-        });
-    while searches.iter().any(|s| !s.is_done()) {
-        let asks: Vec<Vec<Vec<f64>>> = searches.iter_mut().map(Nsga2::ask).collect();
-        let summaries = bulk
-            .evaluate(&items(base, &space, &asks), &weights, set)?
-            .summaries;
-        let mut told = summaries
+    let mut executor = Executor {
+        searches: speed_ids
             .iter()
-            .map(|s| pareto_fitness(s, objectives, &config.constraints, method));
-        for (search, a) in searches.iter_mut().zip(&asks) {
-            if !a.is_empty() {
-                search.tell(&told.by_ref().take(a.len()).collect::<Vec<_>>())?;
-            }
-        }
-    }
-    let fronts: Vec<Vec<Vec<f64>>> = searches
+            .map(|&i| -> Result<Search<Nsga2>> {
+                let seed = config.search.seed + i as u64;
+                Ok(Search {
+                    optimiser: Box::new(Nsga2::seeded(&genes(&space), &config.search.nsga2, seed)?),
+                    base,
+                    space: space.clone(),
+                })
+            })
+            .collect::<Result<_>>()?,
+    };
+    executor.replay(replay)?;
+    bulk.replayed(replay.iter().flatten().map(Vec::len).sum());
+    let scoring = TwoObjectives {
+        objectives: [a, b],
+        constraints: config.constraints,
+        weights: Weights::default(),
+    };
+    let label = format!(
+        "{} fronts {} vs {}",
+        weighted.model.name(),
+        a.name(),
+        b.name()
+    );
+    observer.stage(
+        Stage::Fronts,
+        &label,
+        Some(config.search.nsga2.generations + 1),
+    );
+    executor.run(bulk, &scoring, observer)?;
+    observer.done();
+    let fronts: Vec<Vec<Vec<f64>>> = executor
+        .searches
         .iter()
-        .map(|s| distinct_front(s).into_iter().map(|p| p.genome).collect())
+        .map(|s| {
+            distinct_front(&s.optimiser)
+                .into_iter()
+                .map(|p| p.genome)
+                .collect()
+        })
         .collect();
     let items = items(base, &space, &fronts);
-    let summaries = bulk.evaluate(&items, &weights, MetricSet::All)?.summaries;
+    let summaries = bulk
+        .evaluate(&items, &scoring.weights, MetricSet::All)?
+        .summaries;
     let point = |design: Design, summary: &Summary| FrontPoint {
         design,
         summary: summary.clone(),
@@ -178,9 +158,26 @@ fn fronts(config: &Config, weighted: &ModelRun, bulk: &mut dyn BulkObjective) ->
         model: weighted.model,
         method,
         genes: space,
-        objectives,
+        objectives: [a, b],
         speeds,
     })
+}
+
+/// The index in the study of each speed of `run` (a shard's run has some of them).
+fn speed_ids(config: &Config, run: &ModelRun) -> Result<Vec<usize>> {
+    run.speeds
+        .iter()
+        .map(|s| {
+            let at = config.speeds.values.iter().position(|&v| v == s.speed);
+            at.ok_or_else(|| {
+                Error::invalid(
+                    "speed of a run",
+                    s.speed,
+                    "is not one of the study's speeds",
+                )
+            })
+        })
+        .collect()
 }
 
 /// Every speed's genomes as one list of items, speed by speed.

@@ -1,10 +1,11 @@
-//! What a study found, per model and objective ([`ModelRun`]) and speed ([`SpeedOptimum`]): the
-//! types the executor reports, the journal records and the outputs read.
+//! What a study found, per model and objective ([`ModelRun`]) and speed ([`SpeedOptimum`]), and
+//! the fronts of a Pareto study ([`ParetoRun`]): the types the executor reports, the journal
+//! records and the outputs read.
 
 use super::objective::AccuracyCheck;
 use crate::config::Method;
 use crate::model::constraints::{Constraints, Feasibility};
-use crate::model::objective::Summary;
+use crate::model::objective::{ParetoObjective, Summary};
 use crate::model::space::DesignGene;
 use crate::model::{ControlLaw, Design, Model, Objective, RoadClass, Weights};
 use crate::optim::GenerationRecord;
@@ -114,5 +115,47 @@ impl ModelRun {
                 ..self.clone()
             })
             .collect()
+    }
+}
+
+/// A design beside a front, with its results on the study's roads.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FrontPoint {
+    pub design: Design,
+    pub summary: Summary,
+    /// Keeps every constraint (true without constraints).
+    pub feasible: bool,
+}
+
+/// One speed's front, ordered by the first objective.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SpeedFront {
+    /// m/s.
+    pub speed: f64,
+    pub front: Vec<FrontPoint>,
+    /// The weighted study's optimum and classic design at this speed.
+    pub weighted: FrontPoint,
+    pub classic: FrontPoint,
+}
+
+/// One model's fronts.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ParetoRun {
+    pub model: Model,
+    pub method: Method,
+    pub genes: Vec<DesignGene>,
+    pub objectives: [ParetoObjective; 2],
+    pub speeds: Vec<SpeedFront>,
+}
+
+impl SpeedFront {
+    /// (low, high) of `objective` over the front.
+    pub fn span(&self, objective: ParetoObjective) -> (f64, f64) {
+        self.front
+            .iter()
+            .map(|p| objective.value(&p.summary))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
     }
 }

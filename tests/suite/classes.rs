@@ -3,26 +3,12 @@
 //! (2 per class) and the optimum k_s* is the same for every class; and a class's slot does not
 //! depend on the classes searched beside it.
 
-use std::sync::Arc;
 use suspgpu::config::{Config, Method, Models, Speeds};
-use suspgpu::eval::cpu::CpuEvaluator;
 use suspgpu::model::RoadClass;
-use suspgpu::sim::Precision;
-use suspgpu::study::executor::Unobserved;
-use suspgpu::study::journal::Journal;
-use suspgpu::study::run::{run_study, ModelRun, SpeedOptimum};
+use suspgpu::study::results::{ModelRun, SpeedOptimum};
 
 fn run(cfg: &Config) -> Vec<ModelRun> {
-    cfg.validate().unwrap();
-    let roads = Arc::new(cfg.road.build().unwrap());
-    run_study(
-        cfg,
-        roads,
-        &mut CpuEvaluator::new(Precision::F32),
-        &mut Unobserved,
-        &Journal::default(),
-    )
-    .unwrap()
+    crate::common::study(cfg).runs
 }
 
 /// The linear model at `speeds` over classes A, B and C.

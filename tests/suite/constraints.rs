@@ -2,19 +2,14 @@
 //! scans of the genome restricted to the feasible points, the unconstrained optimum beside the
 //! constrained one, and the least-violating design where nothing is feasible.
 
-use std::sync::Arc;
 use suspgpu::config::{Config, Genome, Models, Speeds};
-use suspgpu::eval::cpu::CpuEvaluator;
 use suspgpu::model::constraints::{Constraint, Constraints};
 use suspgpu::model::frequency::frequency_domain_summary;
 use suspgpu::model::frequency::FreqSum;
 use suspgpu::model::objective::Summary;
 use suspgpu::model::{Design, Parameter};
 use suspgpu::optim::OptimizerKind;
-use suspgpu::sim::Precision;
-use suspgpu::study::executor::Unobserved;
-use suspgpu::study::journal::Journal;
-use suspgpu::study::run::{run_study, ModelRun};
+use suspgpu::study::results::ModelRun;
 
 fn linear_config(speeds: &str, genome: Genome, constraints: Constraints) -> Config {
     let mut cfg = Config {
@@ -28,16 +23,7 @@ fn linear_config(speeds: &str, genome: Genome, constraints: Constraints) -> Conf
 }
 
 fn run(cfg: &Config) -> ModelRun {
-    cfg.validate().unwrap();
-    let roads = Arc::new(cfg.road.build().unwrap());
-    let mut runs = run_study(
-        cfg,
-        roads,
-        &mut CpuEvaluator::new(Precision::F32),
-        &mut Unobserved,
-        &Journal::default(),
-    )
-    .unwrap();
+    let mut runs = crate::common::study(cfg).runs;
     assert_eq!(runs.len(), 1);
     runs.remove(0)
 }

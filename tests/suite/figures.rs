@@ -12,7 +12,7 @@ use suspgpu::model::road::{psd_estimate, Harmonics, PsdConvention, PsdMethod};
 use suspgpu::model::{Model, Objective, RoadClass, RoadProfile, RoadPsd, RoadSet};
 use suspgpu::output::figures::{self, Axis, Figure, Panel, Series, Stroke};
 use suspgpu::output::files::StudyOutput;
-use suspgpu::study::run::{ModelRun, SpeedOptimum};
+use suspgpu::study::results::{ModelRun, SpeedOptimum};
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_suspgpu"))

@@ -10,10 +10,7 @@ use suspgpu::model::objective::Comfort;
 use suspgpu::model::{Model, Weights};
 use suspgpu::output::files::ResultRow;
 use suspgpu::sim::Precision;
-use suspgpu::study::executor::Unobserved;
-use suspgpu::study::journal::Journal;
 use suspgpu::study::objective::{BulkObjective, TimeDomain};
-use suspgpu::study::run::run_study;
 
 /// A short MR study on two roads (J1 raw: its generations run without the cascade).
 fn config() -> Config {
@@ -36,15 +33,9 @@ fn config() -> Config {
 fn a_study_without_wk_in_its_generations_reports_the_full_a_w() {
     let cfg = config();
     assert_eq!(MetricSet::read_by(&cfg.weights), MetricSet::Unweighted);
+    let runs = crate::common::study(&cfg).runs;
+    // The study's roads: built from the same configuration.
     let roads = Arc::new(cfg.road.build().unwrap());
-    let runs = run_study(
-        &cfg,
-        roads.clone(),
-        &mut CpuEvaluator::new(Precision::F32),
-        &mut Unobserved,
-        &Journal::default(),
-    )
-    .unwrap();
     let prepared = cfg
         .scenario(Model::Mr, roads)
         .unwrap()

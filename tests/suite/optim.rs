@@ -2,7 +2,8 @@
 //! reproducibility, elitism, no repeated asks, failed costs, validation.
 
 use suspgpu::optim::{
-    brent_min, minimize, AskTell, Brent, BrentConfig, Fitness, Ga, GaConfig, Gene, GenerationRecord,
+    brent_min, minimize, AskTell, Brent, BrentConfig, Fitness, Ga, GaConfig, Gene,
+    GenerationRecord, Minimizer,
 };
 
 const SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
@@ -309,7 +310,7 @@ fn brent_and_ga_agree_on_a_stiffness_like_cost() {
 #[test]
 fn brent_and_ga_are_alike_behind_the_trait() {
     let genes = [gene("x", -10.0, 10.0)];
-    let mut optimisers: Vec<Box<dyn AskTell>> = vec![
+    let mut optimisers: Vec<Box<dyn Minimizer>> = vec![
         Box::new(Ga::seeded(&genes, &GaConfig::default(), 1).unwrap()),
         Box::new(Brent::new(&genes, &BrentConfig::default()).unwrap()),
     ];

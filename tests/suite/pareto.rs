@@ -2,7 +2,7 @@
 //! one-gene two-objective problem, with and without a constraint; and its contracts.
 
 use suspgpu::optim::nsga2::Point;
-use suspgpu::optim::{Gene, Nsga2, Nsga2Config, ParetoFitness};
+use suspgpu::optim::{AskTell, Gene, Nsga2, Nsga2Config, ParetoFitness};
 
 fn run(
     genes: &[Gene],
@@ -178,30 +178,16 @@ fn same_seed_same_front_bit_for_bit_and_tell_is_checked() {
 // The study's fronts against a dense scan of the linear model in the frequency domain.
 
 mod study {
-    use std::sync::Arc;
+
     use suspgpu::config::{Config, Models, Objectives, Speeds};
-    use suspgpu::eval::cpu::CpuEvaluator;
+
     use suspgpu::model::frequency::frequency_domain_summary;
     use suspgpu::model::frequency::FreqSum;
-    use suspgpu::sim::Precision;
-    use suspgpu::study::executor::Unobserved;
-    use suspgpu::study::journal::Journal;
-    use suspgpu::study::pareto::{run_fronts, ParetoRun};
-    use suspgpu::study::run::run_study;
+
+    use suspgpu::study::results::ParetoRun;
 
     fn fronts(cfg: &Config) -> Vec<ParetoRun> {
-        cfg.validate().unwrap();
-        let roads = Arc::new(cfg.road.build().unwrap());
-        let mut cpu = CpuEvaluator::new(Precision::F32);
-        let weighted = run_study(
-            cfg,
-            roads.clone(),
-            &mut cpu,
-            &mut Unobserved,
-            &Journal::default(),
-        )
-        .unwrap();
-        run_fronts(cfg, &roads, &mut cpu, &weighted).unwrap()
+        crate::common::study(cfg).fronts
     }
 
     /// (J1, J2) of the linear model at k_s, computed directly.

@@ -7,36 +7,25 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// A study long enough to be interrupted: no resolution cache, so every generation integrates;
-/// `extra` flags on top.
+/// `extra` flags on top (one of the flags below given there replaces its value here).
 fn study_args(dir: &Path, config: &Path, extra: &[&str]) -> Vec<String> {
-    let mut args: Vec<String> = [
-        "run",
-        "--model",
-        "mr",
-        "--speeds",
-        "10,30",
-        "--roads",
-        "3",
-        "--length",
-        "30",
-        "--population",
-        "20",
-        "--generations",
-        "300",
-        "--stall-generations",
-        "300",
-        "--bootstrap",
-        "20",
-        "--quiet",
-        "--backend",
-        "cpu",
-        "--config",
-    ]
-    .map(String::from)
-    .to_vec();
-    args.push(config.display().to_string());
-    args.push("--out".into());
-    args.push(dir.display().to_string());
+    let base = [
+        ("--model", "mr"),
+        ("--speeds", "10,30"),
+        ("--roads", "3"),
+        ("--length", "30"),
+        ("--population", "20"),
+        ("--generations", "300"),
+        ("--stall-generations", "300"),
+        ("--bootstrap", "20"),
+        ("--backend", "cpu"),
+    ];
+    let mut args = vec!["run".to_string(), "--quiet".to_string()];
+    for (flag, value) in base.into_iter().filter(|(f, _)| !extra.contains(f)) {
+        args.extend([flag.to_string(), value.to_string()]);
+    }
+    args.extend(["--config".to_string(), config.display().to_string()]);
+    args.extend(["--out".to_string(), dir.display().to_string()]);
     args.extend(extra.iter().map(|a| a.to_string()));
     args
 }
@@ -48,10 +37,15 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn config_file(name: &str) -> PathBuf {
+    config_file_with(name, "")
+}
+
+/// [`config_file`] with `more` TOML tables.
+fn config_file_with(name: &str, more: &str) -> PathBuf {
     let path = scratch(name).with_extension("toml");
     std::fs::write(
         &path,
-        "[search.ga]\nresolution = 0.0\n[study]\ncheckpoint_every = 1\n",
+        format!("[search.ga]\nresolution = 0.0\n[study]\ncheckpoint_every = 1\n{more}"),
     )
     .unwrap();
     path
@@ -69,6 +63,18 @@ fn runs(dir: &Path) -> (serde_json::Value, bool) {
 
 /// Starts the study, waits for its first checkpoint, sends `signal`; returns the exit code.
 fn interrupt(dir: &Path, config: &Path, signal: &str, extra: &[&str]) -> i32 {
+    interrupt_when(dir, config, signal, extra, |_| true)
+}
+
+/// Starts the study, waits for a checkpoint whose text satisfies `ready`, sends `signal`;
+/// returns the exit code.
+fn interrupt_when(
+    dir: &Path,
+    config: &Path,
+    signal: &str,
+    extra: &[&str],
+    ready: impl Fn(&str) -> bool,
+) -> i32 {
     let mut child = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
         .args(study_args(dir, config, extra))
         .stdout(Stdio::null())
@@ -76,10 +82,11 @@ fn interrupt(dir: &Path, config: &Path, signal: &str, extra: &[&str]) -> i32 {
         .spawn()
         .unwrap();
     let start = Instant::now();
-    while !dir.join("checkpoint.json").exists() {
+    let checkpoint = dir.join("checkpoint.json");
+    while !std::fs::read_to_string(&checkpoint).is_ok_and(|text| ready(&text)) {
         assert!(
             start.elapsed() < Duration::from_secs(60),
-            "no checkpoint within 60 s"
+            "no checkpoint ready within 60 s"
         );
         std::thread::sleep(Duration::from_millis(10));
     }
@@ -173,5 +180,170 @@ fn sigterm_exits_143_with_a_checkpoint() {
         resume_with_flags.status.code(),
         Some(2),
         "--resume takes no study flags"
+    );
+}
+
+/// The fronts stop on SIGINT like every other stage, with a checkpoint holding what NSGA-II was
+/// told, and a resume gives the uninterrupted study's fronts and runs bit for bit.
+#[test]
+fn interrupted_fronts_resume_to_the_uninterrupted_fronts() {
+    let config = config_file_with(
+        "fronts-config",
+        "[search.nsga2]\npopulation = 20\ngenerations = 200\n",
+    );
+    let extra = [
+        "--objective",
+        "pareto",
+        "--generations",
+        "3",
+        "--stall-generations",
+        "3",
+        "--bootstrap",
+        "0",
+    ];
+    let whole = scratch("fronts-whole");
+    let done = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args(study_args(&whole, &config, &extra))
+        .output()
+        .unwrap();
+    assert!(
+        done.status.success(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+
+    let dir = scratch("fronts-interrupted");
+    let in_the_fronts = |text: &str| text.contains("\"fronts_told\":[[");
+    assert_eq!(
+        interrupt_when(&dir, &config, "-INT", &extra, in_the_fronts),
+        130
+    );
+    let (_, partial) = runs(&dir);
+    assert!(partial, "an interrupted study's results are marked partial");
+    let checkpoint = std::fs::read_to_string(dir.join("checkpoint.json")).unwrap();
+    assert!(
+        in_the_fronts(&checkpoint),
+        "the checkpoint keeps the fronts' generations"
+    );
+    assert!(!dir.join("pareto.csv").exists(), "no front was complete");
+
+    let resumed = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args(["run", "--quiet", "--resume"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    assert_eq!(runs(&dir), runs(&whole));
+    let fronts = |d: &Path| std::fs::read_to_string(d.join("pareto.csv")).unwrap();
+    assert_eq!(
+        fronts(&dir),
+        fronts(&whole),
+        "resumed fronts differ from the uninterrupted run"
+    );
+}
+
+/// A checkpoint names the backend it ran on; where that backend is gone the resume is refused
+/// (exit 2, naming it and the way on), and `--backend` moves it on with a note.
+#[test]
+fn a_resume_whose_backend_is_gone_is_refused_or_moved_with_a_note() {
+    let config = config_file("moved-config");
+    let dir = scratch("moved");
+    assert_eq!(interrupt(&dir, &config, "-INT", &[]), 130);
+    let path = dir.join("checkpoint.json");
+    let mut checkpoint: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(
+        checkpoint["backend"]["backend"], "cpu",
+        "{}",
+        checkpoint["backend"]
+    );
+    checkpoint["backend"] = serde_json::json!({
+        "backend": "gpu",
+        "device": "No Such Adapter 9000 (DiscreteGpu, Vulkan)"
+    });
+    std::fs::write(&path, checkpoint.to_string()).unwrap();
+
+    let refused = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args(["run", "--quiet", "--resume"])
+        .arg(&dir)
+        .env_remove("SUSPGPU_BACKEND")
+        .output()
+        .unwrap();
+    let message = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{message}");
+    assert!(
+        message.contains("No Such Adapter 9000") && message.contains("--backend"),
+        "{message}"
+    );
+
+    let moved = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args(["run", "--quiet", "--backend", "cpu", "--resume"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let message = String::from_utf8_lossy(&moved.stderr);
+    assert!(moved.status.success(), "{message}");
+    assert!(message.contains("may differ in the last bits"), "{message}");
+    assert!(!runs(&dir).1, "the moved study completes");
+}
+
+/// A study interrupted on the GPU resumes there, without flags, to the uninterrupted GPU run's
+/// results bit for bit (the CPU's would differ in the last bits).
+#[test]
+fn a_gpu_study_resumes_on_the_gpu() {
+    if let Err(e) = suspgpu::eval::select::find_adapter(None, false) {
+        let required = std::env::var("SUSPGPU_REQUIRE_GPU").is_ok_and(|v| v.trim() == "1");
+        assert!(
+            !required,
+            "SUSPGPU_REQUIRE_GPU=1 but there is no GPU adapter: {e}"
+        );
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED: no GPU adapter ({e}); set SUSPGPU_REQUIRE_GPU=1 to fail instead"
+        );
+        return;
+    }
+    let config = config_file("gpu-config");
+    let extra = [
+        "--backend",
+        "gpu",
+        "--generations",
+        "40",
+        "--stall-generations",
+        "40",
+    ];
+    let whole = scratch("gpu-whole");
+    let done = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args(study_args(&whole, &config, &extra))
+        .output()
+        .unwrap();
+    assert!(
+        done.status.success(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+
+    let dir = scratch("gpu-interrupted");
+    assert_eq!(interrupt(&dir, &config, "-INT", &extra), 130);
+    let resumed = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args(["run", "--quiet", "--resume"])
+        .arg(&dir)
+        .env_remove("SUSPGPU_BACKEND")
+        .output()
+        .unwrap();
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    assert_eq!(
+        runs(&dir),
+        runs(&whole),
+        "the resume ran elsewhere than the GPU"
     );
 }

@@ -1,19 +1,14 @@
 //! The study against independent computations: a dense scan of J(k_s), the other optimiser,
 //! and its own files.
 
-use std::sync::Arc;
 use suspgpu::config::{Config, Models, Speeds};
-use suspgpu::eval::cpu::CpuEvaluator;
 use suspgpu::model::frequency::frequency_domain_summary;
 use suspgpu::model::frequency::FreqSum;
 use suspgpu::model::{Design, QuarterCar};
 use suspgpu::optim::OptimizerKind;
 use suspgpu::output::files::ResultRow;
-use suspgpu::sim::Precision;
 use suspgpu::stats::curve_minimum;
-use suspgpu::study::executor::Unobserved;
-use suspgpu::study::journal::Journal;
-use suspgpu::study::run::{run_study, ModelRun};
+use suspgpu::study::results::ModelRun;
 
 fn linear_config(optimizer: OptimizerKind) -> Config {
     let mut cfg = Config {
@@ -26,15 +21,7 @@ fn linear_config(optimizer: OptimizerKind) -> Config {
 }
 
 fn run(cfg: &Config) -> Vec<ModelRun> {
-    let roads = Arc::new(cfg.road.build().unwrap());
-    run_study(
-        cfg,
-        roads,
-        &mut CpuEvaluator::new(Precision::F32),
-        &mut Unobserved,
-        &Journal::default(),
-    )
-    .unwrap()
+    crate::common::study(cfg).runs
 }
 
 /// J of the linear model at k_s, frequency domain, mixed weights.

@@ -5,7 +5,7 @@
 use super::data::{num, ramp, Axis, Figure, Panel, Series, Stroke, BLACK, GREY};
 use crate::model::objective::ParetoObjective;
 use crate::output::files::StudyOutput;
-use crate::study::pareto::{FrontPoint, ParetoRun};
+use crate::study::results::{FrontPoint, ParetoRun};
 
 /// One figure per model with fronts.
 pub fn pareto_figures(out: &StudyOutput) -> Vec<Figure> {
@@ -38,7 +38,7 @@ fn pareto_figure(r: &ParetoRun) -> Figure {
         })
         .collect();
     let marked =
-        |label: &str, pick: fn(&crate::study::pareto::SpeedFront) -> &FrontPoint, color| {
+        |label: &str, pick: fn(&crate::study::results::SpeedFront) -> &FrontPoint, color| {
             Series::line(label, r.speeds.iter().map(|s| at(pick(s))).collect(), color)
                 .stroke(Stroke::None)
                 .markers()

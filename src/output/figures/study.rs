@@ -13,7 +13,7 @@ use crate::model::objective::Summary;
 use crate::model::{Model, Objective};
 use crate::optim::{GenerationRecord, OptimizerKind};
 use crate::output::files::StudyOutput;
-use crate::study::run::{ModelRun, SpeedOptimum};
+use crate::study::results::{ModelRun, SpeedOptimum};
 
 /// Every figure of a study, in the order of the report, and why any was left out.
 pub fn study_figures(out: &StudyOutput) -> (Vec<Figure>, Vec<String>) {

@@ -121,3 +121,18 @@ fn max_rel_and_max_abs_propagate_nan() {
     assert_eq!(max_rel(&[at(0.0)], &[at(0.0)], j1), 0.0);
     assert!(max_or_nan([3.0, f64::NAN, 5.0]).is_nan());
 }
+
+/// The study of `cfg` as the CLI runs it (`study::plan`, then `study::run`), on the CPU in f32,
+/// unobserved, from scratch.
+pub fn study(cfg: &suspgpu::config::Config) -> suspgpu::study::Outcome {
+    let plan = suspgpu::study::plan(cfg).unwrap();
+    let mut cpu = suspgpu::eval::cpu::CpuEvaluator::new(suspgpu::sim::Precision::F32);
+    let journal = suspgpu::study::journal::Journal::default();
+    suspgpu::study::run(
+        &plan,
+        &mut cpu,
+        &mut suspgpu::study::executor::Unobserved,
+        &journal,
+    )
+    .unwrap()
+}

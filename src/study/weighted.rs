@@ -7,17 +7,17 @@
 //! same roads, a scan of k_s feeds the bootstrap, the optima are re-run at half the step, and
 //! [`crate::stats`] turns the per-road metrics into the results.
 
-use super::executor::{Executor, Observer, Search, Stage};
+use super::executor::{Executor, Observer, Search, Stage, WeightedJ};
 use super::journal::Journal;
 use super::objective::{AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, TimeDomain};
-pub use super::results::{ModelRun, SpeedOptimum};
+use super::results::{ModelRun, SpeedOptimum};
 use crate::batch::{Chunked, Item, MetricSet, Scenario, TABLE_MEMORY};
 use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
 use crate::model::space::{genes, DesignGene};
 use crate::model::{Design, Model, Objective, RoadClass, RoadSet, Weights};
-use crate::optim::{AskTell, Brent, BrentConfig, Fitness, Ga, OptimizerKind};
+use crate::optim::{Brent, BrentConfig, Fitness, Ga, Minimizer, OptimizerKind};
 use crate::stats::{self, Interval};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -236,13 +236,17 @@ struct Goal {
 
 /// One search per speed over the whole design space, as configured (speed i seeds the GA with
 /// seed + i).
-fn searches(config: &Config, space: &[DesignGene], speed_ids: &[usize]) -> Result<Vec<Search>> {
+fn searches(
+    config: &Config,
+    space: &[DesignGene],
+    speed_ids: &[usize],
+) -> Result<Vec<Search<dyn Minimizer>>> {
     let genes = genes(space);
     let search = &config.search;
     speed_ids
         .iter()
-        .map(|&i| -> Result<Search> {
-            let optimiser: Box<dyn AskTell> = match search.optimizer {
+        .map(|&i| -> Result<Search<dyn Minimizer>> {
+            let optimiser: Box<dyn Minimizer> = match search.optimizer {
                 OptimizerKind::Ga => {
                     Box::new(Ga::seeded(&genes, &search.ga, search.seed + i as u64)?)
                 }
@@ -284,7 +288,7 @@ fn polish(
         let mut executor = Executor {
             searches: best
                 .iter()
-                .map(|(design, _)| -> Result<Search> {
+                .map(|(design, _)| -> Result<Search<dyn Minimizer>> {
                     let bracket = gene.around(design.get(gene.parameter), POLISH_BRACKET)?;
                     Ok(Search {
                         optimiser: Box::new(Brent::new(&[bracket.gene()], &brent)?),
@@ -293,14 +297,17 @@ fn polish(
                     })
                 })
                 .collect::<Result<_>>()?,
-            constraints: config.constraints,
         };
         observer.stage(
             Stage::Polish,
             &format!("polish of {}", gene.parameter.name()),
             Some(brent.max_iterations + 1),
         );
-        executor.run(bulk, weights, observer)?;
+        let scoring = WeightedJ {
+            weights: *weights,
+            constraints: config.constraints,
+        };
+        executor.run(bulk, &scoring, observer)?;
         observer.done();
         for ((b, s), n) in best
             .iter_mut()
@@ -337,12 +344,15 @@ fn optimise(
     let space = config.genes(goal.model)?;
     let mut executor = Executor {
         searches: searches(config, &space, &goal.speed_ids)?,
-        constraints: config.constraints,
     };
     executor.replay(&goal.replay)?;
     bulk.replayed(goal.replay.iter().flatten().map(Vec::len).sum());
     observer.stage(goal.stage, &label, Some(generation_limit(config)));
-    executor.run(bulk, &goal.weights, observer)?;
+    let scoring = WeightedJ {
+        weights: goal.weights,
+        constraints: config.constraints,
+    };
+    executor.run(bulk, &scoring, observer)?;
     observer.done();
     let mut best: Vec<(Design, Fitness)> = executor.searches.iter().map(Search::best).collect();
     let polish_evaluations = match config.search.polish {
