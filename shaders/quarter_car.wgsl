@@ -11,8 +11,9 @@
 // 65 535 iterations. The host checks every step counter after the run.
 //
 // Every struct the host reads or writes is declared once in Rust with `wgsl_struct!`
-// (src/sim/wgsl.rs): kernel.rs, block.rs and src/eval/gpu/layout.rs; a test compares their
-// member names, offsets and sizes with these. Keep them in sync.
+// (src/sim/wgsl.rs): kernel.rs, block.rs and src/eval/gpu/layout.rs, whose `table` lists them
+// in the order they are declared here; a test compares their member names, offsets and sizes
+// with these. Keep them in sync.
 
 // Invocations per workgroup, chosen by the host.
 override WG: u32 = 64u;
@@ -65,7 +66,7 @@ struct Shared {
     _pad: f32,
 }
 
-// Per sub-batch control (not in kernel.rs).
+// Per sub-batch control (src/eval/gpu/layout.rs `Control`; not in kernel.rs).
 struct Control {
     // Trajectories in this sub-batch.
     count: u32,
@@ -107,8 +108,8 @@ struct WkState {
     ic: array<array<f32, 2>, 4>,
 }
 
-// One trajectory: its design, the Wk cascade and grid of its speed (block.rs `Grid`) and where
-// its road is.
+// One trajectory (src/eval/gpu/layout.rs `Trajectory`): its design, the Wk cascade and grid of
+// its speed (block.rs `Grid`) and where its road is.
 struct Trajectory {
     lane: Lane,
     wk: Weighting,
@@ -155,7 +156,8 @@ struct Accumulator {
     lift: f32,
 }
 
-// What persists between dispatches: the state, the sums and the steps done.
+// What persists between dispatches (src/eval/gpu/layout.rs `Track`): the state, the sums and
+// the steps done.
 struct Track {
     state: State,
     acc: Accumulator,

@@ -1,13 +1,17 @@
-//! The structs only the GPU path shares with `shaders/quarter_car.wgsl` (the kernel's own are
-//! [`kernel::Shared`], [`kernel::Lane`], [`kernel::State`] and [`Accumulator`], in f32), and
-//! [`table`], the layouts of all of them for the test against the WGSL.
+//! The structs the GPU path shares with `shaders/quarter_car.wgsl`, the Rust side of its struct
+//! block: [`Control`], [`Trajectory`] and [`Track`] here, the kernel's own in f32 where the CPU
+//! reference declares them ([`kernel::Shared`], [`kernel::Lane`], [`kernel::Weighting`],
+//! [`kernel::State`], [`Accumulator`], ...). [`table`] lists the layouts of all of them, in the
+//! shader's order, for the test against the WGSL (`host_structs_match_the_shader_layout` in
+//! tests/suite/gpu.rs). A change on either side must be made on the other.
 
 use crate::sim::block::{Accumulator, Partial};
 use crate::sim::kernel;
 use crate::sim::wgsl::{wgsl_struct, StructLayout, WgslStruct};
 
 wgsl_struct! {
-    /// WGSL `Control` (uniform): per sub-batch.
+    /// WGSL `Control` (uniform): per sub-batch. Keep in sync with shaders/quarter_car.wgsl
+    /// struct `Control`.
     #[derive(Clone, Copy, Debug)]
     pub struct Control {
         /// Trajectories in the sub-batch.
@@ -21,7 +25,8 @@ wgsl_struct! {
 }
 
 wgsl_struct! {
-    /// WGSL `Trajectory`: one trajectory's design, grid and road.
+    /// WGSL `Trajectory`: one trajectory's design, grid and road. Keep in sync with
+    /// shaders/quarter_car.wgsl struct `Trajectory`.
     #[derive(Clone, Copy, Debug)]
     pub struct Trajectory {
         pub lane: kernel::Lane<f32>,
@@ -41,7 +46,8 @@ wgsl_struct! {
 }
 
 wgsl_struct! {
-    /// WGSL `Track`: what persists between dispatches.
+    /// WGSL `Track`: what persists between dispatches. Keep in sync with
+    /// shaders/quarter_car.wgsl struct `Track`.
     #[derive(Clone, Copy, Debug)]
     pub struct Track {
         pub state: kernel::State<f32>,
@@ -56,7 +62,16 @@ wgsl_struct! {
     }
 }
 
-/// The layouts of every struct shared with the shader.
+/// Bytes of the `Shared` uniform.
+pub(super) const SHARED_BYTES: u64 = std::mem::size_of::<kernel::Shared<f32>>() as u64;
+/// Bytes of one sub-batch's `Control` uniform.
+pub(super) const CONTROL_BYTES: u64 = std::mem::size_of::<Control>() as u64;
+/// Bytes per trajectory in the `Trajectory` buffer.
+pub(super) const TRAJECTORY_BYTES: u64 = std::mem::size_of::<Trajectory>() as u64;
+/// Bytes per trajectory in the `Track` buffer.
+pub(super) const TRACK_BYTES: u64 = std::mem::size_of::<Track>() as u64;
+
+/// The layouts of every struct shared with the shader, in the order the shader declares them.
 pub fn table() -> Vec<StructLayout> {
     vec![
         kernel::Shared::<f32>::layout(),
@@ -68,7 +83,7 @@ pub fn table() -> Vec<StructLayout> {
         Trajectory::layout(),
         kernel::State::<f32>::layout(),
         Accumulator::<f32>::layout(),
-        Partial::<f32>::layout(),
         Track::layout(),
+        Partial::<f32>::layout(),
     ]
 }

@@ -1,0 +1,297 @@
+//! Chunked integration: each dispatch advances every trajectory of a sub-batch by at most K
+//! steps (K below llvmpipe's silent loop cut at 65 535), many dispatches per submit, and the
+//! shader's step counters say whether all ran. On a hardware adapter K comes from a time
+//! budget per dispatch (drivers reset a device whose dispatch runs for seconds) and the
+//! measured time of the previous dispatches; on lavapipe it is fixed.
+//!
+//! Each sub-batch is its own submission with its own buffers, so the host reads back and
+//! reduces one while the GPU integrates the next; a large batch on a hardware adapter is split
+//! in two for that overlap. Host phase timers, and GPU timestamps where the adapter has
+//! `TIMESTAMP_QUERY`, time every batch ([`Phases`](crate::eval::Phases)).
+
+use super::buffers::Slot;
+use super::config::{
+    Fault, StepsPerDispatch, CPU_ADAPTER_STEPS, DISPATCH_BUDGET, MAX_STEPS_PER_DISPATCH,
+};
+use super::layout::{self, CONTROL_BYTES, TRACK_BYTES};
+use super::plan::SubBatch;
+use super::readback::{map, pass_seconds, Mapping};
+use super::GpuEvaluator;
+use crate::batch::{Item, MetricSet, Prepared};
+use crate::error::Result;
+use crate::model::Metrics;
+use std::time::Instant;
+
+/// Trajectory-steps of the first dispatch before anything was measured: 10 ms at 1e9
+/// trajectory-steps/s, far below what any hardware adapter does.
+const PROBE_TRAJECTORY_STEPS: f64 = 1e7;
+
+/// A hardware batch is split in two sub-batches (for the overlap of read-back and integration)
+/// when each half has at least this many trajectories: about what a large GPU keeps resident
+/// (an H100: 132 SMs × 2 048 invocations), so each half still fills it.
+const OVERLAP_HALF: usize = 1 << 18;
+
+/// A query set for the begin and end timestamps of `passes` compute passes, and the buffers
+/// they are resolved into and read from.
+struct Timestamps {
+    set: wgpu::QuerySet,
+    resolve: wgpu::Buffer,
+    read: wgpu::Buffer,
+    passes: u32,
+}
+
+/// A batch's submissions, running.
+struct Submitted {
+    /// When the first was encoded.
+    start: Instant,
+    /// Seconds the host waited for the probe dispatch.
+    probe_s: f64,
+    /// Trajectory-steps the dispatches cover, for the pace.
+    work: f64,
+    /// Per sub-batch: its submission and the mapping of its slot's read-back buffer.
+    pending: Vec<(wgpu::SubmissionIndex, Mapping)>,
+    /// The timestamps, copied in the last submission, and the mapping of their read buffer.
+    stamps: Option<(Timestamps, Mapping)>,
+}
+
+impl GpuEvaluator {
+    /// Most trajectories per sub-batch for a batch of `n`: what the device and the config
+    /// allow, and on a hardware adapter at most half a large batch (for the overlap).
+    pub(super) fn sub_batch_limit(&self, n: usize) -> usize {
+        let binding = self.gpu.binding_bytes(self.config.max_binding_bytes);
+        let mut max = self.gpu.max_sub_batch(binding, self.workgroup);
+        if let Some(cap) = self.config.max_sub_batch {
+            max = max.min(cap);
+        }
+        if !self.gpu.cpu_adapter() && n >= 2 * OVERLAP_HALF {
+            max = max.min(n.div_ceil(2));
+        }
+        max
+    }
+
+    /// Integrates the batch laid out in `subs` and reads it back; the measured time sets the
+    /// pace for the next batch's K.
+    pub(super) fn integrate(
+        &mut self,
+        prepared: &Prepared,
+        items: &[Item],
+        subs: &[SubBatch],
+        pipeline: wgpu::ComputePipeline,
+        set: MetricSet,
+    ) -> Result<Vec<Metrics>> {
+        let sent = self.submit(subs, &pipeline)?;
+        let read = self.read_back(prepared, items, subs, set, sent.pending, sent.probe_s)?;
+        let span = sent.start.elapsed().as_secs_f64() - read.readback_s - read.metrics_s;
+        let gpu_kernel_s = sent
+            .stamps
+            .map(|(t, mapping)| pass_seconds(&self.gpu.device, &self.gpu.queue, &t.read, mapping))
+            .transpose()?;
+        let kernel = gpu_kernel_s.filter(|&s| s > 0.0).unwrap_or(span);
+        if sent.work > 0.0 && kernel > 0.0 {
+            self.pace = Some(kernel / sent.work);
+        }
+        self.stats.trajectories = subs.iter().map(|s| s.trajectories.len()).sum();
+        self.stats.sub_batches = subs.len();
+        debug_assert_eq!(
+            self.stats.trajectories,
+            items.len() * prepared.realisations()
+        );
+        self.stats.phases.kernel_s = read.kernel_s;
+        self.stats.phases.readback_s = read.readback_s;
+        self.stats.phases.metrics_s = read.metrics_s;
+        self.stats.phases.gpu_kernel_s = gpu_kernel_s;
+        Ok(read.metrics)
+    }
+
+    /// One submission per sub-batch (the first preceded by a probe dispatch when the budget has
+    /// no pace yet), each ending in the copy of its tracks to its read-back buffer.
+    fn submit(&mut self, subs: &[SubBatch], pipeline: &wgpu::ComputePipeline) -> Result<Submitted> {
+        let probe = self
+            .steps_per_dispatch(subs[0].trajectories.len() as u32)
+            .is_none();
+        let ts = self.timestamps(subs.len() as u32 + probe as u32);
+        let pages = &self
+            .buffers
+            .roads
+            .as_ref()
+            .expect("roads were just ensured")
+            .pages;
+        let start = Instant::now();
+        let mut probe_s = 0.0;
+        let mut work = 0.0;
+        let mut pass = 0;
+        let mut pending = Vec::with_capacity(subs.len());
+        for (i, (sb, slot)) in subs.iter().zip(&self.buffers.slots).enumerate() {
+            let count = sb.trajectories.len() as u32;
+            let bytes = count as u64 * TRACK_BYTES;
+            let bind = self.pipelines.bind_group(
+                &self.gpu.device,
+                &self.buffers.shared,
+                slot,
+                &pages[sb.page],
+            );
+            let mut groups = count.div_ceil(self.workgroup);
+            if self.config.fault == Some(Fault::OversizedDispatch) {
+                groups = self
+                    .gpu
+                    .device
+                    .limits()
+                    .max_compute_workgroups_per_dimension
+                    + 1;
+            }
+            let run = |encoder: &mut wgpu::CommandEncoder, dispatches: u32, pass: u32| {
+                encode_pass(
+                    encoder,
+                    pipeline,
+                    &bind,
+                    groups,
+                    dispatches,
+                    ts.as_ref(),
+                    pass,
+                );
+            };
+            let mut encoder = self.encoder();
+            encoder.clear_buffer(&slot.tracks, 0, Some(bytes));
+            let mut done = 0;
+            if probe && i == 0 {
+                let k = clamp_steps(PROBE_TRAJECTORY_STEPS / count as f64);
+                self.write_control(slot, count, k);
+                run(&mut encoder, 1, pass);
+                pass += 1;
+                let t = Instant::now();
+                self.gpu
+                    .wait(&self.gpu.queue.submit(Some(encoder.finish())))?;
+                let s = t.elapsed().as_secs_f64();
+                probe_s += s;
+                self.pace = Some(s / (k as f64 * count as f64));
+                self.stats.dispatches += 1;
+                done = k;
+                encoder = self.encoder();
+            }
+            let k = self.steps_per_dispatch(count).expect("paced by the probe");
+            self.write_control(slot, count, k);
+            self.stats.bytes_uploaded += CONTROL_BYTES * (1 + u64::from(done > 0));
+            let mut chunks = sb.max_total.saturating_sub(done).div_ceil(k);
+            if self.config.fault == Some(Fault::SkipLastDispatch) {
+                chunks = chunks.saturating_sub(1);
+            }
+            run(&mut encoder, chunks, pass);
+            pass += 1;
+            self.stats.dispatches += chunks as usize;
+            self.stats.steps_per_dispatch = k;
+            work += count as f64 * sb.max_total as f64;
+            encoder.copy_buffer_to_buffer(&slot.tracks, 0, &slot.readback, 0, bytes);
+            if let (Some(t), true) = (&ts, i + 1 == subs.len()) {
+                encoder.resolve_query_set(&t.set, 0..2 * t.passes, &t.resolve, 0);
+                encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.read, 0, t.resolve.size());
+            }
+            let index = self.gpu.queue.submit(Some(encoder.finish()));
+            pending.push((index, map(&slot.readback, bytes)));
+        }
+        let stamps = ts.map(|t| {
+            let mapping = map(&t.read, t.read.size());
+            (t, mapping)
+        });
+        Ok(Submitted {
+            start,
+            probe_s,
+            work,
+            pending,
+            stamps,
+        })
+    }
+
+    /// K for a sub-batch of `count` trajectories: fixed, or from the budget and the pace of the
+    /// last dispatches; None when the budget has nothing measured yet (probe first).
+    fn steps_per_dispatch(&self, count: u32) -> Option<u32> {
+        let budget = match self.config.steps_per_dispatch {
+            StepsPerDispatch::Fixed(k) => return Some(k),
+            StepsPerDispatch::Auto if self.gpu.cpu_adapter() => return Some(CPU_ADAPTER_STEPS),
+            StepsPerDispatch::Auto => DISPATCH_BUDGET,
+            StepsPerDispatch::Budget(b) => b,
+        };
+        Some(clamp_steps(
+            budget.as_secs_f64() / (self.pace? * count as f64),
+        ))
+    }
+
+    /// Begin and end timestamps for `passes` compute passes, where the device has them.
+    fn timestamps(&self, passes: u32) -> Option<Timestamps> {
+        let device = &self.gpu.device;
+        if !device.features().contains(wgpu::Features::TIMESTAMP_QUERY) {
+            return None;
+        }
+        let set = device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("passes"),
+            ty: wgpu::QueryType::Timestamp,
+            count: 2 * passes,
+        });
+        let buf = |label, usage| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: 2 * passes as u64 * 8,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        use wgpu::BufferUsages as U;
+        Some(Timestamps {
+            set,
+            resolve: buf("timestamps", U::QUERY_RESOLVE | U::COPY_SRC),
+            read: buf("timestamps read", U::MAP_READ | U::COPY_DST),
+            passes,
+        })
+    }
+
+    fn encoder(&self) -> wgpu::CommandEncoder {
+        self.gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("batch"),
+            })
+    }
+
+    fn write_control(&self, slot: &Slot, count: u32, chunk: u32) {
+        let control = layout::Control {
+            count,
+            chunk,
+            guard: 0,
+            _pad: 0,
+        };
+        self.gpu
+            .queue
+            .write_buffer(&slot.control, 0, bytemuck::bytes_of(&control));
+    }
+}
+
+/// Encodes `dispatches` dispatches of `groups` workgroups as one compute pass, with its begin
+/// and end timestamps at pass index `pass` of `ts`.
+fn encode_pass(
+    encoder: &mut wgpu::CommandEncoder,
+    pipeline: &wgpu::ComputePipeline,
+    bind: &wgpu::BindGroup,
+    groups: u32,
+    dispatches: u32,
+    ts: Option<&Timestamps>,
+    pass: u32,
+) {
+    let timestamp_writes = ts.map(|t| wgpu::ComputePassTimestampWrites {
+        query_set: &t.set,
+        beginning_of_pass_write_index: Some(2 * pass),
+        end_of_pass_write_index: Some(2 * pass + 1),
+    });
+    let mut cp = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+        label: Some("integrate"),
+        timestamp_writes,
+    });
+    cp.set_pipeline(pipeline);
+    cp.set_bind_group(0, bind, &[]);
+    for _ in 0..dispatches {
+        cp.dispatch_workgroups(groups, 1, 1);
+    }
+}
+
+/// A K within 1..=[`MAX_STEPS_PER_DISPATCH`].
+fn clamp_steps(k: f64) -> u32 {
+    k.clamp(1.0, MAX_STEPS_PER_DISPATCH as f64) as u32
+}
