@@ -508,8 +508,8 @@ fn steps_per_dispatch_from_a_time_budget() {
 }
 
 /// The read-back Kahan compensation words are not all zero: a driver that folded
-/// (s + y) - s to y would zero them and lose the compensation silently
-/// (WGPU_NOTES.md, pitfall 2).
+/// (s + y) - s to y (a fast-math reassociation) would zero them and lose the compensation
+/// silently.
 #[test]
 fn the_kahan_compensation_survives_the_driver() {
     let Some(mut g) = gpu(GpuConfig::default()) else {
