@@ -10,6 +10,7 @@ pub mod model;
 pub mod optim;
 pub mod output;
 pub mod serde_float;
+pub mod signal;
 pub mod sim;
 pub mod stats;
 pub mod study;

@@ -86,6 +86,7 @@ pub fn main() -> Result<()> {
     if let Some(("run", run)) = matches.subcommand() {
         run::check_resume_flags(run)?;
     }
+    crate::signal::register()?;
     self::run(cli)
 }
 

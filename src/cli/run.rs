@@ -19,10 +19,7 @@ use crate::study::journal::Journal;
 use crate::study::pareto::summary_lines;
 use crate::study::{Outcome, Plan};
 use clap::Args;
-use signal_hook::consts::{SIGINT, SIGTERM};
 use std::path::PathBuf;
-use std::sync::atomic::AtomicUsize;
-use std::sync::Arc;
 use std::time::{Instant, SystemTime};
 
 #[derive(Debug, Clone, Args)]
@@ -294,21 +291,6 @@ impl RunArgs {
     }
 }
 
-/// SIGINT and SIGTERM set the returned flag to their number: the study stops after the batch
-/// in flight, with a checkpoint.
-fn stop_on_signals() -> Result<Arc<AtomicUsize>> {
-    let flag = Arc::new(AtomicUsize::new(0));
-    for signal in [SIGINT, SIGTERM] {
-        signal_hook::flag::register_usize(signal, flag.clone(), signal as usize).map_err(
-            |source| Error::Write {
-                path: "<signal handler>".into(),
-                source,
-            },
-        )?;
-    }
-    Ok(flag)
-}
-
 /// The study to run: a new one from the flags, or the one a checkpoint continues.
 fn study(a: &RunArgs, started: SystemTime) -> Result<(PathBuf, Checkpoint)> {
     if let Some(dir) = &a.resume {
@@ -408,7 +390,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     let journal = checkpoint.journal.clone();
     let mut progress = ProgressLine::new(a.quiet);
     let every = plan.config.study.checkpoint_every;
-    let mut keeper = Checkpointer::new(&dir, checkpoint, every, stop_on_signals()?);
+    let mut keeper = Checkpointer::new(&dir, checkpoint, every);
     let observer = &mut Both(&mut progress, &mut keeper);
     let outcome = crate::study::run(&plan, evaluator.as_mut(), observer, &journal)?;
     if outcome.interrupted.is_some() {

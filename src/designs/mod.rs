@@ -277,6 +277,7 @@ pub fn frequency_domain(cfg: &Config, designs: &[Design], form: FreqSum) -> Resu
         .flat_map_iter(|d| {
             speeds.iter().map(|&v| {
                 let h = &cfg.road.harmonics;
+                crate::signal::check()?;
                 frequency_domain_summary(&cfg.vehicle, d, &psd, h, v, form, &cfg.weights)
             })
         })

@@ -42,6 +42,7 @@ pub fn best_fixed(
         .expect("a non-empty scan");
     let (low, high) = (ks[best.saturating_sub(1)], ks[(best + 1).min(ks.len() - 1)]);
     let (log_ks, _, evaluations) = brent_min(|x| mean_j(x.exp()), low.ln(), high.ln(), LOG_KS_TOL)?;
+    crate::signal::check()?;
     Ok((
         fixed(setup, design, log_ks.exp()),
         SCAN_POINTS + evaluations + 1,

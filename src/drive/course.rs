@@ -131,6 +131,13 @@ impl WithStepper for Drive<'_> {
         (0..roads.len())
             .into_par_iter()
             .map(|i| {
+                // Asked to stop: the roads left are not driven (the caller checks the signal).
+                if crate::signal::raised() {
+                    return Metrics {
+                        failed: true,
+                        ..Metrics::default()
+                    };
+                }
                 let road = roads.profile(i).expect("index within the road set");
                 trajectory(
                     stepper,

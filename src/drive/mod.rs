@@ -79,6 +79,8 @@ pub fn run(
     let scheduled = setup.drive(scheduled_law(setup, &schedule, actuator_tau)?, design);
     let (best_fixed, evaluations) = compare::best_fixed(setup, design, bounds, &weights)?;
     let classic = compare::fixed(setup, design, classic_ks);
+    // A signal skips the drives left: their metrics are not results.
+    crate::signal::check()?;
     Ok(DriveReport {
         gain_over_best: Gain::of(&scheduled, &best_fixed.metrics, &weights),
         gain_over_classic: Gain::of(&scheduled, &classic.metrics, &weights),

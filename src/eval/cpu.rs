@@ -120,13 +120,15 @@ impl Evaluator for CpuEvaluator {
         prepared.check_items(items)?;
         let sc = &prepared.scenario;
         let kind = StepperKind::of(sc.model, &sc.damper, sc.integrator);
-        Ok(kind.with(Batch {
+        let metrics = kind.with(Batch {
             units: self.units,
             precision: self.precision,
             prepared,
             items,
             set,
-        }))
+        });
+        crate::signal::check()?;
+        Ok(metrics)
     }
 }
 
@@ -345,6 +347,10 @@ fn run<S: Stepper, T: Real>(
     let results: Vec<(Task, Vec<Metrics>)> = tasks(prepared, items, blocks.wide.0, narrow_lanes)
         .into_par_iter()
         .map(|task| {
+            // Asked to stop: the blocks left are skipped, and the batch is not returned.
+            if crate::signal::raised() {
+                return (task, Vec::new());
+            }
             let (lanes, block) = match (task.narrow, blocks.narrow) {
                 (true, Some(narrow)) => narrow,
                 _ => blocks.wide,
@@ -362,6 +368,9 @@ fn run<S: Stepper, T: Real>(
             (task, m)
         })
         .collect();
+    if crate::signal::raised() {
+        return Vec::new();
+    }
     let mut out = vec![Metrics::default(); items.len() * roads];
     for (task, m) in results {
         for (l, &(i, road)) in task.trajectories.iter().enumerate() {

@@ -13,8 +13,6 @@ use crate::study::results::ModelRun;
 use crate::study::results::ParetoRun;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
 
 /// The file's name in the output folder.
 pub const CHECKPOINT_FILE: &str = "checkpoint.json";
@@ -86,8 +84,8 @@ impl Checkpoint {
     }
 }
 
-/// Keeps checkpoint.json up to date and stops the study when `signal` is set (to the number
-/// of the signal that asked).
+/// Keeps checkpoint.json up to date and stops the study once a signal asks
+/// ([`crate::signal`]), with the checkpoint saved.
 pub struct Checkpointer {
     path: PathBuf,
     every: usize,
@@ -95,19 +93,17 @@ pub struct Checkpointer {
     /// The stage whose generations are journaled: a search or the fronts, while they run.
     recording: Option<Stage>,
     since_save: usize,
-    signal: Arc<AtomicUsize>,
 }
 
 impl Checkpointer {
     /// Saves to DIR/checkpoint.json every `every` generations of a search.
-    pub fn new(dir: &Path, checkpoint: Checkpoint, every: usize, signal: Arc<AtomicUsize>) -> Self {
+    pub fn new(dir: &Path, checkpoint: Checkpoint, every: usize) -> Self {
         Checkpointer {
             path: dir.join(CHECKPOINT_FILE),
             every: every.max(1),
             checkpoint,
             recording: None,
             since_save: 0,
-            signal,
         }
     }
 
@@ -130,13 +126,10 @@ impl Checkpointer {
 
     /// A signal arrived: save, and stop the study.
     fn stop_if_signalled(&self) -> Result<()> {
-        match self.signal.load(Ordering::SeqCst) {
-            0 => Ok(()),
-            s => {
-                self.save()?;
-                Err(Error::Interrupted { signal: s as i32 })
-            }
-        }
+        crate::signal::check().or_else(|e| {
+            self.save()?;
+            Err(e)
+        })
     }
 }
 

@@ -188,6 +188,7 @@ impl BulkObjective for FrequencyDomain<'_> {
         let summaries = items
             .iter()
             .map(|it| {
+                crate::signal::check()?;
                 frequency_domain_summary(
                     self.car,
                     &it.design,

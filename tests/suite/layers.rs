@@ -1,6 +1,6 @@
 //! The library's layers point one way: every `crate::` path in src/ (outside `#[cfg(test)]`
 //! code) names a module of a lower layer or of its own, in the order
-//! error, serde_float, stats → optim → model → sim → batch → eval → config, bench → designs →
+//! error, serde_float, stats → signal → optim → model → sim → batch → eval → config, bench → designs →
 //! study, drive → output → cli; and no two files of one module import each other in a circle
 //! through `super::` or `crate::` paths that name the files.
 
@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 /// The layers, lowest first; a module may import its own layer's module and lower layers only.
 const LAYERS: &[&[&str]] = &[
     &["error", "serde_float", "stats"],
+    &["signal"],
     &["optim"],
     &["model"],
     &["sim"],

@@ -22,6 +22,7 @@ mod physics;
 mod resume;
 mod robustness;
 mod shards;
+mod signals;
 mod study;
 mod vector_units;
 mod vehicle;

@@ -221,6 +221,8 @@ impl Evaluator for GpuEvaluator {
             // Whatever state the buffers are in, start afresh next time.
             self.buffers.clear();
         }
+        // A batch in flight runs to its end on the device; a signal stops the work after it.
+        crate::signal::check()?;
         result
     }
 
