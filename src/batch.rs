@@ -46,6 +46,12 @@ pub fn check_results(items: usize, roads: usize, copies: usize, what: &str) -> R
     Ok(())
 }
 
+/// Steps of a grid over `duration` s with steps of at most `dt_max` s: ceil(duration / dt_max),
+/// at least 1, so that the grid ends exactly at the duration.
+pub fn grid_steps(duration: f64, dt_max: f64) -> f64 {
+    (duration / dt_max).ceil().max(1.0)
+}
+
 /// Most steps one trajectory may take (a guard against a speed, step or length that could not
 /// finish).
 const MAX_STEPS: f64 = 1e9;
@@ -208,7 +214,7 @@ impl Scenario {
     /// The time grid at speed `v`.
     pub fn grid(&self, v: f64) -> Grid {
         let duration = self.length / v;
-        let steps = (duration / self.dt_max).ceil().max(1.0);
+        let steps = grid_steps(duration, self.dt_max);
         let dt = duration / steps;
         let warm_steps = (self.warmup / v / dt).ceil();
         Grid {

@@ -10,9 +10,10 @@ pub use crate::model::objective::Method;
 use crate::model::objective::ParetoObjective;
 use crate::model::road::{read_phases, read_profile, Harmonics, PsdConvention};
 use crate::model::space::DesignGene;
+use crate::model::stability;
 use crate::model::{
-    BoucWen, ControlLaw, Model, Objective, Parameter, QuarterCar, RoadClass, RoadPsd, RoadSet,
-    Spencer, Weights,
+    BoucWen, ControlLaw, Design, Model, Objective, Parameter, QuarterCar, RoadClass, RoadPsd,
+    RoadSet, Spencer, Weights,
 };
 use crate::optim::{BrentConfig, GaConfig, Nsga2Config, OptimizerKind};
 use crate::sim::{Integrator, Precision};
@@ -116,6 +117,9 @@ impl Speeds {
         } else {
             text.split(',').map(num).collect::<Result<Vec<_>>>()?
         };
+        for &v in &values {
+            crate::model::check_speed_at_most(v).map_err(|why| bad(&why))?;
+        }
         Ok(Speeds {
             text: text.to_string(),
             values,
@@ -214,6 +218,7 @@ impl RoadConfig {
         let psd = self.spectrum();
         psd.validate()?;
         self.harmonics.validate()?;
+        self.harmonics.check_road(&psd)?;
         match (&self.phases_file, &self.profile_file) {
             (Some(_), Some(_)) => Err(Error::invalid(
                 "road",
@@ -745,6 +750,81 @@ impl Config {
         crate::error::positive("dt", self.integration.dt_max(None), "s")
     }
 
+    /// Refuses a step past the stability limit anywhere a study's search may go: at every
+    /// corner of the genes' bounds (the largest k_s and damping are the fastest modes, the
+    /// weakest damping the fastest Bouc-Wen slip) of every model it integrates in time. Not part
+    /// of [`Config::validate`]: the other commands never visit the search bounds.
+    pub fn check_search_steps(&self) -> Result<()> {
+        for model in self.study.models.list() {
+            if self.study.method(model) == Method::Time {
+                let corners = corners(
+                    &self.genes(model)?,
+                    self.vehicle.design(Design::default().ks),
+                );
+                self.check_steps(model, &corners, "a corner of the search bounds")?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Refuses a step at or past classic RK4's stability limit (MODEL.md §8) for any of
+    /// `designs` of `model` at any speed and road class (`source` says where the designs come
+    /// from): the mechanical modes, and under `--integrator rk4` the MR damper's w on the road's
+    /// PSD (a measured profile has no PSD: there the half-step check is the guard).
+    pub fn check_steps(&self, model: Model, designs: &[Design], source: &str) -> Result<()> {
+        let duration = |v: f64| self.road.length / v;
+        let dt_max = self.integration.dt_max(self.law_of(model)?);
+        let steps: Vec<(f64, f64)> = (self.speeds.values.iter())
+            .map(|&v| {
+                (
+                    v,
+                    duration(v) / crate::batch::grid_steps(duration(v), dt_max),
+                )
+            })
+            .collect();
+        self.check_steps_at(model, designs, &steps, source)
+    }
+
+    /// [`Config::check_steps`] at the (speed m/s, step s) pairs `steps`.
+    pub fn check_steps_at(
+        &self,
+        model: Model,
+        designs: &[Design],
+        steps: &[(f64, f64)],
+        source: &str,
+    ) -> Result<()> {
+        let damper = match model {
+            Model::Linear => self.damper()?,
+            Model::Mr => self.mr_damper()?,
+        };
+        let stiff_w = model == Model::Mr
+            && self.integration.integrator == Integrator::Rk4
+            && self.road.profile_file.is_none();
+        let harmonics = &self.road.harmonics;
+        for d in designs {
+            let what = |v: f64| format!("{} at {v} m/s ({source})", describe(model, d));
+            let mechanical = stability::fastest(stability::mechanical_modes(
+                &self.vehicle,
+                model,
+                &damper,
+                d,
+            ));
+            // A NaN step (a NaN length, a speed too slow to finish) is refused with its cause
+            // by the scenario's checks.
+            for &(v, dt) in steps.iter().filter(|(_, dt)| !dt.is_nan()) {
+                stability::check_step(dt, &mechanical, &what(v))?;
+                if stiff_w {
+                    for class in self.classes() {
+                        let psd = self.road.spectrum_of(class);
+                        let w = stability::slip_mode(&self.vehicle, &damper, d, &psd, harmonics, v);
+                        stability::check_step(dt, &w, &what(v))?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The road classes of the schedule, the roads' own class first.
     pub fn classes(&self) -> Vec<RoadClass> {
         match self.study.classes.is_empty() {
@@ -942,4 +1022,25 @@ impl Config {
             road_scale: Vec::new(),
         })
     }
+}
+
+/// The design's genes as a message names them: k_s with c (linear) or the damper scale (MR).
+pub fn describe(model: Model, d: &Design) -> String {
+    match model {
+        Model::Linear => format!("the design k_s = {:e} N/m, c = {:e} N s/m", d.ks, d.damping),
+        Model::Mr => format!(
+            "the design k_s = {:e} N/m, damper scale {:e}",
+            d.ks, d.damper_scale
+        ),
+    }
+}
+
+/// Every corner of the box `genes` spans, from `base`: 2^genes designs.
+fn corners(genes: &[DesignGene], base: Design) -> Vec<Design> {
+    genes.iter().fold(vec![base], |designs, g| {
+        designs
+            .iter()
+            .flat_map(|d| [g.low, g.high].map(|x| d.with(g.parameter, x)))
+            .collect()
+    })
 }

@@ -40,6 +40,9 @@ pub enum Error {
     /// The GPU failed during a run (device lost, validation error, short chunk).
     #[error("GPU evaluation failed: {0}")]
     Gpu(String),
+    /// A run that gave no result: every road of a design at a speed failed.
+    #[error("{0}")]
+    NoResult(String),
     /// A signal (SIGINT, SIGTERM) stopped the run after the batch in flight.
     #[error("interrupted by signal {signal}")]
     Interrupted { signal: i32 },
@@ -53,7 +56,7 @@ impl Error {
             Error::Invalid { .. } | Error::Parse { .. } => 2,
             Error::Interrupted { signal } => (128 + signal).clamp(0, 255) as u8,
             Error::Io { .. } => 2,
-            Error::Write { .. } | Error::NoAdapter { .. } | Error::Gpu(_) => 1,
+            Error::Write { .. } | Error::NoAdapter { .. } | Error::Gpu(_) | Error::NoResult(_) => 1,
         }
     }
 

@@ -71,12 +71,13 @@ pub fn log_scan(low: f64, high: f64, n: usize) -> Vec<f64> {
 }
 
 /// Optimal k_s of a J curve sampled at `ks` (log-spaced): the best sample, refined by the
-/// vertex of the parabola in log k_s through it and its neighbours.
+/// vertex of the parabola in log k_s through it and its neighbours where all three are finite
+/// (a neighbour a road failed at is +inf, and its parabola NaN).
 pub fn curve_minimum(ks: &[f64], j: &[f64]) -> f64 {
     let i = (0..j.len())
         .min_by(|&a, &b| j[a].total_cmp(&j[b]))
         .expect("non-empty scan");
-    if i == 0 || i + 1 == j.len() {
+    if i == 0 || i + 1 == j.len() || !j[i - 1..=i + 1].iter().all(|y| y.is_finite()) {
         return ks[i];
     }
     let (x0, x1, x2) = (ks[i - 1].ln(), ks[i].ln(), ks[i + 1].ln());
@@ -169,6 +170,12 @@ mod tests {
         assert!(!within([89.0, 105.0], 100.0, 10.0));
         assert!(!within([95.0, 111.0], 100.0, 10.0));
         assert!(!within([f64::NAN, 100.0], 100.0, 10.0));
+    }
+
+    #[test]
+    fn a_failed_neighbour_leaves_the_best_sample() {
+        let ks = [1.0, 2.0, 4.0];
+        assert_eq!(curve_minimum(&ks, &[f64::INFINITY, 1.0, 3.0]), 2.0);
     }
 
     #[test]

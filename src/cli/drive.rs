@@ -94,6 +94,24 @@ fn notes(a: &DriveArgs, cfg: &Config, setup: &DriveSetup, schedule: &Schedule) -
     notes
 }
 
+/// Refuses a drive whose step is past the stability limit (MODEL.md §8) for a k_s it drives:
+/// the schedule's rows, the bounds of the best fixed k_s and the classic one, at the lowest and
+/// highest speed of the drive.
+fn check_steps(
+    cfg: &Config,
+    setup: &DriveSetup,
+    schedule: &Schedule,
+    bounds: [f64; 2],
+    classic_ks: f64,
+) -> Result<()> {
+    let ks = schedule.ks.iter().chain(&bounds).chain([&classic_ks]);
+    let designs: Vec<_> = ks.map(|&k| cfg.vehicle.design(k)).collect();
+    let dt = setup.course.grid.dt;
+    let [low, high] = setup.course.motion.speed_range();
+    let source = "the schedule's rows, --ks-bounds and the classic k_s";
+    cfg.check_steps_at(schedule.model, &designs, &[(low, dt), (high, dt)], source)
+}
+
 pub fn run(a: DriveArgs) -> Result<()> {
     let cfg = load_config(&a.physics)?;
     let schedule = Schedule::read(&a.schedule, a.model)?;
@@ -113,6 +131,7 @@ pub fn run(a: DriveArgs) -> Result<()> {
     }
     let bounds = a.ks_bounds.unwrap_or(cfg.search.ks_bounds);
     let design = cfg.vehicle.design(classic_ks);
+    check_steps(&cfg, &setup, &schedule, bounds, classic_ks)?;
     let report = crate::drive::run(
         &setup,
         schedule,

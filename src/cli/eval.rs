@@ -3,7 +3,7 @@
 
 use super::args::{load_config, BackendArgs, PhysicsArgs};
 use crate::batch::Item;
-use crate::config::{Config, Method};
+use crate::config::{describe, Config, Method};
 use crate::designs::single;
 use crate::designs::{frequency_domain, read_designs, write_rows, DesignEvaluator, Format};
 use crate::error::{Error, Result};
@@ -122,6 +122,7 @@ fn run_designs(a: &EvalArgs, cfg: &Config, path: &Path) -> Result<()> {
     let evaluation = match method {
         Method::Freq => frequency_domain(cfg, &designs, a.freq_sum)?,
         Method::Time => {
+            cfg.check_steps(a.model, &designs, "the design table")?;
             let backend = Backend::resolve(a.backend.backend)?;
             let mut ev =
                 DesignEvaluator::open(cfg, a.model, backend, a.backend.adapter.as_deref())?;
@@ -129,6 +130,18 @@ fn run_designs(a: &EvalArgs, cfg: &Config, path: &Path) -> Result<()> {
             ev.evaluate(&designs)?
         }
     };
+    let speeds = evaluation.speeds.len();
+    for (k, s) in evaluation.summaries.iter().enumerate() {
+        let d = &designs[k / speeds];
+        let v = evaluation.speeds[k % speeds];
+        s.require(|| {
+            format!(
+                "design {} ({}) at {v} m/s",
+                k / speeds,
+                describe(a.model, d)
+            )
+        })?;
+    }
     let text = write_rows(
         &evaluation.rows(&designs, a.per_road),
         a.format.unwrap_or(Format::Csv),
@@ -170,6 +183,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             }
         }
         Method::Time => {
+            cfg.check_steps(a.model, &[design], "--ks and --damper-scale")?;
             let roads = Arc::new(cfg.road.build()?);
             let scenario = cfg.scenario(a.model, roads)?;
             let prepared = scenario.prepare()?;
@@ -177,6 +191,10 @@ pub fn run(a: EvalArgs) -> Result<()> {
             eprintln!("{line}");
             let results =
                 single::time_domain(evaluator.as_mut(), &prepared, &design, &cfg.weights)?;
+            for r in &results {
+                let what = || format!("{} at {} m/s", describe(a.model, &design), r.speed);
+                r.summary.require(what)?;
+            }
             let accuracy = if a.check_accuracy {
                 let items: Vec<Item> = (0..prepared.grids.len())
                     .map(|speed| Item { design, speed })

@@ -4,6 +4,9 @@
 use super::schedule::Schedule;
 use crate::error::{non_negative, Result};
 
+/// Slowest actuator, s: about 12 days, longer than any drive.
+const MAX_TAU: f64 = 1e6;
+
 /// A first-order lag of time constant τ (s); τ = 0 follows the target without lag.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Actuator {
@@ -18,6 +21,13 @@ impl Actuator {
     /// An actuator of time constant `tau` (s) advanced in steps of `h` (s).
     pub fn new(tau: f64, h: f64) -> Result<Self> {
         non_negative("actuator tau", tau, "s")?;
+        if tau > MAX_TAU {
+            return Err(crate::error::Error::invalid(
+                "actuator tau",
+                format!("{tau:e} s"),
+                &format!("must be at most {MAX_TAU:e} s: a slower actuator never moves k_s in a drive (and its lag term overflows)"),
+            ));
+        }
         let decay = if tau > 0.0 { (-h / tau).exp() } else { 0.0 };
         Ok(Actuator { tau, decay, h })
     }

@@ -12,6 +12,7 @@ pub mod schedule;
 
 use crate::config::{Config, Objectives, StudyConfig};
 use crate::error::Result;
+use crate::model::objective::Summary;
 use crate::model::{Design, Metrics, Objective, Weights};
 use actuator::{Actuator, StiffnessLaw};
 use compare::{FixedDrive, Gain};
@@ -79,6 +80,20 @@ pub fn run(
     let scheduled = setup.drive(scheduled_law(setup, &schedule, actuator_tau)?, design);
     let (best_fixed, evaluations) = compare::best_fixed(setup, design, bounds, &weights)?;
     let classic = compare::fixed(setup, design, classic_ks);
+    let drives = [
+        ("the schedule".to_string(), &scheduled),
+        (
+            format!("the best fixed k_s = {:e} N/m", best_fixed.ks),
+            &best_fixed.metrics,
+        ),
+        (
+            format!("the classic k_s = {classic_ks:e} N/m"),
+            &classic.metrics,
+        ),
+    ];
+    for (name, metrics) in drives {
+        Summary::of(metrics, &weights).require(|| format!("{name} over the drive"))?;
+    }
     Ok(DriveReport {
         gain_over_best: Gain::of(&scheduled, &best_fixed.metrics, &weights),
         gain_over_classic: Gain::of(&scheduled, &classic.metrics, &weights),

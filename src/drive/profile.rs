@@ -1,6 +1,7 @@
 //! The speed of a drive over time: piecewise linear through knots, from a CSV file or a ramp.
 
 use crate::error::{parse_error, read_text, Error, Result};
+use crate::model::MAX_SPEED;
 use std::path::{Path, PathBuf};
 
 /// One knot of a speed profile: time t (s, from the drive's start) and speed v (m/s).
@@ -22,6 +23,12 @@ pub enum SpeedProfile {
     Table { path: PathBuf, knots: Vec<Knot> },
 }
 
+/// Slowest speed of a drive, m/s.
+const MIN_SPEED: f64 = 0.1;
+
+/// Shortest drive, s.
+const MIN_DURATION: f64 = 1.0;
+
 /// What `--speed-profile` accepts, for error messages.
 const ALLOWED: &str =
     "ramp:V0:V1:T (speeds > 0 m/s, duration > 0 s, e.g. ramp:10:40:60) or a CSV file t_s,v_m_s";
@@ -32,7 +39,35 @@ impl SpeedProfile {
         match text.strip_prefix("ramp:") {
             Some(rest) => Self::ramp(text, rest),
             None => Self::read(Path::new(text)),
+        }?
+        .checked(text)
+    }
+
+    /// Self, if every speed is one a car drives at and the drive lasts long enough to measure
+    /// (`text` names the profile): slower than [`MIN_SPEED`] or shorter than [`MIN_DURATION`],
+    /// the car barely leaves rest and J is 0 or its start-up alone.
+    fn checked(self, text: &str) -> Result<Self> {
+        let knots = self.knots();
+        let duration = knots[knots.len() - 1].t;
+        let bad = |why: String| Err(Error::invalid("speed profile", text, &why));
+        if let Some(k) = knots.iter().find(|k| k.v < MIN_SPEED) {
+            return bad(format!(
+                "its speed {:e} m/s at t = {} s is below {MIN_SPEED} m/s: the car barely moves over the road",
+                k.v, k.t
+            ));
         }
+        if let Some(k) = knots.iter().find(|k| k.v > MAX_SPEED) {
+            return bad(format!(
+                "its speed {:e} m/s at t = {} s is faster than any road vehicle: at most {MAX_SPEED} m/s",
+                k.v, k.t
+            ));
+        }
+        if duration < MIN_DURATION {
+            return bad(format!(
+                "it lasts {duration:e} s: a drive needs at least {MIN_DURATION} s (a period of the 1 Hz body mode) to measure J"
+            ));
+        }
+        Ok(self)
     }
 
     fn ramp(text: &str, rest: &str) -> Result<Self> {

@@ -81,10 +81,25 @@ impl Default for Weights {
     }
 }
 
+/// Largest weight of J: weights are relative, and J (forces of up to some 1e6 N) times a larger
+/// one only comes nearer to overflowing.
+pub const MAX_WEIGHT: f64 = 1e6;
+
 impl Weights {
     pub fn validate(&self) -> Result<()> {
-        non_negative("weight w1", self.comfort, "")?;
-        non_negative("weight w2", self.road_holding, "")?;
+        for (name, w) in [
+            ("weight w1", self.comfort),
+            ("weight w2", self.road_holding),
+        ] {
+            non_negative(name, w, "")?;
+            if w > MAX_WEIGHT {
+                return Err(Error::invalid(
+                    name,
+                    format!("{w:e}"),
+                    &format!("weights are relative: at most {MAX_WEIGHT:e} each (scale both down)"),
+                ));
+            }
+        }
         if self.comfort + self.road_holding <= 0.0 {
             return Err(Error::invalid(
                 "weights",
@@ -207,6 +222,26 @@ impl Summary {
         }
     }
 }
+
+impl Summary {
+    /// Self, unless every road failed (J is then +inf): that is an error naming `what` (the
+    /// design and speed), never a row of inf.
+    pub fn require(&self, what: impl FnOnce() -> String) -> Result<&Self> {
+        if self.j.is_finite() {
+            return Ok(self);
+        }
+        Err(Error::NoResult(format!(
+            "every road ({}) failed for {}: the trajectories went non-finite or the suspension travel passed {} m; try a smoother road (--class, --psd-s0), a smaller --dt or another design",
+            self.failed,
+            what(),
+            TRAVEL_LIMIT
+        )))
+    }
+}
+
+/// Suspension travel beyond which a trajectory is reported as failed, m: no road vehicle's
+/// suspension strokes a metre, so such a result is a numerical failure, not physics.
+pub const TRAVEL_LIMIT: f64 = 1.0;
 
 /// How a design's J is computed: over road realisations in time, or from the road PSD.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]

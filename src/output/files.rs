@@ -170,10 +170,18 @@ pub struct ResultRow {
     pub violation: Option<f64>,
     /// Under constraints: the limits reached or exceeded, `+`-joined.
     pub active_constraints: Option<String>,
+    /// Roads that failed for the optimum and for the classic design (left out of their means),
+    /// in a study where some failed (no columns otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failed_roads: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failed_roads_classic: Option<usize>,
 }
 
 /// Every row of results.csv.
 pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
+    let speeds = || out.runs.iter().flat_map(|r| &r.speeds);
+    let failures = speeds().any(|p| p.opt.failed + p.classic.failed > 0);
     out.runs
         .iter()
         .flat_map(|run| {
@@ -222,6 +230,8 @@ pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
                     feasible: p.feasibility.as_ref().map(|f| f.feasible),
                     violation: p.feasibility.as_ref().map(|f| f.violation),
                     active_constraints: p.feasibility.as_ref().map(|f| f.active_names()),
+                    failed_roads: failures.then_some(p.opt.failed),
+                    failed_roads_classic: failures.then_some(p.classic.failed),
                 }
             })
         })

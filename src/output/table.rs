@@ -155,7 +155,7 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
             });
             let _ = writeln!(
                 s,
-                "{}{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8} {:>8}{}{}  {:.4} / {:.4} ({} / {}){}",
+                "{}{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8} {:>8}{}{}  {:.4} / {:.4} ({} / {}){}{}",
                 class_column(p.class.map(|c| format!("{c:?}"))),
                 p.speed,
                 p.optimum.ks,
@@ -175,7 +175,8 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
                 p.classic.a_w,
                 reaction_text(p.opt.a_w),
                 reaction_text(p.classic.a_w),
-                feasibility_v
+                feasibility_v,
+                failed_text(p)
             );
         }
     }
@@ -227,4 +228,17 @@ fn laws_table(optima: &[crate::study::laws::LawOptimum]) -> String {
         );
     }
     s
+}
+
+/// "  (optimum: 2 of 8 roads failed; classic: 1 of 8 roads failed)" where roads failed, else "".
+fn failed_text(p: &crate::study::results::SpeedOptimum) -> String {
+    let parts: Vec<String> = [("optimum", &p.opt), ("classic", &p.classic)]
+        .into_iter()
+        .filter(|(_, s)| s.failed > 0)
+        .map(|(name, s)| format!("{name}: {} of {} roads failed", s.failed, p.realisations))
+        .collect();
+    match parts.is_empty() {
+        true => String::new(),
+        false => format!("  ({})", parts.join("; ")),
+    }
 }

@@ -10,9 +10,7 @@ use super::Real;
 use crate::model::Metrics;
 use num_traits::Zero;
 
-/// Suspension travel beyond which a trajectory is reported as failed, m: no road vehicle's
-/// suspension strokes a metre, so such a result is a numerical failure, not physics.
-pub const TRAVEL_LIMIT: f64 = 1.0;
+pub use crate::model::objective::TRAVEL_LIMIT;
 
 /// The time grid of one speed: `warm_steps` discarded, then `steps` measured steps of `dt`.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -53,6 +53,7 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
                 if worst > 1e-4 { ": above 1e-4, use a smaller --dt" } else { "" }
             ));
         }
+        notes.extend(failure_note(r, &label));
         if let Some(note) = target_note(r, &label) {
             notes.push(note);
         }
@@ -162,6 +163,26 @@ fn realisations_text(r: &ModelRun, fixed: usize) -> String {
         (Some(n), _) if n > 0 => n.to_string(),
         _ => fixed.to_string(),
     }
+}
+
+/// Where roads failed: at which speeds and how many, for the optimum and the classic design.
+fn failure_note(r: &ModelRun, label: &str) -> Option<String> {
+    let speeds: Vec<String> = (r.speeds.iter())
+        .filter(|s| s.opt.failed + s.classic.failed > 0)
+        .map(|s| {
+            let n = s.realisations;
+            let (o, c) = (s.opt.failed, s.classic.failed);
+            format!(
+                "{} m/s ({o} of {n} for the optimum, {c} of {n} for the classic)",
+                s.speed
+            )
+        })
+        .collect();
+    (!speeds.is_empty()).then(|| format!(
+        "{label}: roads failed (non-finite, or travel above {} m) at {}: they are left out of the means, and those speeds are not called resolved",
+        crate::model::objective::TRAVEL_LIMIT,
+        speeds.join(", ")
+    ))
 }
 
 /// With `--target-ci`: per speed, the realisations used and whether the interval met the target.

@@ -12,7 +12,7 @@ use super::journal::Journal;
 use super::objective::{AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, TimeDomain};
 pub use super::results::{ModelRun, SpeedOptimum};
 use crate::batch::{Chunked, Item, MetricSet, Scenario, TABLE_MEMORY};
-use crate::config::{Config, Genome, Method};
+use crate::config::{describe, Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
 use crate::model::space::{genes, DesignGene};
@@ -36,6 +36,7 @@ pub fn run_study(
     observer: &mut dyn Observer,
     journal: &Journal,
 ) -> Result<Vec<ModelRun>> {
+    config.check_search_steps()?;
     let mut runs = Vec::new();
     let objectives = config.study.objectives(&config.weights);
     let slots = config.slots();
@@ -203,13 +204,15 @@ fn to_target(
 }
 
 /// Marks each speed's optimum as resolved by its interval or not (see [`stats::resolved`]),
-/// against the neighbouring speeds of its own road class (the slots are class-major).
+/// against the neighbouring speeds of its own road class (the slots are class-major). A speed
+/// where roads failed is not resolved: its means and interval leave those roads out.
 pub fn mark_resolved(speeds: &mut [SpeedOptimum]) {
     for class in speeds.chunk_by_mut(|a, b| a.class == b.class) {
         let ks: Vec<f64> = class.iter().map(|s| s.optimum.ks).collect();
         let ci: Vec<Option<[f64; 2]>> = class.iter().map(|s| s.ks_ci).collect();
         for (s, r) in class.iter_mut().zip(stats::resolved(&ks, &ci)) {
-            s.resolved = r;
+            let failed = s.opt.failed + s.classic.failed > 0;
+            s.resolved = r.map(|r| r && !failed);
         }
     }
 }
@@ -359,6 +362,15 @@ fn optimise(
         .flat_map(|speed| [optima[speed], classic].map(|design| Item { design, speed }))
         .collect();
     let scores = bulk.evaluate(&pairs, &goal.weights, MetricSet::All)?;
+    for (item, summary) in pairs.iter().zip(&scores.summaries) {
+        let v = speeds[item.speed];
+        summary.require(|| {
+            format!(
+                "{} at {v} m/s ({label})",
+                describe(goal.model, &item.design)
+            )
+        })?;
+    }
     let method = bulk.method();
     let time_domain = method == Method::Time;
     let intervals = if time_domain && config.search.genome == Genome::Stiffness {

@@ -10,6 +10,7 @@ mod designs;
 mod dispatch;
 mod drive;
 mod figures;
+mod finite;
 mod gpu;
 mod help;
 mod iso2631;

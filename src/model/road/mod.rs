@@ -154,6 +154,23 @@ impl Harmonics {
         (2.0 * psd.at(i as f64 * self.d_omega) * self.d_omega).sqrt()
     }
 
+    /// Refuses a road `psd` makes overflow on this grid: the bound of its height Σ a_i must be
+    /// a finite number, else every trajectory on it is non-finite (a level S(Ω0) near 1e308 m³,
+    /// or a ΔΩ so small that S(ΔΩ) overflows).
+    pub fn check_road(&self, psd: &RoadPsd) -> Result<()> {
+        let height: f64 = (1..=self.count).map(|i| self.amplitude(psd, i)).sum();
+        if height.is_finite() {
+            return Ok(());
+        }
+        Err(Error::invalid(
+            "road",
+            format!("S(Omega0) {:e} m^3 with dOmega {:e} cycles/m", psd.s0, self.d_omega),
+            &format!(
+                "the road overflows: its harmonics' amplitudes sqrt(2 S(i dOmega) dOmega) sum to {height:e} m; use a PSD level (--psd-s0, --class) and --d-omega whose amplitudes are finite (class A: 16e-6 m^3, dOmega 0.011)"
+            ),
+        ))
+    }
+
     /// The highest spatial frequency N ΔΩ, cycles/m.
     pub fn max_omega(&self) -> f64 {
         self.count as f64 * self.d_omega
