@@ -29,14 +29,18 @@ pub struct Plan {
 }
 
 /// Checks `config` as a study: its values, what a comparison of laws and the fronts can do,
-/// every law's configuration, the roads, and the memory of its batches. Each refusal names the
+/// every law's configuration, the step against the stability limit of every design the search
+/// may visit, the roads, and the memory of its batches. Each refusal names the
 /// value and what is allowed.
 pub fn plan(config: &Config) -> Result<Plan> {
     config.validate()?;
     laws::check(config)?;
     let laws = laws::compared(config);
+    config.check_search_steps()?;
     for &law in &laws {
-        config.with_law(law).validate()?;
+        let one = config.with_law(law);
+        one.validate()?;
+        one.check_search_steps()?;
     }
     let roads = Arc::new(config.road.build()?);
     let baseline = laws
