@@ -2,7 +2,7 @@
 //! what the flags override. One struct, validated once, so every command sees the same values.
 
 use crate::batch::Scenario;
-use crate::error::{Error, Result};
+use crate::error::{num, Error, Result};
 use crate::model::constraints::Constraints;
 use crate::model::damper::PaperBoucWen;
 use crate::model::frequency::FreqSum;
@@ -428,8 +428,12 @@ impl SearchConfig {
             if !(low >= range[0] && high <= range[1] && low < high) {
                 return Err(Error::invalid(
                     name,
-                    format!("[{low}, {high}]"),
-                    &format!("must be within [{}, {}] with min < max", range[0], range[1]),
+                    format!("[{}, {}]", num(low), num(high)),
+                    &format!(
+                        "must be within [{}, {}] with min < max",
+                        num(range[0]),
+                        num(range[1])
+                    ),
                 ));
             }
         }
@@ -439,14 +443,11 @@ impl SearchConfig {
                 Parameter::Stiffness | Parameter::Damping | Parameter::DamperScale
             )
         };
-        if genes.iter().any(|g| positive(g.parameter) && g.low <= 0.0) {
+        if let Some(g) = genes.iter().find(|g| positive(g.parameter) && g.low <= 0.0) {
             return Err(Error::invalid(
-                "search bounds",
-                format!(
-                    "{:?}",
-                    genes.iter().map(|g| [g.low, g.high]).collect::<Vec<_>>()
-                ),
-                "stiffness, damping and damper scale must stay > 0",
+                &format!("{} bounds", g.parameter.name()),
+                format!("[{}, {}]", num(g.low), num(g.high)),
+                "must stay > 0 (stiffness, damping and damper scale)",
             ));
         }
         Ok(genes)
@@ -700,10 +701,13 @@ impl Config {
     /// Validates everything that does not need the roads built.
     pub fn validate(&self) -> Result<()> {
         if self.control.len() > 1 {
+            // Each law's own settings; `study::laws::check` refuses the shard of a comparison.
+            let mut each = self.clone();
+            each.study.shard = None;
             return self.control.iter().try_for_each(|&law| {
                 Config {
                     control: vec![law],
-                    ..self.clone()
+                    ..each.clone()
                 }
                 .validate()
             });
@@ -725,7 +729,7 @@ impl Config {
                 return Err(Error::invalid(
                     "voltage bounds",
                     v_high,
-                    &format!("must stay within v_max = {} V", self.spencer.v_max),
+                    &format!("must stay within v_max = {} V", num(self.spencer.v_max)),
                 ));
             }
         }
@@ -742,7 +746,29 @@ impl Config {
         self.validate_constraints()?;
         self.validate_pareto()?;
         self.validate_classes()?;
+        self.validate_shard()?;
         crate::error::positive("dt", self.integration.dt_max(None), "s")
+    }
+
+    /// Every shard has work: with more shards than the study has units, some would have none
+    /// and no merge could join them.
+    fn validate_shard(&self) -> Result<()> {
+        let Some(shard) = self.study.shard else {
+            return Ok(());
+        };
+        let units = self.study.models.list().len()
+            * self.study.objectives(&self.weights).len()
+            * self.slots().len();
+        if shard.count <= units {
+            return Ok(());
+        }
+        Err(Error::invalid(
+            "shard",
+            format!("{}/{}", shard.index, shard.count),
+            &format!(
+                "the study has {units} units (model × objective × class × speed): give at most {units} shards"
+            ),
+        ))
     }
 
     /// The road classes of the schedule, the roads' own class first.

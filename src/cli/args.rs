@@ -302,7 +302,7 @@ pub fn parse_weights(text: &str) -> Result<Weights> {
 
 /// Reads a TOML file into `T`, naming the file in any error.
 pub fn read_toml<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T> {
-    let text = crate::error::read_text(path)?;
+    let text = crate::error::read_bounded(path, crate::error::MAX_SMALL_INPUT_BYTES)?;
     toml::from_str(&text).map_err(|e| Error::Parse {
         path: path.to_path_buf(),
         line: e

@@ -10,7 +10,8 @@ use crate::drive::schedule::Schedule;
 use crate::drive::{objective_terms, scheduled_law};
 use crate::error::Result;
 use crate::model::{Model, RoadSet};
-use crate::output::files::{to_csv, write_atomic, write_error};
+use crate::output::files::{to_csv, write_atomic};
+use crate::output::folder::RunFolder;
 use clap::Args;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -43,9 +44,12 @@ pub struct DriveArgs {
     /// configuration's).
     #[arg(long, value_name = "MIN:MAX", allow_hyphen_values = true, value_parser = super::run::ks_bounds)]
     pub ks_bounds: Option<[f64; 2]>,
-    /// Folder for drive.csv and drive_trace.csv (created if needed).
+    /// Folder for drive.csv and drive_trace.csv (created if needed; empty, or --force).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Replace the results of an earlier run in --out.
+    #[arg(long, requires = "out")]
+    pub force: bool,
 }
 
 fn speed_profile(text: &str) -> std::result::Result<SpeedProfile, String> {
@@ -97,6 +101,12 @@ fn notes(a: &DriveArgs, cfg: &Config, setup: &DriveSetup, schedule: &Schedule) -
 pub fn run(a: DriveArgs) -> Result<()> {
     let cfg = load_config(&a.physics)?;
     let schedule = Schedule::read(&a.schedule, a.model)?;
+    // Checked and locked before the drive runs, as a study's.
+    let folder = a
+        .out
+        .as_deref()
+        .map(|dir| RunFolder::open(dir, false, a.force))
+        .transpose()?;
     let (weights, classic_ks) = objective_terms(&cfg, schedule.objective);
     let roads = Arc::new(cfg.road.build()?);
     let setup = DriveSetup::new(&cfg, schedule.model, roads, &a.speed_profile)?;
@@ -127,8 +137,7 @@ pub fn run(a: DriveArgs) -> Result<()> {
         report.evaluations, bounds
     );
     super::emit(&table(&setup, &report))?;
-    if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).map_err(write_error(dir))?;
+    if let Some(folder) = folder {
         let law = scheduled_law(&setup, &report.schedule, a.actuator_tau)?;
         let files = [
             ("drive.csv", to_csv(&drive_rows(&report))),
@@ -138,8 +147,9 @@ pub fn run(a: DriveArgs) -> Result<()> {
             ),
         ];
         for (name, text) in files {
-            let path = dir.join(name);
-            write_atomic(&path, text.as_bytes())?;
+            write_atomic(&folder.staging().join(name), text.as_bytes())?;
+        }
+        for path in folder.commit()? {
             eprintln!("wrote {}", path.display());
         }
     }

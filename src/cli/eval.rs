@@ -6,7 +6,7 @@ use crate::batch::Item;
 use crate::config::{Config, Method};
 use crate::designs::single;
 use crate::designs::{frequency_domain, read_designs, write_rows, DesignEvaluator, Format};
-use crate::error::{Error, Result};
+use crate::error::{read_bounded, read_limited, Error, Result, MAX_TABLE_INPUT_BYTES};
 use crate::eval::select::Backend;
 use crate::model::frequency::FreqSum;
 use crate::model::{Design, Model};
@@ -102,13 +102,16 @@ fn read_input(path: &Path) -> Result<(String, PathBuf)> {
     } else {
         path.to_path_buf()
     };
-    let text = if stdin {
-        std::io::read_to_string(std::io::stdin())
-    } else {
-        std::fs::read_to_string(path)
-    };
-    match text {
-        Ok(text) => Ok((text, name)),
+    if !stdin {
+        return Ok((read_bounded(path, MAX_TABLE_INPUT_BYTES)?, name));
+    }
+    match read_limited(std::io::stdin(), MAX_TABLE_INPUT_BYTES) {
+        Ok(Some(text)) => Ok((text, name)),
+        Ok(None) => Err(Error::invalid(
+            "designs",
+            "-",
+            &format!("standard input holds more than the limit of {MAX_TABLE_INPUT_BYTES} bytes"),
+        )),
         Err(source) => Err(Error::Io { path: name, source }),
     }
 }

@@ -76,7 +76,6 @@ pub fn run(a: MergeArgs) -> Result<()> {
         .map(|d| Ok((d.clone(), read_results(&d.join("results.json"))?)))
         .collect::<Result<_>>()?;
     let config = check(&parts)?;
-    let folder = RunFolder::open(&a.out, false, a.force)?;
     let runs = merge_runs(
         &config,
         &parts
@@ -84,6 +83,8 @@ pub fn run(a: MergeArgs) -> Result<()> {
             .map(|(_, p)| p.runs.clone())
             .collect::<Vec<_>>(),
     )?;
+    // Only a merge that holds up makes or takes the folder.
+    let folder = RunFolder::open(&a.out, false, a.force)?;
     // The first shard's header (version, backend, start, realisations) stands for the study.
     let mut out = StudyOutput {
         command_line: std::env::args().collect(),

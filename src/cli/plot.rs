@@ -1,8 +1,9 @@
 //! `suspgpu plot DIR`: redraws the figures and report.html of a study folder from its
 //! results.json, without running anything.
 
-use crate::error::{Error, Result};
-use crate::output::files::StudyOutput;
+use crate::error::Result;
+use crate::output::files::{parse_results, StudyOutput};
+use crate::output::folder::RunFolder;
 use crate::output::report::write_figures_and_report;
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -15,35 +16,25 @@ pub struct PlotArgs {
     pub dir: PathBuf,
 }
 
-/// Reads a study's results.json (a `null` where a J or a gain belongs reads as the +inf or
-/// NaN it was written from: see `serde_float`); anything that does not match names the file,
-/// the line and what is wrong.
+/// Reads a study's results.json, of this schema or the previous one (see `parse_results`).
 pub fn read_results(path: &Path) -> Result<StudyOutput> {
-    let text = crate::error::read_text(path)?;
-    serde_json::from_str(&text).map_err(|e| Error::Parse {
-        path: path.to_path_buf(),
-        line: e.line().max(1),
-        message: if e.is_syntax() || e.is_eof() {
-            format!("not valid JSON: {e}")
-        } else {
-            format!(
-                "not the results of a suspgpu {} study: {e}",
-                env!("CARGO_PKG_VERSION")
-            )
-        },
-    })
+    let text = crate::error::read_bounded(path, crate::error::MAX_TABLE_INPUT_BYTES)?;
+    parse_results(&text, path)
 }
 
+/// Locks the folder before it reads results.json, and stages the figures and report, renamed
+/// into place as a set: never figures of one run beside another's results.
 pub fn run(a: PlotArgs) -> Result<()> {
+    let folder = RunFolder::redraw(&a.dir)?;
     let out = read_results(&a.dir.join("results.json"))?;
-    let written = write_figures_and_report(&a.dir, &out)?;
+    let written = write_figures_and_report(folder.staging(), &out)?;
     for s in &written.skipped {
         eprintln!("note: {s}");
     }
     println!(
         "wrote {}",
-        written
-            .files
+        folder
+            .commit()?
             .iter()
             .map(|p| p.display().to_string())
             .collect::<Vec<_>>()

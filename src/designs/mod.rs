@@ -415,8 +415,8 @@ fn cell_error(e: &csv::Error, header: &csv::StringRecord, record: &csv::StringRe
     match err.field().map(|f| f as usize) {
         Some(f) => format!(
             "column {}: '{}' is not a number ({})",
-            header.get(f).unwrap_or("?"),
-            record.get(f).unwrap_or(""),
+            crate::error::echo(header.get(f).unwrap_or("?")),
+            crate::error::echo(record.get(f).unwrap_or("")),
             err.kind()
         ),
         None => err.kind().to_string(),

@@ -1,6 +1,6 @@
 //! The speed of a drive over time: piecewise linear through knots, from a CSV file or a ramp.
 
-use crate::error::{parse_error, read_text, Error, Result};
+use crate::error::{num, parse_error, read_bounded, Error, Result, MAX_SMALL_INPUT_BYTES};
 use std::path::{Path, PathBuf};
 
 /// One knot of a speed profile: time t (s, from the drive's start) and speed v (m/s).
@@ -59,7 +59,7 @@ impl SpeedProfile {
 
     /// Reads a CSV of knots t_s,v_m_s: t strictly increasing, v > 0, at least two rows.
     pub fn read(path: &Path) -> Result<Self> {
-        let text = read_text(path)?;
+        let text = read_bounded(path, MAX_SMALL_INPUT_BYTES)?;
         let parse = |line: usize, message: String| parse_error(path, line, message);
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
@@ -84,7 +84,8 @@ impl SpeedProfile {
                     line,
                     format!(
                         "t_s = {}, v_m_s = {}: need a finite time and a speed > 0 m/s",
-                        knot.t, knot.v
+                        num(knot.t),
+                        num(knot.v)
                     ),
                 ));
             }

@@ -1,7 +1,7 @@
 //! The stiffness schedule a study wrote (schedule.csv): k_s against speed for one model and
 //! objective, read back and interpolated.
 
-use crate::error::{parse_error, read_text, Error, Result};
+use crate::error::{num, parse_error, read_bounded, Error, Result, MAX_SMALL_INPUT_BYTES};
 use crate::model::{ControlLaw, Model, Objective, Parameter};
 use serde::Deserialize;
 use std::path::Path;
@@ -36,7 +36,7 @@ impl Schedule {
     /// The rows of `model` (default: the first row's model) for the first objective that model
     /// has in the file.
     pub fn read(path: &Path, model: Option<Model>) -> Result<Self> {
-        let text = read_text(path)?;
+        let text = read_bounded(path, MAX_SMALL_INPUT_BYTES)?;
         let parse = |line: usize, message: String| parse_error(path, line, message);
         let mut reader = csv::Reader::from_reader(text.as_bytes());
         let headers = reader
@@ -48,10 +48,13 @@ impl Schedule {
             .map(|p| p.column().to_string())
             .filter(|c| headers.iter().any(|h| h == c))
             .collect();
-        let mut rows: Vec<ScheduleRow> = Vec::new();
+        let mut rows: Vec<(usize, ScheduleRow)> = Vec::new();
         for record in reader.records() {
-            let record = record.map_err(|e| parse(0, e.to_string()))?;
-            let line = record.position().map_or(0, |p| p.line() as usize);
+            let record = record.map_err(|e| {
+                let line = e.position().map_or(1, |p| p.line() as usize);
+                parse(line, format!("unreadable row: {e}"))
+            })?;
+            let line = record.position().map_or(1, |p| p.line() as usize);
             let row: ScheduleRow = record.deserialize(Some(&headers)).map_err(|e| {
                 parse(
                     line,
@@ -64,18 +67,23 @@ impl Schedule {
                     line,
                     format!(
                         "speed {} m/s, k_s {} N/m: both must be finite and > 0",
-                        row.speed_m_s, row.ks_n_per_m
+                        num(row.speed_m_s),
+                        num(row.ks_n_per_m)
                     ),
                 ));
             }
-            rows.push(row);
+            rows.push((line, row));
         }
-        let Some(first) = rows.first() else {
+        let Some((_, first)) = rows.first() else {
             return Err(parse(1, "no rows: the schedule is empty".into()));
         };
         let model = model.unwrap_or(first.model);
-        let Some(objective) = rows.iter().find(|r| r.model == model).map(|r| r.objective) else {
-            let mut found: Vec<&str> = rows.iter().map(|r| r.model.name()).collect();
+        let Some(objective) = rows
+            .iter()
+            .find(|(_, r)| r.model == model)
+            .map(|(_, r)| r.objective)
+        else {
+            let mut found: Vec<&str> = rows.iter().map(|(_, r)| r.model.name()).collect();
             found.dedup();
             return Err(Error::invalid(
                 "model",
@@ -87,11 +95,11 @@ impl Schedule {
                 ),
             ));
         };
-        let mut mine: Vec<ScheduleRow> = rows
+        let mut mine: Vec<(usize, ScheduleRow)> = rows
             .into_iter()
-            .filter(|r| r.model == model && r.objective == objective)
+            .filter(|(_, r)| r.model == model && r.objective == objective)
             .collect();
-        if let Some(law) = mine.iter().find_map(|r| r.control) {
+        if let Some(law) = mine.iter().find_map(|(_, r)| r.control) {
             // Its k_s was optimised for Spencer's damper under that law; the drive runs the
             // fixed damper.
             return Err(Error::invalid(
@@ -104,23 +112,28 @@ impl Schedule {
                 ),
             ));
         }
-        mine.sort_by(|a, b| a.speed_m_s.total_cmp(&b.speed_m_s));
-        if let Some(w) = mine.windows(2).find(|w| w[0].speed_m_s == w[1].speed_m_s) {
+        // Stable: of two rows at one speed, the later is named.
+        mine.sort_by(|(_, a), (_, b)| a.speed_m_s.total_cmp(&b.speed_m_s));
+        if let Some(w) = mine
+            .windows(2)
+            .find(|w| w[0].1.speed_m_s == w[1].1.speed_m_s)
+        {
             return Err(parse(
-                0,
+                w[1].0,
                 format!(
-                    "two rows of {} {} at {} m/s: one k_s per speed",
+                    "a second row of {} {} at {} m/s (line {}): one k_s per speed",
                     model.name(),
                     objective.name(),
-                    w[0].speed_m_s
+                    num(w[0].1.speed_m_s),
+                    w[0].0
                 ),
             ));
         }
         Ok(Schedule {
             model,
             objective,
-            speeds: mine.iter().map(|r| r.speed_m_s).collect(),
-            ks: mine.iter().map(|r| r.ks_n_per_m).collect(),
+            speeds: mine.iter().map(|(_, r)| r.speed_m_s).collect(),
+            ks: mine.iter().map(|(_, r)| r.ks_n_per_m).collect(),
             unused_columns,
         })
     }

@@ -34,10 +34,7 @@ impl Checkpoint {
     /// differ).
     pub fn read(dir: &Path) -> Result<Self> {
         let path = dir.join(CHECKPOINT_FILE);
-        let text = std::fs::read_to_string(&path).map_err(|source| Error::Io {
-            path: path.clone(),
-            source,
-        })?;
+        let text = crate::error::read_bounded(&path, crate::error::MAX_TABLE_INPUT_BYTES)?;
         let c: Checkpoint = serde_json::from_str(&text).map_err(|e| Error::Parse {
             path: path.clone(),
             line: e.line().max(1),

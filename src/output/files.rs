@@ -16,7 +16,20 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
-/// Everything a study produced; results.json is this, serialised.
+/// The shape of results.json, which the file names as `schema`. 1 is the unnamed shape of the
+/// files before it: their designs may lack the genes added since (the Spencer damper's voltage,
+/// control gain and blend), which read as the defaults.
+pub const SCHEMA: u64 = 2;
+
+/// results.json as written: the schema, then the study's output.
+#[derive(Serialize)]
+struct Versioned<'a> {
+    schema: u64,
+    #[serde(flatten)]
+    out: &'a StudyOutput,
+}
+
+/// Everything a study produced; results.json is this, serialised (with [`SCHEMA`]).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StudyOutput {
     pub tool: String,
@@ -403,7 +416,11 @@ fn ryu_f64(v: f64) -> String {
 /// control laws; returns their paths.
 pub fn write_study(dir: &Path, out: &StudyOutput) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).map_err(write_error(dir))?;
-    let json = serde_json::to_string_pretty(out).expect("study output serialises");
+    let json = serde_json::to_string_pretty(&Versioned {
+        schema: SCHEMA,
+        out,
+    })
+    .expect("study output serialises");
     let files = [
         ("results.json", json),
         ("results.csv", to_csv(&result_rows(out))),
@@ -472,4 +489,69 @@ pub fn pareto_rows(runs: &[crate::study::pareto::ParetoRun]) -> Vec<ParetoRow> {
             })
         })
         .collect()
+}
+
+/// Reads results.json's `text` (from `path`, named in errors) of schema 1 or [`SCHEMA`]; a
+/// `null` where a J or a gain belongs reads as the +inf or NaN it was written from (see
+/// `serde_float`). Anything else names the file, the line and what is wrong.
+pub fn parse_results(text: &str, path: &Path) -> Result<StudyOutput> {
+    #[derive(Deserialize)]
+    struct Schema {
+        schema: Option<serde_json::Value>,
+    }
+    let parse_error = |e: serde_json::Error| Error::Parse {
+        path: path.to_path_buf(),
+        line: e.line().max(1),
+        message: if e.is_syntax() || e.is_eof() {
+            format!("not valid JSON: {e}")
+        } else {
+            format!(
+                "not the results of a suspgpu {} study (schema {SCHEMA}): {e}",
+                env!("CARGO_PKG_VERSION")
+            )
+        },
+    };
+    let schema = serde_json::from_str::<Schema>(text)
+        .map_err(parse_error)?
+        .schema;
+    match schema.as_ref().map(|s| s.as_u64()) {
+        Some(Some(SCHEMA)) => serde_json::from_str(text).map_err(parse_error),
+        None => {
+            let mut value = serde_json::from_str(text).map_err(parse_error)?;
+            default_new_genes(&mut value);
+            serde_json::from_value(value).map_err(parse_error)
+        }
+        _ => Err(Error::invalid(
+            "results.json schema",
+            crate::error::echo(&schema.map_or(String::new(), |s| s.to_string())),
+            &format!(
+                "this suspgpu {} reads schema 1 (no schema named) and {SCHEMA}: plot it with the suspgpu that wrote it",
+                env!("CARGO_PKG_VERSION")
+            ),
+        )),
+    }
+}
+
+/// Gives every design in a schema-1 `value` (an object with `ks`, `damping` and
+/// `damper_scale`) the default of each gene it lacks.
+fn default_new_genes(value: &mut serde_json::Value) {
+    match value {
+        serde_json::Value::Object(map) => {
+            if ["ks", "damping", "damper_scale"]
+                .iter()
+                .all(|k| map.contains_key(*k))
+            {
+                if let Ok(serde_json::Value::Object(defaults)) =
+                    serde_json::to_value(crate::model::Design::default())
+                {
+                    for (k, v) in defaults {
+                        map.entry(k).or_insert(v);
+                    }
+                }
+            }
+            map.values_mut().for_each(default_new_genes);
+        }
+        serde_json::Value::Array(items) => items.iter_mut().for_each(default_new_genes),
+        _ => {}
+    }
 }

@@ -5,13 +5,14 @@
 use super::objective::AccuracyCheck;
 use super::run::{mark_resolved, ModelRun, SpeedOptimum};
 use crate::config::Config;
-use crate::error::{Error, Result};
+use crate::error::{num, Error, Result};
+use crate::model::space::DesignGene;
+use crate::model::RoadClass;
+use std::cmp::Ordering;
 
 /// The whole study's runs from its shards' (`shards[k]` the runs shard k wrote), for `config`
 /// (the study's, without a shard).
 pub fn merge_runs(config: &Config, shards: &[Vec<ModelRun>]) -> Result<Vec<ModelRun>> {
-    let speeds = &config.speeds.values;
-    let slots = config.slots();
     let mut merged = Vec::new();
     for model in config.study.models.list() {
         for (objective, _, _) in config.study.objectives(&config.weights) {
@@ -32,37 +33,95 @@ pub fn merge_runs(config: &Config, shards: &[Vec<ModelRun>]) -> Result<Vec<Model
                 wall_s: parts.iter().map(|r| r.wall_s).fold(0.0, f64::max),
                 ..(*first).clone()
             };
-            let position = |s: &SpeedOptimum| {
-                let class = s.class.unwrap_or(config.road.class);
-                slots
-                    .iter()
-                    .position(|&(i, c)| speeds[i] == s.speed && c == class)
-            };
-            if let Some(s) = run.speeds.iter().find(|s| position(s).is_none()) {
-                return Err(Error::invalid(
-                    "shard speed",
-                    format!(
-                        "{} m/s, class {:?}",
-                        s.speed,
-                        s.class.unwrap_or(config.road.class)
-                    ),
-                    "is not a speed slot of the study",
-                ));
+            for s in &run.speeds {
+                plausible(&run.genes, s)?;
             }
-            run.speeds.sort_by_key(|s| position(s));
-            if run.speeds.len() != slots.len() {
-                return Err(Error::invalid(
-                    &format!("{} speeds", run.label()),
-                    run.speeds.len(),
-                    &format!(
-                        "the shards must hold each of the study's {} speed slots (speed × class) once",
-                        slots.len()
-                    ),
-                ));
-            }
+            run.speeds = in_slot_order(config, &run.label(), std::mem::take(&mut run.speeds))?;
             mark_resolved(&mut run.speeds);
             merged.push(run);
         }
     }
     Ok(merged)
+}
+
+/// "20 m/s, class B": a slot as the messages name it.
+fn slot_name(speed: f64, class: RoadClass) -> String {
+    format!("{} m/s, class {class:?}", num(speed))
+}
+
+/// The speed optima of one run's shards in study order, each of the study's slots (speed ×
+/// class) exactly once: a slot that is not the study's, held twice or by no shard is refused.
+fn in_slot_order(
+    config: &Config,
+    label: &str,
+    speeds: Vec<SpeedOptimum>,
+) -> Result<Vec<SpeedOptimum>> {
+    let slots = config.slots();
+    let values = &config.speeds.values;
+    let name = |&(i, c): &(usize, RoadClass)| slot_name(values[i], c);
+    let refuse = |slot: String, why: &str| {
+        Error::invalid(
+            &format!("{label} slot"),
+            slot,
+            &format!("{why}: merge the shards of one study, each once"),
+        )
+    };
+    let mut keyed = Vec::with_capacity(speeds.len());
+    for s in speeds {
+        let class = s.class.unwrap_or(config.road.class);
+        let at = slots
+            .iter()
+            .position(|&(i, c)| values[i] == s.speed && c == class)
+            .ok_or_else(|| refuse(slot_name(s.speed, class), "is not a slot of the study"))?;
+        keyed.push((at, s));
+    }
+    keyed.sort_by_key(|(at, _)| *at);
+    // Sorted, slot k is at k: a smaller position repeats a slot, a larger one skips slot k.
+    for (k, (at, _)) in keyed.iter().enumerate() {
+        match at.cmp(&k) {
+            Ordering::Less => return Err(refuse(name(&slots[*at]), "is held twice by the shards")),
+            Ordering::Greater => return Err(refuse(name(&slots[k]), "is held by no shard")),
+            Ordering::Equal => {}
+        }
+    }
+    if let Some(missing) = slots.get(keyed.len()) {
+        return Err(refuse(name(missing), "is held by no shard"));
+    }
+    Ok(keyed.into_iter().map(|(_, s)| s).collect())
+}
+
+/// A shard's optimum as a study writes it: J, J1, J2 and the standard error finite and >= 0,
+/// every optimised gene within its bounds; anything else is not a study's result.
+fn plausible(genes: &[DesignGene], s: &SpeedOptimum) -> Result<()> {
+    let at = |what: &str| format!("shard {what} at {} m/s", num(s.speed));
+    let o = &s.opt;
+    for (what, v) in [
+        ("J", o.j),
+        ("J1", o.j1),
+        ("J2", o.j2),
+        ("J_stderr", o.j_stderr),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Error::invalid(
+                &at(what),
+                v,
+                "must be a finite number >= 0 N",
+            ));
+        }
+    }
+    for g in genes {
+        let v = s.optimum.get(g.parameter);
+        if !(g.low..=g.high).contains(&v) {
+            return Err(Error::invalid(
+                &at(g.parameter.name()),
+                v,
+                &format!(
+                    "must be within the gene's bounds [{}, {}]",
+                    num(g.low),
+                    num(g.high)
+                ),
+            ));
+        }
+    }
+    Ok(())
 }

@@ -114,10 +114,11 @@ fn output_folders_are_written_as_a_set() {
         "stale figure kept: {names:?}"
     );
     assert!(names.iter().any(|n| n == "j_mr.svg"));
+    // The folder's lock file stays (see output::folder::LOCK_FILE).
     assert!(
         !names
             .iter()
-            .any(|n| n.starts_with('.') || n.ends_with(".tmp")),
+            .any(|n| (n.starts_with('.') && n != ".suspgpu.lock") || n.ends_with(".tmp")),
         "temporaries left: {names:?}"
     );
 }
