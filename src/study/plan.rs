@@ -36,7 +36,9 @@ pub fn plan(config: &Config) -> Result<Plan> {
     config.validate()?;
     laws::check(config)?;
     let laws = laws::compared(config);
-    config.check_search_steps()?;
+    if laws.is_empty() {
+        config.check_search_steps()?;
+    }
     for &law in &laws {
         let one = config.with_law(law);
         one.validate()?;

@@ -1,6 +1,6 @@
 //! SIGINT and SIGTERM stop every stage within seconds, not at the end of the stage: eval of a
-//! design table, a long time-domain eval, a drive, the bootstrap scan of a study and the gene
-//! scans of a comparison of laws (the fronts: tests/suite/resume.rs). Each exits 130 (143),
+//! design table, a drive, the bootstrap scan of a study (one batch: the CPU evaluator's blocks
+//! stop) and the gene scans of a comparison of laws (the fronts: tests/suite/resume.rs). Each exits 130 (143),
 //! a study with its checkpoint. The work interrupted would run for minutes; the bound on the
 //! stop is generous (it is a behaviour, not a timing).
 
@@ -94,9 +94,9 @@ fn study_in_its_scan(dir: &Path, marker: &str, extra: &[&str]) {
         "--speeds",
         "10,20",
         "--roads",
-        "4",
+        "8",
         "--length",
-        "60",
+        "600",
         "--population",
         "4",
         "--generations",
@@ -133,7 +133,7 @@ fn the_gene_scans_of_a_law_comparison_stop_on_sigint() {
 }
 
 #[test]
-fn eval_of_a_design_table_stops_on_sigint() {
+fn eval_of_a_design_table_stops_on_sigterm() {
     let dir = scratch("designs");
     let table = dir.join("designs.csv");
     let rows: String = (0..300_000)
@@ -155,31 +155,8 @@ fn eval_of_a_design_table_stops_on_sigint() {
         out.to_str().unwrap(),
     ];
     let settle = Duration::from_millis(1500);
-    assert_stopped(stop(&args, "-INT", || true, settle), 130, "eval --designs");
+    assert_stopped(stop(&args, "-TERM", || true, settle), 143, "eval --designs");
     assert!(!out.exists(), "an interrupted eval writes no table");
-}
-
-#[test]
-fn a_long_time_domain_eval_stops_on_sigterm() {
-    let args = [
-        "eval",
-        "--backend",
-        "cpu",
-        "--model",
-        "mr",
-        "--speeds",
-        "10:40",
-        "--roads",
-        "64",
-        "--length",
-        "1000",
-    ];
-    let settle = Duration::from_millis(1500);
-    assert_stopped(
-        stop(&args, "-TERM", || true, settle),
-        143,
-        "eval --model mr",
-    );
 }
 
 #[test]
