@@ -911,7 +911,7 @@ impl Config {
         }
     }
 
-    /// A front needs two different objectives, and no shards (they split a weighted study).
+    /// A front needs two different objectives.
     fn validate_pareto(&self) -> Result<()> {
         let [a, b] = self.study.pareto_objectives;
         if a == b {
@@ -919,13 +919,6 @@ impl Config {
                 "pareto-objectives",
                 format!("{},{}", a.name(), b.name()),
                 "must be two different objectives",
-            ));
-        }
-        if self.study.objective == Objectives::Pareto && self.study.shard.is_some() {
-            return Err(Error::invalid(
-                "shard",
-                "with --objective pareto",
-                "a Pareto study runs unsharded",
             ));
         }
         Ok(())

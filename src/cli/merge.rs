@@ -8,7 +8,7 @@ use crate::output::files::{write_study, StudyOutput};
 use crate::output::folder::RunFolder;
 use crate::output::report::write_figures_and_report;
 use crate::output::table::study_table;
-use crate::study::merge::merge_runs;
+use crate::study::merge::{merge_fronts, merge_runs};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -76,13 +76,10 @@ pub fn run(a: MergeArgs) -> Result<()> {
         .map(|d| Ok((d.clone(), read_results(&d.join("results.json"))?)))
         .collect::<Result<_>>()?;
     let config = check(&parts)?;
-    let runs = merge_runs(
-        &config,
-        &parts
-            .iter()
-            .map(|(_, p)| p.runs.clone())
-            .collect::<Vec<_>>(),
-    )?;
+    let runs: Vec<_> = parts.iter().map(|(_, p)| p.runs.clone()).collect();
+    let runs = merge_runs(&config, &runs)?;
+    let fronts: Vec<_> = parts.iter().map(|(_, p)| p.pareto.clone()).collect();
+    let pareto = merge_fronts(&config, &fronts)?;
     // Only a merge that holds up makes or takes the folder.
     let folder = RunFolder::open(&a.out, false, a.force)?;
     // The first shard's header (version, backend, start, realisations) stands for the study.
@@ -90,7 +87,7 @@ pub fn run(a: MergeArgs) -> Result<()> {
         command_line: std::env::args().collect(),
         config,
         wall_s: parts.iter().map(|(_, p)| p.wall_s).fold(0.0, f64::max),
-        pareto: Vec::new(),
+        pareto,
         notes: Vec::new(),
         runs,
         ..parts[0].1.clone()

@@ -8,9 +8,7 @@ use crate::eval::Evaluator;
 use crate::model::objective::ParetoObjective;
 use crate::optim::OptimizerKind;
 use crate::output::checkpoint::{Checkpoint, Checkpointer, RunOn};
-use crate::output::files::{
-    default_out_dir, pareto_rows, to_csv, write_atomic, write_error, write_study, StudyOutput,
-};
+use crate::output::files::{default_out_dir, write_error, write_study, StudyOutput};
 use crate::output::folder::RunFolder;
 use crate::output::progress::ProgressLine;
 use crate::output::table::study_table;
@@ -407,10 +405,6 @@ pub fn run(a: RunArgs) -> Result<()> {
     )?;
     for line in crate::study::infeasible_notes(&out.runs) {
         eprintln!("warning: {line}");
-    }
-    if !out.pareto.is_empty() {
-        let path = folder.staging().join("pareto.csv");
-        write_atomic(&path, to_csv(&pareto_rows(&out.pareto)).as_bytes())?;
     }
     write_study(folder.staging(), &out)?;
     let written = crate::output::report::write_figures_and_report(folder.staging(), &out)?;

@@ -441,9 +441,12 @@ pub fn write_study(dir: &Path, out: &StudyOutput) -> Result<Vec<PathBuf>> {
         .laws
         .as_ref()
         .map(|_| ("laws.csv", to_csv(&law_rows(out))));
+    let fronts =
+        (!out.pareto.is_empty()).then(|| ("pareto.csv", to_csv(&pareto_rows(&out.pareto))));
     files
         .iter()
         .chain(laws.as_ref())
+        .chain(fronts.as_ref())
         .map(|(name, text)| {
             let path = dir.join(name);
             write_atomic(&path, text.as_bytes())?;

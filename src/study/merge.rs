@@ -1,14 +1,15 @@
 //! Joins the results of a study's shards into the results of the whole study: the runs' speed
-//! slots (speed × road class) are put back in study order, and what depends on neighbouring
+//! slots (speed × road class) and the fronts' speeds are put back in study order, and what depends on neighbouring
 //! speeds (whether the schedule is resolved) is decided again over all of them.
 
 use super::objective::AccuracyCheck;
-use super::results::{ModelRun, SpeedOptimum};
+use super::results::{ModelRun, ParetoRun, SpeedFront, SpeedOptimum};
 use super::weighted::mark_resolved;
 use crate::config::Config;
 use crate::error::{num, Error, Result};
+use crate::model::objective::Summary;
 use crate::model::space::DesignGene;
-use crate::model::RoadClass;
+use crate::model::{Design, RoadClass};
 use std::cmp::Ordering;
 
 /// The whole study's runs from its shards' (`shards[k]` the runs shard k wrote), for `config`
@@ -35,9 +36,11 @@ pub fn merge_runs(config: &Config, shards: &[Vec<ModelRun>]) -> Result<Vec<Model
                 ..(*first).clone()
             };
             for s in &run.speeds {
-                plausible(&run.genes, s)?;
+                plausible(&run.genes, s.speed, &s.opt, &s.optimum)?;
             }
-            run.speeds = in_slot_order(config, &run.label(), std::mem::take(&mut run.speeds))?;
+            let slot = |s: &SpeedOptimum| (s.speed, s.class.unwrap_or(config.road.class));
+            let speeds = std::mem::take(&mut run.speeds);
+            run.speeds = in_slot_order(config, &run.label(), speeds, slot)?;
             mark_resolved(&mut run.speeds);
             merged.push(run);
         }
@@ -50,13 +53,44 @@ fn slot_name(speed: f64, class: RoadClass) -> String {
     format!("{} m/s, class {class:?}", num(speed))
 }
 
-/// The speed optima of one run's shards in study order, each of the study's slots (speed ×
-/// class) exactly once: a slot that is not the study's, held twice or by no shard is refused.
-fn in_slot_order(
+/// The whole study's fronts from its shards' (`shards[k]` the fronts shard k wrote), model by
+/// model, each of the study's speeds once.
+pub fn merge_fronts(config: &Config, shards: &[Vec<ParetoRun>]) -> Result<Vec<ParetoRun>> {
+    let mut merged = Vec::new();
+    for model in config.study.models.list() {
+        let parts: Vec<&ParetoRun> = shards
+            .iter()
+            .flatten()
+            .filter(|r| r.model == model)
+            .collect();
+        let Some(first) = parts.first() else {
+            continue;
+        };
+        let speeds: Vec<SpeedFront> = parts.iter().flat_map(|r| r.speeds.clone()).collect();
+        for s in &speeds {
+            for p in s.front.iter().chain([&s.weighted, &s.classic]) {
+                plausible(&first.genes, s.speed, &p.summary, &p.design)?;
+            }
+        }
+        let label = format!("{} fronts", model.name());
+        let slot = |s: &SpeedFront| (s.speed, config.road.class);
+        merged.push(ParetoRun {
+            speeds: in_slot_order(config, &label, speeds, slot)?,
+            ..(*first).clone()
+        });
+    }
+    Ok(merged)
+}
+
+/// The per-speed results of one run's shards in study order, each of the study's slots (speed
+/// × class, as `slot_of` reads it) exactly once: a slot that is not the study's, held twice or
+/// by no shard is refused.
+fn in_slot_order<T>(
     config: &Config,
     label: &str,
-    speeds: Vec<SpeedOptimum>,
-) -> Result<Vec<SpeedOptimum>> {
+    speeds: Vec<T>,
+    slot_of: impl Fn(&T) -> (f64, RoadClass),
+) -> Result<Vec<T>> {
     let slots = config.slots();
     let values = &config.speeds.values;
     let name = |&(i, c): &(usize, RoadClass)| slot_name(values[i], c);
@@ -69,11 +103,11 @@ fn in_slot_order(
     };
     let mut keyed = Vec::with_capacity(speeds.len());
     for s in speeds {
-        let class = s.class.unwrap_or(config.road.class);
+        let (speed, class) = slot_of(&s);
         let at = slots
             .iter()
-            .position(|&(i, c)| values[i] == s.speed && c == class)
-            .ok_or_else(|| refuse(slot_name(s.speed, class), "is not a slot of the study"))?;
+            .position(|&(i, c)| values[i] == speed && c == class)
+            .ok_or_else(|| refuse(slot_name(speed, class), "is not a slot of the study"))?;
         keyed.push((at, s));
     }
     keyed.sort_by_key(|(at, _)| *at);
@@ -91,11 +125,11 @@ fn in_slot_order(
     Ok(keyed.into_iter().map(|(_, s)| s).collect())
 }
 
-/// A shard's optimum as a study writes it: J, J1, J2 and the standard error finite and >= 0,
-/// every optimised gene within its bounds; anything else is not a study's result.
-fn plausible(genes: &[DesignGene], s: &SpeedOptimum) -> Result<()> {
-    let at = |what: &str| format!("shard {what} at {} m/s", num(s.speed));
-    let o = &s.opt;
+/// A shard's design at `speed` (m/s) as a study writes it: J, J1, J2 and the standard error
+/// finite and >= 0, every optimised gene within its bounds; anything else is not a study's
+/// result.
+fn plausible(genes: &[DesignGene], speed: f64, o: &Summary, design: &Design) -> Result<()> {
+    let at = |what: &str| format!("shard {what} at {} m/s", num(speed));
     for (what, v) in [
         ("J", o.j),
         ("J1", o.j1),
@@ -111,7 +145,7 @@ fn plausible(genes: &[DesignGene], s: &SpeedOptimum) -> Result<()> {
         }
     }
     for g in genes {
-        let v = s.optimum.get(g.parameter);
+        let v = design.get(g.parameter);
         if !(g.low..=g.high).contains(&v) {
             return Err(Error::invalid(
                 &at(g.parameter.name()),

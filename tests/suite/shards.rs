@@ -105,6 +105,28 @@ fn merged_shards_of_several_classes_are_the_unsharded_study() {
     assert_eq!(schedule.lines().filter(|l| l.contains(",C,")).count(), 10);
 }
 
+/// A Pareto study in shards: each shard runs the fronts of its own units' speeds (NSGA-II seeded
+/// by the speed's place in the study), and the merge puts the fronts back in study order, bit
+/// for bit the unsharded study's pareto.csv.
+#[test]
+fn merged_shards_of_a_pareto_study_are_the_unsharded_fronts() {
+    let config = scratch("pareto.toml");
+    std::fs::write(&config, "[search.nsga2]\npopulation = 8\ngenerations = 3\n").unwrap();
+    let pareto = [
+        "--objective",
+        "pareto",
+        "--config",
+        config.to_str().unwrap(),
+    ];
+    let study = [STUDY, &pareto].concat();
+    let (whole, merged, _) = whole_and_merged(&study, "pareto", 3);
+    let fronts = |d: &Path| std::fs::read_to_string(d.join("pareto.csv")).unwrap();
+    assert_eq!(fronts(&merged), fronts(&whole));
+    assert!(fronts(&whole)
+        .lines()
+        .any(|l| l.starts_with("mr,30.0,front,")));
+}
+
 #[test]
 fn shard_from_slurm_and_kubernetes_variables() {
     let slurm = scratch("slurm");
