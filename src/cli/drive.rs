@@ -12,6 +12,7 @@ use crate::error::Result;
 use crate::model::{Model, RoadSet};
 use crate::output::files::{to_csv, write_atomic};
 use crate::output::folder::RunFolder;
+use crate::output::progress::CountBar;
 use clap::Args;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -50,6 +51,9 @@ pub struct DriveArgs {
     /// Replace the results of an earlier run in --out.
     #[arg(long, requires = "out")]
     pub force: bool,
+    /// No progress on stderr.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 fn speed_profile(text: &str) -> std::result::Result<SpeedProfile, String> {
@@ -142,6 +146,7 @@ pub fn run(a: DriveArgs) -> Result<()> {
     let bounds = a.ks_bounds.unwrap_or(cfg.search.ks_bounds);
     let design = cfg.vehicle.design(classic_ks);
     check_steps(&cfg, &setup, &schedule, bounds, classic_ks)?;
+    let mut bar = CountBar::drives(a.quiet);
     let report = crate::drive::run(
         &setup,
         schedule,
@@ -150,7 +155,9 @@ pub fn run(a: DriveArgs) -> Result<()> {
         bounds,
         classic_ks,
         weights,
+        &mut |done, total| bar.tell(done, total),
     )?;
+    drop(bar);
     eprintln!(
         "best fixed k_s: {} drives (log scan of the k_s bounds {:?} N/m, then Brent)",
         report.evaluations, bounds

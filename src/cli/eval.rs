@@ -5,12 +5,13 @@ use super::args::{load_config, BackendArgs, PhysicsArgs};
 use crate::batch::Item;
 use crate::config::{describe, Config, Method};
 use crate::designs::single;
-use crate::designs::{frequency_domain, read_designs, write_rows, DesignEvaluator, Format};
+use crate::designs::{frequency_domain_with, read_designs, write_rows, DesignEvaluator, Format};
 use crate::error::{read_bounded, read_limited, Error, Result, MAX_TABLE_INPUT_BYTES};
 use crate::eval::select::Backend;
 use crate::model::frequency::FreqSum;
 use crate::model::{Design, Model};
 use crate::output::files::write_atomic;
+use crate::output::progress::CountBar;
 use crate::output::table::{eval_table, EvalReport};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -62,6 +63,9 @@ pub struct EvalArgs {
     /// With --designs: write to FILE (atomically) instead of stdout.
     #[arg(long, value_name = "FILE", requires = "designs")]
     pub out: Option<PathBuf>,
+    /// No progress on stderr.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 /// The method asked for (or the model's default), checked against the model and the flags.
@@ -122,29 +126,20 @@ fn run_designs(a: &EvalArgs, cfg: &Config, path: &Path) -> Result<()> {
     let method = method(a)?;
     let (text, source) = read_input(path)?;
     let designs = read_designs(&text, &source, &cfg.vehicle)?;
+    let mut bar = CountBar::designs(a.quiet);
+    let progress = &mut |done, total| bar.tell(done, total);
     let evaluation = match method {
-        Method::Freq => frequency_domain(cfg, &designs, a.freq_sum)?,
+        Method::Freq => frequency_domain_with(cfg, &designs, a.freq_sum, progress)?,
         Method::Time => {
             cfg.check_steps(a.model, &designs, "the design table")?;
             let backend = Backend::resolve(a.backend.backend)?;
             let mut ev =
                 DesignEvaluator::open(cfg, a.model, backend, a.backend.adapter.as_deref())?;
             eprintln!("{}", ev.backend_line());
-            ev.evaluate(&designs)?
+            ev.evaluate_with(&designs, progress)?
         }
     };
-    let speeds = evaluation.speeds.len();
-    for (k, s) in evaluation.summaries.iter().enumerate() {
-        let d = &designs[k / speeds];
-        let v = evaluation.speeds[k % speeds];
-        s.require(|| {
-            format!(
-                "design {} ({}) at {v} m/s",
-                k / speeds,
-                describe(a.model, d)
-            )
-        })?;
-    }
+    drop(bar);
     let text = write_rows(
         &evaluation.rows(&designs, a.per_road),
         a.format.unwrap_or(Format::Csv),

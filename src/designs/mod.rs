@@ -9,7 +9,7 @@
 pub mod single;
 
 use crate::batch::{check_results, Chunked, Item, TABLE_MEMORY};
-use crate::config::Config;
+use crate::config::{describe, Config};
 use crate::error::{Error, Result};
 use crate::eval::select::Backend;
 use crate::eval::Evaluator;
@@ -230,8 +230,17 @@ impl DesignEvaluator {
     }
 
     /// Every design at every speed over every road, in chunks of at most
-    /// [`CHUNK_TRAJECTORIES`] trajectories.
+    /// [`CHUNK_TRAJECTORIES`] trajectories; an error names a design whose every road failed.
     pub fn evaluate(&mut self, designs: &[Design]) -> Result<Evaluation> {
+        self.evaluate_with(designs, &mut |_, _| {})
+    }
+
+    /// [`Self::evaluate`], telling `progress` (designs done, designs) after each chunk.
+    pub fn evaluate_with(
+        &mut self,
+        designs: &[Design],
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<Evaluation> {
         validate(designs)?;
         let (speeds, roads) = (self.speeds().len(), self.roads());
         let per_design = speeds * roads;
@@ -243,52 +252,79 @@ impl DesignEvaluator {
         )?;
         let chunk = (CHUNK_TRAJECTORIES / per_design).max(1);
         let mut per_road = Vec::with_capacity(designs.len() * per_design);
+        progress(0, designs.len());
         for part in designs.chunks(chunk) {
             let items: Vec<Item> = part
                 .iter()
                 .flat_map(|&design| (0..speeds).map(move |speed| Item { design, speed }))
                 .collect();
             per_road.extend(self.prepared.evaluate(&mut *self.evaluator, &items)?);
+            progress(per_road.len() / per_design, designs.len());
         }
         let summaries = per_road
             .chunks(roads)
             .map(|m| Summary::of(m, &self.weights))
             .collect();
-        Ok(Evaluation {
+        let evaluation = Evaluation {
             speeds: self.speeds().to_vec(),
             roads,
             weights: self.weights,
             summaries,
             per_road,
-        })
+        };
+        evaluation.require(designs, self.prepared.scenario().model)?;
+        Ok(evaluation)
     }
 }
 
+/// (design, speed) pairs of one frequency-domain part between two progress reports: about a
+/// second of work on a few cores, enough that the parts' ends cost nothing.
+const FREQ_CHUNK_ITEMS: usize = 1 << 14;
+
 /// The linear model's designs at `cfg`'s speeds from the road PSD (no roads, no backend).
 pub fn frequency_domain(cfg: &Config, designs: &[Design], form: FreqSum) -> Result<Evaluation> {
+    frequency_domain_with(cfg, designs, form, &mut |_, _| {})
+}
+
+/// [`frequency_domain`], telling `progress` (designs done, designs) after each part.
+pub fn frequency_domain_with(
+    cfg: &Config,
+    designs: &[Design],
+    form: FreqSum,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Evaluation> {
     cfg.validate()?;
     validate(designs)?;
     let psd = cfg.road.spectrum();
     psd.validate()?;
     cfg.road.harmonics.validate()?;
     let speeds = &cfg.speeds.values;
-    let summaries = designs
-        .par_iter()
-        .flat_map_iter(|d| {
-            speeds.iter().map(|&v| {
-                let h = &cfg.road.harmonics;
-                crate::signal::check()?;
-                frequency_domain_summary(&cfg.vehicle, d, &psd, h, v, form, &cfg.weights)
+    let chunk = (FREQ_CHUNK_ITEMS / speeds.len().max(1)).max(1);
+    let mut summaries = Vec::with_capacity(designs.len() * speeds.len());
+    progress(0, designs.len());
+    for part in designs.chunks(chunk) {
+        let part: Vec<Summary> = part
+            .par_iter()
+            .flat_map_iter(|d| {
+                speeds.iter().map(|&v| {
+                    let h = &cfg.road.harmonics;
+                    crate::signal::check()?;
+                    frequency_domain_summary(&cfg.vehicle, d, &psd, h, v, form, &cfg.weights)
+                })
             })
-        })
-        .collect::<Result<_>>()?;
-    Ok(Evaluation {
+            .collect::<Result<_>>()?;
+        summaries.extend(part);
+        progress(summaries.len() / speeds.len(), designs.len());
+    }
+    let evaluation = Evaluation {
         speeds: speeds.clone(),
         roads: 0,
         weights: cfg.weights,
         summaries,
         per_road: Vec::new(),
-    })
+    };
+    evaluation.require(designs, Model::Linear)?;
+    Ok(evaluation)
 }
 
 /// One row of a design table's results: a (design, speed), or with `road` one road of it.
@@ -322,6 +358,17 @@ pub struct Row {
 }
 
 impl Evaluation {
+    /// Ok unless every road of a (design, speed) failed: that is an error naming the design (of
+    /// `model`) and the speed, never a row of inf.
+    pub fn require(&self, designs: &[Design], model: Model) -> Result<()> {
+        let speeds = self.speeds.len();
+        for (k, s) in self.summaries.iter().enumerate() {
+            let (i, v) = (k / speeds, self.speeds[k % speeds]);
+            s.require(|| format!("design {i} ({}) at {v} m/s", describe(model, &designs[i])))?;
+        }
+        Ok(())
+    }
+
     /// The rows of `designs` (those evaluated): per (design, speed) the mean, followed with
     /// `per_road` by one row per road.
     pub fn rows(&self, designs: &[Design], per_road: bool) -> Vec<Row> {

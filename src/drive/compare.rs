@@ -17,6 +17,41 @@ const SCAN_POINTS: usize = 9;
 /// Brent's tolerance in ln k_s: k_s to 1e-4 relative.
 const LOG_KS_TOL: f64 = 1e-4;
 
+/// Drives the search for the best fixed k_s plans ahead: the scan's and the last one at the
+/// best k_s (Brent's steps are not known ahead).
+pub const PLANNED: usize = SCAN_POINTS + 1;
+
+/// Counts a run's drives as they end and tells `report` (drives done, drives planned); Brent's
+/// steps join the plan as they are taken.
+pub struct Tally<'a> {
+    done: usize,
+    planned: usize,
+    report: &'a mut dyn FnMut(usize, usize),
+}
+
+impl<'a> Tally<'a> {
+    /// `planned` drives to come, told at once as none done.
+    pub fn new(planned: usize, report: &'a mut dyn FnMut(usize, usize)) -> Self {
+        report(0, planned);
+        Tally {
+            done: 0,
+            planned,
+            report,
+        }
+    }
+
+    /// One more drive than planned.
+    fn plan_one(&mut self) {
+        self.planned += 1;
+    }
+
+    /// One drive ended.
+    pub fn drove(&mut self) {
+        self.done += 1;
+        (self.report)(self.done, self.planned);
+    }
+}
+
 /// A fixed stiffness's drive.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FixedDrive {
@@ -26,27 +61,36 @@ pub struct FixedDrive {
     pub metrics: Vec<Metrics>,
 }
 
-/// The best fixed k_s over the drive: the lowest mean J over `bounds` (N/m). Returns it with
-/// the number of drives the search took.
+/// The best fixed k_s over the drive: the lowest mean J over `bounds` (N/m), each drive told to
+/// `tally` (whose plan holds [`PLANNED`] of them). Returns it with the number of drives the
+/// search took.
 pub fn best_fixed(
     setup: &DriveSetup,
     design: &Design,
     bounds: [f64; 2],
     weights: &Weights,
+    tally: &mut Tally<'_>,
 ) -> Result<(FixedDrive, usize)> {
-    let mean_j = |ks: f64| Summary::of(&fixed(setup, design, ks).metrics, weights).j;
+    let mean_j = |ks: f64, tally: &mut Tally<'_>| {
+        let j = Summary::of(&fixed(setup, design, ks).metrics, weights).j;
+        tally.drove();
+        j
+    };
     let ks = log_scan(bounds[0], bounds[1], SCAN_POINTS);
-    let j: Vec<f64> = ks.iter().map(|&k| mean_j(k)).collect();
+    let j: Vec<f64> = ks.iter().map(|&k| mean_j(k, tally)).collect();
     let best: usize = (0..j.len())
         .min_by(|&a, &b| j[a].total_cmp(&j[b]))
         .expect("a non-empty scan");
     let (low, high) = (ks[best.saturating_sub(1)], ks[(best + 1).min(ks.len() - 1)]);
-    let (log_ks, _, evaluations) = brent_min(|x| mean_j(x.exp()), low.ln(), high.ln(), LOG_KS_TOL)?;
+    let step = |x: f64| {
+        tally.plan_one();
+        mean_j(x.exp(), tally)
+    };
+    let (log_ks, _, evaluations) = brent_min(step, low.ln(), high.ln(), LOG_KS_TOL)?;
     crate::signal::check()?;
-    Ok((
-        fixed(setup, design, log_ks.exp()),
-        SCAN_POINTS + evaluations + 1,
-    ))
+    let best = fixed(setup, design, log_ks.exp());
+    tally.drove();
+    Ok((best, SCAN_POINTS + evaluations + 1))
 }
 
 /// The drive at a fixed k_s (N/m).

@@ -15,7 +15,7 @@ use crate::error::Result;
 use crate::model::objective::Summary;
 use crate::model::{Design, Metrics, Objective, Weights};
 use actuator::{Actuator, StiffnessLaw};
-use compare::{FixedDrive, Gain};
+use compare::{FixedDrive, Gain, Tally};
 use course::DriveSetup;
 use schedule::Schedule;
 
@@ -66,8 +66,9 @@ pub struct DriveReport {
     pub evaluations: usize,
 }
 
-/// Drives the schedule and the fixed stiffnesses over `setup`; the search for the best fixed
-/// k_s runs over `bounds` (N/m).
+/// Drives the schedule and the fixed stiffnesses over `setup`, telling `progress` (drives done,
+/// drives planned) after each; the search for the best fixed k_s runs over `bounds` (N/m).
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     setup: &DriveSetup,
     schedule: Schedule,
@@ -76,10 +77,16 @@ pub fn run(
     bounds: [f64; 2],
     classic_ks: f64,
     weights: Weights,
+    progress: &mut dyn FnMut(usize, usize),
 ) -> Result<DriveReport> {
+    // The schedule's drive, the search's and the classic one.
+    let mut tally = Tally::new(1 + compare::PLANNED + 1, progress);
     let scheduled = setup.drive(scheduled_law(setup, &schedule, actuator_tau)?, design);
-    let (best_fixed, evaluations) = compare::best_fixed(setup, design, bounds, &weights)?;
+    tally.drove();
+    let (best_fixed, evaluations) =
+        compare::best_fixed(setup, design, bounds, &weights, &mut tally)?;
     let classic = compare::fixed(setup, design, classic_ks);
+    tally.drove();
     // A signal skips the drives left: their metrics are not results.
     crate::signal::check()?;
     let drives = [

@@ -1,6 +1,7 @@
 //! Progress on stderr (indicatif): one line per stage with the elapsed time and an upper bound on
 //! the time left (a GA may stop early on stall), a spinner for the stages without a known length
-//! (bootstrap scan, half-step check), cleared when done; drawn only on a terminal.
+//! (bootstrap scan, half-step check), cleared when done; and a bar over a count (the designs of
+//! `eval --designs`, the drives of `drive`); drawn only on a terminal.
 
 use crate::error::Result;
 use crate::study::executor::{Observer, Stage, Told};
@@ -26,11 +27,61 @@ impl ProgressLine {
     }
 
     fn target(&self) -> ProgressDrawTarget {
-        if self.visible {
-            ProgressDrawTarget::stderr()
-        } else {
-            ProgressDrawTarget::hidden()
+        target(!self.visible)
+    }
+}
+
+/// Stderr (which indicatif draws on only when it is a terminal), or nothing when `quiet`.
+fn target(quiet: bool) -> ProgressDrawTarget {
+    if quiet {
+        ProgressDrawTarget::hidden()
+    } else {
+        ProgressDrawTarget::stderr()
+    }
+}
+
+/// A bar over a count told as (done, total), cleared when dropped.
+pub struct CountBar {
+    bar: ProgressBar,
+}
+
+impl CountBar {
+    /// The designs of a table: their number is known, so is the time left.
+    pub fn designs(quiet: bool) -> Self {
+        Self::new(
+            quiet,
+            "[designs {pos}/{len}] [{bar:20}] {elapsed} elapsed, about {eta} left",
+        )
+    }
+
+    /// The drives of `drive`: Brent's steps join the total as they are taken, so the time left
+    /// is a lower bound until the search ends.
+    pub fn drives(quiet: bool) -> Self {
+        Self::new(
+            quiet,
+            "[drive {pos}/{len}] [{bar:20}] {elapsed} elapsed, at least {eta} left",
+        )
+    }
+
+    fn new(quiet: bool, template: &str) -> Self {
+        let style = ProgressStyle::with_template(template)
+            .expect("valid template")
+            .progress_chars("=> ");
+        CountBar {
+            bar: ProgressBar::with_draw_target(None, target(quiet)).with_style(style),
         }
+    }
+
+    /// `done` of `total` are done.
+    pub fn tell(&mut self, done: usize, total: usize) {
+        self.bar.set_length(total as u64);
+        self.bar.set_position(done as u64);
+    }
+}
+
+impl Drop for CountBar {
+    fn drop(&mut self) {
+        self.bar.finish_and_clear();
     }
 }
 

@@ -22,6 +22,7 @@ mod metric_set;
 mod optim;
 mod pareto;
 mod physics;
+mod progress;
 mod resume;
 mod robustness;
 mod shards;
