@@ -44,7 +44,7 @@ class Results:
 
     @property
     def J(self) -> npt.NDArray[np.float64]:
-        """0.15 J1 + 0.85 J2 (the paper's weights), N; +inf if every road failed."""
+        """0.15 J1 + 0.85 J2 (the paper's weights), N."""
     @property
     def J1(self) -> npt.NDArray[np.float64]:
         """Mean RMS sprung-mass force, N."""
@@ -110,7 +110,8 @@ class Evaluator:
         damper_scale: Optional[_Genes] = None,
     ) -> Results:
         """Every design (ks N/m, c N s/m, damper_scale) at every speed over every road, as one
-        batch with the GIL released. A missing c is the vehicle's damping, a missing scale 1."""
+        batch with the GIL released. A missing c is the vehicle's damping, a missing scale 1.
+        A design whose every road fails at a speed is a ValueError naming it and the speed."""
     @property
     def backend(self) -> Literal["cpu", "gpu"]: ...
     @property

@@ -237,6 +237,21 @@ def test_errors_are_value_errors_with_the_command_line_message():
         ev.evaluate([])
 
 
+def test_a_design_whose_every_road_fails_is_an_error_naming_it_and_the_speed(tmp_path):
+    # A measured road of ±3 m steps every 4 cm: the suspension travel passes 1 m on it.
+    road = tmp_path / "road.csv"
+    road.write_text("x_m,z_m\n" + "".join(f"{i / 25},{3.0 * (-1) ** i}\n" for i in range(5000)))
+    ev = suspgpu.Evaluator(backend="cpu", speeds=[10.0], length=20.0, road_profile=str(road))
+    flags = ["--backend", "cpu", "--speeds", "10", "--length", "20", "--road-profile", str(road)]
+    p = cli("eval", "--designs", "-", *flags, stdin="ks\n16000\n", check=False)
+    assert p.returncode == 1, p.stderr
+    (line,) = [l for l in p.stderr.splitlines() if l.startswith("error: ")]
+    assert "design 0 (the design k_s = 1.6e4 N/m, damper scale 1e0) at 10 m/s" in line, line
+    with pytest.raises(ValueError) as e:
+        ev.evaluate([16000.0])
+    assert str(e.value) == line[len("error: "):]
+
+
 def test_gpu_backend_on_lavapipe_matches_the_cpu_and_the_command_line():
     try:
         gpu = suspgpu.Evaluator(backend="gpu", **SMALL)
