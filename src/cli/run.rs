@@ -379,8 +379,18 @@ fn evaluator(a: &RunArgs, checkpoint: &mut Checkpoint) -> Result<(Box<dyn Evalua
 pub fn run(a: RunArgs) -> Result<()> {
     let start = Instant::now();
     let (dir, mut checkpoint) = study(&a, SystemTime::now())?;
+    // A resume takes its folder at once (another process may hold it); a new study is checked
+    // before it makes one.
+    let resumed = a
+        .resume
+        .is_some()
+        .then(|| RunFolder::open(&dir, true, a.force))
+        .transpose()?;
     let plan = crate::study::plan(&checkpoint.config)?;
-    let folder = RunFolder::open(&dir, a.resume.is_some(), a.force)?;
+    let folder = match resumed {
+        Some(folder) => folder,
+        None => RunFolder::open(&dir, false, a.force)?,
+    };
     let (mut evaluator, reason) = evaluator(&a, &mut checkpoint)?;
     if !a.quiet {
         eprintln!("{reason}");

@@ -298,3 +298,37 @@ fn merge_refuses_repeated_slots_and_implausible_values() {
     );
     assert!(!out.exists(), "a refused merge wrote {}", out.display());
 }
+
+/// Two resumes of one interrupted study: while the first continues it, the second is refused
+/// at once (exit 2, naming the first's pid), and the checkpoint stays for the first.
+#[test]
+fn a_second_resume_of_a_study_is_refused_while_the_first_runs() {
+    let dir = Scratch::new("two_resumes");
+    let out = dir.path("study");
+    let mut first = spawn(&study(s(&out), "1", true));
+    wait_for_lock(&out, &mut first);
+    while !out.join("checkpoint.json").exists() {
+        assert!(first.try_wait().unwrap().is_none(), "the study ended early");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let interrupt = |child: &Child| {
+        let pid = child.id().to_string();
+        let sent = std::process::Command::new("kill")
+            .args(["-INT", &pid])
+            .status();
+        assert!(sent.unwrap().success());
+    };
+    interrupt(&first);
+    assert_eq!(first.wait().unwrap().code(), Some(130));
+
+    let mut resumed = spawn(&["run", "-q", "--resume", s(&out)]);
+    wait_for_lock(&out, &mut resumed);
+    let held = format!("is in use by suspgpu process {}", resumed.id());
+    usage_error(&["run", "-q", "--resume", s(&out)], &[&held]);
+    interrupt(&resumed);
+    assert_eq!(resumed.wait().unwrap().code(), Some(130));
+    assert!(
+        out.join("checkpoint.json").exists(),
+        "the first resume keeps the checkpoint"
+    );
+}
