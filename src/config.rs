@@ -9,6 +9,7 @@ use crate::model::frequency::FreqSum;
 pub use crate::model::objective::Method;
 use crate::model::objective::ParetoObjective;
 use crate::model::road::{read_phases, read_profile, Harmonics, PsdConvention};
+use crate::model::semiactive::unread;
 use crate::model::space::DesignGene;
 use crate::model::stability;
 use crate::model::{
@@ -26,7 +27,8 @@ pub mod laws_text {
     use super::ControlLaw;
     use serde::{Deserialize, Deserializer, Serializer};
 
-    /// The laws of `text` (`passive,skyhook`, `all`), each once, in the order given.
+    /// The laws of `text` (`passive,skyhook`, `all`) in the order given; a law named twice is
+    /// refused (a list is a comparison, and each law runs once).
     pub fn parse(text: &str) -> crate::error::Result<Vec<ControlLaw>> {
         if text.trim() == "all" {
             return Ok(ControlLaw::ALL.to_vec());
@@ -43,9 +45,14 @@ pub mod laws_text {
                         "use passive, skyhook, skyhook-continuous, groundhook, hybrid, a comma list of them, or all",
                     )
                 })?;
-            if !laws.contains(&law) {
-                laws.push(law);
+            if laws.contains(&law) {
+                return Err(crate::error::Error::invalid(
+                    "control",
+                    text,
+                    &format!("names {name} twice: give each law once"),
+                ));
             }
+            laws.push(law);
         }
         Ok(laws)
     }
@@ -117,8 +124,11 @@ impl Speeds {
         } else {
             text.split(',').map(num).collect::<Result<Vec<_>>>()?
         };
-        for &v in &values {
+        for (i, &v) in values.iter().enumerate() {
             crate::model::check_speed_at_most(v).map_err(|why| bad(&why))?;
+            if values[..i].contains(&v) {
+                return Err(bad(&format!("names {v} m/s twice: give each speed once")));
+            }
         }
         Ok(Speeds {
             text: text.to_string(),
@@ -150,15 +160,27 @@ impl Speeds {
                 "give at least one speed (m/s)",
             ));
         }
-        let text: Vec<String> = values.iter().map(f64::to_string).collect();
-        Speeds::parse(&text.join(","))
+        Speeds::parse(&list(values))
     }
 
-    /// The speeds at `indices`, as a comma list.
+    /// The speeds at `indices`, as a comma list. Not an input: a schedule's slots repeat each
+    /// speed once per road class, so a speed may come twice.
     pub fn subset(&self, indices: &[usize]) -> Result<Self> {
+        if indices.is_empty() {
+            return Speeds::from_values(&[]);
+        }
         let values: Vec<f64> = indices.iter().map(|&i| self.values[i]).collect();
-        Speeds::from_values(&values)
+        Ok(Speeds {
+            text: list(&values),
+            values,
+        })
     }
+}
+
+/// `10,20.5`.
+fn list(values: &[f64]) -> String {
+    let text: Vec<String> = values.iter().map(f64::to_string).collect();
+    text.join(",")
 }
 
 impl Default for Speeds {
@@ -729,15 +751,18 @@ impl Config {
             if let Some(controller) = self.spencer.damper(law).semiactive {
                 controller.period_steps(self.integration.dt_max(Some(law)))?;
             }
-            let [_, v_high] = self.search.voltage_bounds;
-            if law == ControlLaw::Passive && v_high > self.spencer.v_max {
+            // Only a search that varies the voltage reaches its bounds (not `eval`, say).
+            let genes = self.genes(Model::Mr)?;
+            let voltage = genes.iter().find(|g| g.parameter == Parameter::Voltage);
+            if let Some(g) = voltage.filter(|g| g.high > self.spencer.v_max) {
                 return Err(Error::invalid(
                     "voltage bounds",
-                    v_high,
+                    g.high,
                     &format!("must stay within v_max = {} V", num(self.spencer.v_max)),
                 ));
             }
         }
+        self.refuse_unused(&car_settings(), &[])?;
         let c = &self.study.classic;
         for (name, v) in [
             ("classic mixed", c.mixed),
@@ -828,6 +853,33 @@ impl Config {
             }
         }
         Ok(())
+    }
+
+    /// Refuses a setting of `settings` that this configuration does not use: one that `given`
+    /// names (a flag on the command line) or that differs from its default (as a file sets it).
+    /// A setting that does nothing would be recorded as if it had run.
+    pub(crate) fn refuse_unused(&self, settings: &[Setting], given: &[&str]) -> Result<()> {
+        for s in settings {
+            let Some(why) = (s.unused)(self) else {
+                continue;
+            };
+            if given.contains(&s.flag) || (s.set)(self) {
+                return Err(Error::invalid(s.flag, (s.value)(self), &why));
+            }
+        }
+        Ok(())
+    }
+
+    /// Refuses a study setting this study does not use (`given`: the flags on the command
+    /// line): `study_settings` lists them.
+    pub fn refuse_unused_in_study(&self, given: &[&str]) -> Result<()> {
+        self.refuse_unused(&study_settings(), given)
+    }
+
+    /// Refuses a setting of the car every command reads that this configuration does not use
+    /// (`given`: the flags on the command line): `car_settings` lists them.
+    pub fn refuse_unused_in_car(&self, given: &[&str]) -> Result<()> {
+        self.refuse_unused(&car_settings(), given)
     }
 
     /// Every shard has work: with more shards than the study has units, some would have none
@@ -1022,6 +1074,23 @@ impl Config {
         one
     }
 
+    /// Why `model` under this configuration's law would not run design parameter `p` at
+    /// `value` (None where it runs as given): a parameter it does not read, or a voltage past
+    /// v_max, which the law would clip.
+    pub fn unrun(&self, model: Model, p: Parameter, value: f64) -> Result<Option<String>> {
+        let law = self.law_of(model)?;
+        if let Some(why) = unread(model, law, p) {
+            return Ok(Some(why));
+        }
+        let v_max = self.spencer.v_max;
+        Ok((p == Parameter::Voltage && value > v_max).then(|| {
+            format!(
+                "must be at most v_max = {} V (the law clips it)",
+                num(v_max)
+            )
+        }))
+    }
+
     /// The MR model's damper: Spencer's under the control law, else the fixed one.
     pub fn mr_damper(&self) -> Result<BoucWen> {
         match self.law()? {
@@ -1048,6 +1117,144 @@ impl Config {
             road_scale: Vec::new(),
         })
     }
+}
+
+/// A setting that does something only in some configurations.
+pub(crate) struct Setting {
+    /// The flag that gives it, as the error names it.
+    flag: &'static str,
+    /// The value the error shows.
+    value: fn(&Config) -> String,
+    /// Whether it differs from its default.
+    set: fn(&Config) -> bool,
+    /// Why it does nothing in this configuration (None: it is used).
+    unused: fn(&Config) -> Option<String>,
+}
+
+/// The damper settings every command reads: the Spencer damper's exist for a control law.
+fn car_settings() -> [Setting; 2] {
+    let no_law = |c: &Config| {
+        c.control.is_empty().then(|| {
+            "[spencer] sets the damper a control law commands: give --control LAW, or drop it"
+                .to_string()
+        })
+    };
+    [
+        Setting {
+            flag: "control-period",
+            value: |c| num(c.spencer.control_period).to_string(),
+            set: |c| c.spencer.control_period != Spencer::default().control_period,
+            unused: no_law,
+        },
+        Setting {
+            flag: "spencer",
+            value: |_| "(a [spencer] value)".into(),
+            set: |c| {
+                let d = Spencer::default();
+                let period = d.control_period;
+                Spencer {
+                    control_period: period,
+                    ..c.spencer.clone()
+                } != d
+            },
+            unused: no_law,
+        },
+    ]
+}
+
+/// The study settings that only some studies use.
+fn study_settings() -> [Setting; 7] {
+    [
+        Setting {
+            flag: "weights",
+            value: |c| format!("{},{}", num(c.weights.comfort), num(c.weights.road_holding)),
+            set: |c| {
+                let (w, paper) = (c.weights, Weights::default());
+                (w.comfort, w.road_holding) != (paper.comfort, paper.road_holding)
+            },
+            unused: |c| {
+                let own = match c.study.objective {
+                    Objectives::Custom => return None,
+                    Objectives::Comfort => "1,0",
+                    Objectives::Tyre => "0,1",
+                    _ => "the paper's 0.15,0.85",
+                };
+                Some(format!(
+                    "w1,w2 weigh the custom objective (which --weights alone implies), and --objective {} runs its own ({own}): drop one of them",
+                    name(c.study.objective)
+                ))
+            },
+        },
+        Setting {
+            flag: "control",
+            value: |c| laws_text::names(&c.control),
+            set: |c| !c.control.is_empty(),
+            unused: |c| {
+                (c.study.models == Models::Linear).then(|| {
+                    "a control law commands the MR model's damper, and --model linear has none: use --model mr or both".to_string()
+                })
+            },
+        },
+        Setting {
+            flag: "c",
+            value: |c| num(c.vehicle.damping).to_string(),
+            set: |c| c.vehicle.damping != QuarterCar::default().damping,
+            unused: |c| {
+                (c.study.models == Models::Mr)
+                    .then(|| unread(Model::Mr, None, Parameter::Damping))
+                    .flatten()
+            },
+        },
+        Setting {
+            flag: "max-roads",
+            value: |c| c.study.max_roads.to_string(),
+            set: |c| c.study.max_roads != StudyConfig::default().max_roads,
+            unused: |c| {
+                c.study.target_ci.is_none().then(|| {
+                    "is the most roads the rounds of --target-ci reach; without --target-ci the study runs --roads".to_string()
+                })
+            },
+        },
+        Setting {
+            flag: "pareto-objectives",
+            value: |c| c.study.pareto_objectives.map(|o| o.name()).join(","),
+            set: |c| c.study.pareto_objectives != StudyConfig::default().pareto_objectives,
+            unused: |c| {
+                (c.study.objective != Objectives::Pareto).then(|| {
+                    format!(
+                        "are the axes of --objective pareto's fronts, and --objective {} draws none",
+                        name(c.study.objective)
+                    )
+                })
+            },
+        },
+        Setting {
+            flag: "linear-method",
+            value: |c| c.study.linear_method.name().to_string(),
+            set: |c| c.study.linear_method != StudyConfig::default().linear_method,
+            unused: |c| {
+                (c.study.models == Models::Mr).then(|| {
+                    "is the linear model's evaluation, and --model mr runs the MR model alone (always in the time domain)".to_string()
+                })
+            },
+        },
+        Setting {
+            flag: "no-polish",
+            value: |_| "(polish = false)".into(),
+            set: |c| !c.search.polish,
+            unused: |c| {
+                (c.search.optimizer == OptimizerKind::Brent).then(|| {
+                    "the polish refines the GA's best by Brent's method, and --optimizer brent is Brent's method already".to_string()
+                })
+            },
+        },
+    ]
+}
+
+/// A choice's name as the command line spells it.
+pub(crate) fn name(v: impl clap::ValueEnum) -> String {
+    v.to_possible_value()
+        .map_or(String::new(), |p| p.get_name().to_string())
 }
 
 /// The design's genes as a message names them: k_s with c (linear) or the damper scale (MR).

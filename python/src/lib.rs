@@ -16,7 +16,8 @@ use suspgpu::designs::{self, DesignEvaluator, Evaluation, Metric};
 use suspgpu::error::parse_kind;
 use suspgpu::eval::select::Backend;
 use suspgpu::model::frequency::FreqSum;
-use suspgpu::model::{Model, RoadClass};
+use suspgpu::model::semiactive::unread;
+use suspgpu::model::{Model, Parameter, RoadClass};
 
 fn value_error(e: suspgpu::Error) -> PyErr {
     PyValueError::new_err(e.to_string())
@@ -233,6 +234,7 @@ impl Results {
 #[pyclass(frozen, module = "suspgpu")]
 struct Evaluator {
     cfg: Config,
+    model: Model,
     inner: Mutex<DesignEvaluator>,
 }
 
@@ -283,6 +285,7 @@ impl Evaluator {
         let inner = py.detach(|| DesignEvaluator::open(&cfg, model, backend, adapter.as_deref()));
         Ok(Evaluator {
             cfg,
+            model,
             inner: Mutex::new(check(inner)?),
         })
     }
@@ -299,6 +302,16 @@ impl Evaluator {
         let ks = values("ks", "N/m", &ks)?;
         let c = optional_values("c", "N s/m", c.as_ref())?;
         let scale = optional_values("damper_scale", "(a factor)", damper_scale.as_ref())?;
+        for (p, column) in [(Parameter::Damping, &c), (Parameter::DamperScale, &scale)] {
+            // The model's refusal, as `eval --designs` refuses the column.
+            if let Some(why) = column.as_ref().and_then(|_| unread(self.model, None, p)) {
+                return Err(value_error(suspgpu::Error::invalid(
+                    p.name(),
+                    format!("(with model {})", self.model.name()),
+                    &why,
+                )));
+            }
+        }
         let designs = check(designs::from_columns(
             &self.cfg.vehicle,
             &ks,

@@ -223,16 +223,16 @@ def test_errors_are_value_errors_with_the_command_line_message():
         with pytest.raises(ValueError, match="mass|model|backend"):
             suspgpu.Evaluator(**{**SMALL, **kwargs})
     # A bad design: the same words as the command line's, with its index for the line.
-    ev = suspgpu.Evaluator(backend="cpu", **SMALL)
-    line = cli_error("eval", "--designs", "-", "--backend", "cpu", *SMALL_FLAGS,
-                     stdin="ks,c\n16000,1000\n16000,-5\n")
+    ev = suspgpu.Evaluator(model="linear", backend="cpu", **SMALL)
+    line = cli_error("eval", "--designs", "-", "--backend", "cpu", "--model", "linear",
+                     *SMALL_FLAGS, stdin="ks,c\n16000,1000\n16000,-5\n")
     assert line.endswith("column c: invalid c = -5: must be a finite number >= 0 N s/m"), line
     with pytest.raises(ValueError, match=r"^invalid c\[1\] = -5: must be a finite number >= 0 N s/m$"):
         ev.evaluate([16000.0, 16000.0], c=[1000.0, -5.0])
     with pytest.raises(ValueError, match=r"invalid ks\[0\] = NaN"):
         ev.evaluate([np.nan])
     with pytest.raises(ValueError, match="one value per design"):
-        ev.evaluate([16000.0, 9000.0], damper_scale=[1.0])
+        ev.evaluate([16000.0, 9000.0], c=[1000.0])
     with pytest.raises(ValueError, match="at least one design"):
         ev.evaluate([])
 

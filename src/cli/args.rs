@@ -389,6 +389,8 @@ impl PhysicsArgs {
             cfg.control = crate::config::laws_text::parse(laws)?;
         }
         set(&mut cfg.spencer.control_period, self.control_period);
+        let given = self.control_period.map(|_| "control-period");
+        cfg.refuse_unused_in_car(given.as_slice())?;
         if let Some(w) = self.weights {
             cfg.weights.comfort = w.comfort;
             cfg.weights.road_holding = w.road_holding;

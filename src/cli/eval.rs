@@ -3,13 +3,13 @@
 
 use super::args::{load_config, BackendArgs, PhysicsArgs};
 use crate::batch::Item;
-use crate::config::{describe, Config, Method};
+use crate::config::{describe, laws_text, Config, Method};
 use crate::designs::single;
 use crate::designs::{frequency_domain, read_designs, write_rows, DesignEvaluator, Format};
 use crate::error::{read_bounded, read_limited, Error, Result, MAX_TABLE_INPUT_BYTES};
 use crate::eval::select::Backend;
 use crate::model::frequency::FreqSum;
-use crate::model::{Design, Model};
+use crate::model::{Model, Parameter};
 use crate::output::files::write_atomic;
 use crate::output::table::{eval_table, EvalReport};
 use clap::Args;
@@ -33,9 +33,18 @@ pub struct EvalArgs {
         allow_hyphen_values = true
     )]
     pub ks: f64,
-    /// Factor on the MR damper's α, c0 and c1 (MR model).
-    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
-    pub damper_scale: f64,
+    /// Factor on the MR damper's α, c0 and c1 (MR model) [default: 1].
+    #[arg(long, allow_hyphen_values = true)]
+    pub damper_scale: Option<f64>,
+    /// Command voltage v of `--control passive`, V, within [0, v_max] [default: 0].
+    #[arg(long, value_name = "V", allow_hyphen_values = true)]
+    pub voltage: Option<f64>,
+    /// Gain G of `--control skyhook-continuous` and `hybrid`, V s/m [default: 50].
+    #[arg(long, value_name = "V_S_PER_M", allow_hyphen_values = true)]
+    pub control_gain: Option<f64>,
+    /// Blend σ of `--control hybrid`, in [0, 1]: 1 is skyhook, 0 groundhook [default: 0.5].
+    #[arg(long, allow_hyphen_values = true)]
+    pub blend: Option<f64>,
     /// Time or frequency domain (frequency: linear model only; default for it).
     #[arg(long, value_enum)]
     pub method: Option<Method>,
@@ -49,9 +58,10 @@ pub struct EvalArgs {
     #[arg(long)]
     pub json: bool,
     /// CSV of designs (`-`: standard input): a header of genes `ks` (N/m) and optionally `c`
-    /// (N s/m, default --c) and `damper_scale` (default 1), one design per row; all of them run
-    /// as one batch and print one row per (design, speed).
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["ks", "damper_scale", "check_accuracy", "json"])]
+    /// (N s/m, default --c; linear model), `damper_scale` (default 1; MR model) and the law's
+    /// `voltage`, `control_gain`, `blend` (defaults as their flags'), one design per row; all of
+    /// them run as one batch and print one row per (design, speed).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["ks", "damper_scale", "voltage", "control_gain", "blend", "check_accuracy", "json"])]
     pub designs: Option<PathBuf>,
     /// Output of --designs (default csv).
     #[arg(long, value_enum, requires = "designs")]
@@ -94,6 +104,32 @@ fn method(a: &EvalArgs) -> Result<Method> {
     Ok(method)
 }
 
+/// The design flags given, each one the model and its law run as given; `--control` needs the
+/// MR model.
+fn design_flags(a: &EvalArgs, cfg: &Config) -> Result<Vec<(Parameter, f64)>> {
+    if a.model == Model::Linear && !cfg.control.is_empty() {
+        return Err(Error::invalid(
+            "control",
+            laws_text::names(&cfg.control),
+            "a control law commands the MR model's damper, and --model linear has none: use --model mr",
+        ));
+    }
+    let flags = [
+        (Parameter::Damping, a.physics.damping),
+        (Parameter::DamperScale, a.damper_scale),
+        (Parameter::Voltage, a.voltage),
+        (Parameter::ControlGain, a.control_gain),
+        (Parameter::Blend, a.blend),
+    ];
+    let given = flags.into_iter().filter_map(|(p, v)| v.map(|v| (p, v)));
+    given
+        .map(|(p, v)| match cfg.unrun(a.model, p, v)? {
+            Some(why) => Err(Error::invalid(&p.name().replace('_', "-"), v, &why)),
+            None => Ok((p, v)),
+        })
+        .collect()
+}
+
 /// The design table's file, or standard input for `-`.
 fn read_input(path: &Path) -> Result<(String, PathBuf)> {
     let stdin = path == Path::new("-");
@@ -121,7 +157,7 @@ fn read_input(path: &Path) -> Result<(String, PathBuf)> {
 fn run_designs(a: &EvalArgs, cfg: &Config, path: &Path) -> Result<()> {
     let method = method(a)?;
     let (text, source) = read_input(path)?;
-    let designs = read_designs(&text, &source, &cfg.vehicle)?;
+    let designs = read_designs(&text, &source, cfg, a.model)?;
     let evaluation = match method {
         Method::Freq => frequency_domain(cfg, &designs, a.freq_sum)?,
         Method::Time => {
@@ -157,13 +193,11 @@ fn run_designs(a: &EvalArgs, cfg: &Config, path: &Path) -> Result<()> {
 
 pub fn run(a: EvalArgs) -> Result<()> {
     let cfg: Config = load_config(&a.physics)?;
+    let flags = design_flags(&a, &cfg)?;
     if let Some(path) = &a.designs {
         return run_designs(&a, &cfg, path);
     }
-    let design = Design {
-        damper_scale: a.damper_scale,
-        ..cfg.vehicle.design(a.ks)
-    };
+    let design = (flags.into_iter()).fold(cfg.vehicle.design(a.ks), |d, (p, v)| d.with(p, v));
     design.validate()?;
     let report = match method(&a)? {
         Method::Freq => {

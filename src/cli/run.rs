@@ -1,7 +1,7 @@
 //! `suspgpu run`: the study.
 
 use super::args::{load_study_config, BackendArgs, PhysicsArgs};
-use crate::config::{Config, Genome, Method, Models, Objectives, Shard};
+use crate::config::{name, Config, Genome, Method, Models, Objectives, Shard};
 use crate::error::{Error, Result};
 use crate::eval::select::{self, Backend};
 use crate::eval::Evaluator;
@@ -153,12 +153,6 @@ fn d() -> Config {
     Config::default()
 }
 
-/// A choice's name as the command line spells it.
-fn name(v: impl clap::ValueEnum) -> String {
-    v.to_possible_value()
-        .map_or(String::new(), |p| p.get_name().to_string())
-}
-
 /// `text [default: value]`, the value from the configuration's defaults.
 fn with_default(text: &str, value: impl std::fmt::Display) -> String {
     format!("{text} [default: {value}]")
@@ -216,6 +210,17 @@ fn shard(text: &str, shards: Option<usize>) -> Result<Shard> {
     }
 }
 
+/// `--shards N` counts the shards of `--shard` alone (from JOB_COMPLETION_INDEX): anywhere
+/// else it does nothing.
+fn check_shards(shard: Option<&str>, shards: Option<usize>) -> Result<()> {
+    let why = match (shard, shards) {
+        (Some("env"), _) | (_, None) => return Ok(()),
+        (None, Some(_)) => "counts the shards of --shard (from JOB_COMPLETION_INDEX): give --shard with it, or drop it",
+        (Some(_), Some(_)) => "counts the shards of --shard alone (from JOB_COMPLETION_INDEX); --shard K/N gives its own count: drop --shards",
+    };
+    Err(Error::invalid("shards", shards.unwrap_or(0), why))
+}
+
 /// `--ks-bounds MIN:MAX`.
 pub(crate) fn ks_bounds(text: &str) -> std::result::Result<[f64; 2], String> {
     let bad = || "use MIN:MAX in N/m with finite numbers, MIN < MAX".to_string();
@@ -254,6 +259,7 @@ impl RunArgs {
         set(&mut ga.stall_generations, self.stall_generations);
         set(&mut cfg.study.linear_method, self.linear_method);
         set(&mut cfg.search.bootstrap, self.bootstrap);
+        check_shards(self.shard.as_deref(), self.shards)?;
         if let Some(text) = &self.shard {
             cfg.study.shard = Some(shard(text, self.shards)?);
         }
@@ -287,7 +293,25 @@ impl RunArgs {
         if self.out.is_some() {
             cfg.study.out = self.out.clone();
         }
+        cfg.refuse_unused_in_study(&self.given())?;
         Ok(cfg)
+    }
+
+    /// The flags given that only some studies use, as [`Config::refuse_unused_in_study`]
+    /// names them.
+    fn given(&self) -> Vec<&'static str> {
+        [
+            ("weights", self.physics.weights.is_some()),
+            ("control", self.physics.control.is_some()),
+            ("c", self.physics.damping.is_some()),
+            ("max-roads", self.max_roads.is_some()),
+            ("pareto-objectives", self.pareto_objectives.is_some()),
+            ("linear-method", self.linear_method.is_some()),
+            ("no-polish", self.no_polish),
+        ]
+        .into_iter()
+        .filter_map(|(flag, given)| given.then_some(flag))
+        .collect()
     }
 }
 

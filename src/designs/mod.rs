@@ -15,7 +15,7 @@ use crate::eval::select::Backend;
 use crate::eval::Evaluator;
 use crate::model::frequency::{frequency_domain_summary, FreqSum};
 use crate::model::objective::Summary;
-use crate::model::{Design, Metrics, Model, QuarterCar, Weights};
+use crate::model::{Design, Metrics, Model, Parameter, QuarterCar, Weights};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -395,8 +395,8 @@ pub fn write_rows(rows: &[Row], format: Format) -> String {
     String::from_utf8(bytes).expect("numbers and ASCII names are UTF-8")
 }
 
-/// One row of a design table: the genes, SI units; a missing c is the car's, a missing
-/// damper scale 1.
+/// One row of a design table: the genes, SI units; a missing one is the car's (c) or
+/// [`Design::default`]'s.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct DesignRow {
@@ -406,6 +406,28 @@ struct DesignRow {
     c: Option<f64>,
     /// Factor on the MR damper's α, c0 and c1.
     damper_scale: Option<f64>,
+    /// The passive law's voltage, V.
+    voltage: Option<f64>,
+    /// The continuous laws' gain, V s/m.
+    control_gain: Option<f64>,
+    /// The hybrid law's blend.
+    blend: Option<f64>,
+}
+
+impl DesignRow {
+    /// The genes given, k_s first.
+    fn genes(&self) -> impl Iterator<Item = (Parameter, f64)> {
+        [
+            (Parameter::Stiffness, Some(self.ks)),
+            (Parameter::Damping, self.c),
+            (Parameter::DamperScale, self.damper_scale),
+            (Parameter::Voltage, self.voltage),
+            (Parameter::ControlGain, self.control_gain),
+            (Parameter::Blend, self.blend),
+        ]
+        .into_iter()
+        .filter_map(|(p, v)| v.map(|v| (p, v)))
+    }
 }
 
 /// What a design row's deserialisation error says, naming the column and the bad value.
@@ -424,10 +446,16 @@ fn cell_error(e: &csv::Error, header: &csv::StringRecord, record: &csv::StringRe
     }
 }
 
-/// Reads a design table (CSV with a header of genes `ks`, and optionally `c`, `damper_scale`;
-/// `#` starts a comment line) from `text`, named `source` in errors, which name the line and the
-/// column: `designs.csv:4: column c: invalid c = -5: ...`.
-pub fn read_designs(text: &str, source: &std::path::Path, car: &QuarterCar) -> Result<Vec<Design>> {
+/// Reads a design table of `model` under `cfg` (CSV with a header of genes `ks`, and optionally
+/// `c`, `damper_scale`, `voltage`, `control_gain`, `blend`; `#` starts a comment line) from
+/// `text`, named `source` in errors, which name the line and the column: `designs.csv:4: column
+/// c: invalid c = -5: ...`. A gene the model or its law would not run as given is refused.
+pub fn read_designs(
+    text: &str,
+    source: &std::path::Path,
+    cfg: &Config,
+    model: Model,
+) -> Result<Vec<Design>> {
     let at = |line: u64, message: String| Error::Parse {
         path: source.to_path_buf(),
         line: line as usize,
@@ -456,7 +484,13 @@ pub fn read_designs(text: &str, source: &std::path::Path, car: &QuarterCar) -> R
         let row: DesignRow = record
             .deserialize(Some(&header))
             .map_err(|e| at(line, cell_error(&e, &header, &record)))?;
-        let design = design(car, row.ks, row.c, row.damper_scale);
+        for (p, v) in row.genes() {
+            if let Some(why) = cfg.unrun(model, p, v)? {
+                let name = p.name();
+                return Err(at(line, format!("column {name}: {name} = {v}: {why}")));
+            }
+        }
+        let design = (row.genes()).fold(cfg.vehicle.design(row.ks), |d, (p, v)| d.with(p, v));
         design.validate().map_err(|e| {
             let column = match &e {
                 Error::Invalid { name, .. } => format!("column {name}: "),

@@ -3,7 +3,7 @@
 //! [`super::BoucWen`] carries in its `semiactive` field. Spencer's published values are in
 //! [`super::spencer`].
 
-use super::vehicle::Parameter;
+use super::vehicle::{Model, Parameter};
 use crate::error::{non_negative, positive, Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -54,6 +54,57 @@ impl ControlLaw {
         ControlLaw::Groundhook,
         ControlLaw::Hybrid,
     ];
+}
+
+/// Why `model` under `law` (None: the fixed damper) does not read design parameter `p`, or None
+/// where it does: a value it does not read would be reported as if it had run.
+pub fn unread(model: Model, law: Option<ControlLaw>, p: Parameter) -> Option<String> {
+    let gains = law.map_or(&[][..], ControlLaw::gains);
+    match (model, p) {
+        (_, Parameter::Stiffness)
+        | (Model::Linear, Parameter::Damping)
+        | (Model::Mr, Parameter::DamperScale) => None,
+        (Model::Mr, Parameter::Damping) => Some(
+            "the MR model's damping is the damper's (scale it with damper_scale); c applies to the linear model".into(),
+        ),
+        (Model::Linear, Parameter::DamperScale) => {
+            Some("scales the MR damper; the linear model's damping is c".into())
+        }
+        (Model::Linear, _) => Some(format!(
+            "is a setting of the {} law, and the linear model has no control law: use --model mr --control LAW",
+            readers(p)
+        )),
+        (Model::Mr, _) if gains.contains(&p) => None,
+        (Model::Mr, _) => Some(format!(
+            "is a setting of the {} law, and {}",
+            readers(p),
+            match law {
+                None => "the MR model has none without --control".to_string(),
+                Some(l) => format!("{} reads {}", l.name(), names(l.gains())),
+            }
+        )),
+    }
+}
+
+/// The laws that read `p`: `skyhook-continuous or hybrid`.
+fn readers(p: Parameter) -> String {
+    let laws: Vec<&str> = (ControlLaw::ALL.iter())
+        .filter(|l| l.gains().contains(&p))
+        .map(|l| l.name())
+        .collect();
+    laws.join(" or ")
+}
+
+/// `control_gain and blend`, or `no setting`.
+fn names(params: &[Parameter]) -> String {
+    match params.is_empty() {
+        true => "no setting".into(),
+        false => params
+            .iter()
+            .map(|p| p.name())
+            .collect::<Vec<_>>()
+            .join(" and "),
+    }
 }
 
 /// What the field adds to a [`BoucWen`] damper whose α, c0, c1 are the zero-field values αa,

@@ -169,6 +169,15 @@ pub enum Parameter {
 }
 
 impl Parameter {
+    pub const ALL: [Parameter; 6] = [
+        Parameter::Stiffness,
+        Parameter::Damping,
+        Parameter::DamperScale,
+        Parameter::Voltage,
+        Parameter::ControlGain,
+        Parameter::Blend,
+    ];
+
     /// Short name, as in the configuration and results.json.
     pub fn name(self) -> &'static str {
         match self {

@@ -28,12 +28,13 @@ pub struct Plan {
     pub baseline: Config,
 }
 
-/// Checks `config` as a study: its values, what a comparison of laws and the fronts can do,
+/// Checks `config` as a study: its values, the settings it would not use, what a comparison of laws and the fronts can do,
 /// every law's configuration, the step against the stability limit of every design the search
 /// may visit, the roads, and the memory of its batches. Each refusal names the
 /// value and what is allowed.
 pub fn plan(config: &Config) -> Result<Plan> {
     config.validate()?;
+    config.refuse_unused_in_study(&[])?;
     laws::check(config)?;
     let laws = laws::compared(config);
     if laws.is_empty() {

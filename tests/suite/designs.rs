@@ -216,8 +216,8 @@ fn bad_rows_are_named_and_nothing_is_written() {
     std::fs::write(&out, "previous results\n").expect("write");
     let cases: [(&str, &[&str]); 9] = [
         (
-            "ks,c\n16000,1000\n16000,-5\n",
-            &[":3:", "column c", "-5", ">= 0 N s/m"],
+            "ks,damper_scale\n16000,1\n16000,-5\n",
+            &[":3:", "column damper_scale", "invalid damper_scale = -5"],
         ),
         (
             "ks\n0\n",

@@ -22,6 +22,7 @@ mod metric_set;
 mod optim;
 mod pareto;
 mod physics;
+mod recorded;
 mod resume;
 mod robustness;
 mod shards;
