@@ -23,6 +23,7 @@ mod optim;
 mod pareto;
 mod physics;
 mod progress;
+mod recorded;
 mod resume;
 mod robustness;
 mod shards;

@@ -121,7 +121,18 @@ const TABLE: &str = "ks,c\n12000,900\n16000,1200\n30000,1500\n";
 fn eval_designs_prints_no_progress_off_a_terminal_or_with_quiet() {
     let dir = Scratch::new("progress-eval");
     let table = dir.file("designs.csv", TABLE);
-    let time = eval_args(&["--designs", s(&table), "--speeds", "10,20", "--roads", "2"]);
+    let time = eval_args(&[
+        "--model",
+        "linear",
+        "--method",
+        "time",
+        "--designs",
+        s(&table),
+        "--speeds",
+        "10,20",
+        "--roads",
+        "2",
+    ]);
     let rows = same_quiet_or_not(&time);
     assert_eq!(rows.lines().count(), 1 + 3 * 2, "{rows}");
     let freq = [
