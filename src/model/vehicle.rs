@@ -1,6 +1,6 @@
 //! Quarter-car parameters (MODEL.md §1).
 
-use crate::error::{positive, Error, Result};
+use crate::error::{num, positive, Error, Result};
 use serde::{Deserialize, Serialize};
 
 /// Which suspension model a trajectory integrates.
@@ -208,7 +208,7 @@ pub fn check_bounds(name: &str, low: f64, high: f64) -> Result<()> {
     if !(low.is_finite() && high.is_finite() && low < high) {
         return Err(Error::invalid(
             name,
-            format!("[{low}, {high}]"),
+            format!("[{}, {}]", num(low), num(high)),
             "needs finite bounds with min < max",
         ));
     }

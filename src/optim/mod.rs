@@ -16,7 +16,7 @@ pub use fitness::Fitness;
 pub use ga::{Ga, GaConfig};
 pub use nsga2::{Nsga2, Nsga2Config, ParetoFitness};
 
-use crate::error::{Error, Result};
+use crate::error::{num, Error, Result};
 use serde::{Deserialize, Serialize};
 
 /// One design variable and its bounds, in physical units.
@@ -48,7 +48,7 @@ impl Gene {
         } else {
             Err(Error::invalid(
                 &format!("bounds of gene {}", self.name),
-                format!("[{}, {}]", self.low, self.high),
+                format!("[{}, {}]", num(self.low), num(self.high)),
                 "must be finite with low < high",
             ))
         }

@@ -90,6 +90,10 @@ fn large_numbers_are_written_in_shortest_form() {
         &["run", "--ks-bounds", "-1:5000"],
         &["invalid ks bounds = [-1, 5000]: must stay > 0"],
     );
+    usage_error(
+        &["run", "--ks-bounds", "1e308:5000"],
+        &["invalid ks bounds = [1e308, 5000]: needs finite bounds with min < max"],
+    );
 }
 
 /// A drive schedule's errors name the line of the row, never line 0.
