@@ -119,15 +119,15 @@ def test_linear_values_equal_the_command_line_in_both_domains():
 
 
 def test_own_vehicle_and_damper_match_the_flags():
-    vehicle = {"sprung_mass": 420.0, "tyre_stiffness": 180000.0, "damping": 2000.0}
+    # The MR model's damping is the damper's: the car's own c applies to the linear model only.
+    vehicle = {"sprung_mass": 420.0, "tyre_stiffness": 180000.0}
     damper = {"c0": 6000.0, "alpha": 80000.0}
     rows = cli_rows("ks\n16000\n", "--backend", "cpu", *SMALL_FLAGS, "--sprung-mass", "420",
-                    "--tyre-stiffness", "180000", "--c", "2000", "--damper-c0", "6000",
+                    "--tyre-stiffness", "180000", "--damper-c0", "6000",
                     "--damper-alpha", "80000")
     ev = suspgpu.Evaluator(backend="cpu", vehicle=vehicle, damper=damper, **SMALL)
     r = ev.evaluate([16000.0])
     assert [float(x["J_N"]) for x in rows] == list(r.J[0])
-    assert float(rows[0]["c_N_s_m"]) == 2000.0
     assert not np.array_equal(r.J, suspgpu.Evaluator(backend="cpu", **SMALL).evaluate([16000.0]).J)
 
 
