@@ -425,12 +425,13 @@ pub fn run(a: RunArgs) -> Result<()> {
     let mut keeper = Checkpointer::new(&dir, checkpoint, every);
     let observer = &mut Both(&mut progress, &mut keeper);
     let outcome = crate::study::run(&plan, evaluator.as_mut(), observer, &journal)?;
-    if outcome.interrupted.is_some() {
+    let interrupted = outcome.interrupted;
+    if interrupted.is_some() {
         keeper.save()?;
     }
     let out = study_output(
         &plan,
-        outcome.clone(),
+        outcome,
         &keeper.checkpoint,
         evaluator.as_ref(),
         reason,
@@ -458,7 +459,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             .collect::<Vec<_>>()
             .join(", ")
     ))?;
-    if let Some(signal) = outcome.interrupted {
+    if let Some(signal) = interrupted {
         eprintln!(
             "interrupted: the checkpoint is in {}; continue with `suspgpu run --resume {}`",
             keeper.path().display(),

@@ -61,6 +61,31 @@ fn runs(dir: &Path) -> (serde_json::Value, bool) {
     (json["runs"].clone(), json["partial"].as_bool().unwrap())
 }
 
+/// Runs `cmd` to its end, failing the test with its stderr unless it succeeds.
+fn succeed(cmd: &mut Command) {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The study of `extra` into `dir`, uninterrupted.
+fn whole(dir: &Path, config: &Path, extra: &[&str]) {
+    succeed(Command::new(env!("CARGO_BIN_EXE_suspgpu")).args(study_args(dir, config, extra)));
+}
+
+/// `run --resume DIR` on the backend its checkpoint names (SUSPGPU_BACKEND unset), to its end.
+fn resume(dir: &Path) {
+    succeed(
+        Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+            .args(["run", "--quiet", "--resume"])
+            .arg(dir)
+            .env_remove("SUSPGPU_BACKEND"),
+    );
+}
+
 /// Starts the study, waits for its first checkpoint, sends `signal`; returns the exit code.
 fn interrupt(dir: &Path, config: &Path, signal: &str, extra: &[&str]) -> i32 {
     interrupt_when(dir, config, signal, extra, |_| true)
@@ -103,15 +128,7 @@ fn interrupt_when(
 fn resumes_to_the_uninterrupted_results(name: &str, extra: &[&str]) -> serde_json::Value {
     let config = config_file(&format!("{name}-int"));
     let whole = scratch(&format!("{name}-whole"));
-    let status = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
-        .args(study_args(&whole, &config, extra))
-        .output()
-        .unwrap();
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
-    );
+    self::whole(&whole, &config, extra);
     assert!(
         !whole.join("checkpoint.json").exists(),
         "a complete study keeps no checkpoint"
@@ -126,17 +143,7 @@ fn resumes_to_the_uninterrupted_results(name: &str, extra: &[&str]) -> serde_jso
         "results of an interrupted study are marked partial"
     );
 
-    let resumed = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
-        .args(["run", "--resume"])
-        .arg(&dir)
-        .env("SUSPGPU_BACKEND", "cpu")
-        .output()
-        .unwrap();
-    assert!(
-        resumed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&resumed.stderr)
-    );
+    resume(&dir);
     assert!(!dir.join("checkpoint.json").exists());
     let (got, partial) = runs(&dir);
     assert!(!partial);
@@ -202,15 +209,7 @@ fn interrupted_fronts_resume_to_the_uninterrupted_fronts() {
         "0",
     ];
     let whole = scratch("fronts-whole");
-    let done = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
-        .args(study_args(&whole, &config, &extra))
-        .output()
-        .unwrap();
-    assert!(
-        done.status.success(),
-        "{}",
-        String::from_utf8_lossy(&done.stderr)
-    );
+    self::whole(&whole, &config, &extra);
 
     let dir = scratch("fronts-interrupted");
     let in_the_fronts = |text: &str| text.contains("\"fronts_told\":[[");
@@ -227,16 +226,7 @@ fn interrupted_fronts_resume_to_the_uninterrupted_fronts() {
     );
     assert!(!dir.join("pareto.csv").exists(), "no front was complete");
 
-    let resumed = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
-        .args(["run", "--quiet", "--resume"])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        resumed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&resumed.stderr)
-    );
+    resume(&dir);
     assert_eq!(runs(&dir), runs(&whole));
     let fronts = |d: &Path| std::fs::read_to_string(d.join("pareto.csv")).unwrap();
     assert_eq!(
@@ -318,29 +308,11 @@ fn a_gpu_study_resumes_on_the_gpu() {
         "40",
     ];
     let whole = scratch("gpu-whole");
-    let done = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
-        .args(study_args(&whole, &config, &extra))
-        .output()
-        .unwrap();
-    assert!(
-        done.status.success(),
-        "{}",
-        String::from_utf8_lossy(&done.stderr)
-    );
+    self::whole(&whole, &config, &extra);
 
     let dir = scratch("gpu-interrupted");
     assert_eq!(interrupt(&dir, &config, "-INT", &extra), 130);
-    let resumed = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
-        .args(["run", "--quiet", "--resume"])
-        .arg(&dir)
-        .env_remove("SUSPGPU_BACKEND")
-        .output()
-        .unwrap();
-    assert!(
-        resumed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&resumed.stderr)
-    );
+    resume(&dir);
     assert_eq!(
         runs(&dir),
         runs(&whole),
