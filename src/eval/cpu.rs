@@ -173,7 +173,7 @@ struct Blocks<S, T> {
 /// build costs (README, "Build cost"), so only the hot ones have one: f32 (the default), not the
 /// rare steppers (`Stepper::RARE`). The others run their AVX2 copy on an AVX-512 CPU.
 macro_rules! block_for_units {
-    ($name:ident, $t:ty, $avx512_blocks:expr, $avx512:ty, $avx2:ty, $portable:ty) => {
+    ($name:ident, $t:ty, $avx512_blocks:expr, $avx512:ty, $avx2:ty, $avx2_module:ident, $portable:ty) => {
         fn $name<S: Stepper>(units: VectorUnits) -> Blocks<S, $t> {
             let one = |wide| Blocks { wide, narrow: None };
             // Each condition is a constant of the instance before the run-time one, so that the
@@ -188,7 +188,9 @@ macro_rules! block_for_units {
                         (<Two<$avx512>>::LANES, |st, sh, lanes, roads, grid, set| {
                             // SAFETY: `detect` found AVX-512F, AVX-512DQ, AVX2 and FMA.
                             unsafe {
-                                x86::avx512::<Two<$avx512>, S>(st, sh, lanes, roads, grid, set)
+                                x86::avx512::block::<Two<$avx512>, S>(
+                                    st, sh, lanes, roads, grid, set,
+                                )
                             }
                         });
                     // 32 registers: room for four interleaved sets where the chains are long.
@@ -199,7 +201,7 @@ macro_rules! block_for_units {
                                 |st, sh, lanes, roads, grid, set| {
                                     // SAFETY: as above.
                                     unsafe {
-                                        x86::avx512::<Two<Two<$avx512>>, S>(
+                                        x86::avx512::block::<Two<Two<$avx512>>, S>(
                                             st, sh, lanes, roads, grid, set,
                                         )
                                     }
@@ -213,7 +215,11 @@ macro_rules! block_for_units {
                 if units != VectorUnits::Portable {
                     return one((<Two<$avx2>>::LANES, |st, sh, lanes, roads, grid, set| {
                         // SAFETY: `detect` found AVX2 and FMA on this CPU.
-                        unsafe { x86::avx2::<Two<$avx2>, S>(st, sh, lanes, roads, grid, set) }
+                        unsafe {
+                            x86::$avx2_module::block::<Two<$avx2>, S>(
+                                st, sh, lanes, roads, grid, set,
+                            )
+                        }
                     }));
                 }
             }
@@ -249,43 +255,43 @@ type Plain32 = Lanes<f32, 8>;
 #[cfg(not(target_arch = "x86_64"))]
 type Plain64 = Lanes<f64, 4>;
 
-block_for_units!(f32_block, f32, true, F32x16, F32x8, Plain32);
-block_for_units!(f64_block, f64, false, F64x8, F64x4, Plain64);
+block_for_units!(f32_block, f32, true, F32x16, F32x8, avx2_f32, Plain32);
+block_for_units!(f64_block, f64, false, F64x8, F64x4, avx2_f64, Plain64);
 
+/// The blocks compiled for a vector unit. Each unit and precision has a module of its own
+/// because rustc puts a generic function's copies in the codegen unit of the module defining
+/// it: with one module, all 21 vector-unit copies were one unit, which LLVM compiled on one core
+/// for half of a kernel edit's rebuild (README, "Build cost").
 #[cfg(all(target_arch = "x86_64", not(test)))]
 mod x86 {
-    use super::{Grid, MetricSet, Metrics};
-    use crate::sim::block::integrate_block;
-    use crate::sim::kernel::{Lane, Shared, Stepper};
-    use crate::sim::simd::Pack;
+    macro_rules! target_block {
+        ($unit:ident, $features:literal) => {
+            pub mod $unit {
+                use crate::batch::MetricSet;
+                use crate::model::Metrics;
+                use crate::sim::block::{integrate_block, Grid};
+                use crate::sim::kernel::{Lane, Shared, Stepper};
+                use crate::sim::simd::Pack;
 
-    /// # Safety
-    /// The CPU must have AVX-512F, AVX-512DQ and FMA.
-    #[target_feature(enable = "avx512f,avx512dq,avx2,fma")]
-    pub unsafe fn avx512<P: Pack, S: Stepper>(
-        stepper: S,
-        sh: &Shared<P::Scalar>,
-        lanes: &[Lane<P::Scalar>],
-        roads: &[&[f64]],
-        grid: &Grid,
-        set: MetricSet,
-    ) -> Vec<Metrics> {
-        integrate_block::<P, S>(stepper, sh, lanes, roads, grid, set)
+                /// # Safety
+                #[doc = concat!("The CPU must have ", $features, ".")]
+                #[target_feature(enable = $features)]
+                pub unsafe fn block<P: Pack, S: Stepper>(
+                    stepper: S,
+                    sh: &Shared<P::Scalar>,
+                    lanes: &[Lane<P::Scalar>],
+                    roads: &[&[f64]],
+                    grid: &Grid,
+                    set: MetricSet,
+                ) -> Vec<Metrics> {
+                    integrate_block::<P, S>(stepper, sh, lanes, roads, grid, set)
+                }
+            }
+        };
     }
-
-    /// # Safety
-    /// The CPU must have AVX2 and FMA.
-    #[target_feature(enable = "avx2,fma")]
-    pub unsafe fn avx2<P: Pack, S: Stepper>(
-        stepper: S,
-        sh: &Shared<P::Scalar>,
-        lanes: &[Lane<P::Scalar>],
-        roads: &[&[f64]],
-        grid: &Grid,
-        set: MetricSet,
-    ) -> Vec<Metrics> {
-        integrate_block::<P, S>(stepper, sh, lanes, roads, grid, set)
-    }
+    target_block!(avx512, "avx512f,avx512dq,avx2,fma");
+    target_block!(avx2_f32, "avx2,fma");
+    target_block!(avx2_f64, "avx2,fma");
 }
 
 /// One block of work: up to one pack of (item, road) trajectories at one speed, on the wide
