@@ -43,30 +43,44 @@ pub struct Gains {
     pub travel: f64,
 }
 
-impl Gains {
-    fn scaled(self, s: f64) -> Gains {
-        Gains {
-            sprung: self.sprung * s,
-            weighted: self.weighted * s,
-            tyre: self.tyre * s,
-            travel: self.travel * s,
-        }
-    }
-    /// Self, if every variance is a finite number.
-    fn finite(self) -> Option<Gains> {
-        [self.sprung, self.weighted, self.tyre, self.travel]
-            .iter()
-            .all(|v| v.is_finite())
-            .then_some(self)
+/// Second moments that the band integral and the harmonic sum accumulate output by output:
+/// one quadrature serves every vehicle, whatever outputs it has.
+pub trait Moments: Copy + Default {
+    /// `f` of each output's pair of values in `self` and `other`.
+    fn zip(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self;
+
+    /// Whether `f` holds for each output's pair of values.
+    fn all(&self, other: &Self, f: impl Fn(f64, f64) -> bool) -> bool;
+
+    fn scaled(self, s: f64) -> Self {
+        self.zip(self, |x, _| x * s)
     }
 
-    fn add(self, o: Gains) -> Gains {
+    fn plus(self, other: Self) -> Self {
+        self.zip(other, |x, y| x + y)
+    }
+
+    /// Self, if every value is a finite number.
+    fn finite(self) -> Option<Self> {
+        self.all(&self, |x, _| x.is_finite()).then_some(self)
+    }
+}
+
+impl Moments for Gains {
+    fn zip(self, o: Gains, f: impl Fn(f64, f64) -> f64) -> Gains {
         Gains {
-            sprung: self.sprung + o.sprung,
-            weighted: self.weighted + o.weighted,
-            tyre: self.tyre + o.tyre,
-            travel: self.travel + o.travel,
+            sprung: f(self.sprung, o.sprung),
+            weighted: f(self.weighted, o.weighted),
+            tyre: f(self.tyre, o.tyre),
+            travel: f(self.travel, o.travel),
         }
+    }
+
+    fn all(&self, o: &Gains, f: impl Fn(f64, f64) -> bool) -> bool {
+        f(self.sprung, o.sprung)
+            && f(self.weighted, o.weighted)
+            && f(self.tyre, o.tyre)
+            && f(self.travel, o.travel)
     }
 }
 
@@ -114,15 +128,24 @@ pub fn variances(
     speed: f64,
     form: FreqSum,
 ) -> Result<Gains, QuadratureError> {
-    let integrand = |omega: f64| {
-        response
-            .gains(2.0 * std::f64::consts::PI * speed * omega)
-            .scaled(psd.at(omega))
-    };
+    road_variances(|omega| response.gains(omega), psd, harmonics, speed, form)
+}
+
+/// ∫ |H(2π v Ω)|² S(Ω) dΩ of every output of `gains` (|H(ω)|², ω in rad/s) at speed v (m/s)
+/// over the road `psd`, in the form `form` asks; an error as [`variances`] says.
+pub fn road_variances<M: Moments>(
+    gains: impl Fn(f64) -> M,
+    psd: &RoadPsd,
+    harmonics: &Harmonics,
+    speed: f64,
+    form: FreqSum,
+) -> Result<M, QuadratureError> {
+    let integrand =
+        |omega: f64| gains(2.0 * std::f64::consts::PI * speed * omega).scaled(psd.at(omega));
     let g = match form {
-        FreqSum::Discrete => (1..=harmonics.count).fold(Gains::default(), |acc, i| {
+        FreqSum::Discrete => (1..=harmonics.count).fold(M::default(), |acc, i| {
             let omega = i as f64 * harmonics.d_omega;
-            acc.add(integrand(omega).scaled(harmonics.d_omega))
+            acc.plus(integrand(omega).scaled(harmonics.d_omega))
         }),
         FreqSum::Continuous => band_integral(
             integrand,
@@ -162,12 +185,12 @@ pub const MAX_RULE_EVALUATIONS: usize = 100_000;
 /// Gauss-Legendre until the 10- and 5-point rules agree to 1e-12 of the whole integral (a first
 /// pass estimates it), so resonance peaks are resolved and rounding noise is not chased.
 /// Gives up on a non-finite integrand or after [`MAX_RULE_EVALUATIONS`].
-pub fn band_integral(
-    f: impl Fn(f64) -> Gains,
+pub fn band_integral<M: Moments>(
+    f: impl Fn(f64) -> M,
     lo: f64,
     hi: f64,
     kink: f64,
-) -> Result<Gains, QuadratureError> {
+) -> Result<M, QuadratureError> {
     let mut edges = vec![lo];
     if kink > lo && kink < hi {
         edges.push(kink);
@@ -182,16 +205,16 @@ pub fn band_integral(
             panels.push((a, if p + 1 == count { w[1] } else { a * ratio }));
         }
     }
-    let estimate = panels.iter().fold(Gains::default(), |acc, &(a, b)| {
-        acc.add(rule(&f, a, b, &GL10))
-    });
+    let estimate = panels
+        .iter()
+        .fold(M::default(), |acc, &(a, b)| acc.plus(rule(&f, a, b, &GL10)));
     let tol = estimate
         .finite()
         .ok_or(QuadratureError::NotFinite)?
         .scaled(1e-12 / panels.len() as f64);
     let mut budget = MAX_RULE_EVALUATIONS;
-    panels.iter().try_fold(Gains::default(), |acc, &(a, b)| {
-        Ok(acc.add(adaptive(&f, a, b, &tol, 0, &mut budget)?))
+    panels.iter().try_fold(M::default(), |acc, &(a, b)| {
+        Ok(acc.plus(adaptive(&f, a, b, &tol, 0, &mut budget)?))
     })
 }
 
@@ -216,38 +239,33 @@ const GL10: [(f64, f64); 10] = [
     (0.973_906_528_517_171_7, 0.066_671_344_308_688_14),
 ];
 
-fn rule(f: &impl Fn(f64) -> Gains, a: f64, b: f64, nodes: &[(f64, f64)]) -> Gains {
+fn rule<M: Moments>(f: &impl Fn(f64) -> M, a: f64, b: f64, nodes: &[(f64, f64)]) -> M {
     let (mid, half) = ((a + b) / 2.0, (b - a) / 2.0);
-    nodes.iter().fold(Gains::default(), |acc, &(x, w)| {
-        acc.add(f(mid + half * x).scaled(w * half))
+    nodes.iter().fold(M::default(), |acc, &(x, w)| {
+        acc.plus(f(mid + half * x).scaled(w * half))
     })
 }
 
-fn adaptive(
-    f: &impl Fn(f64) -> Gains,
+fn adaptive<M: Moments>(
+    f: &impl Fn(f64) -> M,
     a: f64,
     b: f64,
-    tol: &Gains,
+    tol: &M,
     depth: u32,
     budget: &mut usize,
-) -> Result<Gains, QuadratureError> {
+) -> Result<M, QuadratureError> {
     *budget = budget.checked_sub(1).ok_or(QuadratureError::NotConverged)?;
     let fine = rule(f, a, b, &GL10)
         .finite()
         .ok_or(QuadratureError::NotFinite)?;
     let coarse = rule(f, a, b, &GL5);
-    let ok = |x: f64, y: f64, t: f64| (x - y).abs() <= t;
-    if depth >= 20
-        || (ok(fine.sprung, coarse.sprung, tol.sprung)
-            && ok(fine.weighted, coarse.weighted, tol.weighted)
-            && ok(fine.tyre, coarse.tyre, tol.tyre)
-            && ok(fine.travel, coarse.travel, tol.travel))
-    {
+    let error = fine.zip(coarse, |x, y| (x - y).abs());
+    if depth >= 20 || error.all(tol, |e, t| e <= t) {
         Ok(fine)
     } else {
         let m = (a + b) / 2.0;
         let half = tol.scaled(0.5);
-        Ok(adaptive(f, a, m, &half, depth + 1, budget)?.add(adaptive(
+        Ok(adaptive(f, a, m, &half, depth + 1, budget)?.plus(adaptive(
             f,
             m,
             b,

@@ -71,13 +71,18 @@ pub fn wk_sections() -> [AnalogSection; 4] {
     ]
 }
 
-/// |Wk| at frequency f (Hz).
-pub fn wk_gain(f_hz: f64) -> f64 {
+/// Wk at frequency f (Hz), complex, so that a complex response can be weighted as it is (the
+/// half car's outputs carry their phase until their |·|² is taken).
+pub fn wk_response(f_hz: f64) -> Complex<f64> {
     let s = Complex::new(0.0, omega(f_hz));
     wk_sections()
         .iter()
         .fold(Complex::new(1.0, 0.0), |h, sec| h * sec.at(s))
-        .norm()
+}
+
+/// |Wk| at frequency f (Hz).
+pub fn wk_gain(f_hz: f64) -> f64 {
+    wk_response(f_hz).norm()
 }
 
 /// One discrete section: the bilinear transform of an [`AnalogSection`], realised as a
