@@ -1,8 +1,10 @@
-//! The physics of MODEL.md: the quarter car, the MR damper, the road and the objective.
+//! The physics of MODEL.md: the quarter car, the half car, the MR damper, the road and the
+//! objective.
 
 pub mod constraints;
 pub mod damper;
 pub mod frequency;
+pub mod half_car;
 pub mod iso2631;
 pub mod objective;
 pub mod road;
@@ -13,6 +15,7 @@ pub mod stability;
 pub mod vehicle;
 
 pub use damper::BoucWen;
+pub use half_car::{HalfCar, HalfCarDesign};
 pub use objective::{Metrics, Objective, Weights};
 pub use road::{RoadClass, RoadProfile, RoadPsd, RoadSet};
 pub use spencer::{ControlLaw, Spencer};

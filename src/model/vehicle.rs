@@ -69,6 +69,13 @@ impl QuarterCar {
     pub fn static_wheel_load(&self) -> f64 {
         (self.sprung_mass + self.unsprung_mass) * super::GRAVITY
     }
+
+    /// Ride frequency with suspension stiffness `ks` (N/m), Hz: the body's natural frequency
+    /// on the suspension and tyre in series, (1/2π) sqrt(k_s k_t / ((k_s + k_t) m_s)).
+    pub fn ride_frequency(&self, ks: f64) -> f64 {
+        let series = ks * self.tyre_stiffness / (ks + self.tyre_stiffness);
+        (series / self.sprung_mass).sqrt() / (2.0 * std::f64::consts::PI)
+    }
 }
 
 /// The designed (optimised) parameters of one candidate suspension.
