@@ -13,6 +13,7 @@ mod figures;
 mod finite;
 mod folders;
 mod gpu;
+mod half_car;
 mod help;
 mod inputs;
 mod iso2631;
