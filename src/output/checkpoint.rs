@@ -1,6 +1,13 @@
 //! checkpoint.json: a study's journal with what is needed to continue it (`suspgpu run --resume
 //! DIR`), written atomically every few generations of a search, after each complete run, and
 //! when a signal asks the study to stop. The observer checks for that signal after every batch.
+//!
+//! The file carries a digest of what a resume runs from (the configuration and the journal): a
+//! hand-edited road seed, say, would otherwise resume into results that match neither study, so
+//! a checkpoint whose content no longer matches its digest is refused, and so is one without a
+//! digest (written before checkpoints carried one, or with it deleted: the two cannot be told
+//! apart, and a checkpoint is the scratch of one interrupted study, so starting it again costs
+//! that study's time and never a wrong result).
 
 use super::files::write_atomic;
 use crate::config::Config;
@@ -32,6 +39,36 @@ pub struct Checkpoint {
     pub backend: Option<RunOn>,
 }
 
+/// checkpoint.json as written: the checkpoint and the [`digest`] of its content.
+#[derive(Serialize)]
+struct Sealed<'a> {
+    #[serde(flatten)]
+    checkpoint: &'a Checkpoint,
+    digest: String,
+}
+
+/// The digest a checkpoint.json holds, read apart from the rest.
+#[derive(Deserialize)]
+struct Seal {
+    digest: Option<String>,
+}
+
+/// The digest of what a resume runs from: the configuration and the journal. The backend is
+/// left out: it says where the study runs, and a resume opens it or refuses it by name, or
+/// `--backend` moves the study on with a note.
+fn digest(config: &Config, journal: &Journal) -> String {
+    let content = serde_json::to_vec(&(config, journal)).expect("a checkpoint serialises");
+    format!("fnv1a64:{:016x}", fnv1a64(&content))
+}
+
+/// FNV-1a, 64 bits: the same on every platform and Rust version (std's hasher is not), enough
+/// to tell an edited or damaged file from the one written; not a defence against forgery.
+fn fnv1a64(bytes: &[u8]) -> u64 {
+    (bytes.iter()).fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
 /// The backend and adapter a study runs on.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RunOn {
@@ -58,15 +95,16 @@ impl RunOn {
 
 impl Checkpoint {
     /// Reads DIR/checkpoint.json, refusing one written by another version (its optimisers may
-    /// differ).
+    /// differ) and one whose content does not match its digest.
     pub fn read(dir: &Path) -> Result<Self> {
         let path = dir.join(CHECKPOINT_FILE);
         let text = crate::error::read_bounded(&path, crate::error::MAX_TABLE_INPUT_BYTES)?;
-        let c: Checkpoint = serde_json::from_str(&text).map_err(|e| Error::Parse {
+        let not_one = |e: serde_json::Error| Error::Parse {
             path: path.clone(),
             line: e.line().max(1),
             message: format!("not a suspgpu checkpoint: {e}"),
-        })?;
+        };
+        let c: Checkpoint = serde_json::from_str(&text).map_err(not_one)?;
         if c.version != env!("CARGO_PKG_VERSION") {
             return Err(Error::invalid(
                 "checkpoint version",
@@ -77,7 +115,17 @@ impl Checkpoint {
                 ),
             ));
         }
-        Ok(c)
+        let Seal { digest: written } = serde_json::from_str(&text).map_err(not_one)?;
+        let why = match written {
+            Some(d) if d == digest(&c.config, &c.journal) => return Ok(c),
+            Some(_) => "was edited or damaged after the study wrote it: its configuration or journal no longer matches its digest, and a resume would match neither study",
+            None => "has no digest (it was written before checkpoints carried one, or edited): a resume cannot tell it from an edited or damaged one",
+        };
+        Err(Error::invalid(
+            "checkpoint",
+            path.display(),
+            &format!("{why}; resume an unedited copy, or run the study again with --force (the checkpoint's command_line)"),
+        ))
     }
 }
 
@@ -105,7 +153,12 @@ impl Checkpointer {
     }
 
     pub fn save(&self) -> Result<()> {
-        let json = serde_json::to_string(&self.checkpoint).expect("a checkpoint serialises");
+        let c = &self.checkpoint;
+        let sealed = Sealed {
+            checkpoint: c,
+            digest: digest(&c.config, &c.journal),
+        };
+        let json = serde_json::to_string(&sealed).expect("a checkpoint serialises");
         write_atomic(&self.path, json.as_bytes())
     }
 
@@ -162,5 +215,19 @@ impl Observer for Checkpointer {
     fn fronts_finished(&mut self, fronts: &ParetoRun) -> Result<()> {
         self.checkpoint.journal.fronts_finished(fronts);
         self.saved_at_the_end_of_a_part()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The published FNV-1a 64 test vectors: a digest one build writes reads the same in
+    /// another.
+    #[test]
+    fn fnv1a64_is_the_published_one() {
+        assert_eq!(fnv1a64(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(fnv1a64(b"foobar"), 0x8594_4171_f739_67e8);
     }
 }

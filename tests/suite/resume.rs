@@ -1,6 +1,6 @@
 //! Interrupt and resume: SIGINT or SIGTERM stops a study after the batch in flight with a
 //! checkpoint and its complete runs marked partial (exit 130 / 143); `run --resume DIR` then
-//! gives the results of an uninterrupted run, bit for bit.
+//! gives the results of an uninterrupted run, bit for bit, and refuses a checkpoint edited since.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -318,4 +318,63 @@ fn a_gpu_study_resumes_on_the_gpu() {
         runs(&whole),
         "the resume ran elsewhere than the GPU"
     );
+}
+
+/// An edit of a checkpoint: what it changes, the change, and what the refusal says.
+type Edit = (&'static str, fn(&mut serde_json::Value), &'static str);
+
+/// A checkpoint edited by hand (a road seed, a generation of the journal) is refused on resume
+/// (exit 2, saying it was edited or damaged): its results would match neither study. So is one
+/// without its digest; the unedited one resumes.
+#[test]
+fn an_edited_checkpoint_is_refused() {
+    let config = config_file("edited-config");
+    let dir = scratch("edited");
+    assert_eq!(interrupt(&dir, &config, "-INT", &[]), 130);
+    let path = dir.join("checkpoint.json");
+    let written = std::fs::read_to_string(&path).unwrap();
+    let checkpoint: serde_json::Value = serde_json::from_str(&written).unwrap();
+    assert!(
+        checkpoint["config"]["road"]["seed"].is_u64(),
+        "{checkpoint}"
+    );
+    let told = checkpoint["journal"]["told"].as_array();
+    assert!(told.is_some_and(|t| !t.is_empty()), "{checkpoint}");
+    let edits: [Edit; 3] = [
+        (
+            "the road seed",
+            |c| c["config"]["road"]["seed"] = serde_json::json!(2),
+            "edited or damaged",
+        ),
+        (
+            "a generation of the journal",
+            |c| {
+                c["journal"]["told"].as_array_mut().unwrap().pop();
+            },
+            "edited or damaged",
+        ),
+        (
+            "the digest",
+            |c| {
+                c.as_object_mut().unwrap().remove("digest");
+            },
+            "has no digest",
+        ),
+    ];
+    for (what, edit, why) in edits {
+        let mut edited = checkpoint.clone();
+        edit(&mut edited);
+        std::fs::write(&path, edited.to_string()).unwrap();
+        let refused = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+            .args(["run", "--quiet", "--resume"])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        let message = String::from_utf8_lossy(&refused.stderr);
+        assert_eq!(refused.status.code(), Some(2), "{what}: {message}");
+        assert!(message.contains(why), "{what}: {message}");
+    }
+    std::fs::write(&path, &written).unwrap();
+    resume(&dir);
+    assert!(!runs(&dir).1, "the unedited checkpoint resumes to the end");
 }
