@@ -13,10 +13,13 @@ use std::f64::consts::PI;
 pub const RK4_LIMIT: f64 = 2.785;
 
 /// Peak slip rate over the RMS suspension velocity of the linear car with the damper's viscous
-/// part: 2.5 puts the limit of the paper's damper between MODEL.md §8's measured steps (class C
-/// fails at 1e-4 s and holds at 5e-5 s, class B holds at 1e-4 s), and that of a tenth of its
-/// force on class A at 7e-5 s (measured: J1 moves by 6e-4 at 8e-5 s, by 1e-8 at 5e-5 s).
-const SLIP_PEAK_OVER_RMS: f64 = 2.5;
+/// part. Measured with classic RK4 in f64 against a converged run (classes A-C, damper scales
+/// 1, 0.3 and 0.1, 10-40 m/s, 8 and 64 roads of 100 m): J1 goes wrong by 1e-5 to 1e-2 and w
+/// past its bound sqrt(A/(β+γ)) by up to 50 % from 0.7 to 1.0 of the limit a factor of 2.5 gave
+/// (class C at 5e-5 s, a tenth of the damper's force on class A at 7e-5 s), and holds to 1e-7
+/// at 0.65 of it; 5 leaves a margin of 1.3 on the worst case. f32 goes wrong at the same steps,
+/// no sooner: it is the stability limit, not rounding.
+const SLIP_PEAK_OVER_RMS: f64 = 5.0;
 
 /// Log-spaced panels of the RMS suspension velocity's band integral (a 1 % estimate suffices).
 const RATE_PANELS: usize = 2000;
@@ -201,6 +204,8 @@ mod tests {
     use super::*;
     use crate::model::RoadClass;
 
+    /// RK4's default step (2.5e-5 s) passes on class C at 40 m/s, where 4.9e-5 s was measured
+    /// to fail (J1 by 3e-5, w 5 % past its bound).
     #[test]
     fn the_default_car_allows_the_default_steps() {
         let car = QuarterCar::default();
@@ -211,7 +216,7 @@ mod tests {
         let psd = RoadPsd::new(super::super::road::PsdConvention::Paper, RoadClass::C);
         let w = slip_mode(&car, &damper, &design, &psd, &Harmonics::default(), 40.0);
         let limit = w.step_limit();
-        assert!((5e-5..1e-4).contains(&limit), "{w:?}: {limit:e}");
+        assert!((2.5e-5..4.9e-5).contains(&limit), "{w:?}: {limit:e}");
     }
 
     #[test]

@@ -52,6 +52,33 @@ fn eval_refuses_a_step_past_the_stability_limit() {
     assert!(line.contains("--ks and --damper-scale"), "{line}");
 }
 
+/// Classic RK4 on the MR damper's w at steps it goes wrong at while staying finite (measured:
+/// J1 off by 6.7e-4 and w 7.6 % past its bound on class C at 5e-5 s; J1 by 6e-4 and w 0.6 %
+/// past it with a tenth of the damper's force on class A at 7e-5 s, in f64 as in f32) is
+/// refused with the limit and the w mode named; a step below the limit runs.
+#[test]
+fn eval_refuses_rk4_where_the_bouc_wen_w_goes_wrong() {
+    let rk4 = ["--model", "mr", "--integrator", "rk4", "--speeds", "10,40"];
+    for extra in [
+        &["--class", "C", "--dt", "5e-5"][..],
+        &["--damper-scale", "0.1", "--dt", "7e-5"],
+        &[
+            "--damper-scale",
+            "0.1",
+            "--dt",
+            "7e-5",
+            "--precision",
+            "f64",
+        ],
+    ] {
+        let args = eval_args(&[&rk4[..], extra].concat());
+        let line = usage_error(&args, &STABILITY);
+        assert!(line.contains("Bouc-Wen w mode"), "{line}");
+    }
+    let below = eval_args(&[&rk4[..], &["--class", "C", "--dt", "2.5e-5"]].concat());
+    crate::common::cli::ok(&below);
+}
+
 #[test]
 fn eval_refuses_overflowing_parameters() {
     usage_error(
