@@ -43,7 +43,8 @@ pub enum Error {
     /// A run that gave no result: every road of a design at a speed failed.
     #[error("{0}")]
     NoResult(String),
-    /// A signal (SIGINT, SIGTERM) stopped the run after the batch in flight.
+    /// A signal (SIGINT, SIGTERM) stopped the run after the work in flight (a block of
+    /// trajectories, a GPU submission, a road).
     #[error("interrupted by signal {signal}")]
     Interrupted { signal: i32 },
 }

@@ -26,7 +26,8 @@ pub struct Phases {
     pub readback_s: f64,
     /// Turning the sums into metrics.
     pub metrics_s: f64,
-    /// The compute passes by the GPU's timestamps (None: no `TIMESTAMP_QUERY`).
+    /// The compute passes by the GPU's timestamps, each sub-batch's from its first dispatch to
+    /// its last (None: no `TIMESTAMP_QUERY`).
     pub gpu_kernel_s: Option<f64>,
 }
 

@@ -1,6 +1,7 @@
 //! SIGINT and SIGTERM stop every stage within seconds, not at the end of the stage: eval of a
 //! design table, a drive, the bootstrap scan of a study (one batch: the CPU evaluator's blocks
-//! stop) and the gene scans of a comparison of laws (the fronts: tests/suite/resume.rs). Each exits 130 (143),
+//! stop), the gene scans of a comparison of laws (the fronts: tests/suite/resume.rs) and a GPU
+//! batch (between its submissions). Each exits 130 (143),
 //! a study with its checkpoint. The work interrupted would run for minutes; the bound on the
 //! stop is generous (it is a behaviour, not a timing).
 
@@ -186,4 +187,61 @@ fn a_drive_stops_on_sigint() {
         !out.join("drive.csv").exists(),
         "an interrupted drive writes no results"
     );
+}
+
+/// The name of a CPU adapter (lavapipe), which the GPU test below is sized for; None (the test
+/// skipped, saying so) where there is none. SUSPGPU_REQUIRE_GPU=1 fails where there is no
+/// adapter at all.
+fn cpu_adapter() -> Option<String> {
+    let adapters = suspgpu::eval::select::list_adapters();
+    let required = std::env::var("SUSPGPU_REQUIRE_GPU").is_ok_and(|v| v.trim() == "1");
+    assert!(
+        !(required && adapters.is_empty()),
+        "SUSPGPU_REQUIRE_GPU=1 but there is no GPU adapter"
+    );
+    let found = adapters.into_iter().find(|a| !a.hardware).map(|a| a.name);
+    if found.is_none() {
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED: no CPU adapter (lavapipe), which the GPU signal test is sized for"
+        );
+    }
+    found
+}
+
+/// One GPU batch of some 2e10 trajectory-steps (minutes on lavapipe) stops within seconds of
+/// SIGINT: its dispatches go in submissions of about 0.2 s, and the signal is looked for
+/// between them, not once the batch is over.
+#[test]
+fn a_gpu_batch_stops_on_sigint_between_its_submissions() {
+    let Some(adapter) = cpu_adapter() else {
+        return;
+    };
+    let dir = scratch("gpu");
+    let table = dir.join("designs.csv");
+    // 8 000 designs × 7 speeds × 8 roads: 448 000 trajectories, one part of the table.
+    let rows: String = (0..8_000).map(|i| format!("{}\n", 8000 + i)).collect();
+    std::fs::write(&table, format!("ks\n{rows}")).unwrap();
+    let out = dir.join("designs-out.csv");
+    let args = [
+        "eval",
+        "--backend",
+        "gpu",
+        "--adapter",
+        &adapter,
+        "--model",
+        "mr",
+        "--roads",
+        "8",
+        "--length",
+        "1000",
+        "--designs",
+        table.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let settle = Duration::from_secs(5);
+    assert_stopped(stop(&args, "-INT", || true, settle), 130, "a GPU batch");
+    assert!(!out.exists(), "an interrupted eval writes no table");
 }

@@ -8,9 +8,16 @@ use std::time::Duration;
 /// catch it, see the shader's header).
 pub const MAX_STEPS_PER_DISPATCH: u32 = 65_000;
 
-/// Steps per dispatch on a CPU adapter: on lavapipe every K from 1 000 to 65 000 is within
-/// noise (W1 needs 10 dispatches at 10 000) and waiting between dispatches costs 10-20 %.
+/// Most steps per dispatch on a CPU adapter, fewer where a dispatch would outlast
+/// [`DISPATCH_BUDGET`]: on lavapipe every K from 1 000 to 65 000 is within noise (W1 needs 10
+/// dispatches at 10 000).
 pub const CPU_ADAPTER_STEPS: u32 = 10_000;
+
+/// Most trajectories per sub-batch on a CPU adapter, so that a dispatch of [`DISPATCH_BUDGET`]
+/// is mostly integration: a lavapipe dispatch costs some 0.7 µs a trajectory whatever its K
+/// (448 000 trajectories at K = 2: 0.3 s), 1.4 ms for 2 048, while 2 048 trajectories × 1 000
+/// steps take some 70 ms on lavapipe (2 cores, 2.9e7 trajectory-steps/s).
+pub const CPU_ADAPTER_SUB_BATCH: usize = 2048;
 
 /// Time one dispatch should take on a hardware adapter: drivers reset a device whose dispatch
 /// runs for 1-2 s (Windows TDR: 2 s), and a tenth of that leaves room for a tenfold misestimate
@@ -20,7 +27,8 @@ pub const DISPATCH_BUDGET: Duration = Duration::from_millis(100);
 /// How many steps K one dispatch advances every trajectory.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum StepsPerDispatch {
-    /// [`CPU_ADAPTER_STEPS`] on a CPU adapter, [`DISPATCH_BUDGET`] on a hardware one.
+    /// K such that one dispatch takes about [`DISPATCH_BUDGET`], at most [`CPU_ADAPTER_STEPS`]
+    /// on a CPU adapter.
     Auto,
     /// A fixed K, 1..=[`MAX_STEPS_PER_DISPATCH`].
     Fixed(u32),

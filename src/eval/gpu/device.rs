@@ -93,8 +93,8 @@ impl Gpu {
         }
     }
 
-    /// Whether the adapter is a CPU (lavapipe): fixed K, workgroups interleaved by speed, no
-    /// split for overlap (its threads are the host's).
+    /// Whether the adapter is a CPU (lavapipe): small sub-batches and K, workgroups
+    /// interleaved by speed, no split for overlap (its threads are the host's).
     pub fn cpu_adapter(&self) -> bool {
         self.info.device_type == wgpu::DeviceType::Cpu
     }

@@ -1,17 +1,21 @@
 //! Chunked integration: each dispatch advances every trajectory of a sub-batch by at most K
-//! steps (K below llvmpipe's silent loop cut at 65 535), many dispatches per submit, and the
-//! shader's step counters say whether all ran. On a hardware adapter K comes from a time
-//! budget per dispatch (drivers reset a device whose dispatch runs for seconds) and the
-//! measured time of the previous dispatches; on lavapipe it is fixed.
+//! steps (K below llvmpipe's silent loop cut at 65 535), and the shader's step counters say
+//! whether all ran. K comes from a time budget per dispatch (drivers reset a device whose
+//! dispatch runs for seconds; on lavapipe a signal waits for it) and the measured time of the
+//! previous dispatches, at most [`CPU_ADAPTER_STEPS`] on lavapipe, whose sub-batches are small
+//! (a lavapipe dispatch costs about 0.7 µs a trajectory whatever its K).
 //!
-//! Each sub-batch is its own submission with its own buffers, so the host reads back and
-//! reduces one while the GPU integrates the next; a large batch on a hardware adapter is split
-//! in two for that overlap. Host phase timers, and GPU timestamps where the adapter has
-//! `TIMESTAMP_QUERY`, time every batch ([`Phases`](crate::eval::Phases)).
+//! A sub-batch's dispatches go in submissions of about [`SUBMISSION_BUDGET`] of work, at most
+//! two in flight, and a signal ([`crate::signal`]) is looked for between them: SIGINT or SIGTERM
+//! stops a GPU batch within about a second, not at its end. Each sub-batch has its own buffers,
+//! so the host reads back and reduces one while the GPU integrates the next; a large batch on a
+//! hardware adapter is split in two for that overlap. Host phase timers, and GPU timestamps
+//! where the adapter has `TIMESTAMP_QUERY`, time every batch ([`Phases`](crate::eval::Phases)).
 
 use super::buffers::Slot;
 use super::config::{
-    Fault, StepsPerDispatch, CPU_ADAPTER_STEPS, DISPATCH_BUDGET, MAX_STEPS_PER_DISPATCH,
+    Fault, StepsPerDispatch, CPU_ADAPTER_STEPS, CPU_ADAPTER_SUB_BATCH, DISPATCH_BUDGET,
+    MAX_STEPS_PER_DISPATCH,
 };
 use super::layout::{self, CONTROL_BYTES, TRACK_BYTES};
 use super::plan::SubBatch;
@@ -20,11 +24,16 @@ use super::GpuEvaluator;
 use crate::batch::{Item, MetricSet, Prepared};
 use crate::error::Result;
 use crate::model::Metrics;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Trajectory-steps of the first dispatch before anything was measured: 10 ms at 1e9
 /// trajectory-steps/s, far below what any hardware adapter does.
 const PROBE_TRAJECTORY_STEPS: f64 = 1e7;
+
+/// GPU work one submission holds, by the measured pace: a signal waits for the submission that
+/// runs and the one queued behind it, so a GPU batch stops within about half a second, while a
+/// submission's cost (tens of µs) stays 1e-4 of it.
+const SUBMISSION_BUDGET: Duration = Duration::from_millis(200);
 
 /// A hardware batch is split in two sub-batches (for the overlap of read-back and integration)
 /// when each half has at least this many trajectories: about what a large GPU keeps resident
@@ -40,12 +49,30 @@ struct Timestamps {
     passes: u32,
 }
 
+impl Timestamps {
+    /// The writes of pass `pass`'s begin timestamp (`begin`) and end timestamp (`end`), where
+    /// one is asked for: a pass spread over several submissions stamps its first and its last.
+    fn writes(
+        &self,
+        pass: u32,
+        begin: bool,
+        end: bool,
+    ) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
+        (begin || end).then(|| wgpu::ComputePassTimestampWrites {
+            query_set: &self.set,
+            beginning_of_pass_write_index: begin.then_some(2 * pass),
+            end_of_pass_write_index: end.then_some(2 * pass + 1),
+        })
+    }
+}
+
 /// A batch's submissions, running.
 struct Submitted {
     /// When the first was encoded.
     start: Instant,
-    /// Seconds the host waited for the probe dispatch.
-    probe_s: f64,
+    /// Seconds the host waited for the GPU while submitting: the probe dispatch, and the
+    /// submissions before the newest two.
+    waited_s: f64,
     /// Trajectory-steps the dispatches cover, for the pace.
     work: f64,
     /// Per sub-batch: its submission and the mapping of its slot's read-back buffer.
@@ -56,10 +83,15 @@ struct Submitted {
 
 impl GpuEvaluator {
     /// Most trajectories per sub-batch for a batch of `n`: what the device and the config
-    /// allow, and on a hardware adapter at most half a large batch (for the overlap).
+    /// allow, at most [`CPU_ADAPTER_SUB_BATCH`] on a CPU adapter (so that a dispatch ends
+    /// within a fraction of a second), and on a hardware adapter at most half a large batch
+    /// (for the overlap).
     pub(super) fn sub_batch_limit(&self, n: usize) -> usize {
         let binding = self.gpu.binding_bytes(self.config.max_binding_bytes);
         let mut max = self.gpu.max_sub_batch(binding, self.workgroup);
+        if self.gpu.cpu_adapter() {
+            max = max.min(CPU_ADAPTER_SUB_BATCH);
+        }
         if let Some(cap) = self.config.max_sub_batch {
             max = max.min(cap);
         }
@@ -80,7 +112,7 @@ impl GpuEvaluator {
         set: MetricSet,
     ) -> Result<Vec<Metrics>> {
         let sent = self.submit(subs, &pipeline)?;
-        let read = self.read_back(prepared, items, subs, set, sent.pending, sent.probe_s)?;
+        let read = self.read_back(prepared, items, subs, set, sent.pending, sent.waited_s)?;
         let span = sent.start.elapsed().as_secs_f64() - read.readback_s - read.metrics_s;
         let gpu_kernel_s = sent
             .stamps
@@ -103,8 +135,10 @@ impl GpuEvaluator {
         Ok(read.metrics)
     }
 
-    /// One submission per sub-batch (the first preceded by a probe dispatch when the budget has
-    /// no pace yet), each ending in the copy of its tracks to its read-back buffer.
+    /// The submissions of every sub-batch (the first preceded by a probe dispatch when the
+    /// budget has no pace yet): its dispatches in submissions of about [`SUBMISSION_BUDGET`],
+    /// the last ending in the copy of its tracks to its read-back buffer. At most two are in
+    /// flight, and a signal between them stops the batch once the GPU is done with them.
     fn submit(&mut self, subs: &[SubBatch], pipeline: &wgpu::ComputePipeline) -> Result<Submitted> {
         let probe = self
             .steps_per_dispatch(subs[0].trajectories.len() as u32)
@@ -117,9 +151,10 @@ impl GpuEvaluator {
             .expect("roads were just ensured")
             .pages;
         let start = Instant::now();
-        let mut probe_s = 0.0;
+        let mut waited_s = 0.0;
         let mut work = 0.0;
         let mut pass = 0;
+        let mut newest = None;
         let mut pending = Vec::with_capacity(subs.len());
         for (i, (sb, slot)) in subs.iter().zip(&self.buffers.slots).enumerate() {
             let count = sb.trajectories.len() as u32;
@@ -139,30 +174,27 @@ impl GpuEvaluator {
                     .max_compute_workgroups_per_dimension
                     + 1;
             }
-            let run = |encoder: &mut wgpu::CommandEncoder, dispatches: u32, pass: u32| {
-                encode_pass(
-                    encoder,
-                    pipeline,
-                    &bind,
-                    groups,
-                    dispatches,
-                    ts.as_ref(),
-                    pass,
-                );
-            };
+            let stamps = |pass, begin, end| ts.as_ref().and_then(|t| t.writes(pass, begin, end));
             let mut encoder = self.encoder();
             encoder.clear_buffer(&slot.tracks, 0, Some(bytes));
             let mut done = 0;
             if probe && i == 0 {
                 let k = clamp_steps(PROBE_TRAJECTORY_STEPS / count as f64);
                 self.write_control(slot, count, k);
-                run(&mut encoder, 1, pass);
+                encode_pass(
+                    &mut encoder,
+                    pipeline,
+                    &bind,
+                    groups,
+                    1,
+                    stamps(pass, true, true),
+                );
                 pass += 1;
                 let t = Instant::now();
                 self.gpu
                     .wait(&self.gpu.queue.submit(Some(encoder.finish())))?;
                 let s = t.elapsed().as_secs_f64();
-                probe_s += s;
+                waited_s += s;
                 self.pace = Some(s / (k as f64 * count as f64));
                 self.stats.dispatches += 1;
                 done = k;
@@ -175,7 +207,20 @@ impl GpuEvaluator {
             if self.config.fault == Some(Fault::SkipLastDispatch) {
                 chunks = chunks.saturating_sub(1);
             }
-            run(&mut encoder, chunks, pass);
+            let per_submission = self.dispatches_per_submission(count, k);
+            let mut left = chunks;
+            loop {
+                let n = left.min(per_submission);
+                let writes = stamps(pass, left == chunks, left == n);
+                encode_pass(&mut encoder, pipeline, &bind, groups, n, writes);
+                left -= n;
+                if left == 0 {
+                    break;
+                }
+                let index = self.gpu.queue.submit(Some(encoder.finish()));
+                waited_s += self.throttle(&mut newest, index)?;
+                encoder = self.encoder();
+            }
             pass += 1;
             self.stats.dispatches += chunks as usize;
             self.stats.steps_per_dispatch = k;
@@ -186,7 +231,8 @@ impl GpuEvaluator {
                 encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.read, 0, t.resolve.size());
             }
             let index = self.gpu.queue.submit(Some(encoder.finish()));
-            pending.push((index, map(&slot.readback, bytes)));
+            pending.push((index.clone(), map(&slot.readback, bytes)));
+            waited_s += self.throttle(&mut newest, index)?;
         }
         let stamps = ts.map(|t| {
             let mapping = map(&t.read, t.read.size());
@@ -194,25 +240,58 @@ impl GpuEvaluator {
         });
         Ok(Submitted {
             start,
-            probe_s,
+            waited_s,
             work,
             pending,
             stamps,
         })
     }
 
-    /// K for a sub-batch of `count` trajectories: fixed, or from the budget and the pace of the
-    /// last dispatches; None when the budget has nothing measured yet (probe first).
-    fn steps_per_dispatch(&self, count: u32) -> Option<u32> {
-        let budget = match self.config.steps_per_dispatch {
-            StepsPerDispatch::Fixed(k) => return Some(k),
-            StepsPerDispatch::Auto if self.gpu.cpu_adapter() => return Some(CPU_ADAPTER_STEPS),
-            StepsPerDispatch::Auto => DISPATCH_BUDGET,
-            StepsPerDispatch::Budget(b) => b,
+    /// Dispatches of K = `k` steps over `count` trajectories that one submission holds: about
+    /// [`SUBMISSION_BUDGET`] by the pace, at least one; one while nothing is measured (a fixed
+    /// K's first batch).
+    fn dispatches_per_submission(&self, count: u32, k: u32) -> u32 {
+        let Some(pace) = self.pace else {
+            return 1;
         };
-        Some(clamp_steps(
-            budget.as_secs_f64() / (self.pace? * count as f64),
-        ))
+        let dispatch_s = pace * count as f64 * k as f64;
+        (SUBMISSION_BUDGET.as_secs_f64() / dispatch_s).clamp(1.0, u32::MAX as f64) as u32
+    }
+
+    /// After submitting `index`: waits for the submission before it (`newest` holds it, and then
+    /// `index`), so that at most two are in flight; once a signal asks, waits for `index` too
+    /// and stops. Returns the seconds waited.
+    fn throttle(
+        &self,
+        newest: &mut Option<wgpu::SubmissionIndex>,
+        index: wgpu::SubmissionIndex,
+    ) -> Result<f64> {
+        let t = Instant::now();
+        if let Some(before) = newest.replace(index.clone()) {
+            self.gpu.wait(&before)?;
+        }
+        if crate::signal::raised() {
+            // Nothing of this batch runs on behind the error.
+            self.gpu.wait(&index)?;
+            crate::signal::check()?;
+        }
+        Ok(t.elapsed().as_secs_f64())
+    }
+
+    /// K for a sub-batch of `count` trajectories: fixed, or from the budget and the pace of the
+    /// last dispatches (at most [`CPU_ADAPTER_STEPS`] on a CPU adapter); None when the budget has
+    /// nothing measured yet (probe first).
+    fn steps_per_dispatch(&self, count: u32) -> Option<u32> {
+        let (budget, most) = match self.config.steps_per_dispatch {
+            StepsPerDispatch::Fixed(k) => return Some(k),
+            StepsPerDispatch::Auto if self.gpu.cpu_adapter() => {
+                (DISPATCH_BUDGET, CPU_ADAPTER_STEPS)
+            }
+            StepsPerDispatch::Auto => (DISPATCH_BUDGET, MAX_STEPS_PER_DISPATCH),
+            StepsPerDispatch::Budget(b) => (b, MAX_STEPS_PER_DISPATCH),
+        };
+        let k = clamp_steps(budget.as_secs_f64() / (self.pace? * count as f64));
+        Some(k.min(most))
     }
 
     /// Begin and end timestamps for `passes` compute passes, where the device has them.
@@ -264,25 +343,19 @@ impl GpuEvaluator {
     }
 }
 
-/// Encodes `dispatches` dispatches of `groups` workgroups as one compute pass, with its begin
-/// and end timestamps at pass index `pass` of `ts`.
+/// Encodes `dispatches` dispatches of `groups` workgroups as one compute pass, with the
+/// timestamps `writes`.
 fn encode_pass(
     encoder: &mut wgpu::CommandEncoder,
     pipeline: &wgpu::ComputePipeline,
     bind: &wgpu::BindGroup,
     groups: u32,
     dispatches: u32,
-    ts: Option<&Timestamps>,
-    pass: u32,
+    writes: Option<wgpu::ComputePassTimestampWrites<'_>>,
 ) {
-    let timestamp_writes = ts.map(|t| wgpu::ComputePassTimestampWrites {
-        query_set: &t.set,
-        beginning_of_pass_write_index: Some(2 * pass),
-        end_of_pass_write_index: Some(2 * pass + 1),
-    });
     let mut cp = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
         label: Some("integrate"),
-        timestamp_writes,
+        timestamp_writes: writes,
     });
     cp.set_pipeline(pipeline);
     cp.set_bind_group(0, bind, &[]);

@@ -10,7 +10,8 @@
 //! - `pipelines`: the shader, compiled once, and its pipelines by stepper and metric set;
 //! - `buffers`: buffers that only grow, and the road-table and batch-layout caches;
 //! - `plan`: road tables packed into pages, trajectories cut into sub-batches;
-//! - `dispatch`: the chunked dispatch loop, K steps per dispatch, the timers;
+//! - `dispatch`: the chunked dispatch loop, K steps per dispatch, submissions that a signal
+//!   stops between, the timers;
 //! - `readback`: mapping, the step-counter check, the reduction to [`Metrics`];
 //! - [`layout`]: the structs shared with the shader.
 
@@ -24,7 +25,8 @@ mod plan;
 mod readback;
 
 pub use config::{
-    Fault, GpuConfig, StepsPerDispatch, CPU_ADAPTER_STEPS, DISPATCH_BUDGET, MAX_STEPS_PER_DISPATCH,
+    Fault, GpuConfig, StepsPerDispatch, CPU_ADAPTER_STEPS, CPU_ADAPTER_SUB_BATCH, DISPATCH_BUDGET,
+    MAX_STEPS_PER_DISPATCH,
 };
 pub use device::{describe, request_device};
 pub use pipelines::{compile, SHADER};
@@ -217,11 +219,13 @@ impl Evaluator for GpuEvaluator {
             (None, Err(e)) => Err(e),
             (None, Ok(())) => result,
         };
-        if matches!(result, Err(Error::Gpu(_))) {
-            // Whatever state the buffers are in, start afresh next time.
+        if matches!(result, Err(Error::Gpu(_) | Error::Interrupted { .. })) {
+            // Whatever state the buffers are in (a read-back mapped or pending), start afresh
+            // next time.
             self.buffers.clear();
         }
-        // A batch in flight runs to its end on the device; a signal stops the work after it.
+        // The submissions look for a signal between them; one during the read-back stops the
+        // work after it.
         crate::signal::check()?;
         result
     }
