@@ -81,7 +81,9 @@ class Evaluator:
     (SI units); `road_phases` and `road_profile` are CSV paths as on the command line. A setting
     left as None takes the command line's default (speeds 10:40 m/s, 8 roads of class A, paper
     PSD, seed 1, 100 m, exact-w at its default step, f32). `speeds` and the genes are 1-D arrays
-    (or sequences) of numbers; anything else is a ValueError naming the shape given.
+    (or sequences) of numbers; anything else is a ValueError naming the shape given. The MR
+    model's damping is the damper's: `vehicle={"damping": ...}` with it is a ValueError, as
+    `--c` with `--model mr` is on the command line.
     """
 
     def __init__(

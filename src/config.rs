@@ -1084,6 +1084,15 @@ impl Config {
         }))
     }
 
+    /// [`Config::unrun`] as the error that names the parameter by its flag (`c`, `damper-scale`,
+    /// ...): for a design parameter given on the command line or as a keyword.
+    pub fn refuse_unrun(&self, model: Model, p: Parameter, value: f64) -> Result<()> {
+        match self.unrun(model, p, value)? {
+            Some(why) => Err(Error::invalid(&p.name().replace('_', "-"), value, &why)),
+            None => Ok(()),
+        }
+    }
+
     /// The MR model's damper: Spencer's under the control law, else the fixed one.
     pub fn mr_damper(&self) -> Result<BoucWen> {
         match self.law()? {

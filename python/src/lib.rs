@@ -264,6 +264,8 @@ impl Evaluator {
         backend: &str,
         adapter: Option<String>,
     ) -> PyResult<Self> {
+        // The car's damping is a gene the MR model does not read: refused as `--c` is.
+        let damping = vehicle.as_ref().and_then(|v| v.get("damping").copied());
         let cfg = Settings {
             speeds: optional_values("speeds", "m/s", speeds.as_ref())?,
             roads,
@@ -281,6 +283,9 @@ impl Evaluator {
         }
         .config()?;
         let model: Model = check(parse_kind("model", model))?;
+        if let Some(c) = damping {
+            check(cfg.refuse_unrun(model, Parameter::Damping, c))?;
+        }
         let backend = check(Backend::parse(backend))?;
         let inner = py.detach(|| DesignEvaluator::open(&cfg, model, backend, adapter.as_deref()));
         Ok(Evaluator {

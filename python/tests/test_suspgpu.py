@@ -237,6 +237,17 @@ def test_errors_are_value_errors_with_the_command_line_message():
         ev.evaluate([])
 
 
+def test_the_car_damping_under_the_mr_model_is_refused_as_the_command_line_refuses_c():
+    # The MR model's damping is the damper's: `--c` with `--model mr` is refused, so is this.
+    with pytest.raises(ValueError) as e:
+        suspgpu.Evaluator(backend="cpu", vehicle={"damping": 2000.0}, **SMALL)
+    assert str(e.value) == cli_error("eval", "--backend", "cpu", *small_flags("--c", "2000"))
+    assert "the MR model's damping is the damper's" in str(e.value)
+    # The linear model reads it.
+    ev = suspgpu.Evaluator(model="linear", backend="cpu", vehicle={"damping": 2000.0}, **SMALL)
+    assert ev.evaluate([16000.0]).J.shape == (1, 2)
+
+
 def test_a_design_whose_every_road_fails_is_an_error_naming_it_and_the_speed(tmp_path):
     # A measured road of ±3 m steps every 4 cm: the suspension travel passes 1 m on it.
     road = tmp_path / "road.csv"

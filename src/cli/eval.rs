@@ -127,10 +127,7 @@ fn design_flags(a: &EvalArgs, cfg: &Config) -> Result<Vec<(Parameter, f64)>> {
     ];
     let given = flags.into_iter().filter_map(|(p, v)| v.map(|v| (p, v)));
     given
-        .map(|(p, v)| match cfg.unrun(a.model, p, v)? {
-            Some(why) => Err(Error::invalid(&p.name().replace('_', "-"), v, &why)),
-            None => Ok((p, v)),
-        })
+        .map(|(p, v)| cfg.refuse_unrun(a.model, p, v).map(|()| (p, v)))
         .collect()
 }
 
