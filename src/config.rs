@@ -1084,6 +1084,15 @@ impl Config {
         }))
     }
 
+    /// The design parameters `model` under this configuration's law reads, k_s first: the
+    /// genes a design table's results carry.
+    pub fn genes_read(&self, model: Model) -> Result<Vec<Parameter>> {
+        let law = self.law_of(model)?;
+        Ok((Parameter::ALL.into_iter())
+            .filter(|&p| unread(model, law, p).is_none())
+            .collect())
+    }
+
     /// [`Config::unrun`] as the error that names the parameter by its flag (`c`, `damper-scale`,
     /// ...): for a design parameter given on the command line or as a keyword.
     pub fn refuse_unrun(&self, model: Model, p: Parameter, value: f64) -> Result<()> {

@@ -5,15 +5,18 @@ use super::args::{load_config, BackendArgs, PhysicsArgs};
 use crate::batch::Item;
 use crate::config::{describe, laws_text, Config, Method};
 use crate::designs::single;
-use crate::designs::{frequency_domain_with, read_designs, write_rows, DesignEvaluator, Format};
+use crate::designs::{
+    frequency_domain_parts, read_designs, DesignEvaluator, Evaluation, Format, RowWriter,
+};
 use crate::error::{read_bounded, read_limited, Error, Result, MAX_TABLE_INPUT_BYTES};
 use crate::eval::select::Backend;
 use crate::model::frequency::FreqSum;
-use crate::model::{Model, Parameter};
-use crate::output::files::write_atomic;
+use crate::model::{Design, Model, Parameter};
+use crate::output::files::{write_atomic_with, write_error};
 use crate::output::progress::CountBar;
 use crate::output::table::{eval_table, EvalReport};
 use clap::Args;
+use std::io::{BufWriter, ErrorKind, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -153,33 +156,69 @@ fn read_input(path: &Path) -> Result<(String, PathBuf)> {
     }
 }
 
-/// `eval --designs`: the table as one batch; nothing is written unless every row is valid and
-/// every batch ran.
+/// What evaluates a design table: the frequency domain, or an evaluator in the time domain.
+enum Batches<'a> {
+    Freq(&'a Config, FreqSum),
+    Time(Box<DesignEvaluator>),
+}
+
+impl Batches<'_> {
+    /// `designs` part by part, each told to `each` once it ran.
+    fn parts(
+        &mut self,
+        designs: &[Design],
+        each: &mut dyn FnMut(Evaluation) -> Result<()>,
+    ) -> Result<()> {
+        match self {
+            Batches::Freq(cfg, form) => frequency_domain_parts(cfg, designs, *form, each),
+            Batches::Time(ev) => ev.evaluate_parts(designs, each),
+        }
+    }
+}
+
+/// `eval --designs`: the table as one batch, its rows written part by part as the parts run,
+/// so that what is held does not grow with the table (its designs aside). Nothing is written
+/// unless every row is valid; `--out` appears only once every part ran, standard output gets
+/// the parts as they come.
 fn run_designs(a: &EvalArgs, cfg: &Config, path: &Path) -> Result<()> {
     let method = method(a)?;
     let (text, source) = read_input(path)?;
     let designs = read_designs(&text, &source, cfg, a.model)?;
-    let mut bar = CountBar::designs(a.quiet);
-    let progress = &mut |done, total| bar.tell(done, total);
-    let evaluation = match method {
-        Method::Freq => frequency_domain_with(cfg, &designs, a.freq_sum, progress)?,
+    drop(text);
+    let mut batches = match method {
+        Method::Freq => Batches::Freq(cfg, a.freq_sum),
         Method::Time => {
             cfg.check_steps(a.model, &designs, "the design table")?;
             let backend = Backend::resolve(a.backend.backend)?;
-            let mut ev =
-                DesignEvaluator::open(cfg, a.model, backend, a.backend.adapter.as_deref())?;
+            let ev = DesignEvaluator::open(cfg, a.model, backend, a.backend.adapter.as_deref())?;
             eprintln!("{}", ev.backend_line());
-            ev.evaluate_with(&designs, progress)?
+            Batches::Time(Box::new(ev))
         }
     };
-    drop(bar);
-    let text = write_rows(
-        &evaluation.rows(&designs, a.per_road),
-        a.format.unwrap_or(Format::Csv),
-    );
+    let genes = cfg.genes_read(a.model)?;
+    let mut bar = CountBar::designs(a.quiet);
+    bar.tell(0, designs.len());
+    let mut write = |out: &mut dyn Write, name: &Path| {
+        let mut rows = RowWriter::new(out, a.format.unwrap_or(Format::Csv));
+        batches.parts(&designs, &mut |part| {
+            (rows.write(&part.rows(&designs, &genes, a.per_road))).map_err(write_error(name))?;
+            bar.tell(part.end(), designs.len());
+            Ok(())
+        })?;
+        Ok(())
+    };
     match &a.out {
-        Some(out) => write_atomic(out, text.as_bytes()),
-        None => super::emit(&text),
+        Some(out) => write_atomic_with(out, |file| write(file, out)),
+        None => {
+            let stdout = Path::new("<stdout>");
+            match write(&mut BufWriter::new(std::io::stdout().lock()), stdout) {
+                // A closed pipe (`suspgpu eval --designs t.csv | head`) ends the table quietly.
+                Err(Error::Write { source, .. }) if source.kind() == ErrorKind::BrokenPipe => {
+                    Ok(())
+                }
+                done => done,
+            }
+        }
     }
 }
 

@@ -1,14 +1,16 @@
 //! Batch evaluation of any set of designs, for any optimiser or design table: the scenario
 //! (roads sampled per speed) is prepared once, or chunk by chunk when its road tables exceed
 //! [`TABLE_MEMORY`], and the evaluator (GPU buffers, compiled pipelines) kept, so each call is
-//! one batch of designs × speeds × roads, split into chunks of designs that bound the working
-//! memory; the per-road results are refused up front beyond [`crate::batch::RESULT_MEMORY`]. `suspgpu eval --designs` and the Python package are thin
-//! layers over [`DesignEvaluator`] and [`frequency_domain`]; [`single`] is one design at every
-//! speed, for `eval`.
+//! one batch of designs × speeds × roads, split into parts of designs that bound the working
+//! memory. A caller that writes each part out as it comes ([`DesignEvaluator::evaluate_parts`],
+//! [`frequency_domain_parts`], [`RowWriter`]: `suspgpu eval --designs`) holds one part whatever
+//! the table's length; one that keeps the whole evaluation (the Python package) is refused up
+//! front where its per-road results exceed [`crate::batch::RESULT_MEMORY`]. [`single`] is one
+//! design at every speed, for `eval`.
 
 pub mod single;
 
-use crate::batch::{check_results, Chunked, Item, TABLE_MEMORY};
+use crate::batch::{check_results, Chunked, Item, RESULT_MEMORY, TABLE_MEMORY};
 use crate::config::{describe, Config};
 use crate::error::{Error, Result};
 use crate::eval::select::Backend;
@@ -18,6 +20,7 @@ use crate::model::objective::Summary;
 use crate::model::{Design, Metrics, Model, Parameter, QuarterCar, Weights};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::io::Write;
 use std::sync::Arc;
 
 /// Most trajectories one evaluator call integrates: bounds the batch's working memory (GPU
@@ -33,9 +36,12 @@ pub struct DesignEvaluator {
     backend_line: String,
 }
 
-/// Metrics of `designs × speeds` (design-major), and of every road in the time domain.
+/// Metrics of `designs × speeds` (design-major), and of every road in the time domain: of a
+/// whole table, or of one part of it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Evaluation {
+    /// Index in the table of the first design evaluated here (0 for a whole table).
+    pub first: usize,
     /// Vehicle speeds, m/s.
     pub speeds: Vec<f64>,
     /// Road realisations per (design, speed); 0 in the frequency domain.
@@ -124,6 +130,39 @@ impl Evaluation {
         let w = &self.weights;
         self.per_road.iter().map(|m| metric.of_road(m, w)).collect()
     }
+
+    /// Index in the table after the last design evaluated here: the designs done once this
+    /// part is told.
+    pub fn end(&self) -> usize {
+        self.first + self.summaries.len() / self.speeds.len()
+    }
+}
+
+/// The parts of a table of `designs` that `run` tells, in order, joined into one evaluation,
+/// its space reserved once the first part gives the shape.
+fn joined(
+    designs: usize,
+    run: impl FnOnce(&mut dyn FnMut(Evaluation) -> Result<()>) -> Result<()>,
+) -> Result<Evaluation> {
+    let mut all: Option<Evaluation> = None;
+    run(&mut |part| {
+        match &mut all {
+            Some(all) => {
+                all.summaries.extend(part.summaries);
+                all.per_road.extend(part.per_road);
+            }
+            None => {
+                let mut first = part;
+                let pairs = designs * first.speeds.len();
+                first.summaries.reserve_exact(pairs - first.summaries.len());
+                let roads = pairs * first.roads;
+                first.per_road.reserve_exact(roads - first.per_road.len());
+                all = Some(first);
+            }
+        }
+        Ok(())
+    })?;
+    Ok(all.expect("a validated table has a design"))
 }
 
 /// The design of stiffness `ks` (N/m) and, where given, damping `c` (N s/m) and damper scale;
@@ -229,51 +268,51 @@ impl DesignEvaluator {
         self.prepared.realisations()
     }
 
-    /// Every design at every speed over every road, in chunks of at most
-    /// [`CHUNK_TRAJECTORIES`] trajectories; an error names a design whose every road failed.
+    /// Every design at every speed over every road, as one evaluation; refused up front where
+    /// its per-road metrics exceed [`RESULT_MEMORY`] (a table that large goes part by part,
+    /// [`Self::evaluate_parts`]). An error names a design whose every road failed.
     pub fn evaluate(&mut self, designs: &[Design]) -> Result<Evaluation> {
-        self.evaluate_with(designs, &mut |_, _| {})
-    }
-
-    /// [`Self::evaluate`], telling `progress` (designs done, designs) after each chunk.
-    pub fn evaluate_with(
-        &mut self,
-        designs: &[Design],
-        progress: &mut dyn FnMut(usize, usize),
-    ) -> Result<Evaluation> {
-        validate(designs)?;
-        let (speeds, roads) = (self.speeds().len(), self.roads());
-        let per_design = speeds * roads;
         check_results(
-            designs.len().saturating_mul(speeds),
-            roads,
+            designs.len().saturating_mul(self.speeds().len()),
+            self.roads(),
             1,
             "the designs at every speed (evaluate them in parts)",
         )?;
-        let chunk = (CHUNK_TRAJECTORIES / per_design).max(1);
-        let mut per_road = Vec::with_capacity(designs.len() * per_design);
-        progress(0, designs.len());
-        for part in designs.chunks(chunk) {
+        joined(designs.len(), |each| self.evaluate_parts(designs, each))
+    }
+
+    /// Every design at every speed over every road, in parts of at most
+    /// [`CHUNK_TRAJECTORIES`] trajectories, each told to `each` in order once it ran: what is
+    /// held is one part, whatever the number of designs. An error names a design whose every
+    /// road failed; the parts before it were told.
+    pub fn evaluate_parts(
+        &mut self,
+        designs: &[Design],
+        each: &mut dyn FnMut(Evaluation) -> Result<()>,
+    ) -> Result<()> {
+        validate(designs)?;
+        let (speeds, roads) = (self.speeds().len(), self.roads());
+        let chunk = (CHUNK_TRAJECTORIES / (speeds * roads)).max(1);
+        for (i, part) in designs.chunks(chunk).enumerate() {
             let items: Vec<Item> = part
                 .iter()
                 .flat_map(|&design| (0..speeds).map(move |speed| Item { design, speed }))
                 .collect();
-            per_road.extend(self.prepared.evaluate(&mut *self.evaluator, &items)?);
-            progress(per_road.len() / per_design, designs.len());
+            let per_road = self.prepared.evaluate(&mut *self.evaluator, &items)?;
+            let evaluation = Evaluation {
+                first: i * chunk,
+                speeds: self.speeds().to_vec(),
+                roads,
+                weights: self.weights,
+                summaries: (per_road.chunks(roads))
+                    .map(|m| Summary::of(m, &self.weights))
+                    .collect(),
+                per_road,
+            };
+            evaluation.require(designs, self.prepared.scenario().model)?;
+            each(evaluation)?;
         }
-        let summaries = per_road
-            .chunks(roads)
-            .map(|m| Summary::of(m, &self.weights))
-            .collect();
-        let evaluation = Evaluation {
-            speeds: self.speeds().to_vec(),
-            roads,
-            weights: self.weights,
-            summaries,
-            per_road,
-        };
-        evaluation.require(designs, self.prepared.scenario().model)?;
-        Ok(evaluation)
+        Ok(())
     }
 }
 
@@ -283,16 +322,19 @@ const FREQ_CHUNK_ITEMS: usize = 1 << 14;
 
 /// The linear model's designs at `cfg`'s speeds from the road PSD (no roads, no backend).
 pub fn frequency_domain(cfg: &Config, designs: &[Design], form: FreqSum) -> Result<Evaluation> {
-    frequency_domain_with(cfg, designs, form, &mut |_, _| {})
+    joined(designs.len(), |each| {
+        frequency_domain_parts(cfg, designs, form, each)
+    })
 }
 
-/// [`frequency_domain`], telling `progress` (designs done, designs) after each part.
-pub fn frequency_domain_with(
+/// [`frequency_domain`] in parts of about [`FREQ_CHUNK_ITEMS`] (design, speed) pairs, each told
+/// to `each` in order once computed.
+pub fn frequency_domain_parts(
     cfg: &Config,
     designs: &[Design],
     form: FreqSum,
-    progress: &mut dyn FnMut(usize, usize),
-) -> Result<Evaluation> {
+    each: &mut dyn FnMut(Evaluation) -> Result<()>,
+) -> Result<()> {
     cfg.validate()?;
     validate(designs)?;
     let psd = cfg.road.spectrum();
@@ -300,10 +342,8 @@ pub fn frequency_domain_with(
     cfg.road.harmonics.validate()?;
     let speeds = &cfg.speeds.values;
     let chunk = (FREQ_CHUNK_ITEMS / speeds.len().max(1)).max(1);
-    let mut summaries = Vec::with_capacity(designs.len() * speeds.len());
-    progress(0, designs.len());
-    for part in designs.chunks(chunk) {
-        let part: Vec<Summary> = part
+    for (i, part) in designs.chunks(chunk).enumerate() {
+        let summaries = part
             .par_iter()
             .flat_map_iter(|d| {
                 speeds.iter().map(|&v| {
@@ -313,18 +353,18 @@ pub fn frequency_domain_with(
                 })
             })
             .collect::<Result<_>>()?;
-        summaries.extend(part);
-        progress(summaries.len() / speeds.len(), designs.len());
+        let evaluation = Evaluation {
+            first: i * chunk,
+            speeds: speeds.clone(),
+            roads: 0,
+            weights: cfg.weights,
+            summaries,
+            per_road: Vec::new(),
+        };
+        evaluation.require(designs, Model::Linear)?;
+        each(evaluation)?;
     }
-    let evaluation = Evaluation {
-        speeds: speeds.clone(),
-        roads: 0,
-        weights: cfg.weights,
-        summaries,
-        per_road: Vec::new(),
-    };
-    evaluation.require(designs, Model::Linear)?;
-    Ok(evaluation)
+    Ok(())
 }
 
 /// One row of a design table's results: a (design, speed), or with `road` one road of it.
@@ -336,9 +376,26 @@ pub struct Row {
     pub speed_m_s: f64,
     #[serde(rename = "ks_N_m")]
     pub ks_n_m: f64,
-    #[serde(rename = "c_N_s_m")]
-    pub c_n_s_m: f64,
-    pub damper_scale: f64,
+    /// The genes below are the model's and its law's only: a column the model does not read
+    /// would read as if it had run. Linear damping (the linear model).
+    #[serde(rename = "c_N_s_m", default, skip_serializing_if = "Option::is_none")]
+    pub c_n_s_m: Option<f64>,
+    /// Factor on the MR damper's α, c0 and c1 (the MR model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damper_scale: Option<f64>,
+    /// The passive law's voltage.
+    #[serde(rename = "voltage_V", default, skip_serializing_if = "Option::is_none")]
+    pub voltage_v: Option<f64>,
+    /// The continuous laws' gain.
+    #[serde(
+        rename = "control_gain_V_s_m",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub control_gain_v_s_m: Option<f64>,
+    /// The hybrid law's blend.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub blend: Option<f64>,
     /// The road (0-based); empty for the mean over the roads.
     pub road: Option<usize>,
     #[serde(rename = "J_N")]
@@ -359,30 +416,36 @@ pub struct Row {
 
 impl Evaluation {
     /// Ok unless every road of a (design, speed) failed: that is an error naming the design (of
-    /// `model`) and the speed, never a row of inf.
+    /// `model`, in the table `designs`) and the speed, never a row of inf.
     pub fn require(&self, designs: &[Design], model: Model) -> Result<()> {
         let speeds = self.speeds.len();
         for (k, s) in self.summaries.iter().enumerate() {
-            let (i, v) = (k / speeds, self.speeds[k % speeds]);
+            let (i, v) = (self.first + k / speeds, self.speeds[k % speeds]);
             s.require(|| format!("design {i} ({}) at {v} m/s", describe(model, &designs[i])))?;
         }
         Ok(())
     }
 
-    /// The rows of `designs` (those evaluated): per (design, speed) the mean, followed with
-    /// `per_road` by one row per road.
-    pub fn rows(&self, designs: &[Design], per_road: bool) -> Vec<Row> {
+    /// The rows of the designs evaluated here (of the table `designs`), with the genes `genes`
+    /// (those the model and its law read, [`Config::genes_read`]): per (design, speed) the
+    /// mean, followed with `per_road` by one row per road.
+    pub fn rows(&self, designs: &[Design], genes: &[Parameter], per_road: bool) -> Vec<Row> {
         let speeds = self.speeds.len();
         let mut rows =
             Vec::with_capacity(self.summaries.len() * (1 + per_road as usize * self.roads));
         for (k, s) in self.summaries.iter().enumerate() {
-            let (d, speed) = (&designs[k / speeds], self.speeds[k % speeds]);
+            let i = self.first + k / speeds;
+            let (d, speed) = (&designs[i], self.speeds[k % speeds]);
+            let gene = |p: Parameter| genes.contains(&p).then(|| d.get(p));
             let row = |road: Option<usize>, value: &dyn Fn(Metric) -> f64| Row {
-                design: k / speeds,
+                design: i,
                 speed_m_s: speed,
                 ks_n_m: d.ks,
-                c_n_s_m: d.damping,
-                damper_scale: d.damper_scale,
+                c_n_s_m: gene(Parameter::Damping),
+                damper_scale: gene(Parameter::DamperScale),
+                voltage_v: gene(Parameter::Voltage),
+                control_gain_v_s_m: gene(Parameter::ControlGain),
+                blend: gene(Parameter::Blend),
                 road,
                 j_n: value(Metric::J),
                 j1_n: value(Metric::J1),
@@ -420,26 +483,47 @@ pub enum Format {
     Jsonl,
 }
 
-/// The rows as text; floats in their shortest form that reads back to the same number.
-pub fn write_rows(rows: &[Row], format: Format) -> String {
-    let bytes = match format {
-        Format::Csv => {
-            let mut w = csv::Writer::from_writer(Vec::new());
-            for r in rows {
-                w.serialize(r).expect("a row serialises to memory");
-            }
-            w.into_inner().expect("an in-memory writer flushes")
+/// Rows written as they come, in one format, under one header: a table's parts one after
+/// another, so that only one part is held. Floats in their shortest form that reads back to the
+/// same number.
+pub enum RowWriter<W: Write> {
+    Csv(Box<csv::Writer<W>>),
+    Jsonl(W),
+}
+
+impl<W: Write> RowWriter<W> {
+    pub fn new(out: W, format: Format) -> Self {
+        match format {
+            Format::Csv => RowWriter::Csv(Box::new(csv::Writer::from_writer(out))),
+            Format::Jsonl => RowWriter::Jsonl(out),
         }
-        Format::Jsonl => rows
-            .iter()
-            .flat_map(|r| {
-                let mut line = serde_json::to_vec(r).expect("a row serialises");
-                line.push(b'\n');
-                line
-            })
-            .collect(),
-    };
-    String::from_utf8(bytes).expect("numbers and ASCII names are UTF-8")
+    }
+
+    /// Writes `rows` (the header before the first) and flushes them: a reader of a pipe gets
+    /// each part as soon as it ran.
+    pub fn write(&mut self, rows: &[Row]) -> std::io::Result<()> {
+        match self {
+            RowWriter::Csv(w) => {
+                (rows.iter()).try_for_each(|r| w.serialize(r).map_err(io_error))?;
+                w.flush()
+            }
+            RowWriter::Jsonl(w) => {
+                rows.iter().try_for_each(|r| {
+                    serde_json::to_writer(&mut *w, r)?;
+                    w.write_all(b"\n")
+                })?;
+                w.flush()
+            }
+        }
+    }
+}
+
+/// The I/O error inside a CSV one (so that a closed pipe stays one), or the CSV error as I/O.
+fn io_error(e: csv::Error) -> std::io::Error {
+    match e.into_kind() {
+        csv::ErrorKind::Io(e) => e,
+        kind => std::io::Error::other(format!("{kind:?}")),
+    }
 }
 
 /// One row of a design table: the genes, SI units; a missing one is the car's (c) or
@@ -493,6 +577,28 @@ fn cell_error(e: &csv::Error, header: &csv::StringRecord, record: &csv::StringRe
     }
 }
 
+/// Most designs a table may hold: their genes are what grows with it when it is evaluated part
+/// by part, and they stay within [`RESULT_MEMORY`].
+const MAX_DESIGNS: usize = RESULT_MEMORY / std::mem::size_of::<Design>();
+
+/// Refuses a table of more lines (its header included) than [`MAX_DESIGNS`], counted before any
+/// row is parsed: a table that large is refused at once, not once its designs fill the memory.
+fn check_design_count(text: &str) -> Result<()> {
+    let lines = text.lines().count();
+    if lines <= MAX_DESIGNS {
+        return Ok(());
+    }
+    Err(Error::invalid(
+        "designs",
+        format!("{lines} lines"),
+        &format!(
+            "at most {MAX_DESIGNS} designs fit the limit of {:.2} GB ({} B each): split the table",
+            RESULT_MEMORY as f64 / 1e9,
+            std::mem::size_of::<Design>()
+        ),
+    ))
+}
+
 /// Reads a design table of `model` under `cfg` (CSV with a header of genes `ks`, and optionally
 /// `c`, `damper_scale`, `voltage`, `control_gain`, `blend`; `#` starts a comment line) from
 /// `text`, named `source` in errors, which name the line and the column: `designs.csv:4: column
@@ -508,6 +614,7 @@ pub fn read_designs(
         line: line as usize,
         message,
     };
+    check_design_count(text)?;
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
@@ -554,4 +661,18 @@ pub fn read_designs(
         ));
     }
     Ok(designs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_table_of_more_designs_than_fit_is_refused_before_it_is_parsed() {
+        let most = "\n".repeat(MAX_DESIGNS);
+        assert!(check_design_count(&most).is_ok());
+        let e = check_design_count(&(most + "\n")).unwrap_err().to_string();
+        let lines = format!("invalid designs = {} lines", MAX_DESIGNS + 1);
+        assert!(e.contains(&lines) && e.contains("split the table"), "{e}");
+    }
 }

@@ -80,6 +80,17 @@ pub fn write_error(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
 /// file (a device such as /dev/null, a folder, a link). The file gets the mode any new file
 /// gets (0666 less the umask; a temporary file alone would be 0600).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
+    write_atomic_with(path, |out| {
+        out.write_all(contents).map_err(write_error(path))
+    })
+}
+
+/// [`write_atomic`] of what `write` writes (buffered), as it writes it: a file too large to
+/// hold is written part by part, and still appears whole or not at all.
+pub fn write_atomic_with(
+    path: &Path,
+    write: impl FnOnce(&mut dyn std::io::Write) -> Result<()>,
+) -> Result<()> {
     if let Ok(m) = std::fs::symlink_metadata(path) {
         if !m.is_file() {
             return Err(Error::invalid(
@@ -98,7 +109,10 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
     #[cfg(unix)]
     builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
     let mut tmp = builder.tempfile_in(dir).map_err(write_error(path))?;
-    tmp.write_all(contents).map_err(write_error(path))?;
+    let mut out = std::io::BufWriter::new(tmp.as_file_mut());
+    write(&mut out)?;
+    out.flush().map_err(write_error(path))?;
+    drop(out);
     tmp.persist(path).map_err(|e| Error::Write {
         path: path.to_path_buf(),
         source: e.error,

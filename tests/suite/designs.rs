@@ -44,6 +44,10 @@ fn field(row: &HashMap<String, String>, name: &str) -> f64 {
         .unwrap_or_else(|_| panic!("{name} = {:?} is not a number in {row:?}", row[name]))
 }
 
+/// The columns after the genes.
+const METRICS: &str =
+    "road,J_N,J1_N,J2_N,J_stderr_N,travel_rms_m,travel_peak_m,lift_off_fraction,failed";
+
 /// Column of `eval --designs` and the field of `eval --json` it must equal.
 const SAME: [(&str, &str); 8] = [
     ("J_N", "J"),
@@ -91,9 +95,10 @@ fn mr_designs_equal_eval_bit_for_bit() {
         "ks,damper_scale\n16000,1\n# a comment line\n 8000 , 0.5\n40000,3\n",
     );
     let out = ok(&[&["eval", "--designs", s(&table)][..], &SMALL].concat());
-    assert!(out.starts_with(
-        "design,speed_m_s,ks_N_m,c_N_s_m,damper_scale,road,J_N,J1_N,J2_N,J_stderr_N,travel_rms_m,travel_peak_m,lift_off_fraction,failed\n"
-    ), "{out}");
+    assert!(
+        out.starts_with(&format!("design,speed_m_s,ks_N_m,damper_scale,{METRICS}\n")),
+        "{out}"
+    );
     let designs = [
         vec!["--ks", "16000", "--damper-scale", "1"],
         vec!["--ks", "8000", "--damper-scale", "0.5"],
@@ -119,6 +124,52 @@ fn linear_designs_equal_eval_in_both_domains() {
         assert_eq!(field(&rows[2], "c_N_s_m"), 900.0);
         assert_rows_equal_eval(&rows, &extra, &designs);
     }
+}
+
+/// The results carry the genes the model and its law read and no other: a c echoed under the
+/// MR model, or a damper scale under the linear one, would read as if it had run.
+#[test]
+fn the_results_carry_only_the_genes_the_model_reads() {
+    let dir = Scratch::new("designs_genes");
+    let header = |table: &str, flags: &[&str]| {
+        let file = dir.file("g.csv", table);
+        let out = ok(&[&["eval", "--designs", s(&file)][..], &SMALL, flags].concat());
+        out.lines().next().expect("a header").to_string()
+    };
+    let genes = |names: &str| format!("design,speed_m_s,ks_N_m,{names}{METRICS}");
+    assert_eq!(header("ks\n16000\n", &[]), genes("damper_scale,"));
+    for method in ["time", "freq"] {
+        let linear = ["--model", "linear", "--method", method];
+        assert_eq!(header("ks,c\n16000,900\n", &linear), genes("c_N_s_m,"));
+        assert_eq!(header("ks\n16000\n", &linear), genes("c_N_s_m,"));
+    }
+    let hybrid = ["--control", "hybrid"];
+    assert_eq!(
+        header("ks,blend\n16000,0.3\n", &hybrid),
+        genes("damper_scale,control_gain_V_s_m,blend,")
+    );
+    assert_eq!(
+        header("ks\n16000\n", &["--control", "passive"]),
+        genes("damper_scale,voltage_V,")
+    );
+    assert_eq!(
+        header("ks\n16000\n", &["--control", "skyhook"]),
+        genes("damper_scale,")
+    );
+    let file = dir.file("j.csv", "ks,blend\n16000,0.3\n");
+    let jsonl = ok(&[
+        &["eval", "--designs", s(&file), "--format", "jsonl"][..],
+        &SMALL,
+        &hybrid,
+    ]
+    .concat());
+    let line = json(jsonl.lines().next().expect("a line"));
+    assert_eq!(num(&line, "blend"), 0.3);
+    assert_eq!(num(&line, "control_gain_V_s_m"), 50.0);
+    assert!(
+        line.get("c_N_s_m").is_none() && line.get("voltage_V").is_none(),
+        "{line}"
+    );
 }
 
 #[test]
@@ -312,4 +363,35 @@ fn chunks_stitch_into_one_batch() {
     bad[2].damping = -1.0;
     let e = ev.evaluate(&bad).unwrap_err().to_string();
     assert!(e.contains("invalid c[2] = -1"), "{e}");
+}
+
+/// A table whose per-road metrics would exceed the memory limit is refused as one evaluation,
+/// up front; part by part (what `eval --designs` does) it runs holding one part of at most 2^19
+/// trajectories at a time.
+#[test]
+fn a_table_past_the_memory_limit_runs_part_by_part() {
+    let mut cfg = Config {
+        speeds: suspgpu::config::Speeds::parse("20").unwrap(),
+        ..Config::default()
+    };
+    cfg.road.realisations = 1_000;
+    cfg.road.length = 0.5;
+    cfg.integration.dt = Some(5e-3);
+    let mut ev = DesignEvaluator::open(&cfg, Model::Mr, Backend::Cpu, None).unwrap();
+    // 30 000 designs × 1 000 roads × 72 B: 2.16 GB of per-road metrics, above 2.15 GB.
+    let designs: Vec<Design> = (0..30_000)
+        .map(|i| cfg.vehicle.design(5_000.0 + i as f64))
+        .collect();
+    let e = ev.evaluate(&designs).unwrap_err().to_string();
+    assert!(e.contains("above the limit of 2.15 GB"), "{e}");
+    let mut parts = Vec::new();
+    let stopped = ev.evaluate_parts(&designs, &mut |part| {
+        parts.push((part.first, part.end(), part.per_road.len()));
+        match parts.len() {
+            1 => Ok(()),
+            _ => Err(suspgpu::Error::invalid("test", "stop", "after two parts")),
+        }
+    });
+    assert!(stopped.is_err());
+    assert_eq!(parts, [(0, 524, 524_000), (524, 1_048, 524_000)]);
 }

@@ -4,7 +4,7 @@
 use crate::common::cli::{cmd, describe, eval_args, s, text, Scratch, BIN};
 use crate::common::roads;
 use suspgpu::config::{Config, Speeds};
-use suspgpu::designs::{frequency_domain_with, DesignEvaluator};
+use suspgpu::designs::{frequency_domain_parts, DesignEvaluator};
 use suspgpu::drive::course::DriveSetup;
 use suspgpu::drive::profile::SpeedProfile;
 use suspgpu::drive::schedule::Schedule;
@@ -38,23 +38,28 @@ fn a_design_table_tells_every_design_done_in_both_domains() {
     cfg.road.realisations = 8;
     cfg.road.length = 0.5;
     cfg.integration.dt = Some(5e-3);
-    // 70 000 designs × 8 roads: two chunks of at most 2^19 trajectories.
+    // 70 000 designs × 8 roads: two parts of at most 2^19 trajectories.
     let table = designs(&cfg, 70_000);
-    let mut reports = Vec::new();
+    let mut ends = Vec::new();
+    let mut summaries = Vec::new();
     let mut ev = DesignEvaluator::open(&cfg, Model::Mr, Backend::Cpu, None).unwrap();
-    let told = ev
-        .evaluate_with(&table, &mut |done, total| reports.push((done, total)))
-        .unwrap();
-    assert_eq!(reports, [(0, 70_000), (65_536, 70_000), (70_000, 70_000)]);
-    assert_eq!(told, ev.evaluate(&table).unwrap());
-    // More designs than one frequency-domain part (2^14 at one speed): a report after each.
-    let table = designs(&cfg, 16_500);
-    let mut reports = Vec::new();
-    frequency_domain_with(&cfg, &table, FreqSum::Continuous, &mut |done, total| {
-        reports.push((done, total))
+    ev.evaluate_parts(&table, &mut |part| {
+        ends.push(part.end());
+        summaries.extend(part.summaries);
+        Ok(())
     })
     .unwrap();
-    assert_eq!(reports, [(0, 16_500), (16_384, 16_500), (16_500, 16_500)]);
+    assert_eq!(ends, [65_536, 70_000]);
+    assert_eq!(summaries, ev.evaluate(&table).unwrap().summaries);
+    // More designs than one frequency-domain part (2^14 at one speed): a report after each.
+    let table = designs(&cfg, 16_500);
+    let mut ends = Vec::new();
+    frequency_domain_parts(&cfg, &table, FreqSum::Continuous, &mut |part| {
+        ends.push(part.end());
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(ends, [16_384, 16_500]);
 }
 
 #[test]

@@ -210,33 +210,53 @@ fn no_runtime_folder_is_left_behind() {
     assert!(left.is_empty(), "left in the temporary folder: {left:?}");
 }
 
-/// `eval --designs` estimates the per-road metrics of the whole table before it runs: 2 000
-/// designs × 7 speeds × 20 000 roads are refused with the estimate and the limit.
+/// `eval --designs` holds one part of its table at a time, whatever the table's length: 2 000
+/// designs × 7 speeds × 20 000 roads (20 GB of per-road metrics, which it used to refuse, and
+/// 2.8e8 trajectories) runs, its rows coming out part by part while the rest is integrated.
 #[test]
-fn a_design_table_too_large_for_memory_is_refused_up_front() {
+fn a_design_table_past_the_memory_limit_streams_its_rows() {
+    use std::io::{BufRead, BufReader};
     let dir = std::env::temp_dir().join(format!("suspgpu-designs-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let table = dir.join("designs.csv");
     let rows: String = (0..2000).map(|i| format!("{}\n", 10_000 + i)).collect();
     std::fs::write(&table, format!("ks\n{rows}")).unwrap();
-    let o = within(
-        Duration::from_secs(10),
-        &[
-            "eval",
-            "--backend",
-            "cpu",
-            "--model",
-            "mr",
-            "--roads",
-            "20000",
-            "--designs",
-            table.to_str().unwrap(),
-        ],
-    );
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("GB, above the limit of"), "{err}");
+    let args = [
+        "eval",
+        "--backend",
+        "cpu",
+        "--model",
+        "mr",
+        "--roads",
+        "20000",
+    ];
+    let mut child = Command::new(env!("CARGO_BIN_EXE_suspgpu"))
+        .args(args)
+        .args(["--length", "2", "--designs", table.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // The header and the first design at every speed, long before the table could be done.
+    let start = std::time::Instant::now();
+    let lines: Vec<String> = BufReader::new(child.stdout.take().unwrap())
+        .lines()
+        .take(1 + 7)
+        .map(Result::unwrap)
+        .collect();
+    let took = start.elapsed();
+    let still_running = child.try_wait().unwrap().is_none();
+    let _ = child.kill();
+    let _ = child.wait();
     std::fs::remove_dir_all(&dir).unwrap();
+    assert_eq!(lines.len(), 8, "{lines:?}");
+    assert!(lines[0].starts_with("design,speed_m_s,ks_N_m"), "{lines:?}");
+    assert!(lines[1..].iter().all(|l| l.starts_with("0,")), "{lines:?}");
+    assert!(still_running, "the table ended after {took:?}");
+    assert!(
+        took < Duration::from_secs(60),
+        "the first rows took {took:?}"
+    );
 }
 
 /// A study whose road tables exceed one chunk (700 roads of 100 m at 1 m/s: 1.6 MB each,
