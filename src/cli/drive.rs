@@ -51,7 +51,7 @@ pub struct DriveArgs {
     /// Replace the results of an earlier run in --out.
     #[arg(long, requires = "out")]
     pub force: bool,
-    /// No progress on stderr.
+    /// No progress on stderr, nor the lines saying what runs (notes and errors stay).
     #[arg(short, long)]
     pub quiet: bool,
 }
@@ -132,13 +132,16 @@ pub fn run(a: DriveArgs) -> Result<()> {
     let (weights, classic_ks) = objective_terms(&cfg, schedule.objective);
     let roads = Arc::new(cfg.road.build()?);
     let setup = DriveSetup::new(&cfg, schedule.model, roads, &a.speed_profile)?;
-    eprintln!(
-        "drive: {}, schedule {} ({} {}, {} speeds)",
-        a.speed_profile.describe(),
-        a.schedule.display(),
-        schedule.model.name(),
-        schedule.objective.name(),
-        schedule.speeds.len()
+    super::tell(
+        a.quiet,
+        &format!(
+            "drive: {}, schedule {} ({} {}, {} speeds)",
+            a.speed_profile.describe(),
+            a.schedule.display(),
+            schedule.model.name(),
+            schedule.objective.name(),
+            schedule.speeds.len()
+        ),
     );
     for note in notes(&a, &cfg, &setup, &schedule) {
         eprintln!("note: {note}");
@@ -158,9 +161,12 @@ pub fn run(a: DriveArgs) -> Result<()> {
         &mut |done, total| bar.tell(done, total),
     )?;
     drop(bar);
-    eprintln!(
-        "best fixed k_s: {} drives (log scan of the k_s bounds {:?} N/m, then Brent)",
-        report.evaluations, bounds
+    super::tell(
+        a.quiet,
+        &format!(
+            "best fixed k_s: {} drives (log scan of the k_s bounds {:?} N/m, then Brent)",
+            report.evaluations, bounds
+        ),
     );
     super::emit(&table(&setup, &report))?;
     if let Some(folder) = folder {

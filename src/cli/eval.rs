@@ -76,7 +76,7 @@ pub struct EvalArgs {
     /// With --designs: write to FILE (atomically) instead of stdout.
     #[arg(long, value_name = "FILE", requires = "designs")]
     pub out: Option<PathBuf>,
-    /// No progress on stderr.
+    /// No progress or backend line on stderr (notes and errors stay).
     #[arg(short, long)]
     pub quiet: bool,
 }
@@ -191,7 +191,7 @@ fn run_designs(a: &EvalArgs, cfg: &Config, path: &Path) -> Result<()> {
             cfg.check_steps(a.model, &designs, "the design table")?;
             let backend = Backend::resolve(a.backend.backend)?;
             let ev = DesignEvaluator::open(cfg, a.model, backend, a.backend.adapter.as_deref())?;
-            eprintln!("{}", ev.backend_line());
+            super::tell(a.quiet, ev.backend_line());
             Batches::Time(Box::new(ev))
         }
     };
@@ -256,7 +256,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             let scenario = cfg.scenario(a.model, roads)?;
             let prepared = scenario.prepare()?;
             let (mut evaluator, line) = a.backend.open(cfg.integration.precision)?;
-            eprintln!("{line}");
+            super::tell(a.quiet, &line);
             let results =
                 single::time_domain(evaluator.as_mut(), &prepared, &design, &cfg.weights)?;
             for r in &results {

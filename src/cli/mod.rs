@@ -78,6 +78,14 @@ pub fn emit(text: &str) -> Result<()> {
     }
 }
 
+/// `line` on stderr unless `quiet`: what runs (the backend, the drive), not what was found,
+/// which notes, warnings and errors say whatever `quiet` is.
+pub fn tell(quiet: bool, line: &str) {
+    if !quiet {
+        eprintln!("{line}");
+    }
+}
+
 /// Parses the command line (exit 2 with clap's message on bad flags) and runs the command.
 pub fn main() -> Result<()> {
     use clap::FromArgMatches;

@@ -141,7 +141,7 @@ pub struct RunArgs {
     /// The number of shards for --shard with JOB_COMPLETION_INDEX.
     #[arg(long, value_name = "N", help_heading = "Cluster")]
     pub shards: Option<usize>,
-    /// No progress on stderr.
+    /// No progress or backend line on stderr (notes, warnings and errors stay).
     #[arg(short, long, help_heading = "Output")]
     pub quiet: bool,
 }
@@ -416,9 +416,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         None => RunFolder::open(&dir, false, a.force)?,
     };
     let (mut evaluator, reason) = evaluator(&a, &mut checkpoint)?;
-    if !a.quiet {
-        eprintln!("{reason}");
-    }
+    super::tell(a.quiet, &reason);
     let journal = checkpoint.journal.clone();
     let mut progress = ProgressLine::new(a.quiet);
     let every = plan.config.study.checkpoint_every;

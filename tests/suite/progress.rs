@@ -1,5 +1,6 @@
 //! Progress of `eval --designs` and `drive`: the library tells (done, total) from none to all,
-//! the bar is drawn on a terminal only and never with --quiet, and it changes no number.
+//! the bar is drawn on a terminal only and never with --quiet, and it changes no number;
+//! --quiet also hides the lines saying what runs (the backend, the drive), as `run -q` does.
 
 use crate::common::cli::{cmd, describe, eval_args, s, text, Scratch, BIN};
 use crate::common::roads;
@@ -107,8 +108,9 @@ fn assert_no_progress(args: &[&str], stderr: &str) {
 }
 
 /// stdout of `args`, after checking that stderr, with and without --quiet, holds no progress
-/// (not a terminal) and that --quiet changes neither stdout nor the rest of stderr.
-fn same_quiet_or_not(args: &[&str]) -> String {
+/// (not a terminal), that --quiet changes no stdout, and that it hides the lines saying what
+/// runs (those starting with one of `told`, each there without it) and no other.
+fn same_quiet_or_not(args: &[&str], told: &[&str]) -> String {
     let quiet = [args, &["--quiet"]].concat();
     let (a, b) = (cmd(args).output().unwrap(), cmd(&quiet).output().unwrap());
     assert_eq!(a.status.code(), Some(0), "{}", describe(args, &a));
@@ -116,14 +118,27 @@ fn same_quiet_or_not(args: &[&str]) -> String {
     assert_no_progress(args, &text(&a.stderr));
     assert_no_progress(&quiet, &text(&b.stderr));
     assert_eq!(a.stdout, b.stdout, "--quiet changed stdout");
-    assert_eq!(a.stderr, b.stderr, "--quiet changed the lines on stderr");
+    let (loud, hushed) = (text(&a.stderr), text(&b.stderr));
+    let what_runs = |l: &&str| told.iter().any(|t| l.starts_with(t));
+    for t in told {
+        assert!(
+            loud.lines().any(|l| l.starts_with(t)),
+            "no {t:?} in\n{loud}"
+        );
+    }
+    let rest: Vec<&str> = loud.lines().filter(|l| !what_runs(l)).collect();
+    assert_eq!(
+        hushed.lines().collect::<Vec<_>>(),
+        rest,
+        "--quiet kept a line saying what runs, or hid another: {quiet:?}"
+    );
     text(&a.stdout)
 }
 
 const TABLE: &str = "ks,c\n12000,900\n16000,1200\n30000,1500\n";
 
 #[test]
-fn eval_designs_prints_no_progress_off_a_terminal_or_with_quiet() {
+fn eval_prints_no_progress_off_a_terminal_and_quiet_hides_the_backend_line() {
     let dir = Scratch::new("progress-eval");
     let table = dir.file("designs.csv", TABLE);
     let time = eval_args(&[
@@ -138,7 +153,7 @@ fn eval_designs_prints_no_progress_off_a_terminal_or_with_quiet() {
         "--roads",
         "2",
     ]);
-    let rows = same_quiet_or_not(&time);
+    let rows = same_quiet_or_not(&time, &["backend cpu"]);
     assert_eq!(rows.lines().count(), 1 + 3 * 2, "{rows}");
     let freq = [
         "eval",
@@ -149,14 +164,17 @@ fn eval_designs_prints_no_progress_off_a_terminal_or_with_quiet() {
         "--speeds",
         "10,20",
     ];
-    assert_eq!(same_quiet_or_not(&freq).lines().count(), 1 + 3 * 2);
+    assert_eq!(same_quiet_or_not(&freq, &[]).lines().count(), 1 + 3 * 2);
+    // One design, as `run -q` hides its backend line.
+    let one = eval_args(&["--model", "linear", "--method", "time"]);
+    same_quiet_or_not(&one, &["backend cpu"]);
 }
 
 const SCHEDULE: &str =
     "model,objective,speed_m_s,ks_n_per_m\nlinear,mixed,10,30000\nlinear,mixed,40,19000\n";
 
 #[test]
-fn drive_prints_no_progress_off_a_terminal_or_with_quiet() {
+fn drive_prints_no_progress_off_a_terminal_and_quiet_hides_what_runs() {
     let dir = Scratch::new("progress-drive");
     let schedule = dir.file("schedule.csv", SCHEDULE);
     let args = [
@@ -170,7 +188,7 @@ fn drive_prints_no_progress_off_a_terminal_or_with_quiet() {
         "--integrator",
         "exact-w",
     ];
-    let table = same_quiet_or_not(&args);
+    let table = same_quiet_or_not(&args, &["drive: ", "best fixed k_s: "]);
     assert!(table.contains("gain of the schedule over the best fixed k_s"));
 }
 
