@@ -11,7 +11,7 @@ use crate::designs::{
 use crate::error::{read_bounded, read_limited, Error, Result, MAX_TABLE_INPUT_BYTES};
 use crate::eval::select::Backend;
 use crate::model::frequency::FreqSum;
-use crate::model::{Design, Model, Parameter};
+use crate::model::{Design, Model, Parameter, QuarterCar};
 use crate::output::files::{write_atomic_with, write_error};
 use crate::output::progress::CountBar;
 use crate::output::table::{eval_table, EvalReport};
@@ -121,6 +121,7 @@ fn design_flags(a: &EvalArgs, cfg: &Config) -> Result<Vec<(Parameter, f64)>> {
             "a control law commands the MR model's damper, and --model linear has none: use --model mr",
         ));
     }
+    refuse_unread_car_damping(a, cfg)?;
     let flags = [
         (Parameter::Damping, a.physics.damping),
         (Parameter::DamperScale, a.damper_scale),
@@ -132,6 +133,19 @@ fn design_flags(a: &EvalArgs, cfg: &Config) -> Result<Vec<(Parameter, f64)>> {
     given
         .map(|(p, v)| cfg.refuse_unrun(a.model, p, v).map(|()| (p, v)))
         .collect()
+}
+
+/// A config file's `[vehicle] damping` where the model reads none, refused as `--c` is (the flag,
+/// when given, is checked with the other design flags).
+fn refuse_unread_car_damping(a: &EvalArgs, cfg: &Config) -> Result<()> {
+    let damping = cfg.vehicle.damping;
+    if a.physics.damping.is_some() || damping == QuarterCar::default().damping {
+        return Ok(());
+    }
+    match cfg.unrun(a.model, Parameter::Damping, damping)? {
+        Some(why) => Err(Error::invalid("[vehicle] damping", damping, &why)),
+        None => Ok(()),
+    }
 }
 
 /// The design table's file, or standard input for `-`.

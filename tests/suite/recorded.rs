@@ -245,3 +245,19 @@ fn eval_of_the_passive_law_ignores_the_searchs_voltage_bounds() {
         &["voltage", "v_max = 2 V"],
     );
 }
+
+#[test]
+fn a_config_files_car_damping_is_refused_where_the_model_reads_none() {
+    let dir = Scratch::new("recorded-car-damping");
+    let cfg = dir.file("c.toml", "[vehicle]\ndamping = 2000.0\n");
+    usage_error(
+        &eval_args(&["--model", "mr", "--config", s(&cfg)]),
+        &["[vehicle] damping", "2000"],
+    );
+    let linear = eval_j(&["--model", "linear", "--config", s(&cfg)]);
+    let classic = eval_j(&["--model", "linear"]);
+    assert_ne!(
+        linear, classic,
+        "the linear model ran without the file's damping"
+    );
+}
