@@ -70,6 +70,23 @@ impl Error {
             allowed: allowed.to_string(),
         }
     }
+
+    /// The same error with an invalid value's name given by `rename` (which axle, which row);
+    /// other errors unchanged.
+    pub fn renamed(self, rename: impl FnOnce(&str) -> String) -> Self {
+        match self {
+            Error::Invalid {
+                name,
+                value,
+                allowed,
+            } => Error::Invalid {
+                name: rename(&name),
+                value,
+                allowed,
+            },
+            other => other,
+        }
+    }
 }
 
 /// Longest echo of an input's text within a message, in characters.

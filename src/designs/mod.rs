@@ -205,18 +205,8 @@ pub fn validate(designs: &[Design]) -> Result<()> {
         return Err(Error::invalid("designs", 0, "need at least one design"));
     }
     for (i, d) in designs.iter().enumerate() {
-        d.validate().map_err(|e| match e {
-            Error::Invalid {
-                name,
-                value,
-                allowed,
-            } => Error::Invalid {
-                name: format!("{name}[{i}]"),
-                value,
-                allowed,
-            },
-            other => other,
-        })?;
+        d.validate()
+            .map_err(|e| e.renamed(|name| format!("{name}[{i}]")))?;
     }
     Ok(())
 }

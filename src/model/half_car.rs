@@ -159,18 +159,9 @@ impl HalfCarDesign {
     /// Each axle's design, an error naming the axle.
     pub fn validate(&self) -> Result<()> {
         for (design, axle) in self.axles.iter().zip(AXLE_NAMES) {
-            design.validate().map_err(|e| match e {
-                Error::Invalid {
-                    name,
-                    value,
-                    allowed,
-                } => Error::Invalid {
-                    name: format!("{axle} {name}"),
-                    value,
-                    allowed,
-                },
-                other => other,
-            })?;
+            design
+                .validate()
+                .map_err(|e| e.renamed(|name| format!("{axle} {name}")))?;
         }
         Ok(())
     }
