@@ -19,7 +19,7 @@ pub use half_car::{HalfCar, HalfCarDesign};
 pub use objective::{Metrics, Objective, Weights};
 pub use road::{RoadClass, RoadProfile, RoadPsd, RoadSet};
 pub use spencer::{ControlLaw, Spencer};
-pub use vehicle::{Design, Model, Parameter, QuarterCar};
+pub use vehicle::{Design, Model, Parameter, QuarterCar, Vehicle, VehicleKind};
 
 /// Standard gravity, m/s^2 (for the static wheel load).
 pub const GRAVITY: f64 = 9.806_65;

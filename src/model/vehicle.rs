@@ -1,5 +1,6 @@
 //! Quarter-car parameters (MODEL.md §1).
 
+use super::HalfCar;
 use crate::error::{num, positive, Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -18,6 +19,51 @@ impl Model {
         match self {
             Model::Linear => "linear",
             Model::Mr => "mr",
+        }
+    }
+}
+
+/// Which vehicle a run models: the quarter car (MODEL.md §1, the default) or the half car in
+/// its pitch plane (§9).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum VehicleKind {
+    #[default]
+    QuarterCar,
+    HalfCar,
+}
+
+impl VehicleKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            VehicleKind::QuarterCar => "quarter-car",
+            VehicleKind::HalfCar => "half-car",
+        }
+    }
+}
+
+/// The fixed part of the vehicle a batch integrates; the kind decides how many corners its
+/// designs have (one, or front and rear).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Vehicle {
+    QuarterCar(QuarterCar),
+    HalfCar(HalfCar),
+}
+
+impl Vehicle {
+    pub fn kind(&self) -> VehicleKind {
+        match self {
+            Vehicle::QuarterCar(_) => VehicleKind::QuarterCar,
+            Vehicle::HalfCar(_) => VehicleKind::HalfCar,
+        }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            Vehicle::QuarterCar(car) => car.validate(),
+            Vehicle::HalfCar(car) => car.validate(),
         }
     }
 }
