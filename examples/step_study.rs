@@ -104,7 +104,7 @@ fn main() {
             let scenario = |integrator, dt| {
                 Scenario {
                     model: Model::Mr,
-                    car: QuarterCar::default(),
+                    vehicle: suspgpu::model::Vehicle::QuarterCar(QuarterCar::default()),
                     damper: damper.clone(),
                     speeds: speeds.clone(),
                     roads: roads.clone(),

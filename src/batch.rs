@@ -4,7 +4,10 @@
 
 use crate::error::{positive, Error, Result};
 use crate::model::spencer::Semiactive;
-use crate::model::{BoucWen, Design, Metrics, Model, QuarterCar, RoadSet};
+use crate::model::{
+    BoucWen, Design, HalfCarDesign, Metrics, Model, QuarterCar, RoadProfile, RoadSet, Vehicle,
+    VehicleKind,
+};
 use crate::sim::block::Grid;
 use crate::sim::dispatch::StepperKind;
 use crate::sim::kernel::{Lane, Shared};
@@ -23,14 +26,20 @@ const MAX_ROAD_SAMPLES: usize = 500_000_000;
 /// number (the tables of 10^5 roads at 20 m/s over 100 m are 8 GB).
 pub const TABLE_MEMORY: usize = 1 << 29;
 
-/// Most memory the per-road metrics of one batch may take, bytes (72 a trajectory): they are
-/// all kept, for the means, the bootstrap and the paired standard errors.
+/// Most memory the per-road metrics of one batch may take, bytes (72 a trajectory of the quarter
+/// car, 232 of the half car): they are all kept, for the means, the bootstrap and the paired
+/// standard errors.
 pub const RESULT_MEMORY: usize = 1 << 31;
 
 /// Refuses a batch of `items` × `roads` trajectories whose per-road metrics (`copies` sets of
 /// them at once) would not fit [`RESULT_MEMORY`]; `what` names the batch.
 pub fn check_results(items: usize, roads: usize, copies: usize, what: &str) -> Result<()> {
-    let need = items as f64 * roads as f64 * copies as f64 * std::mem::size_of::<Metrics>() as f64;
+    check_results_of::<Metrics>(items, roads, copies, what)
+}
+
+/// [`check_results`] for per-road results of type `M` (a half car's, say).
+pub fn check_results_of<M>(items: usize, roads: usize, copies: usize, what: &str) -> Result<()> {
+    let need = items as f64 * roads as f64 * copies as f64 * std::mem::size_of::<M>() as f64;
     if need > RESULT_MEMORY as f64 {
         return Err(Error::invalid(
             "roads",
@@ -66,7 +75,9 @@ const MAX_TRACE_ROWS: u64 = 100_000_000;
 #[derive(Clone, Debug)]
 pub struct Scenario {
     pub model: Model,
-    pub car: QuarterCar,
+    /// The quarter car or the half car: every item of a batch has a design of its kind.
+    pub vehicle: Vehicle,
+    /// The damper at every corner (linear model: unused).
     pub damper: BoucWen,
     /// Vehicle speeds, m/s.
     pub speeds: Vec<f64>,
@@ -98,11 +109,36 @@ pub struct RoadTrace {
 
 pub use crate::sim::MetricSet;
 
-/// A design at one of the scenario's speeds (index into `Scenario::speeds`).
+/// A design at one of the scenario's speeds (index into `Scenario::speeds`): a quarter car's
+/// [`Design`] or a half car's [`HalfCarDesign`].
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Item {
-    pub design: Design,
+pub struct Item<D = Design> {
+    pub design: D,
     pub speed: usize,
+}
+
+/// The designs of a vehicle's `N` corners: what an item of its batch carries.
+pub trait CornerDesigns<const N: usize>: Copy + Send + Sync {
+    fn corners(&self) -> [Design; N];
+    fn validate(&self) -> Result<()>;
+}
+
+impl CornerDesigns<1> for Design {
+    fn corners(&self) -> [Design; 1] {
+        [*self]
+    }
+    fn validate(&self) -> Result<()> {
+        Design::validate(self)
+    }
+}
+
+impl CornerDesigns<2> for HalfCarDesign {
+    fn corners(&self) -> [Design; 2] {
+        self.axles
+    }
+    fn validate(&self) -> Result<()> {
+        HalfCarDesign::validate(self)
+    }
 }
 
 /// A scenario with its time grids and its roads (all, or a chunk of consecutive ones) sampled
@@ -115,10 +151,10 @@ pub struct Prepared {
     pub scenario: Scenario,
     /// Time grid per speed.
     pub grids: Vec<Grid>,
-    /// z_r (m) at t = k dt / 2, k = 0..=2·total steps, as `[speed][road]` (road counted from
-    /// the chunk's first); private so that nothing changes them behind the `id` caches are
-    /// keyed on.
-    samples: Vec<Vec<Vec<f64>>>,
+    /// z_r (m) under each corner at t = k dt / 2, k = 0..=2·total steps, as
+    /// `[corner][speed][road]` (road counted from the chunk's first); private so that nothing
+    /// changes them behind the `id` caches are keyed on.
+    samples: Vec<Vec<Vec<Vec<f64>>>>,
 }
 
 /// A scenario ready to evaluate over all its roads: prepared once and kept when its tables fit
@@ -136,7 +172,7 @@ pub struct Chunked {
 
 impl Scenario {
     pub fn validate(&self) -> Result<()> {
-        self.car.validate()?;
+        self.vehicle.validate()?;
         if self.model == Model::Mr {
             self.damper.validate()?;
             if self.integrator == Integrator::ExactW {
@@ -195,15 +231,32 @@ impl Scenario {
         if self.roads.is_empty() {
             return Err(Error::invalid("roads", 0, "need at least 1 realisation"));
         }
-        let need = self.warmup + self.length;
+        let need = self.warmup + self.length + self.road_ahead();
         if self.roads.length() < need {
             return Err(Error::invalid(
                 "road length",
                 need,
-                &format!("the road profile is only {:.3} m long", self.roads.length()),
+                &format!(
+                    "the road profile is only {:.3} m long{}",
+                    self.roads.length(),
+                    self.wheelbase_note()
+                ),
             ));
         }
         Ok(())
+    }
+
+    /// The quarter car, for what runs only it (the GPU, the trace, the drive); the half car is
+    /// refused, naming what does run it.
+    pub fn quarter_car(&self) -> Result<&QuarterCar> {
+        match &self.vehicle {
+            Vehicle::QuarterCar(car) => Ok(car),
+            Vehicle::HalfCar(_) => Err(Error::invalid(
+                "vehicle",
+                VehicleKind::HalfCar.name(),
+                "this runs the quarter car only; the half car's time domain runs on the CPU backend (`--backend cpu`)",
+            )),
+        }
     }
 
     /// The controlled damper's coil and controller, where the MR model has one.
@@ -280,12 +333,17 @@ impl Scenario {
             .iter()
             .zip(&grids)
             .map(|(&v, g)| v * g.dt * g.total_steps() as f64)
-            .fold(0.0, f64::max);
+            .fold(0.0, f64::max)
+            + self.road_ahead();
         if self.roads.length() < reach {
             return Err(Error::invalid(
                 "road length",
                 format!("{reach:.3} m (warm-up, rounded to whole steps, plus measured length)"),
-                &format!("the road profile is only {:.3} m long", self.roads.length()),
+                &format!(
+                    "the road profile is only {:.3} m long{}",
+                    self.roads.length(),
+                    self.wheelbase_note()
+                ),
             ));
         }
         Ok(grids)
@@ -294,7 +352,7 @@ impl Scenario {
     /// Validates the scenario, builds its grids and samples all its roads at once.
     pub fn prepare(self) -> Result<Prepared> {
         let grids = self.checked_grids()?;
-        let count = samples_per_road(&grids) * self.roads.len() as f64;
+        let count = samples_per_road(&grids) * self.corners() as f64 * self.roads.len() as f64;
         if count > MAX_ROAD_SAMPLES as f64 {
             return Err(Error::invalid(
                 "dt",
@@ -310,7 +368,7 @@ impl Scenario {
 
     /// Bytes of road tables one realisation needs at every speed.
     pub fn table_bytes_per_road(&self) -> Result<f64> {
-        Ok(samples_per_road(&self.checked_grids()?) * 8.0)
+        Ok(samples_per_road(&self.checked_grids()?) * self.corners() as f64 * 8.0)
     }
 
     /// Realisations per chunk whose tables fit `budget` bytes (all of them when they fit);
@@ -346,32 +404,88 @@ impl Scenario {
         })
     }
 
-    /// Roads `first..first + count` sampled on `grids` (this scenario's): each profile is
-    /// built once, sampled at every speed and dropped, in parallel over the roads.
+    /// Corners that meet the road: 1, or the half car's 2.
+    pub fn corners(&self) -> usize {
+        match self.vehicle {
+            Vehicle::QuarterCar(_) => 1,
+            Vehicle::HalfCar(_) => 2,
+        }
+    }
+
+    /// Where each corner is on `profile` at t = 0, m (MODEL.md §9): the quarter car at 0; the
+    /// half car's front at 0 and its rear a wheelbase L behind, read one period on on a harmonic
+    /// road (the same sum). A measured profile has no road behind its start, so there the rear
+    /// starts at 0 and the front at L: the profile's first wheelbase is driven by the rear only.
+    pub fn corner_starts(&self, profile: &RoadProfile) -> Vec<f64> {
+        match &self.vehicle {
+            Vehicle::QuarterCar(_) => vec![0.0],
+            Vehicle::HalfCar(car) => {
+                let l = car.wheelbase();
+                match profile.is_periodic() {
+                    true => vec![0.0, -l],
+                    false => vec![l, 0.0],
+                }
+            }
+        }
+    }
+
+    /// Road a run reads beyond the distance it drives, m: a measured profile's first
+    /// wheelbase under the half car ([`Scenario::corner_starts`]).
+    fn road_ahead(&self) -> f64 {
+        match (&self.vehicle, self.roads.length().is_finite()) {
+            (Vehicle::HalfCar(car), true) => car.wheelbase(),
+            _ => 0.0,
+        }
+    }
+
+    /// What the road-length error adds under the half car on a measured profile.
+    fn wheelbase_note(&self) -> &'static str {
+        match self.road_ahead() > 0.0 {
+            true => " (the half car's rear axle starts at the profile's start, its front a wheelbase on)",
+            false => "",
+        }
+    }
+
+    /// Roads `first..first + count` sampled on `grids` (this scenario's) under every corner:
+    /// each profile is built once, sampled at every speed and dropped, in parallel over the
+    /// roads.
     fn prepare_roads(&self, grids: Vec<Grid>, first: usize, count: usize) -> Prepared {
-        let per_road: Vec<Vec<Vec<f64>>> = (first..first + count)
+        let per_road: Vec<Vec<Vec<Vec<f64>>>> = (first..first + count)
             .into_par_iter()
             .map(|road| {
                 let profile = self.roads.profile(road).expect("a road of the set");
-                grids
-                    .par_iter()
-                    .zip(&self.speeds)
-                    .enumerate()
-                    .map(|(slot, (g, &v))| {
-                        let table = profile
-                            .sample_uniform(v * g.dt / 2.0, 2 * g.total_steps() as usize + 1);
-                        match self.road_scale.get(slot) {
-                            Some(&k) if k != 1.0 => table.into_iter().map(|z| k * z).collect(),
-                            _ => table,
-                        }
+                let starts = self.corner_starts(&profile);
+                starts
+                    .iter()
+                    .map(|&start| {
+                        grids
+                            .par_iter()
+                            .zip(&self.speeds)
+                            .enumerate()
+                            .map(|(slot, (g, &v))| {
+                                let table = profile.sample_uniform_from(
+                                    start,
+                                    v * g.dt / 2.0,
+                                    2 * g.total_steps() as usize + 1,
+                                );
+                                match self.road_scale.get(slot) {
+                                    Some(&k) if k != 1.0 => {
+                                        table.into_iter().map(|z| k * z).collect()
+                                    }
+                                    _ => table,
+                                }
+                            })
+                            .collect()
                     })
                     .collect()
             })
             .collect();
-        let mut samples: Vec<Vec<Vec<f64>>> = vec![Vec::with_capacity(count); grids.len()];
-        for tables in per_road {
-            for (speed, table) in samples.iter_mut().zip(tables) {
-                speed.push(table);
+        let mut samples = vec![vec![Vec::with_capacity(count); grids.len()]; self.corners()];
+        for corners in per_road {
+            for (corner, tables) in samples.iter_mut().zip(corners) {
+                for (speed, table) in corner.iter_mut().zip(tables) {
+                    speed.push(table);
+                }
             }
         }
         static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
@@ -390,7 +504,7 @@ fn samples_per_road(grids: &[Grid]) -> f64 {
 }
 
 /// Trajectory-steps of `items` over `roads` realisations on `grids` (the throughput unit).
-fn trajectory_steps(grids: &[Grid], roads: usize, items: &[Item]) -> u64 {
+fn trajectory_steps<D>(grids: &[Grid], roads: usize, items: &[Item<D>]) -> u64 {
     items
         .iter()
         .map(|it| grids[it.speed].total_steps())
@@ -418,7 +532,7 @@ impl Chunked {
     }
 
     /// Trajectory-steps a batch of `items` integrates.
-    pub fn trajectory_steps(&self, items: &[Item]) -> u64 {
+    pub fn trajectory_steps<D>(&self, items: &[Item<D>]) -> u64 {
         trajectory_steps(&self.grids, self.realisations(), items)
     }
 
@@ -460,18 +574,39 @@ impl From<Prepared> for Chunked {
 }
 
 impl Prepared {
-    /// Road samples as `[speed][road]`: z_r (m) at every half step of the speed's grid.
+    /// Road samples under the first corner (the quarter car's only one) as `[speed][road]`:
+    /// z_r (m) at every half step of the speed's grid.
     pub fn samples(&self) -> &[Vec<Vec<f64>>] {
-        &self.samples
+        &self.samples[0]
+    }
+
+    /// Road samples under corner `corner` as `[speed][road]`.
+    pub fn corner_samples(&self, corner: usize) -> &[Vec<Vec<f64>>] {
+        &self.samples[corner]
     }
 
     /// Realisations prepared (the chunk's).
     pub fn realisations(&self) -> usize {
-        self.samples.first().map_or(0, Vec::len)
+        self.samples[0].first().map_or(0, Vec::len)
     }
 
-    /// Checks the items of a batch against the scenario.
-    pub fn check_items(&self, items: &[Item]) -> Result<()> {
+    /// Checks the items of a batch against the scenario: its vehicle's designs, its speeds.
+    pub fn check_items<D: CornerDesigns<N>, const N: usize>(
+        &self,
+        items: &[Item<D>],
+    ) -> Result<()> {
+        let kind = self.scenario.vehicle.kind();
+        if self.scenario.corners() != N {
+            return Err(Error::invalid(
+                "designs",
+                format!("{N} corner(s) each"),
+                &format!(
+                    "the scenario's {} has {} corner(s)",
+                    kind.name(),
+                    self.scenario.corners()
+                ),
+            ));
+        }
         for it in items {
             if it.speed >= self.grids.len() {
                 return Err(Error::invalid(
@@ -486,7 +621,7 @@ impl Prepared {
     }
 
     /// Trajectory-steps a batch of `items` integrates (the throughput unit).
-    pub fn trajectory_steps(&self, items: &[Item]) -> u64 {
+    pub fn trajectory_steps<D>(&self, items: &[Item<D>]) -> u64 {
         trajectory_steps(&self.grids, self.realisations(), items)
     }
 }
@@ -529,7 +664,7 @@ impl Scenario {
             .collect();
         Ok(record(
             StepperKind::of(self.model, &self.damper, self.integrator),
-            Shared::new(&self.car, &self.damper),
+            Shared::new(self.quarter_car()?, &self.damper),
             Lane::new(self.model, &self.damper, design),
             z,
             grid,
@@ -552,7 +687,7 @@ mod tests {
         let psd = RoadPsd::new(PsdConvention::Paper, RoadClass::C);
         Scenario {
             model: Model::Mr,
-            car: QuarterCar::default(),
+            vehicle: Vehicle::QuarterCar(QuarterCar::default()),
             damper: BoucWen::default(),
             speeds: vec![10.0, 25.0],
             roads: Arc::new(RoadSet::random(&psd, &Harmonics::default(), roads, 5).unwrap()),

@@ -1,10 +1,13 @@
 //! Throughput workloads: the batches `suspgpu bench` and `cargo bench` time.
 
-use crate::batch::{check_results, Item, Prepared, Scenario};
+use crate::batch::{check_results, check_results_of, Item, Prepared, Scenario};
 use crate::error::{Error, Result};
 use crate::eval::cpu::VectorUnits;
 use crate::model::road::{Harmonics, PsdConvention};
-use crate::model::{BoucWen, Design, Model, QuarterCar, RoadClass, RoadPsd, RoadSet};
+use crate::model::{
+    BoucWen, Design, HalfCar, HalfCarDesign, HalfCarMetrics, Model, QuarterCar, RoadClass, RoadPsd,
+    RoadSet, Vehicle,
+};
 use crate::sim::{Integrator, Precision};
 use std::sync::Arc;
 
@@ -42,7 +45,7 @@ pub fn w1_scenario(scale: usize, integrator: Integrator, dt: f64) -> Result<(Sce
     let speeds: Vec<f64> = (0..7).map(|i| 10.0 + 5.0 * i as f64).collect();
     let scenario = Scenario {
         model: Model::Mr,
-        car: QuarterCar::default(),
+        vehicle: Vehicle::QuarterCar(QuarterCar::default()),
         damper: BoucWen::default(),
         speeds,
         roads,
@@ -61,6 +64,32 @@ pub fn w1_scenario(scale: usize, integrator: Integrator, dt: f64) -> Result<(Sce
         })
         .collect();
     check_results(items.len(), 8 * scale, 1, "W1")?;
+    Ok((scenario, items))
+}
+
+/// W1's half-car analogue: W1's 50 stiffnesses (the same at both axles), speeds, roads and
+/// length on MODEL.md §9's default half car, the paper's MR damper at each axle: 2 800 half
+/// cars, each twice a quarter car's states.
+pub fn w1_half_car_scenario(
+    scale: usize,
+    integrator: Integrator,
+    dt: f64,
+) -> Result<(Scenario, Vec<Item<HalfCarDesign>>)> {
+    let (scenario, items) = w1_scenario(scale, integrator, dt)?;
+    let items: Vec<_> = items
+        .into_iter()
+        .map(|it| Item {
+            design: HalfCarDesign {
+                axles: [it.design; 2],
+            },
+            speed: it.speed,
+        })
+        .collect();
+    check_results_of::<HalfCarMetrics>(items.len(), scenario.roads.len(), 1, "W1 half car")?;
+    let scenario = Scenario {
+        vehicle: Vehicle::HalfCar(HalfCar::default()),
+        ..scenario
+    };
     Ok((scenario, items))
 }
 

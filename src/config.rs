@@ -1114,7 +1114,7 @@ impl Config {
     pub fn scenario(&self, model: Model, roads: Arc<RoadSet>) -> Result<Scenario> {
         Ok(Scenario {
             model,
-            car: self.vehicle.clone(),
+            vehicle: crate::model::Vehicle::QuarterCar(self.vehicle.clone()),
             damper: match model {
                 Model::Linear => self.damper()?,
                 Model::Mr => self.mr_damper()?,

@@ -1,12 +1,14 @@
 //! `suspgpu bench`: trajectory-steps per second on a standard workload.
 
 use super::args::BackendArgs;
-use crate::batch::{check_results, Chunked, Item, MetricSet, TABLE_MEMORY};
-use crate::bench::{cpu_peak_gflops, w1_scenario, FLOPS_PER_STEP_EXACT_W, FLOPS_PER_STEP_RK4};
+use crate::batch::{check_results, check_results_of, Chunked, MetricSet, TABLE_MEMORY};
+use crate::bench::{
+    cpu_peak_gflops, w1_half_car_scenario, w1_scenario, FLOPS_PER_STEP_EXACT_W, FLOPS_PER_STEP_RK4,
+};
 use crate::error::Result;
 use crate::eval::cpu::{CpuEvaluator, VectorUnits};
 use crate::eval::{Evaluator, Phases};
-use crate::model::Metrics;
+use crate::model::{HalfCarMetrics, Metrics};
 use crate::sim::{Integrator, Precision};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
@@ -16,6 +18,24 @@ use std::time::Instant;
 pub enum Workload {
     /// MR, 50 k_s × 7 speeds × 8 roads (× scale), class A, 100 m.
     W1,
+    /// W1 on the default half car, the same k_s at both axles (CPU path).
+    W1HalfCar,
+}
+
+impl Workload {
+    fn name(self) -> &'static str {
+        match self {
+            Workload::W1 => "w1",
+            Workload::W1HalfCar => "w1-half-car",
+        }
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            Workload::W1 => "W1",
+            Workload::W1HalfCar => "W1 half car",
+        }
+    }
 }
 
 #[derive(Debug, Clone, Args)]
@@ -101,20 +121,18 @@ struct CpuComparison {
 /// On the GPU one untimed batch first (shader compilation and buffer set-up happen once per
 /// evaluator; the CPU path has nothing to warm), then `repeat` timed ones: the results (of
 /// the first: every run gives the same), the best wall time and that run's phases.
-fn time(
+fn time<M>(
     e: &mut dyn Evaluator,
-    prepared: &Chunked,
-    items: &[Item],
-    set: MetricSet,
+    batch: &impl Fn(&mut dyn Evaluator) -> Result<Vec<M>>,
     repeat: usize,
-) -> Result<(Vec<Metrics>, f64, Option<Phases>)> {
+) -> Result<(Vec<M>, f64, Option<Phases>)> {
     if e.backend() == crate::eval::Backend::Gpu {
-        prepared.evaluate_set(e, items, set)?;
+        batch(e)?;
     }
     let (mut out, mut wall_s, mut phases) = (Vec::new(), f64::INFINITY, None);
     for run in 0..repeat.max(1) {
         let t = Instant::now();
-        let metrics = prepared.evaluate_set(e, items, set)?;
+        let metrics = batch(e)?;
         let s = t.elapsed().as_secs_f64();
         if s < wall_s {
             (wall_s, phases) = (s, e.phases());
@@ -127,7 +145,7 @@ fn time(
 }
 
 /// Largest relative difference of a field (NaN if any is NaN, so a broken path never passes).
-fn max_rel(a: &[Metrics], b: &[Metrics], f: fn(&Metrics) -> f64) -> f64 {
+fn max_rel<M>(a: &[M], b: &[M], f: fn(&M) -> f64) -> f64 {
     a.iter()
         .zip(b)
         .map(|(x, y)| {
@@ -143,22 +161,53 @@ fn max_rel(a: &[Metrics], b: &[Metrics], f: fn(&Metrics) -> f64) -> f64 {
 pub fn run(a: BenchArgs) -> Result<()> {
     let dt = a.dt.unwrap_or_else(|| a.integrator.default_dt(None));
     let start = Instant::now();
-    let (scenario, items) = w1_scenario(a.scale, a.integrator, dt)?;
     // Held at once: the results, a later repeat's, and the CPU's for --compare-cpu.
     let copies = 1 + usize::from(a.repeat > 1) + usize::from(a.compare_cpu);
-    check_results(
-        items.len(),
-        scenario.roads.len(),
-        copies,
-        "W1 with --repeat/--compare-cpu",
-    )?;
-    let prepared = scenario.chunked(TABLE_MEMORY)?;
+    let what = "W1 with --repeat/--compare-cpu";
+    match a.workload {
+        Workload::W1 => {
+            let (scenario, items) = w1_scenario(a.scale, a.integrator, dt)?;
+            check_results(items.len(), scenario.roads.len(), copies, what)?;
+            let prepared = scenario.chunked(TABLE_MEMORY)?;
+            let batch = |e: &mut dyn Evaluator| prepared.evaluate_set(e, &items, a.metrics);
+            let steps = prepared.trajectory_steps(&items);
+            report(&a, dt, start, &prepared, steps, &batch, |m: &Metrics| *m)
+        }
+        Workload::W1HalfCar => {
+            let (scenario, items) = w1_half_car_scenario(a.scale, a.integrator, dt)?;
+            check_results_of::<HalfCarMetrics>(items.len(), scenario.roads.len(), copies, what)?;
+            let prepared = scenario.chunked(TABLE_MEMORY)?;
+            let batch = |e: &mut dyn Evaluator| prepared.evaluate_half_car(e, &items, a.metrics);
+            let steps = prepared.trajectory_steps(&items);
+            report(
+                &a,
+                dt,
+                start,
+                &prepared,
+                steps,
+                &batch,
+                |m: &HalfCarMetrics| m.car,
+            )
+        }
+    }
+}
+
+/// Times `batch` of `steps` trajectory-steps on `prepared` (the clock started at `start`) and
+/// reports it; `car` gives each result's car-level metrics for `--compare-cpu`.
+fn report<M>(
+    a: &BenchArgs,
+    dt: f64,
+    start: Instant,
+    prepared: &Chunked,
+    steps: u64,
+    batch: &impl Fn(&mut dyn Evaluator) -> Result<Vec<M>>,
+    car: fn(&M) -> Metrics,
+) -> Result<()> {
     let prepare_s = start.elapsed().as_secs_f64();
     let (mut evaluator, line) = a.backend.open(a.precision)?;
     eprintln!("{line}");
-    let (results, wall_s, phases) =
-        time(evaluator.as_mut(), &prepared, &items, a.metrics, a.repeat)?;
-    let steps = prepared.trajectory_steps(&items);
+    let (results, wall_s, phases) = time(evaluator.as_mut(), batch, a.repeat)?;
+    let results: Vec<Metrics> = results.iter().map(car).collect();
     let rate = steps as f64 / wall_s;
     let kernel = phases.map(|p| match p.gpu_kernel_s {
         Some(s) => (s, "gpu timestamps"),
@@ -166,7 +215,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
     });
     let cpu = if a.compare_cpu {
         let mut c = CpuEvaluator::new(Precision::F32);
-        let (reference, cpu_s, _) = time(&mut c, &prepared, &items, a.metrics, a.repeat)?;
+        let (reference, cpu_s, _) = time(&mut c, batch, a.repeat)?;
+        let reference: Vec<Metrics> = reference.iter().map(car).collect();
         Some(CpuComparison {
             device: c.device(),
             wall_s: cpu_s,
@@ -182,7 +232,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         Integrator::Rk4 => FLOPS_PER_STEP_RK4,
         Integrator::ExactW => FLOPS_PER_STEP_EXACT_W,
     };
-    let gflops = rate * flops / 1e9;
+    // A half car's step is each corner's.
+    let gflops = rate * flops * prepared.scenario().corners() as f64 / 1e9;
     let peak = (evaluator.backend() == crate::eval::Backend::Cpu)
         .then(|| {
             cpu_peak_gflops(
@@ -193,13 +244,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
         })
         .flatten();
     let r = BenchReport {
-        workload: "w1",
+        workload: a.workload.name(),
         backend: evaluator.backend(),
         adapter: evaluator.device(),
         integrator: a.integrator.name(),
         dt,
         precision: a.precision,
-        trajectories: items.len() * prepared.realisations(),
+        trajectories: results.len(),
         steps,
         road_chunks: prepared.chunks(),
         metrics: a.metrics.name(),
@@ -234,8 +285,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
             ),
         };
         let mut text = format!(
-            "W1 x{} on {} ({}): {} trajectories, {:.4e} trajectory-steps, {} dt {:.1e} {:?}, {} metrics\n  batch wall time {:.3} s ({preparation})\n  {:.3e} trajectory-steps/s {integration}, {:.1} GFLOP/s{of_peak}\n  {:.3e} trajectory-steps/s end to end (road set and tables included)\n",
-            a.scale, r.backend, r.adapter, r.trajectories, steps as f64, r.integrator, dt, a.precision, r.metrics, wall_s, rate, r.gflops, r.end_to_end_traj_steps_per_s
+            "{} x{} on {} ({}): {} trajectories, {:.4e} trajectory-steps, {} dt {:.1e} {:?}, {} metrics\n  batch wall time {:.3} s ({preparation})\n  {:.3e} trajectory-steps/s {integration}, {:.1} GFLOP/s{of_peak}\n  {:.3e} trajectory-steps/s end to end (road set and tables included)\n",
+            a.workload.label(), a.scale, r.backend, r.adapter, r.trajectories, steps as f64, r.integrator, dt, a.precision, r.metrics, wall_s, rate, r.gflops, r.end_to_end_traj_steps_per_s
         );
         if let (Some((k, timer)), Some(p)) = (kernel, phases) {
             text += &format!(

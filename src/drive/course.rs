@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 use crate::model::{Design, Metrics, Model, RoadProfile, RoadSet};
 use crate::sim::block::{Accumulator, Grid, Nodes, Road, Run};
 use crate::sim::dispatch::{StepperKind, WithStepper};
-use crate::sim::kernel::{weigh, Lane, Rates, Shared, State, Stepper, Weighting, WkState};
+use crate::sim::kernel::{weigh, Alone, Lane, Rates, Shared, State, Stepper, Weighting, WkState};
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -88,6 +88,8 @@ impl DriveSetup {
         scenario.speeds = vec![v0];
         scenario.length = v0 * motion.duration();
         scenario.validate()?;
+        // The drive runs the quarter car (the half car's drive is not written yet).
+        scenario.quarter_car()?;
         let course = Course::new(motion, scenario.grid(v0));
         let reach = course.reach();
         let shortest = scenario.roads.length();
@@ -108,7 +110,11 @@ impl DriveSetup {
         let drive = Drive {
             setup: self,
             law,
-            shared: Shared::<f64>::new(&sc.car, &sc.damper),
+            shared: Shared::<f64>::new(
+                sc.quarter_car()
+                    .expect("DriveSetup::new refuses the half car"),
+                &sc.damper,
+            ),
             lane: Lane::<f64>::new(sc.model, &sc.damper, design),
         };
         StepperKind::of(sc.model, &sc.damper, sc.integrator).with(drive)
@@ -159,8 +165,8 @@ struct CourseRoad<'a> {
 }
 
 impl Road<f64> for CourseRoad<'_> {
-    fn at(&self, j: usize) -> f64 {
-        self.road.at(self.course.position(j as u64))
+    fn at(&self, j: usize) -> [f64; 1] {
+        [self.road.at(self.course.position(j as u64))]
     }
 }
 
@@ -176,7 +182,7 @@ struct Driven<'a, 's> {
 
 impl Nodes<f64> for Driven<'_, '_> {
     /// The law follows the speed to the end of the last step and the middle of this one.
-    fn lane(&mut self, n: usize, ln: &mut Lane<f64>) {
+    fn lane(&mut self, n: usize, [ln]: &mut [Lane<f64>; 1]) {
         let n = n as u64;
         if n > 0 {
             self.track.advance(self.course.speed(2 * n));
@@ -188,7 +194,13 @@ impl Nodes<f64> for Driven<'_, '_> {
         };
     }
 
-    fn node(&mut self, sh: &Shared<f64>, n: usize, st: &State<f64>, r: &Rates<f64>) {
+    fn node(
+        &mut self,
+        [sh]: &[Shared<f64>; 1],
+        n: usize,
+        [st]: &[State<f64>; 1],
+        [r]: &[Rates<f64>; 1],
+    ) {
         let weighted = weigh(&self.wk, &mut self.wk_state, r.sprung_force);
         let wgt = self.course.grid.weight(n as u64);
         if wgt > 0.0 {
@@ -209,7 +221,15 @@ fn trajectory<S: Stepper>(
 ) -> Metrics {
     let grid = &course.grid;
     let total = grid.total_steps() as usize;
-    let mut run = Run::new(stepper, sh, lane, CourseRoad { road, course }, grid);
+    let sh = std::slice::from_ref(sh).try_into().expect("one corner");
+    let mut run = Run::new(
+        stepper,
+        Alone,
+        sh,
+        [lane],
+        CourseRoad { road, course },
+        grid,
+    );
     let mut driven = Driven {
         course,
         track: law.start(course.speed(0)),
@@ -218,8 +238,9 @@ fn trajectory<S: Stepper>(
         acc: Accumulator::<f64>::default(),
     };
     run.steps(sh, 0..total, &mut driven);
-    let r = run.last(sh, total, &mut driven);
-    let st = run.st;
+    let [r] = run.last(sh, total, &mut driven);
+    let [st] = run.st;
+    let [sh] = sh;
     let weighted = weigh(&driven.wk, &mut driven.wk_state, r.sprung_force);
     driven.acc.add(sh, &r, weighted, st.zs - st.zu, 0.5);
     driven.acc.metrics(grid, &st, sh.sprung_mass)

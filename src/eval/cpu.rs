@@ -4,12 +4,14 @@
 //! exists.
 
 use super::Evaluator;
-use crate::batch::{Item, MetricSet, Prepared};
+use crate::batch::{CornerDesigns, Item, MetricSet, Prepared};
 use crate::error::{Error, Result};
-use crate::model::Metrics;
-use crate::sim::block::{integrate_block, Grid};
+use crate::model::{
+    BoucWen, Design, HalfCar, HalfCarDesign, HalfCarMetrics, Metrics, QuarterCar, Vehicle,
+};
+use crate::sim::block::{integrate_block, Grid, Measure};
 use crate::sim::dispatch::{StepperKind, WithStepper};
-use crate::sim::kernel::{Lane, Shared, Stepper};
+use crate::sim::kernel::{Alone, Lane, RigidBody, Shared, Stepper};
 #[cfg(not(target_arch = "x86_64"))]
 use crate::sim::simd::Lanes;
 use crate::sim::simd::Pack;
@@ -117,6 +119,35 @@ impl Evaluator for CpuEvaluator {
         items: &[Item],
         set: MetricSet,
     ) -> Result<Vec<Metrics>> {
+        let car = prepared.scenario.quarter_car()?;
+        self.batch(prepared, items, set, QuarterChassis(car))
+    }
+
+    fn evaluate_half_car(
+        &mut self,
+        prepared: &Prepared,
+        items: &[Item<HalfCarDesign>],
+        set: MetricSet,
+    ) -> Result<Vec<HalfCarMetrics>> {
+        let Vehicle::HalfCar(car) = &prepared.scenario.vehicle else {
+            return Err(prepared.check_items(items).unwrap_err());
+        };
+        self.batch(prepared, items, set, HalfChassis(car))
+    }
+}
+
+impl CpuEvaluator {
+    /// A batch of `chassis`'s items on its stepper.
+    fn batch<C: Chassis<N>, const N: usize>(
+        &self,
+        prepared: &Prepared,
+        items: &[Item<C::Design>],
+        set: MetricSet,
+        chassis: C,
+    ) -> Result<Vec<<C::Body<f64> as Measure<f64, N>>::Metrics>>
+    where
+        C::Body<f32>: Measure<f32, N, Metrics = <C::Body<f64> as Measure<f64, N>>::Metrics>,
+    {
         prepared.check_items(items)?;
         let sc = &prepared.scenario;
         let kind = StepperKind::of(sc.model, &sc.damper, sc.integrator);
@@ -126,55 +157,133 @@ impl Evaluator for CpuEvaluator {
             prepared,
             items,
             set,
+            chassis,
         });
         crate::signal::check()?;
         Ok(metrics)
     }
 }
 
+/// What the CPU needs of a vehicle: its designs, and its body and corners' shared parameters in
+/// each precision.
+pub trait Chassis<const N: usize>: Copy + Send + Sync {
+    type Design: CornerDesigns<N>;
+    type Body<T: Real>: Measure<T, N> + Wide;
+    fn body<T: Real>(&self) -> Self::Body<T>;
+    fn shared<T: Real>(&self, damper: &BoucWen) -> [Shared<T>; N];
+}
+
+/// Whether the blocks of a body get an AVX-512 copy: the quarter car's (the hot path); the
+/// half car's run their AVX2 copy on an AVX-512 CPU until a benchmark shows that a copy pays
+/// (README, "Build cost").
+pub trait Wide {
+    const AVX512: bool;
+}
+
+impl Wide for Alone {
+    const AVX512: bool = true;
+}
+
+impl<T> Wide for RigidBody<T> {
+    const AVX512: bool = false;
+}
+
+/// The quarter car: one corner, its own body.
+#[derive(Clone, Copy)]
+struct QuarterChassis<'a>(&'a QuarterCar);
+
+impl Chassis<1> for QuarterChassis<'_> {
+    type Design = Design;
+    type Body<T: Real> = Alone;
+    fn body<T: Real>(&self) -> Alone {
+        Alone
+    }
+    fn shared<T: Real>(&self, damper: &BoucWen) -> [Shared<T>; 1] {
+        [Shared::new(self.0, damper)]
+    }
+}
+
+/// The half car: two corners on one rigid body.
+#[derive(Clone, Copy)]
+struct HalfChassis<'a>(&'a HalfCar);
+
+impl Chassis<2> for HalfChassis<'_> {
+    type Design = HalfCarDesign;
+    type Body<T: Real> = RigidBody<T>;
+    fn body<T: Real>(&self) -> RigidBody<T> {
+        RigidBody::new(self.0)
+    }
+    fn shared<T: Real>(&self, damper: &BoucWen) -> [Shared<T>; 2] {
+        // The corners' quarter cars give their masses and tyres; the damping is each lane's.
+        let corners = self.0.corners(&HalfCarDesign::default());
+        std::array::from_fn(|c| Shared::new(&corners[c], damper))
+    }
+}
+
 /// One batch on the CPU, generic over its stepper.
-struct Batch<'a> {
+struct Batch<'a, C: Chassis<N>, const N: usize> {
     units: VectorUnits,
     precision: Precision,
     prepared: &'a Prepared,
-    items: &'a [Item],
+    items: &'a [Item<C::Design>],
     set: MetricSet,
+    chassis: C,
 }
 
-impl WithStepper for Batch<'_> {
-    type Output = Vec<Metrics>;
+impl<C: Chassis<N>, const N: usize> WithStepper for Batch<'_, C, N>
+where
+    C::Body<f32>: Measure<f32, N, Metrics = <C::Body<f64> as Measure<f64, N>>::Metrics>,
+{
+    type Output = Vec<<C::Body<f64> as Measure<f64, N>>::Metrics>;
 
     /// Picks the block for the precision and the vector units: two registers' worth of lanes
     /// on x86-64 (see `sim::simd`; four on AVX-512 for steppers with long dependency chains,
     /// with two for remainders), the fallback ([`VectorUnits::Portable`]) without them.
-    fn run<S: Stepper>(self, stepper: S) -> Vec<Metrics> {
+    fn run<S: Stepper>(self, stepper: S) -> Self::Output {
         let (p, items, set, u) = (self.prepared, self.items, self.set, self.units);
+        let damper = &p.scenario.damper;
         match self.precision {
-            Precision::F32 => run(p, items, stepper, set, f32_block::<S>(u)),
-            Precision::F64 => run(p, items, stepper, set, f64_block::<S>(u)),
+            Precision::F32 => {
+                let car = (self.chassis.body::<f32>(), self.chassis.shared(damper));
+                run(p, items, stepper, car, set, f32_block(u))
+            }
+            Precision::F64 => {
+                let car = (self.chassis.body::<f64>(), self.chassis.shared(damper));
+                run(p, items, stepper, car, set, f64_block(u))
+            }
         }
     }
 }
 
 /// A block of one pack type: `integrate_block` compiled for the vector units it needs.
-type BlockFn<S, T> = fn(S, &Shared<T>, &[Lane<T>], &[&[f64]], &Grid, MetricSet) -> Vec<Metrics>;
+type BlockFn<S, B, T, const N: usize> = fn(
+    S,
+    &B,
+    &[Shared<T>; N],
+    &[[Lane<T>; N]],
+    &[[&[f64]; N]],
+    &Grid,
+    MetricSet,
+) -> Vec<<B as Measure<T, N>>::Metrics>;
 
 /// The blocks a batch runs on: `wide` of its lane count, and where that is four registers'
 /// worth a `narrow` one of two for a speed's last few trajectories, so that a remainder of 16
 /// does not fill a block of 64 with copies (W1 exact-w: 400 trajectories a speed, 6 blocks of
 /// 64 and 16 left: +7 % measured).
-#[derive(Clone, Copy)]
-struct Blocks<S, T> {
-    wide: (usize, BlockFn<S, T>),
-    narrow: Option<(usize, BlockFn<S, T>)>,
+struct Blocks<S, B: Measure<T, N>, T: Real, const N: usize> {
+    wide: (usize, BlockFn<S, B, T, N>),
+    narrow: Option<(usize, BlockFn<S, B, T, N>)>,
 }
 
 /// Which blocks get an AVX-512 copy: a copy of the kernel per stepper and pack type is what the
-/// build costs (README, "Build cost"), so only the hot ones have one: f32 (the default), not the
-/// rare steppers (`Stepper::RARE`). The others run their AVX2 copy on an AVX-512 CPU.
+/// build costs (README, "Build cost"), so only the hot ones have one: f32 (the default) of the
+/// quarter car ([`Wide`]), not the rare steppers (`Stepper::RARE`). The others run their AVX2
+/// copy on an AVX-512 CPU.
 macro_rules! block_for_units {
     ($name:ident, $t:ty, $avx512_blocks:expr, $avx512:ty, $avx2:ty, $avx2_module:ident, $portable:ty) => {
-        fn $name<S: Stepper>(units: VectorUnits) -> Blocks<S, $t> {
+        fn $name<S: Stepper, B: Measure<$t, N> + Wide, const N: usize>(
+            units: VectorUnits,
+        ) -> Blocks<S, B, $t, N> {
             let one = |wide| Blocks { wide, narrow: None };
             // Each condition is a constant of the instance before the run-time one, so that the
             // copies an instance never runs are not compiled. The library's own unit tests run
@@ -183,26 +292,28 @@ macro_rules! block_for_units {
             // unit) and the Python extension link.
             #[cfg(all(target_arch = "x86_64", not(test)))]
             {
-                if $avx512_blocks && !S::RARE && units == VectorUnits::Avx512 {
-                    let two: (usize, BlockFn<S, $t>) =
-                        (<Two<$avx512>>::LANES, |st, sh, lanes, roads, grid, set| {
+                if $avx512_blocks && B::AVX512 && !S::RARE && units == VectorUnits::Avx512 {
+                    let two: (usize, BlockFn<S, B, $t, N>) = (
+                        <Two<$avx512>>::LANES,
+                        |st, body, sh, lanes, roads, grid, set| {
                             // SAFETY: `detect` found AVX-512F, AVX-512DQ, AVX2 and FMA.
                             unsafe {
-                                x86::avx512::block::<Two<$avx512>, S>(
-                                    st, sh, lanes, roads, grid, set,
+                                x86::avx512::block::<Two<$avx512>, S, B, N>(
+                                    st, body, sh, lanes, roads, grid, set,
                                 )
                             }
-                        });
+                        },
+                    );
                     // 32 registers: room for four interleaved sets where the chains are long.
                     if S::LONG_CHAINS {
                         return Blocks {
                             wide: (
                                 <Two<Two<$avx512>>>::LANES,
-                                |st, sh, lanes, roads, grid, set| {
+                                |st, body, sh, lanes, roads, grid, set| {
                                     // SAFETY: as above.
                                     unsafe {
-                                        x86::avx512::block::<Two<Two<$avx512>>, S>(
-                                            st, sh, lanes, roads, grid, set,
+                                        x86::avx512::block::<Two<Two<$avx512>>, S, B, N>(
+                                            st, body, sh, lanes, roads, grid, set,
                                         )
                                     }
                                 },
@@ -213,20 +324,26 @@ macro_rules! block_for_units {
                     return one(two);
                 }
                 if units != VectorUnits::Portable {
-                    return one((<Two<$avx2>>::LANES, |st, sh, lanes, roads, grid, set| {
-                        // SAFETY: `detect` found AVX2 and FMA on this CPU.
-                        unsafe {
-                            x86::$avx2_module::block::<Two<$avx2>, S>(
-                                st, sh, lanes, roads, grid, set,
-                            )
-                        }
-                    }));
+                    return one((
+                        <Two<$avx2>>::LANES,
+                        |st, body, sh, lanes, roads, grid, set| {
+                            // SAFETY: `detect` found AVX2 and FMA on this CPU.
+                            unsafe {
+                                x86::$avx2_module::block::<Two<$avx2>, S, B, N>(
+                                    st, body, sh, lanes, roads, grid, set,
+                                )
+                            }
+                        },
+                    ));
                 }
             }
             let _ = units;
-            one((<$portable>::LANES, |st, sh, lanes, roads, grid, set| {
-                integrate_block::<$portable, S>(st, sh, lanes, roads, grid, set)
-            }))
+            one((
+                <$portable>::LANES,
+                |st, body, sh, lanes, roads, grid, set| {
+                    integrate_block::<$portable, S, B, N>(st, body, sh, lanes, roads, grid, set)
+                },
+            ))
         }
     };
 }
@@ -268,23 +385,28 @@ mod x86 {
         ($unit:ident, $features:literal) => {
             pub mod $unit {
                 use crate::batch::MetricSet;
-                use crate::model::Metrics;
-                use crate::sim::block::{integrate_block, Grid};
+                use crate::sim::block::{integrate_block, Grid, Measure};
                 use crate::sim::kernel::{Lane, Shared, Stepper};
                 use crate::sim::simd::Pack;
 
                 /// # Safety
                 #[doc = concat!("The CPU must have ", $features, ".")]
                 #[target_feature(enable = $features)]
-                pub unsafe fn block<P: Pack, S: Stepper>(
+                pub unsafe fn block<
+                    P: Pack,
+                    S: Stepper,
+                    B: Measure<P::Scalar, N>,
+                    const N: usize,
+                >(
                     stepper: S,
-                    sh: &Shared<P::Scalar>,
-                    lanes: &[Lane<P::Scalar>],
-                    roads: &[&[f64]],
+                    body: &B,
+                    sh: &[Shared<P::Scalar>; N],
+                    lanes: &[[Lane<P::Scalar>; N]],
+                    roads: &[[&[f64]; N]],
                     grid: &Grid,
                     set: MetricSet,
-                ) -> Vec<Metrics> {
-                    integrate_block::<P, S>(stepper, sh, lanes, roads, grid, set)
+                ) -> Vec<B::Metrics> {
+                    integrate_block::<P, S, B, N>(stepper, body, sh, lanes, roads, grid, set)
                 }
             }
         };
@@ -306,7 +428,12 @@ struct Task {
 /// blocks that share one road (one road read per step), then the remainders of all roads
 /// together, road-major, the last of them in blocks of `narrow` lanes where it fits in one;
 /// longest runs first so the threads finish together.
-fn tasks(prepared: &Prepared, items: &[Item], lanes: usize, narrow: Option<usize>) -> Vec<Task> {
+fn tasks<D>(
+    prepared: &Prepared,
+    items: &[Item<D>],
+    lanes: usize,
+    narrow: Option<usize>,
+) -> Vec<Task> {
     let mut out = Vec::new();
     for speed in 0..prepared.grids.len() {
         let at_speed: Vec<usize> = (0..items.len())
@@ -339,18 +466,18 @@ fn tasks(prepared: &Prepared, items: &[Item], lanes: usize, narrow: Option<usize
     out
 }
 
-fn run<S: Stepper, T: Real>(
+fn run<S: Stepper, B: Measure<T, N>, T: Real, D: CornerDesigns<N>, const N: usize>(
     prepared: &Prepared,
-    items: &[Item],
+    items: &[Item<D>],
     stepper: S,
+    (body, shared): (B, [Shared<T>; N]),
     set: MetricSet,
-    blocks: Blocks<S, T>,
-) -> Vec<Metrics> {
+    blocks: Blocks<S, B, T, N>,
+) -> Vec<B::Metrics> {
     let sc = &prepared.scenario;
-    let shared = Shared::<T>::new(&sc.car, &sc.damper);
     let roads = prepared.realisations();
     let narrow_lanes = blocks.narrow.map(|(n, _)| n);
-    let results: Vec<(Task, Vec<Metrics>)> = tasks(prepared, items, blocks.wide.0, narrow_lanes)
+    let results: Vec<(Task, Vec<B::Metrics>)> = tasks(prepared, items, blocks.wide.0, narrow_lanes)
         .into_par_iter()
         .map(|task| {
             // Asked to stop: the blocks left are skipped, and the batch is not returned.
@@ -363,21 +490,28 @@ fn run<S: Stepper, T: Real>(
             };
             // A partial block repeats its last trajectory; the copies are discarded.
             let pick = |l: usize| task.trajectories[l.min(task.trajectories.len() - 1)];
-            let designs: Vec<Lane<T>> = (0..lanes)
-                .map(|l| Lane::new(sc.model, &sc.damper, &items[pick(l).0].design))
+            let designs: Vec<[Lane<T>; N]> = (0..lanes)
+                .map(|l| {
+                    let corners = items[pick(l).0].design.corners();
+                    std::array::from_fn(|c| Lane::new(sc.model, &sc.damper, &corners[c]))
+                })
                 .collect();
-            let samples = &prepared.samples()[task.speed];
-            let lane_roads: Vec<&[f64]> =
-                (0..lanes).map(|l| samples[pick(l).1].as_slice()).collect();
+            let lane_roads: Vec<[&[f64]; N]> = (0..lanes)
+                .map(|l| {
+                    std::array::from_fn(|c| {
+                        prepared.corner_samples(c)[task.speed][pick(l).1].as_slice()
+                    })
+                })
+                .collect();
             let grid = &prepared.grids[task.speed];
-            let m = block(stepper, &shared, &designs, &lane_roads, grid, set);
+            let m = block(stepper, &body, &shared, &designs, &lane_roads, grid, set);
             (task, m)
         })
         .collect();
     if crate::signal::raised() {
         return Vec::new();
     }
-    let mut out = vec![Metrics::default(); items.len() * roads];
+    let mut out = vec![B::Metrics::default(); items.len() * roads];
     for (task, m) in results {
         for (l, &(i, road)) in task.trajectories.iter().enumerate() {
             out[i * roads + road] = m[l];

@@ -4,9 +4,9 @@ pub mod cpu;
 pub mod gpu;
 pub mod select;
 
-use crate::batch::{check_results, Chunked, Item, MetricSet, Prepared};
+use crate::batch::{check_results_of, Chunked, Item, MetricSet, Prepared};
 use crate::error::Result;
-use crate::model::Metrics;
+use crate::model::{HalfCarDesign, HalfCarMetrics, Metrics};
 pub use select::Backend;
 use serde::Serialize;
 
@@ -50,6 +50,20 @@ pub trait Evaluator: Send {
         items: &[Item],
         set: MetricSet,
     ) -> Result<Vec<Metrics>>;
+    /// The half car's metrics, indexed `item * realisations + road`, for a scenario of the half
+    /// car. Refused by a backend without the half car's kernel.
+    fn evaluate_half_car(
+        &mut self,
+        _prepared: &Prepared,
+        _items: &[Item<HalfCarDesign>],
+        _set: MetricSet,
+    ) -> Result<Vec<HalfCarMetrics>> {
+        Err(crate::error::Error::invalid(
+            "backend",
+            self.backend().name(),
+            "the half car's time domain runs on the CPU backend only (its WGSL twin is not written yet): use --backend cpu",
+        ))
+    }
     /// The phases of the last batch, where the evaluator times them (the GPU path).
     fn phases(&self) -> Option<Phases> {
         None
@@ -90,16 +104,37 @@ impl Chunked {
         items: &[Item],
         set: MetricSet,
     ) -> Result<Vec<Metrics>> {
+        self.per_chunk(items.len(), |part| evaluator.evaluate_set(part, items, set))
+    }
+
+    /// [`Chunked::evaluate_set`] for the half car's items.
+    pub fn evaluate_half_car(
+        &self,
+        evaluator: &mut dyn Evaluator,
+        items: &[Item<HalfCarDesign>],
+        set: MetricSet,
+    ) -> Result<Vec<HalfCarMetrics>> {
+        self.per_chunk(items.len(), |part| {
+            evaluator.evaluate_half_car(part, items, set)
+        })
+    }
+
+    /// The per-road results of `items` items, `batch` run on each chunk, indexed
+    /// `item * realisations + road`.
+    fn per_chunk<M: Copy + Default>(
+        &self,
+        items: usize,
+        mut batch: impl FnMut(&Prepared) -> Result<Vec<M>>,
+    ) -> Result<Vec<M>> {
         let roads = self.realisations();
-        check_results(items.len(), roads, 1, "the batch")?;
+        check_results_of::<M>(items, roads, 1, "the batch")?;
         if let Some(whole) = self.whole() {
-            return evaluator.evaluate_set(whole, items, set);
+            return batch(whole);
         }
-        let mut out = vec![Metrics::default(); items.len() * roads];
+        let mut out = vec![M::default(); items * roads];
         self.for_each_chunk(|first, part| {
             let count = part.realisations();
-            let metrics = evaluator.evaluate_set(part, items, set)?;
-            for (item, m) in metrics.chunks(count).enumerate() {
+            for (item, m) in batch(part)?.chunks(count).enumerate() {
                 out[item * roads + first..][..count].copy_from_slice(m);
             }
             Ok(())

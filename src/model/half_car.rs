@@ -4,7 +4,7 @@
 
 pub mod frequency;
 
-use super::{Design, QuarterCar};
+use super::{Design, Metrics, QuarterCar};
 use crate::error::{positive, Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -144,6 +144,51 @@ impl HalfCar {
     pub fn mobility(&self) -> [[f64; 2]; 2] {
         let x = self.axles.map(|axle| axle.position);
         x.map(|xi| x.map(|xj| 1.0 / self.body_mass + xi * xj / self.pitch_inertia))
+    }
+}
+
+/// What one trajectory of the half car measured over one road (the time domain's counterpart
+/// of a [`frequency::HalfCarSummary`] term).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct HalfCarMetrics {
+    /// The car's terms (MODEL.md §9): J1, J1 under Wk and J2 as the RMS over both corners of
+    /// their terms; a_w at the seat; the travel and lift-off of the axle with the larger; failed
+    /// where either corner or the body failed.
+    pub car: Metrics,
+    /// RMS heave acceleration of G, m/s².
+    pub heave_rms: f64,
+    /// RMS pitch acceleration, rad/s².
+    pub pitch_rms: f64,
+    /// Each corner's terms as a quarter car's, front then rear: J1 of m_i z̈_bi, a_w of the
+    /// body above the axle.
+    pub axles: [Metrics; 2],
+}
+
+impl HalfCarMetrics {
+    /// The car's metrics from its corners' and the body's RMS heave and pitch (m/s², rad/s²)
+    /// and the seat's a_w (m/s²; NaN where the Wk cascade did not run).
+    pub fn new(axles: [Metrics; 2], heave_rms: f64, pitch_rms: f64, seat_a_w: f64) -> Self {
+        let corner_rms = |f: fn(&Metrics) -> f64| {
+            (axles.iter().map(|m| f(m).powi(2)).sum::<f64>() / axles.len() as f64).sqrt()
+        };
+        let larger = |f: fn(&Metrics) -> f64| axles.iter().map(f).fold(0.0, f64::max);
+        let failed = axles.iter().any(|m| m.failed) || !(heave_rms + pitch_rms).is_finite();
+        HalfCarMetrics {
+            car: Metrics {
+                j1: corner_rms(|m| m.j1),
+                j2: corner_rms(|m| m.j2),
+                j1_wk: corner_rms(|m| m.j1_wk),
+                a_w: seat_a_w,
+                travel_rms: larger(|m| m.travel_rms),
+                travel_peak: larger(|m| m.travel_peak),
+                lift_off_fraction: larger(|m| m.lift_off_fraction),
+                steps: axles[FRONT].steps,
+                failed,
+            },
+            heave_rms,
+            pitch_rms,
+            axles,
+        }
     }
 }
 

@@ -15,7 +15,7 @@ pub mod stability;
 pub mod vehicle;
 
 pub use damper::BoucWen;
-pub use half_car::{HalfCar, HalfCarDesign};
+pub use half_car::{HalfCar, HalfCarDesign, HalfCarMetrics};
 pub use objective::{Metrics, Objective, Weights};
 pub use road::{RoadClass, RoadProfile, RoadPsd, RoadSet};
 pub use spencer::{ControlLaw, Spencer};

@@ -2,12 +2,15 @@
 //! one trajectory, and where the lanes share a road realisation each road sample is read once
 //! per block.
 
-use super::kernel::{sampled, weigh, Lane, Rates, Shared, State, Stepper, Weighting, WkState};
+use super::kernel::{
+    corner_rates, per_corner, sampled, weigh, Alone, Body, Lane, Motion, Rates, RigidBody, Shared,
+    State, Stepper, Weighting, WkState,
+};
 use super::simd::Pack;
 use super::wgsl::wgsl_struct;
 use super::MetricSet;
 use super::Real;
-use crate::model::Metrics;
+use crate::model::{HalfCarMetrics, Metrics};
 use num_traits::Zero;
 
 pub use crate::model::objective::TRAVEL_LIMIT;
@@ -247,54 +250,71 @@ pub fn at_rest<P: Pack>(zr0: P) -> State<P> {
     }
 }
 
-/// Road heights at the half steps of a run: z_r (m) at half step i, in every lane.
-pub trait Road<P: Pack> {
-    fn at(&self, i: usize) -> P;
+/// Road heights at the half steps of a run: z_r (m) under each of the vehicle's `N` corners at
+/// half step i, in every lane.
+pub trait Road<P: Pack, const N: usize = 1> {
+    fn at(&self, i: usize) -> [P; N];
 }
 
 /// One trajectory's samples at every half step.
 impl Road<f64> for &[f64] {
     #[inline(always)]
-    fn at(&self, i: usize) -> f64 {
-        self[i]
+    fn at(&self, i: usize) -> [f64; 1] {
+        [self[i]]
     }
 }
 
 /// What a run does with its nodes: it sees each step's start node (the state after the
-/// controller's sample, and the rates there), and may set the lane before each step.
-pub trait Nodes<P: Pack> {
+/// controller's sample, and the rates there), and may set the lanes before each step.
+pub trait Nodes<P: Pack, const N: usize = 1> {
     /// Before step n (n = total steps: before the last node): the drive's scheduled k_s.
     #[inline(always)]
-    fn lane(&mut self, _n: usize, _ln: &mut Lane<P>) {}
-    /// Node n, the start of step n, of a run with the shared parameters `sh`.
-    fn node(&mut self, sh: &Shared<P::Scalar>, n: usize, st: &State<P>, r: &Rates<P>);
+    fn lane(&mut self, _n: usize, _ln: &mut [Lane<P>; N]) {}
+    /// Node n, the start of step n, of a run with the corners' shared parameters `sh`.
+    fn node(
+        &mut self,
+        sh: &[Shared<P::Scalar>; N],
+        n: usize,
+        st: &[State<P>; N],
+        r: &[Rates<P>; N],
+    );
 }
 
 /// A pack's integration in progress: the loop that the batch, the trace and the drive run,
-/// each with its own [`Road`] and [`Nodes`]. The shared parameters are an argument of every
-/// call, not a field: as a function's `&` argument LLVM knows that nothing in the loop writes
-/// them and keeps them in registers (held in the struct, W1 exact-w lost 10-20 %).
-pub struct Run<P: Pack, S: Stepper, R: Road<P>> {
+/// each with its own [`Road`] and [`Nodes`], for a vehicle of `N` corners joined by `body`. The
+/// shared parameters are an argument of every call, not a field: as a function's `&` argument
+/// LLVM knows that nothing in the loop writes them and keeps them in registers (held in the
+/// struct, W1 exact-w lost 10-20 %).
+pub struct Run<P: Pack, S: Stepper, R: Road<P, N>, B: Body<P::Scalar, N>, const N: usize = 1> {
     stepper: S,
-    ln: Lane<P>,
+    body: B,
+    ln: [Lane<P>; N],
     road: R,
     control_steps: u64,
     h: P::Scalar,
     /// The state at the next step's start, before the controller's sample.
-    pub st: State<P>,
-    /// The road height there.
-    z_start: P,
+    pub st: [State<P>; N],
+    /// The road heights there.
+    z_start: [P; N],
 }
 
-impl<P: Pack, S: Stepper, R: Road<P>> Run<P, S, R> {
-    /// At rest on the road's first sample, the coil settled, on `grid`'s step and control
+impl<P: Pack, S: Stepper, R: Road<P, N>, B: Body<P::Scalar, N>, const N: usize> Run<P, S, R, B, N> {
+    /// At rest on the road's first samples, the coils settled, on `grid`'s step and control
     /// period. Inlined, so that the run's fields become registers in the caller's loop.
     #[inline(always)]
-    pub fn new(stepper: S, sh: &Shared<P::Scalar>, ln: Lane<P>, road: R, grid: &Grid) -> Self {
+    pub fn new(
+        stepper: S,
+        body: B,
+        sh: &[Shared<P::Scalar>; N],
+        ln: [Lane<P>; N],
+        road: R,
+        grid: &Grid,
+    ) -> Self {
         let z_start = road.at(0);
         Run {
             stepper,
-            st: stepper.settle(sh, &ln, at_rest(z_start)),
+            body,
+            st: per_corner!(N, c => stepper.settle(&sh[c], &ln[c], at_rest(z_start[c]))),
             ln,
             road,
             control_steps: grid.control_steps,
@@ -306,38 +326,49 @@ impl<P: Pack, S: Stepper, R: Road<P>> Run<P, S, R> {
     /// Steps `nodes`, handing each start node to `out`. Inlined into each caller, so that what
     /// `out` does (a constant trapezoid weight, say) is folded into the loop.
     #[inline(always)]
-    pub fn steps<N: Nodes<P>>(
+    pub fn steps<O: Nodes<P, N>>(
         &mut self,
-        sh: &Shared<P::Scalar>,
+        sh: &[Shared<P::Scalar>; N],
         nodes: std::ops::Range<usize>,
-        out: &mut N,
+        out: &mut O,
     ) {
         for n in nodes {
             out.lane(n, &mut self.ln);
             let z_mid = self.road.at(2 * n + 1);
             let z_end = self.road.at(2 * n + 2);
-            let st = sampled(
+            let st = per_corner!(N, c => sampled(
                 self.stepper,
-                sh,
-                &self.ln,
-                self.st,
+                &sh[c],
+                &self.ln[c],
+                self.st[c],
                 n as u64,
                 self.control_steps,
-            );
-            let (next, r) =
-                self.stepper
-                    .step(sh, &self.ln, &st, [self.z_start, z_mid, z_end], self.h);
+            ));
+            let zr = per_corner!(N, c => [self.z_start[c], z_mid[c], z_end[c]]);
+            let (next, r) = self.stepper.step(&self.body, sh, &self.ln, &st, zr, self.h);
             out.node(sh, n, &st, &r);
             self.st = next;
             self.z_start = z_end;
         }
     }
 
-    /// The rates at the last node n (after the last step), the lane set by `out` first.
+    /// The rates at the last node n (after the last step), the lanes set by `out` first.
     #[inline(always)]
-    pub fn last<N: Nodes<P>>(&mut self, sh: &Shared<P::Scalar>, n: usize, out: &mut N) -> Rates<P> {
+    pub fn last<O: Nodes<P, N>>(
+        &mut self,
+        sh: &[Shared<P::Scalar>; N],
+        n: usize,
+        out: &mut O,
+    ) -> [Rates<P>; N] {
         out.lane(n, &mut self.ln);
-        self.stepper.rates(sh, &self.ln, &self.st, self.z_start)
+        corner_rates(
+            &self.stepper,
+            &self.body,
+            sh,
+            &self.ln,
+            &self.st,
+            self.z_start,
+        )
     }
 }
 
@@ -366,7 +397,7 @@ impl<'a, P: Pack> BlockRoads<'a, P> {
     }
 }
 
-impl<P: Pack> Road<P> for BlockRoads<'_, P> {
+impl<P: Pack> BlockRoads<'_, P> {
     #[inline(always)]
     fn at(&self, i: usize) -> P {
         let mut z = P::splat(P::Scalar::of(self.first[i]));
@@ -377,58 +408,93 @@ impl<P: Pack> Road<P> for BlockRoads<'_, P> {
     }
 }
 
-/// The node's Wk-weighted m_s z̈_s (N) where `WK`, else 0 (and not read).
+/// The road heights of a block's lanes under each of the vehicle's corners.
+struct CornerRoads<'a, P: Pack, const N: usize> {
+    corners: [BlockRoads<'a, P>; N],
+}
+
+impl<P: Pack, const N: usize> Road<P, N> for CornerRoads<'_, P, N> {
+    #[inline(always)]
+    fn at(&self, i: usize) -> [P; N] {
+        per_corner!(N, c => self.corners[c].at(i))
+    }
+}
+
+/// The node's Wk-weighted input (any unit: the cascade is linear) where `WK`, else 0 (and not
+/// read).
 #[inline(always)]
-fn weighted_force<P: Pack, const WK: bool>(
+fn weighted<P: Pack, const WK: bool>(
     wk: &Weighting<P::Scalar>,
     state: &mut WkState<P>,
-    force: P,
+    input: P,
 ) -> P {
     match WK {
-        true => weigh(wk, state, force),
+        true => weigh(wk, state, input),
         false => P::splat(P::Scalar::zero()),
     }
 }
 
-/// A block's metric sums: the Wk cascade at every node where the batch reads it (`weighing`),
-/// the plain sums of nodes of trapezoid weight `wgt` (`None`: the warm-up, not summed), folded
-/// every [`FOLD`] nodes. The caller sets the weight between the runs of nodes it splits the grid
-/// into, so that after inlining it is a constant of each run's loop: no branch per step, and no
-/// multiply by 1 in the measured part. `weighing` is the same for the whole batch: the branch on
-/// it is always predicted, and it costs W1 nothing measurable (a copy per metric set doubled the
-/// build).
-struct Sums<P: Pack> {
+/// A block's metric sums: each corner's, and the body's motion where the body has one of its
+/// own ([`Body::MOTION`]). The Wk cascade runs at every node where the batch reads it
+/// (`weighing`); the plain sums take the nodes of trapezoid weight `wgt` (`None`: the warm-up,
+/// not summed), folded every [`FOLD`] nodes. The caller sets the weight between the runs of
+/// nodes it splits the grid into, so that after inlining it is a constant of each run's loop:
+/// no branch per step, and no multiply by 1 in the measured part. `weighing` is the same for
+/// the whole batch: the branch on it is always predicted, and it costs W1 nothing measurable (a
+/// copy per metric set doubled the build).
+struct Sums<P: Pack, B, const N: usize> {
+    body: B,
     weighing: bool,
     wk: Weighting<P::Scalar>,
-    wk_state: WkState<P>,
-    acc: Accumulator<P>,
-    part: Partial<P>,
+    wk_state: [WkState<P>; N],
+    acc: [Accumulator<P>; N],
+    part: [Partial<P>; N],
+    motion: MotionSums<P>,
     wgt: Option<P::Scalar>,
 }
 
-impl<P: Pack> Sums<P> {
+impl<P: Pack, B: Body<P::Scalar, N>, const N: usize> Sums<P, B, N> {
     /// A node's metrics, with the Wk cascade compiled in (`WK`) or not, then the fold of the
     /// plain sums where `fold`.
     #[inline(always)]
     fn add<const WK: bool>(
         &mut self,
-        sh: &Shared<P::Scalar>,
-        st: &State<P>,
-        r: &Rates<P>,
+        sh: &[Shared<P::Scalar>; N],
+        st: &[State<P>; N],
+        r: &[Rates<P>; N],
         fold: bool,
     ) {
-        let weighted = weighted_force::<P, WK>(&self.wk, &mut self.wk_state, r.sprung_force);
-        if let Some(wgt) = self.wgt {
-            self.part.add::<WK>(sh, r, weighted, st.zs - st.zu, wgt);
+        for c in 0..N {
+            let force = weighted::<P, WK>(&self.wk, &mut self.wk_state[c], r[c].sprung_force);
+            if let Some(wgt) = self.wgt {
+                let travel = st[c].zs - st[c].zu;
+                self.part[c].add::<WK>(&sh[c], &r[c], force, travel, wgt);
+            }
+            if fold {
+                self.acc[c].fold::<WK>(&mut self.part[c]);
+            }
         }
-        if fold {
-            self.acc.fold::<WK>(&mut self.part);
+        if B::MOTION {
+            let m = self.body.motion(r);
+            let seat = weighted::<P, WK>(&self.wk, &mut self.motion.wk_state, m.seat);
+            if let Some(wgt) = self.wgt {
+                self.motion.add::<WK>(&m, seat, wgt);
+            }
+            if fold {
+                self.motion.fold::<WK>();
+            }
         }
     }
 
     /// A node's metrics, the branch on the metric set taken once per node.
     #[inline(always)]
-    fn add_node(&mut self, sh: &Shared<P::Scalar>, st: &State<P>, r: &Rates<P>, fold: bool) {
+    fn add_node(
+        &mut self,
+        sh: &[Shared<P::Scalar>; N],
+        st: &[State<P>; N],
+        r: &[Rates<P>; N],
+        fold: bool,
+    ) {
         if self.weighing {
             self.add::<true>(sh, st, r, fold);
         } else {
@@ -439,56 +505,191 @@ impl<P: Pack> Sums<P> {
     /// The last node (weight 1/2), then every sum folded. Inlined like every use of the sums,
     /// so that they stay in registers through the loop (a call taking them cost W1 exact-w 5 %).
     #[inline(always)]
-    fn last(mut self, sh: &Shared<P::Scalar>, st: &State<P>, r: &Rates<P>) -> Accumulator<P> {
+    fn last(
+        mut self,
+        sh: &[Shared<P::Scalar>; N],
+        st: &[State<P>; N],
+        r: &[Rates<P>; N],
+    ) -> ([Accumulator<P>; N], MotionSums<P>) {
         self.wgt = Some(P::Scalar::of(0.5));
         self.add_node(sh, st, r, true);
-        self.acc
+        (self.acc, self.motion)
     }
 }
 
-impl<P: Pack> Nodes<P> for Sums<P> {
+impl<P: Pack, B: Body<P::Scalar, N>, const N: usize> Nodes<P, N> for Sums<P, B, N> {
     #[inline(always)]
-    fn node(&mut self, sh: &Shared<P::Scalar>, n: usize, st: &State<P>, r: &Rates<P>) {
+    fn node(
+        &mut self,
+        sh: &[Shared<P::Scalar>; N],
+        n: usize,
+        st: &[State<P>; N],
+        r: &[Rates<P>; N],
+    ) {
         self.add_node(sh, st, r, n % FOLD == FOLD - 1);
     }
 }
 
-/// Integrates one pack of trajectories over `grid`: lane l has the design `lanes[l]` and reads
-/// its road `roads[l]`, which holds z_r at every half step (2 · total steps + 1 samples, m).
-/// Both slices hold exactly `P::LANES` entries. With [`MetricSet::All`] m_s z̈_s, the force J1
-/// reads, runs through the Wk cascade at every node, the warm-up's included, from rest (Wk is
-/// linear: the weighted force is m_s times the weighted z̈_s, and one multiply per node less);
-/// without it the cascade is skipped. The sums of each [`FOLD`] nodes are folded into the
-/// compensated sums after the block's last node (n % FOLD = FOLD - 1) and at the end. The
-/// shader's `integrate` loops over the same nodes with `Grid::weight` per node.
+/// The sums of a body's own motion (heave, pitch, the seat's Wk-weighted acceleration), kept
+/// as the corners' are: plain over [`FOLD`] nodes, folded into compensated sums.
+#[derive(Clone, Copy, Debug)]
+pub struct MotionSums<P> {
+    /// Heave z̈ (m/s)², pitch θ̈ (rad/s²)², the seat's Wk-weighted z̈_s (m/s²)².
+    pub acc: [[P; 2]; 3],
+    part: [P; 3],
+    wk_state: WkState<P>,
+}
+
+impl<P: Pack> MotionSums<P> {
+    fn zero() -> Self {
+        let z = P::splat(P::Scalar::zero());
+        MotionSums {
+            acc: [[z; 2]; 3],
+            part: [z; 3],
+            wk_state: WkState::at_rest(),
+        }
+    }
+
+    #[inline(always)]
+    fn add<const WK: bool>(&mut self, m: &Motion<P>, seat: P, wgt: P::Scalar) {
+        let w = P::splat(wgt);
+        self.part[0] = (w * m.heave).mul_add(m.heave, self.part[0]);
+        self.part[1] = (w * m.pitch).mul_add(m.pitch, self.part[1]);
+        if WK {
+            self.part[2] = (w * seat).mul_add(seat, self.part[2]);
+        }
+    }
+
+    #[inline(always)]
+    fn fold<const WK: bool>(&mut self) {
+        let sums = if WK { 3 } else { 2 };
+        for k in 0..sums {
+            kahan(&mut self.acc[k], self.part[k]);
+        }
+        self.part = [P::splat(P::Scalar::zero()); 3];
+    }
+
+    /// Lane l's RMS heave (m/s²), pitch (rad/s²) and seat a_w (m/s²; NaN without the Wk
+    /// cascade) over `grid`'s measured steps.
+    pub fn rms(&self, l: usize, set: MetricSet, grid: &Grid) -> [f64; 3] {
+        let n = grid.steps as f64;
+        let rms = |k: usize| (self.acc[k][0].lane(l).to_f64() / n).sqrt();
+        let seat = match set {
+            MetricSet::All => rms(2),
+            MetricSet::Unweighted => f64::NAN,
+        };
+        [rms(0), rms(1), seat]
+    }
+}
+
+/// What one lane of a block measured: each corner's sums and end state, and the body's motion.
+pub struct LaneSums<'a, P: Pack, const N: usize> {
+    pub corners: &'a [Accumulator<P>; N],
+    pub ends: &'a [State<P>; N],
+    pub motion: &'a MotionSums<P>,
+    pub lane: usize,
+}
+
+/// What a vehicle's lane measured, as the vehicle reports it: the quarter car's [`Metrics`], the
+/// half car's [`HalfCarMetrics`].
+pub trait Measure<T: Real, const N: usize>: Body<T, N> {
+    type Metrics: Copy + Send + Default + 'static;
+    fn metrics<P: Pack<Scalar = T>>(
+        &self,
+        set: MetricSet,
+        grid: &Grid,
+        sh: &[Shared<T>; N],
+        sums: &LaneSums<P, N>,
+    ) -> Self::Metrics;
+}
+
+impl<P: Pack, const N: usize> LaneSums<'_, P, N> {
+    /// Corner c's metrics as a quarter car's: m_s (kg, as the kernel holds it) turns its
+    /// weighted force into a_w.
+    fn corner(&self, c: usize, set: MetricSet, grid: &Grid, sh: &Shared<P::Scalar>) -> Metrics {
+        self.corners[c].lane(self.lane).metrics_of(
+            set,
+            grid,
+            &self.ends[c].lane(self.lane),
+            sh.sprung_mass.to_f64(),
+        )
+    }
+}
+
+impl<T: Real> Measure<T, 1> for Alone {
+    type Metrics = Metrics;
+    fn metrics<P: Pack<Scalar = T>>(
+        &self,
+        set: MetricSet,
+        grid: &Grid,
+        sh: &[Shared<T>; 1],
+        sums: &LaneSums<P, 1>,
+    ) -> Metrics {
+        sums.corner(0, set, grid, &sh[0])
+    }
+}
+
+impl<T: Real> Measure<T, 2> for RigidBody<T> {
+    type Metrics = HalfCarMetrics;
+    fn metrics<P: Pack<Scalar = T>>(
+        &self,
+        set: MetricSet,
+        grid: &Grid,
+        sh: &[Shared<T>; 2],
+        sums: &LaneSums<P, 2>,
+    ) -> HalfCarMetrics {
+        let axles = std::array::from_fn(|c| sums.corner(c, set, grid, &sh[c]));
+        let [heave, pitch, seat] = sums.motion.rms(sums.lane, set, grid);
+        HalfCarMetrics::new(axles, heave, pitch, seat)
+    }
+}
+
+/// Integrates one pack of trajectories of a vehicle of `N` corners joined by `body` over
+/// `grid`: lane l has the corner designs `lanes[l]` and reads under corner c the road
+/// `roads[l][c]`, which holds z_r at every half step (2 · total steps + 1 samples, m). Both
+/// slices hold exactly `P::LANES` entries. With [`MetricSet::All`] each corner's J1 force runs
+/// through the Wk cascade at every node, the warm-up's included, from rest (Wk is linear: the
+/// weighted force is the corner mass times the weighted acceleration, and one multiply per node
+/// less), and so does the body's seat acceleration; without it the cascades are skipped. The
+/// sums of each [`FOLD`] nodes are folded into the compensated sums after the block's last node
+/// (n % FOLD = FOLD - 1) and at the end. The shader's `integrate` loops over the same nodes with
+/// `Grid::weight` per node.
 #[inline(always)]
-pub fn integrate_block<P: Pack, S: Stepper>(
+pub fn integrate_block<P: Pack, S: Stepper, B: Measure<P::Scalar, N>, const N: usize>(
     stepper: S,
-    sh: &Shared<P::Scalar>,
-    lanes: &[Lane<P::Scalar>],
-    roads: &[&[f64]],
+    body: &B,
+    sh: &[Shared<P::Scalar>; N],
+    lanes: &[[Lane<P::Scalar>; N]],
+    roads: &[[&[f64]; N]],
     grid: &Grid,
     set: MetricSet,
-) -> Vec<Metrics> {
+) -> Vec<B::Metrics> {
     assert!(lanes.len() == P::LANES && roads.len() == P::LANES);
     let total = grid.total_steps() as usize;
-    for road in roads {
+    for road in roads.iter().flatten() {
         assert_eq!(
             road.len(),
             2 * total + 1,
             "road samples do not match the grid"
         );
     }
-    let ln = Lane::<P>::pack(|l| lanes[l]);
-    let mut run = Run::new(stepper, sh, ln, BlockRoads::<P>::new(roads), grid);
+    let ln: [Lane<P>; N] = std::array::from_fn(|c| Lane::<P>::pack(|l| lanes[l][c]));
+    let corner_roads = CornerRoads {
+        corners: std::array::from_fn(|c| {
+            BlockRoads::<P>::new(&roads.iter().map(|r| r[c]).collect::<Vec<_>>())
+        }),
+    };
+    let mut run = Run::new(stepper, *body, sh, ln, corner_roads, grid);
     let warm = grid.warm_steps as usize;
     let first = (warm + 1).min(total);
     let mut sums = Sums {
+        body: *body,
         weighing: set.weighs(),
         wk: Weighting::<P::Scalar>::new(grid.dt),
-        wk_state: WkState::<P>::at_rest(),
-        acc: Accumulator::<P>::zero(),
-        part: Partial::<P>::zero(),
+        wk_state: [WkState::<P>::at_rest(); N],
+        acc: [Accumulator::<P>::zero(); N],
+        part: [Partial::<P>::zero(); N],
+        motion: MotionSums::zero(),
         wgt: None,
     };
     run.steps(sh, 0..warm, &mut sums);
@@ -498,11 +699,16 @@ pub fn integrate_block<P: Pack, S: Stepper>(
     run.steps(sh, first..total, &mut sums);
     let r = run.last(sh, total, &mut NoNodes);
     let st = run.st;
-    let acc = sums.last(sh, &st, &r);
+    let (acc, motion) = sums.last(sh, &st, &r);
     (0..P::LANES)
-        .map(|l| {
-            acc.lane(l)
-                .metrics_of(set, grid, &st.lane(l), sh.sprung_mass.to_f64())
+        .map(|lane| {
+            let sums = LaneSums {
+                corners: &acc,
+                ends: &st,
+                motion: &motion,
+                lane,
+            };
+            body.metrics(set, grid, sh, &sums)
         })
         .collect()
 }
@@ -510,9 +716,16 @@ pub fn integrate_block<P: Pack, S: Stepper>(
 /// Nodes nobody reads.
 struct NoNodes;
 
-impl<P: Pack> Nodes<P> for NoNodes {
+impl<P: Pack, const N: usize> Nodes<P, N> for NoNodes {
     #[inline(always)]
-    fn node(&mut self, _sh: &Shared<P::Scalar>, _n: usize, _st: &State<P>, _r: &Rates<P>) {}
+    fn node(
+        &mut self,
+        _sh: &[Shared<P::Scalar>; N],
+        _n: usize,
+        _st: &[State<P>; N],
+        _r: &[Rates<P>; N],
+    ) {
+    }
 }
 
 #[cfg(test)]
@@ -548,16 +761,12 @@ mod tests {
         let sh = Shared::<f32>::new(&car, &damper);
         let lane = Lane::<f32>::new(Model::Mr, &damper, &Design::default().with_ks(18_000.0));
         let stepper = MrRk4::<crate::sim::kernel::FixedDamper>::default();
-        let got =
-            integrate_block::<f32, _>(stepper, &sh, &[lane], &[&road], &grid, MetricSet::All)[0];
-        let unweighted = integrate_block::<f32, _>(
-            stepper,
-            &sh,
-            &[lane],
-            &[&road],
-            &grid,
-            MetricSet::Unweighted,
-        )[0];
+        let block = |set| {
+            let roads = [[road.as_slice()]];
+            integrate_block::<f32, _, _, 1>(stepper, &Alone, &[sh], &[[lane]], &roads, &grid, set)
+                [0]
+        };
+        let (got, unweighted) = (block(MetricSet::All), block(MetricSet::Unweighted));
 
         let z = |k: usize| road[k] as f32;
         let wk = Weighting::<f32>::new(grid.dt);
@@ -572,7 +781,7 @@ mod tests {
         };
         for n in 0..total {
             let zr = [z(2 * n), z(2 * n + 1), z(2 * n + 2)];
-            let (next, r) = stepper.step(&sh, &lane, &st, zr, grid.dt as f32);
+            let (next, r) = stepper.step_quarter_car(&sh, &lane, &st, zr, grid.dt as f32);
             let weighted = weigh(&wk, &mut wk_state, r.sprung_force);
             add(&r, weighted, st.zs - st.zu, grid.weight(n as u64));
             st = next;

@@ -9,7 +9,7 @@ use super::simd::{exp2_nonpos, Pack};
 use super::wgsl::wgsl_struct;
 use super::Real;
 use crate::model::spencer::Semiactive;
-use crate::model::{iso2631, BoucWen, ControlLaw, Design, Model, QuarterCar};
+use crate::model::{iso2631, BoucWen, ControlLaw, Design, HalfCar, Model, QuarterCar};
 use num_traits::{Float, One, Zero};
 
 wgsl_struct! {
@@ -673,6 +673,144 @@ pub fn short_slip<P: Pack>(sh: &Shared<P::Scalar>, w0: P, ds: P) -> P {
     (g * ds).mul_add(all::<P>(P::Scalar::one()) - b * w0 * ds, w0)
 }
 
+/// `[f(0), f(1), .., f(N - 1)]` for an expression in the corner index `$c`, written out as a
+/// loop rather than a closure: closures are not inlined into the vector code.
+macro_rules! per_corner {
+    ($n:expr, $c:ident => $e:expr) => {{
+        let $c = 0;
+        let mut out = [$e; $n];
+        for $c in 1..$n {
+            out[$c] = $e;
+        }
+        out
+    }};
+}
+pub(crate) use per_corner;
+
+/// How a vehicle's corners share its body. Each corner's rates are first computed as a quarter
+/// car's ([`Stepper::rates`], its `sprung_force` the corner suspension's upward force on the
+/// body); `couple` then makes them the vehicle's. The quarter car's one corner is its body
+/// ([`Alone`]); the half car's corners carry one rigid body ([`RigidBody`]), and a full car
+/// would be four corners on one.
+pub trait Body<T: Real, const N: usize>: Copy + Send + Sync + 'static {
+    /// Whether the body moves in ways of its own that the metrics measure (heave, pitch, a
+    /// seat): without, the sums skip them at compile time.
+    const MOTION: bool = false;
+    fn couple<P: Pack<Scalar = T>>(&self, r: &mut [Rates<P>; N]);
+    /// The body's own motion at a node, from the coupled rates.
+    #[inline(always)]
+    fn motion<P: Pack<Scalar = T>>(&self, _r: &[Rates<P>; N]) -> Motion<P> {
+        let zero = all::<P>(T::zero());
+        Motion {
+            heave: zero,
+            pitch: zero,
+            seat: zero,
+        }
+    }
+}
+
+/// A body's own accelerations at a node.
+#[derive(Clone, Copy, Debug)]
+pub struct Motion<P> {
+    /// Heave of the centre of mass z̈, m/s².
+    pub heave: P,
+    /// Pitch θ̈ (nose up), rad/s².
+    pub pitch: P,
+    /// The seat's z̈ + d_s θ̈, m/s².
+    pub seat: P,
+}
+
+/// The quarter car: the body is the corner's sprung mass, whose rates are already the car's.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Alone;
+
+impl<T: Real> Body<T, 1> for Alone {
+    #[inline(always)]
+    fn couple<P: Pack<Scalar = T>>(&self, _r: &mut [Rates<P>; 1]) {}
+}
+
+/// A rigid body over the two corners of a half car (MODEL.md §9), in the kernel's float type.
+/// A full car's would be the same over four.
+#[derive(Clone, Copy, Debug)]
+pub struct RigidBody<T> {
+    /// The body's mobility c_ij = 1/m_b + x_i x_j / I_p (1/kg): the acceleration of the body
+    /// above corner i per unit upward force at corner j ([`HalfCar::mobility`]).
+    pub mobility: [[T; 2]; 2],
+    /// The static corner masses m_i (kg): J1's force at corner i is m_i z̈_bi.
+    pub corner_mass: [T; 2],
+    /// Heave, pitch and the seat's acceleration as combinations of the body's accelerations
+    /// above the corners (the body is rigid): z̈ = Σ_i heave_i z̈_bi, and so on.
+    pub heave: [T; 2],
+    pub pitch: [T; 2],
+    pub seat: [T; 2],
+}
+
+impl<T: Real> RigidBody<T> {
+    pub fn new(car: &HalfCar) -> Self {
+        let [xf, xr] = car.axles.map(|axle| axle.position);
+        let l = xf - xr;
+        // z_bi = z + x_i θ, solved for z and θ.
+        let heave = [-xr / l, xf / l];
+        let pitch = [1.0 / l, -1.0 / l];
+        let d = car.seat_offset;
+        let seat = [heave[0] + d * pitch[0], heave[1] + d * pitch[1]];
+        RigidBody {
+            mobility: car.mobility().map(|row| row.map(T::of)),
+            corner_mass: car.corner_masses().map(T::of),
+            heave: heave.map(T::of),
+            pitch: pitch.map(T::of),
+            seat: seat.map(T::of),
+        }
+    }
+}
+
+impl<T: Real> Body<T, 2> for RigidBody<T> {
+    const MOTION: bool = true;
+
+    /// z̈_bi = Σ_j c_ij f_j from the corners' upward forces f_j; J1's force is m_i z̈_bi.
+    #[inline(always)]
+    fn couple<P: Pack<Scalar = T>>(&self, r: &mut [Rates<P>; 2]) {
+        let force = [r[0].sprung_force, r[1].sprung_force];
+        for (i, ri) in r.iter_mut().enumerate() {
+            let c = self.mobility[i];
+            let acc = all::<P>(c[0]).mul_add(force[0], all::<P>(c[1]) * force[1]);
+            ri.d.vs = acc;
+            ri.sprung_force = all::<P>(self.corner_mass[i]) * acc;
+        }
+    }
+
+    #[inline(always)]
+    fn motion<P: Pack<Scalar = T>>(&self, r: &[Rates<P>; 2]) -> Motion<P> {
+        let of = |k: [T; 2]| all::<P>(k[0]).mul_add(r[0].d.vs, all::<P>(k[1]) * r[1].d.vs);
+        Motion {
+            heave: of(self.heave),
+            pitch: of(self.pitch),
+            seat: of(self.seat),
+        }
+    }
+}
+
+/// Every corner's rates at states `s` on road heights `zr`, coupled through the body.
+#[inline(always)]
+pub(crate) fn corner_rates<P: Pack, S: Stepper, B: Body<P::Scalar, N>, const N: usize>(
+    stepper: &S,
+    body: &B,
+    sh: &[Shared<P::Scalar>; N],
+    ln: &[Lane<P>; N],
+    s: &[State<P>; N],
+    zr: [P; N],
+) -> [Rates<P>; N] {
+    let mut r = per_corner!(N, c => stepper.rates(&sh[c], &ln[c], &s[c], zr[c]));
+    body.couple(&mut r);
+    r
+}
+
+/// Every corner's road height at node `k` of a step (0 start, 1 middle, 2 end).
+#[inline(always)]
+fn node<P: Pack, const N: usize>(zr: &[[P; 3]; N], k: usize) -> [P; N] {
+    per_corner!(N, c => zr[c][k])
+}
+
 /// A state advanced by `h` times the rates; the held command is carried, and the coil of a
 /// stepper without one is left alone (at compile time).
 #[inline(always)]
@@ -740,10 +878,24 @@ pub trait Stepper: Copy + Send + Sync + 'static {
     const COIL: bool = false;
     fn rates<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>, zr: P)
         -> Rates<P>;
-    /// Road heights at the step's start, middle and end; step h (s). Classic RK4 of
+    /// One step of every corner of a vehicle whose corners share `body`: road heights at the
+    /// step's start, middle and end (per corner); step h (s). Classic RK4 of
     /// [`Stepper::rates`] unless the stepper has its own scheme.
     #[inline(always)]
-    fn step<P: Pack>(
+    fn step<P: Pack, B: Body<P::Scalar, N>, const N: usize>(
+        &self,
+        body: &B,
+        sh: &[Shared<P::Scalar>; N],
+        ln: &[Lane<P>; N],
+        s: &[State<P>; N],
+        zr: [[P; 3]; N],
+        h: P::Scalar,
+    ) -> ([State<P>; N], [Rates<P>; N]) {
+        rk4(*self, body, sh, ln, s, zr, h)
+    }
+    /// One step of a quarter car: one corner, its own body ([`Stepper::step`] with [`Alone`]).
+    #[inline(always)]
+    fn step_quarter_car<P: Pack>(
         &self,
         sh: &Shared<P::Scalar>,
         ln: &Lane<P>,
@@ -751,7 +903,9 @@ pub trait Stepper: Copy + Send + Sync + 'static {
         zr: [P; 3],
         h: P::Scalar,
     ) -> (State<P>, Rates<P>) {
-        rk4(*self, sh, ln, s, zr, h)
+        let sh = std::array::from_ref(sh);
+        let ([next], [r]) = self.step(&Alone, sh, std::array::from_ref(ln), &[*s], [zr], h);
+        (next, r)
     }
     /// The state at rest with any internal state settled (the coil at its command).
     #[inline(always)]
@@ -803,25 +957,32 @@ pub struct MrExactW<const BACK_TANH: bool, D = FixedDamper> {
     pub damper: D,
 }
 
-/// Classic RK4 of a stepper's rates. (Rates come through the trait, not a closure: closures are
-/// not inlined into the vector code.)
+/// Classic RK4 of a stepper's rates, every corner at once. (Rates come through the trait, not a
+/// closure: closures are not inlined into the vector code.)
 #[inline(always)]
-fn rk4<P: Pack, S: Stepper>(
+fn rk4<P: Pack, S: Stepper, B: Body<P::Scalar, N>, const N: usize>(
     stepper: S,
-    sh: &Shared<P::Scalar>,
-    ln: &Lane<P>,
-    s: &State<P>,
-    zr: [P; 3],
+    body: &B,
+    sh: &[Shared<P::Scalar>; N],
+    ln: &[Lane<P>; N],
+    s: &[State<P>; N],
+    zr: [[P; 3]; N],
     h: P::Scalar,
-) -> (State<P>, Rates<P>) {
+) -> ([State<P>; N], [Rates<P>; N]) {
     let half = h * P::Scalar::of(0.5);
-    let r1 = stepper.rates(sh, ln, s, zr[0]);
-    let r2 = stepper.rates(sh, ln, &euler::<P, S>(s, &r1.d, half), zr[1]);
-    let r3 = stepper.rates(sh, ln, &euler::<P, S>(s, &r2.d, half), zr[1]);
-    let r4 = stepper.rates(sh, ln, &euler::<P, S>(s, &r3.d, h), zr[2]);
+    let r1 = corner_rates(&stepper, body, sh, ln, s, node(&zr, 0));
+    let p2 = per_corner!(N, c => euler::<P, S>(&s[c], &r1[c].d, half));
+    let r2 = corner_rates(&stepper, body, sh, ln, &p2, node(&zr, 1));
+    let p3 = per_corner!(N, c => euler::<P, S>(&s[c], &r2[c].d, half));
+    let r3 = corner_rates(&stepper, body, sh, ln, &p3, node(&zr, 1));
+    let p4 = per_corner!(N, c => euler::<P, S>(&s[c], &r3[c].d, h));
+    let r4 = corner_rates(&stepper, body, sh, ln, &p4, node(&zr, 2));
     let sixth = h * P::Scalar::of(1.0 / 6.0);
-    let mean = combine::<P, S>(&r1.d, &r2.d, &r3.d, &r4.d);
-    (euler::<P, S>(s, &mean, sixth), r1)
+    let next = per_corner!(N, c => {
+        let mean = combine::<P, S>(&r1[c].d, &r2[c].d, &r3[c].d, &r4[c].d);
+        euler::<P, S>(&s[c], &mean, sixth)
+    });
+    (next, r1)
 }
 
 /// The predictor of an exact-w stage: the RK4 Euler predictor, with w exact for the slip the
@@ -896,27 +1057,35 @@ impl<const BACK_TANH: bool, D: Damper> Stepper for MrExactW<BACK_TANH, D> {
         self.damper.hold(sh, ln, s)
     }
     #[inline(always)]
-    fn step<P: Pack>(
+    fn step<P: Pack, B: Body<P::Scalar, N>, const N: usize>(
         &self,
-        sh: &Shared<P::Scalar>,
-        ln: &Lane<P>,
-        s: &State<P>,
-        zr: [P; 3],
+        body: &B,
+        sh: &[Shared<P::Scalar>; N],
+        ln: &[Lane<P>; N],
+        s: &[State<P>; N],
+        zr: [[P; 3]; N],
         h: P::Scalar,
-    ) -> (State<P>, Rates<P>) {
+    ) -> ([State<P>; N], [Rates<P>; N]) {
         let half = h * P::Scalar::of(0.5);
-        let r1 = self.rates(sh, ln, s, zr[0]);
-        let p2 = exact_w_stage::<P, Self, BACK_TANH>(sh, s, &r1, half);
-        let r2 = self.rates(sh, ln, &p2, zr[1]);
-        let p3 = exact_w_stage::<P, Self, BACK_TANH>(sh, s, &r2, half);
-        let r3 = self.rates(sh, ln, &p3, zr[1]);
-        let p4 = exact_w_stage::<P, Self, BACK_TANH>(sh, s, &r3, h);
-        let r4 = self.rates(sh, ln, &p4, zr[2]);
+        let r1 = corner_rates(self, body, sh, ln, s, node(&zr, 0));
+        let p2 =
+            per_corner!(N, c => exact_w_stage::<P, Self, BACK_TANH>(&sh[c], &s[c], &r1[c], half));
+        let r2 = corner_rates(self, body, sh, ln, &p2, node(&zr, 1));
+        let p3 =
+            per_corner!(N, c => exact_w_stage::<P, Self, BACK_TANH>(&sh[c], &s[c], &r2[c], half));
+        let r3 = corner_rates(self, body, sh, ln, &p3, node(&zr, 1));
+        let p4 = per_corner!(N, c => exact_w_stage::<P, Self, BACK_TANH>(&sh[c], &s[c], &r3[c], h));
+        let r4 = corner_rates(self, body, sh, ln, &p4, node(&zr, 2));
         let sixth = h * P::Scalar::of(1.0 / 6.0);
-        let slip = rk4_sum(r1.slip, r2.slip, r3.slip, r4.slip);
-        let mean = combine::<P, Self>(&r1.d, &r2.d, &r3.d, &r4.d);
-        let mut next = euler::<P, Self>(s, &mean, sixth);
-        next.w = advance_w_reversing::<P, BACK_TANH>(sh, s.w, slip, sixth, r1.slip, r4.slip, h);
+        let next = per_corner!(N, c => {
+            let slip = rk4_sum(r1[c].slip, r2[c].slip, r3[c].slip, r4[c].slip);
+            let mean = combine::<P, Self>(&r1[c].d, &r2[c].d, &r3[c].d, &r4[c].d);
+            let mut next = euler::<P, Self>(&s[c], &mean, sixth);
+            next.w = advance_w_reversing::<P, BACK_TANH>(
+                &sh[c], s[c].w, slip, sixth, r1[c].slip, r4[c].slip, h,
+            );
+            next
+        });
         (next, r1)
     }
 }

@@ -6,7 +6,7 @@
 
 use super::block::{Grid, Nodes, Run};
 use super::dispatch::{StepperKind, WithStepper};
-use super::kernel::{Lane, Rates, Shared, State, Stepper};
+use super::kernel::{Alone, Lane, Rates, Shared, State, Stepper};
 
 /// The car at one node of the time grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -84,7 +84,13 @@ impl Recorder {
 }
 
 impl Nodes<f64> for Recorder {
-    fn node(&mut self, _sh: &Shared<f64>, n: usize, st: &State<f64>, r: &Rates<f64>) {
+    fn node(
+        &mut self,
+        _sh: &[Shared<f64>; 1],
+        n: usize,
+        [st]: &[State<f64>; 1],
+        [r]: &[Rates<f64>; 1],
+    ) {
         if n >= self.first {
             self.push(n, *st, r);
         }
@@ -102,16 +108,18 @@ impl WithStepper for Recording {
             first: self.first,
             nodes: Vec::with_capacity(total + 1 - self.first.min(total)),
         };
+        let sh = [self.shared];
         let mut run = Run::new(
             stepper,
-            &self.shared,
-            self.lane,
+            Alone,
+            &sh,
+            [self.lane],
             self.z.as_slice(),
             &self.grid,
         );
-        run.steps(&self.shared, 0..total, &mut out);
-        let r = run.last(&self.shared, total, &mut out);
-        out.push(total, run.st, &r);
+        run.steps(&sh, 0..total, &mut out);
+        let [r] = run.last(&sh, total, &mut out);
+        out.push(total, run.st[0], &r);
         out.nodes
     }
 }

@@ -85,7 +85,7 @@ fn coil_lag_follows_its_closed_form_after_a_voltage_step() {
     let mut s = stepper.hold(&sh, &ln, State::<f64>::default());
     let mut worst = 0.0f64;
     for n in 1..=500 {
-        s = stepper.step(&sh, &ln, &s, [0.0; 3], h).0;
+        s = stepper.step_quarter_car(&sh, &ln, &s, [0.0; 3], h).0;
         let t = n as f64 * h;
         let exact = volts * (1.0 - (-spencer.eta * t).exp());
         worst = worst.max((s.coil - exact).abs() / volts);
@@ -144,7 +144,7 @@ fn the_controller_holds_its_command_between_samples() {
                 worst = worst.max((s.coil - held).abs() / spencer.v_max);
                 let j = 2 * n as usize;
                 s = stepper
-                    .step(&sh, &ln, &s, [road(j), road(j + 1), road(j + 2)], h)
+                    .step_quarter_car(&sh, &ln, &s, [road(j), road(j + 1), road(j + 2)], h)
                     .0;
             }
             let what = stringify!($variant $stepper);
@@ -257,7 +257,7 @@ fn skyhook_damper_is_dissipative_over_a_cycle() {
         s = stepper.settle(&sh, &ln, s);
         for n in 0..settle + measured {
             s = sampled(stepper, &sh, &ln, s, n as u64, control_period);
-            let (next, r) = stepper.step(
+            let (next, r) = stepper.step_quarter_car(
                 &sh,
                 &ln,
                 &s,

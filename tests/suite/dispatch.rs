@@ -63,7 +63,7 @@ fn every_stepper_kind_resolves_and_the_trace_runs_the_batchs_stepper() {
         let nodes = sc.trace(&design, 0, 0, 1e9).unwrap();
         let grid = sc.grid(20.0);
         assert_eq!(nodes.len() as u64, grid.total_steps() + 1, "{kind:?}");
-        let tyre = sc.car.tyre_stiffness;
+        let tyre = sc.quarter_car().unwrap().tyre_stiffness;
         let road = sc.roads.profile(0).unwrap();
         let j1 = rms(nodes.iter().map(|n| n.sprung_force), grid.steps);
         let j2 = rms(

@@ -200,7 +200,7 @@ fn the_trace_is_the_kernels_trajectory() {
         ..Design::default()
     };
     let nodes = sc.trace(&design, 0, 1, 1e9).unwrap();
-    let sh = Shared::<f64>::new(&sc.car, &sc.damper);
+    let sh = Shared::<f64>::new(sc.quarter_car().unwrap(), &sc.damper);
     let ln = Lane::<f64>::new(Model::Mr, &sc.damper, &design);
     for n in &nodes {
         let s = n.state;

@@ -87,7 +87,10 @@ impl Buffers {
     /// Writes the scenario's `Shared` uniform.
     pub fn write_shared(&self, gpu: &Gpu, prepared: &Prepared, stats: &mut RunStats) {
         let sc = &prepared.scenario;
-        let shared = kernel::Shared::<f32>::new(&sc.car, &sc.damper);
+        let car = sc
+            .quarter_car()
+            .expect("check_items refuses the half car's scenario for its items");
+        let shared = kernel::Shared::<f32>::new(car, &sc.damper);
         gpu.queue
             .write_buffer(&self.shared, 0, bytemuck::bytes_of(&shared));
         stats.bytes_uploaded += SHARED_BYTES;

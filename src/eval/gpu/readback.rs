@@ -134,7 +134,9 @@ impl GpuEvaluator {
         let roads_n = prepared.realisations();
         // m_s as the f32 kernel holds it, so that a_w is the CPU twin's (block.rs divides by
         // `Shared::sprung_mass`).
-        let sprung_mass = f64::from(prepared.scenario.car.sprung_mass as f32);
+        let car = (prepared.scenario.quarter_car())
+            .expect("check_items refuses the half car's scenario for its items");
+        let sprung_mass = f64::from(car.sprung_mass as f32);
         let extra = u64::from(self.config.fault == Some(Fault::ExpectExtraStep));
         let reduced: Vec<(Metrics, bool)> = tracks
             .par_iter()

@@ -345,8 +345,26 @@ impl RoadProfile {
     /// Heights at x = k · step (m) for k = 0..count: the sampling grid of a run, one multiply
     /// per sample (the divide and floor of [`RoadProfile::at`] were most of its cost).
     pub fn sample_uniform(&self, step: f64, count: usize) -> Vec<f64> {
-        let ratio = step / self.spacing;
-        (0..count).map(|k| self.at_cell(k as f64 * ratio)).collect()
+        self.sample_uniform_from(0.0, step, count)
+    }
+
+    /// Heights at x = start + k · step (m) for k = 0..count, `start` >= 0 (any `start` on a
+    /// periodic road: it is read one period on). From 0, exactly [`RoadProfile::sample_uniform`].
+    pub fn sample_uniform_from(&self, start: f64, step: f64, count: usize) -> Vec<f64> {
+        let period = self.cells() as f64 * self.spacing;
+        let start = match self.periodic {
+            true => start.rem_euclid(period),
+            false => start,
+        };
+        let (first, ratio) = (start / self.spacing, step / self.spacing);
+        (0..count)
+            .map(|k| self.at_cell(first + k as f64 * ratio))
+            .collect()
+    }
+
+    /// Whether the road repeats (a harmonic road), so that it can be read at any x.
+    pub fn is_periodic(&self) -> bool {
+        self.periodic
     }
 
     /// Height at s >= 0 grid spacings from the start.

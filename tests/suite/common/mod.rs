@@ -6,7 +6,9 @@ pub mod cli;
 use std::sync::Arc;
 use suspgpu::batch::{Item, Prepared, Scenario};
 use suspgpu::model::road::{Harmonics, PsdConvention};
-use suspgpu::model::{BoucWen, Design, Metrics, Model, QuarterCar, RoadClass, RoadPsd, RoadSet};
+use suspgpu::model::{
+    BoucWen, Design, Metrics, Model, QuarterCar, RoadClass, RoadPsd, RoadSet, Vehicle,
+};
 use suspgpu::sim::Integrator;
 
 /// Paper-PSD random roads of `class`.
@@ -25,7 +27,7 @@ pub fn scenario(
 ) -> Scenario {
     Scenario {
         model,
-        car: QuarterCar::default(),
+        vehicle: Vehicle::QuarterCar(QuarterCar::default()),
         damper: BoucWen::default(),
         speeds: speeds.to_vec(),
         roads,
