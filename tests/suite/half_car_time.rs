@@ -319,3 +319,62 @@ fn a_long_road_in_the_time_domain_matches_the_frequency_domain() {
     }
     eprintln!("long road vs frequency domain: worst relative difference {worst_seen:.1e}");
 }
+
+/// The step study of the MR half car (MODEL.md §12's, reduced): at the default steps, exact-w
+/// at 1e-3 s for the paper's damper and 2.5e-4 s for Spencer's under the passive law, J1 and J2
+/// within 1e-4 of a converged f64 solution (classic RK4 at 5e-6 s), on classes A and C, at 10
+/// and 40 m/s, soft and stiff axles, in f32 and f64.
+#[test]
+fn the_mr_half_car_at_the_default_steps_is_within_1e4_of_a_converged_solution() {
+    let soft_stiff = |front: f64, rear: f64| HalfCarDesign {
+        axles: [
+            Design::default().with_ks(front),
+            Design::default().with_ks(rear),
+        ],
+    };
+    let designs = [soft_stiff(4_000.0, 60_000.0), soft_stiff(60_000.0, 8_000.0)];
+    let dampers = [
+        (BoucWen::default(), None),
+        (
+            Spencer::default().damper(ControlLaw::Passive),
+            Some(ControlLaw::Passive),
+        ),
+    ];
+    let mut worst_seen = 0.0f64;
+    for (damper, law) in dampers {
+        for class in [RoadClass::A, RoadClass::C] {
+            let run = |integrator: Integrator, dt: f64, precision| {
+                let mut sc = half_car_scenario(
+                    HalfCar::default(),
+                    Model::Mr,
+                    damper.clone(),
+                    roads(class, 2, 21),
+                    &[10.0, 40.0],
+                    integrator,
+                    dt,
+                );
+                sc.length = 100.0;
+                CpuEvaluator::new(precision)
+                    .evaluate_half_car(&sc.prepare().unwrap(), &items(&designs, 2), MetricSet::All)
+                    .unwrap()
+            };
+            let reference = run(Integrator::Rk4, 5e-6, Precision::F64);
+            let default = Integrator::ExactW.default_dt(law);
+            for precision in [Precision::F32, Precision::F64] {
+                let got = run(Integrator::ExactW, default, precision);
+                for (g, r) in got.iter().zip(&reference) {
+                    assert!(!g.car.failed && !r.car.failed);
+                    let e = rel(g.car.j1, r.car.j1).max(rel(g.car.j2, r.car.j2));
+                    worst_seen = worst_seen.max(e);
+                    assert!(
+                        e < 1e-4,
+                        "{law:?} class {class:?} {precision:?}: {e:e}\n{:?}\n{:?}",
+                        g.car,
+                        r.car
+                    );
+                }
+            }
+        }
+    }
+    eprintln!("MR half car, default steps: worst relative error in J1, J2 {worst_seen:.1e}");
+}
