@@ -488,14 +488,19 @@ impl Scenario {
                 }
             }
         }
-        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         Prepared {
-            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+            id: next_id(),
             scenario: self.clone(),
             grids,
             samples,
         }
     }
+}
+
+/// A new [`Prepared::id`].
+fn next_id() -> u64 {
+    static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 /// Half-step samples one road needs over `grids`.
@@ -583,6 +588,35 @@ impl Prepared {
     /// Road samples under corner `corner` as `[speed][road]`.
     pub fn corner_samples(&self, corner: usize) -> &[Vec<Vec<f64>>] {
         &self.samples[corner]
+    }
+
+    /// Corner `corner` of a half car's runs as a quarter car: the corner's quarter car (sprung
+    /// mass m_i, that axle's wheel and tyre) on the very samples that corner reads. At DI = 1
+    /// it is that corner exactly (MODEL.md §9), which is what the half car is checked against.
+    pub fn corner_as_quarter_car(&self, corner: usize) -> Result<Prepared> {
+        let Vehicle::HalfCar(car) = &self.scenario.vehicle else {
+            return Err(Error::invalid(
+                "vehicle",
+                self.scenario.vehicle.kind().name(),
+                "only a half car has corners to take apart",
+            ));
+        };
+        let Some(quarter) = car.corners(&HalfCarDesign::default()).get(corner).cloned() else {
+            return Err(Error::invalid(
+                "corner",
+                corner,
+                "the half car has corners 0 and 1",
+            ));
+        };
+        Ok(Prepared {
+            id: next_id(),
+            scenario: Scenario {
+                vehicle: Vehicle::QuarterCar(quarter),
+                ..self.scenario.clone()
+            },
+            grids: self.grids.clone(),
+            samples: vec![self.samples[corner].clone()],
+        })
     }
 
     /// Realisations prepared (the chunk's).

@@ -173,19 +173,20 @@ pub trait Chassis<const N: usize>: Copy + Send + Sync {
     fn shared<T: Real>(&self, damper: &BoucWen) -> [Shared<T>; N];
 }
 
-/// Whether the blocks of a body get an AVX-512 copy: the quarter car's (the hot path); the
-/// half car's run their AVX2 copy on an AVX-512 CPU until a benchmark shows that a copy pays
-/// (README, "Build cost").
+/// Which vector-unit copies of a body's blocks are compiled (README, "Build cost"): every one
+/// of the quarter car's; of the half car's only the hot path's, AVX2 in f32 of the default
+/// integrator (exact-w) with β = γ, the paper's damper and Spencer's, each copy being twice a
+/// quarter car's. The half car's others (classic RK4, f64) run the fallback.
 pub trait Wide {
-    const AVX512: bool;
+    const EVERY_COPY: bool;
 }
 
 impl Wide for Alone {
-    const AVX512: bool = true;
+    const EVERY_COPY: bool = true;
 }
 
 impl<T> Wide for RigidBody<T> {
-    const AVX512: bool = false;
+    const EVERY_COPY: bool = false;
 }
 
 /// The quarter car: one corner, its own body.
@@ -275,12 +276,12 @@ struct Blocks<S, B: Measure<T, N>, T: Real, const N: usize> {
     narrow: Option<(usize, BlockFn<S, B, T, N>)>,
 }
 
-/// Which blocks get an AVX-512 copy: a copy of the kernel per stepper and pack type is what the
-/// build costs (README, "Build cost"), so only the hot ones have one: f32 (the default) of the
-/// quarter car ([`Wide`]), not the rare steppers (`Stepper::RARE`). The others run their AVX2
-/// copy on an AVX-512 CPU.
+/// Which blocks get a vector-unit copy: a copy of the kernel per stepper and pack type is what
+/// the build costs (README, "Build cost"), so only the hot ones have one ([`Wide`]): AVX-512 for
+/// the quarter car's f32 (the default), not the rare steppers (`Stepper::RARE`), which run their
+/// AVX2 copy on an AVX-512 CPU.
 macro_rules! block_for_units {
-    ($name:ident, $t:ty, $avx512_blocks:expr, $avx512:ty, $avx2:ty, $avx2_module:ident, $portable:ty) => {
+    ($name:ident, $t:ty, $hot:expr, $avx512:ty, $avx2:ty, $avx2_module:ident, $portable:ty) => {
         fn $name<S: Stepper, B: Measure<$t, N> + Wide, const N: usize>(
             units: VectorUnits,
         ) -> Blocks<S, B, $t, N> {
@@ -292,7 +293,7 @@ macro_rules! block_for_units {
             // unit) and the Python extension link.
             #[cfg(all(target_arch = "x86_64", not(test)))]
             {
-                if $avx512_blocks && B::AVX512 && !S::RARE && units == VectorUnits::Avx512 {
+                if $hot && B::EVERY_COPY && !S::RARE && units == VectorUnits::Avx512 {
                     let two: (usize, BlockFn<S, B, $t, N>) = (
                         <Two<$avx512>>::LANES,
                         |st, body, sh, lanes, roads, grid, set| {
@@ -323,7 +324,9 @@ macro_rules! block_for_units {
                     }
                     return one(two);
                 }
-                if units != VectorUnits::Portable {
+                if (B::EVERY_COPY || ($hot && S::EXACT_W && !S::RARE))
+                    && units != VectorUnits::Portable
+                {
                     return one((
                         <Two<$avx2>>::LANES,
                         |st, body, sh, lanes, roads, grid, set| {

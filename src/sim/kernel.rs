@@ -876,6 +876,8 @@ pub trait Stepper: Copy + Send + Sync + 'static {
     const RARE: bool = false;
     /// Whether the damper has a coil and a controller ([`Damper::COIL`]).
     const COIL: bool = false;
+    /// Whether this is the default integrator's stepper (exact-w), the hot path.
+    const EXACT_W: bool = false;
     fn rates<P: Pack>(&self, sh: &Shared<P::Scalar>, ln: &Lane<P>, s: &State<P>, zr: P)
         -> Rates<P>;
     /// One step of every corner of a vehicle whose corners share `body`: road heights at the
@@ -1037,6 +1039,7 @@ impl<D: Damper> Stepper for MrRk4<D> {
 impl<const BACK_TANH: bool, D: Damper> Stepper for MrExactW<BACK_TANH, D> {
     const LONG_CHAINS: bool = true;
     const RARE: bool = BACK_TANH;
+    const EXACT_W: bool = true;
     const COIL: bool = D::COIL;
     #[inline(always)]
     fn rates<P: Pack>(

@@ -1,11 +1,11 @@
 //! The half car in the time domain (MODEL.md §9) against independent computations: at dynamic
 //! index 1 each corner is a quarter car of its corner mass on its own road (the front's at x,
-//! the rear's at x − L), and over whole road periods in steady state the linear half car's mean
+//! the rear's at x − L; `Prepared::corner_as_quarter_car`), and over whole road periods in steady state the linear half car's mean
 //! squares are the frequency domain's sum over the harmonics.
 
 use crate::common::roads;
 use std::sync::Arc;
-use suspgpu::batch::{Item, MetricSet, Prepared, Scenario};
+use suspgpu::batch::{Item, MetricSet, Scenario};
 use suspgpu::eval::cpu::CpuEvaluator;
 use suspgpu::eval::Evaluator;
 use suspgpu::model::frequency::FreqSum;
@@ -16,9 +16,6 @@ use suspgpu::model::{
     BoucWen, ControlLaw, Design, HalfCarMetrics, Metrics, Model, RoadClass, RoadSet, Spencer,
     Vehicle, Weights,
 };
-use suspgpu::sim::block::integrate_block;
-use suspgpu::sim::dispatch::{StepperKind, WithStepper};
-use suspgpu::sim::kernel::{Alone, Lane, Shared, Stepper};
 use suspgpu::sim::{Integrator, Precision};
 
 /// Front and rear designs that differ in every gene a model reads.
@@ -83,40 +80,6 @@ fn items(designs: &[HalfCarDesign], speeds: usize) -> Vec<Item<HalfCarDesign>> {
     (0..speeds)
         .flat_map(|speed| designs.iter().map(move |&design| Item { design, speed }))
         .collect()
-}
-
-/// One corner of a prepared half car run as a quarter car: the corner's sprung mass, wheel
-/// and tyre, its design, on the very samples the half car read under that corner.
-struct Corner<'a> {
-    prepared: &'a Prepared,
-    corner: usize,
-    speed: usize,
-    road: usize,
-    design: Design,
-}
-
-impl WithStepper for Corner<'_> {
-    type Output = Metrics;
-
-    fn run<S: Stepper>(self, stepper: S) -> Metrics {
-        let sc = &self.prepared.scenario;
-        let Vehicle::HalfCar(car) = &sc.vehicle else {
-            unreachable!("a half car scenario")
-        };
-        let quarter = car.corners(&HalfCarDesign::default())[self.corner].clone();
-        let sh = [Shared::<f64>::new(&quarter, &sc.damper)];
-        let lane = [Lane::<f64>::new(sc.model, &sc.damper, &self.design)];
-        let road = [self.prepared.corner_samples(self.corner)[self.speed][self.road].as_slice()];
-        integrate_block::<f64, S, Alone, 1>(
-            stepper,
-            &Alone,
-            &sh,
-            &[lane],
-            &[road],
-            &self.prepared.grids[self.speed],
-            MetricSet::All,
-        )[0]
-    }
 }
 
 /// |a/b − 1|, 0 where both are 0.
@@ -196,19 +159,19 @@ fn half_car_with_unit_dynamic_index_is_two_quarter_cars_in_the_time_domain() {
         let got = CpuEvaluator::new(Precision::F64)
             .evaluate_half_car(&prepared, &items, MetricSet::All)
             .unwrap();
-        let kind = StepperKind::of(model, &prepared.scenario.damper, integrator);
+        let corners = [FRONT, REAR].map(|c| prepared.corner_as_quarter_car(c).unwrap());
         for (i, item) in items.iter().enumerate() {
             for road in 0..2 {
                 let m: &HalfCarMetrics = &got[i * 2 + road];
                 assert!(!m.car.failed && m.car.j1 > 0.0, "{name}: failed");
                 for corner in [FRONT, REAR] {
-                    let want = kind.with(Corner {
-                        prepared: &prepared,
-                        corner,
-                        speed: item.speed,
-                        road,
+                    let quarter = Item {
                         design: item.design.axles[corner],
-                    });
+                        speed: item.speed,
+                    };
+                    let want = CpuEvaluator::new(Precision::F64)
+                        .evaluate(&corners[corner], &[quarter])
+                        .unwrap()[road];
                     let e = worst(&m.axles[corner], &want);
                     worst_seen = worst_seen.max(e);
                     assert!(
