@@ -13,14 +13,18 @@ use crate::model::semiactive::unread;
 use crate::model::space::DesignGene;
 use crate::model::stability;
 use crate::model::{
-    BoucWen, ControlLaw, Design, Model, Objective, Parameter, QuarterCar, RoadClass, RoadPsd,
-    RoadSet, Spencer, Weights,
+    BoucWen, ControlLaw, Design, HalfCar, Model, Objective, Parameter, QuarterCar, RoadClass,
+    RoadPsd, RoadSet, Spencer, VehicleKind, Weights,
 };
 use crate::optim::{BrentConfig, GaConfig, Nsga2Config, OptimizerKind};
 use crate::sim::{Integrator, Precision};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::sync::Arc;
+
+mod vehicle;
+pub use vehicle::{half_car_example, AxleSettings, HalfCarSettings};
+use vehicle::{half_car_table, is_default};
 
 /// `control` as text: a law, a comma list of laws or `all`; written as a comma list.
 pub mod laws_text {
@@ -319,7 +323,16 @@ impl IntegrationConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
+    /// Which vehicle runs: the quarter car (`[vehicle]`, the default) or the half car
+    /// (`[half_car]`). Not written at its default, nor is `[half_car]`: a quarter car's
+    /// configuration reads as it did before the half car.
+    #[serde(skip_serializing_if = "is_default")]
+    pub vehicle_kind: VehicleKind,
+    /// The quarter car, and the linear damping c that both kinds use where it is not a gene.
     pub vehicle: QuarterCar,
+    /// The half car, written with a and b as positive distances (`vehicle::HalfCarSettings`).
+    #[serde(with = "half_car_table", skip_serializing_if = "is_default")]
+    pub half_car: HalfCar,
     /// Bouc-Wen parameters in SI units.
     pub damper: Option<BoucWen>,
     /// Bouc-Wen parameters in the paper's per-cm units (converted once, here).
@@ -740,6 +753,9 @@ impl Config {
             });
         }
         self.vehicle.validate()?;
+        if self.vehicle_kind == VehicleKind::HalfCar {
+            self.half_car.validate()?;
+        }
         self.damper()?.validate()?;
         self.weights.validate()?;
         self.search.validate()?;
@@ -762,7 +778,7 @@ impl Config {
                 ));
             }
         }
-        self.refuse_unused(&car_settings(), &[])?;
+        self.refuse_unused_in_car(&[])?;
         let c = &self.study.classic;
         for (name, v) in [
             ("classic mixed", c.mixed),
@@ -877,9 +893,11 @@ impl Config {
     }
 
     /// Refuses a setting of the car every command reads that this configuration does not use
-    /// (`given`: the flags on the command line): `car_settings` lists them.
+    /// (`given`: the flags on the command line): `car_settings` lists them, and every value of
+    /// the vehicle kind that does not run.
     pub fn refuse_unused_in_car(&self, given: &[&str]) -> Result<()> {
-        self.refuse_unused(&car_settings(), given)
+        self.refuse_unused(&car_settings(), given)?;
+        self.refuse_other_vehicle(given)
     }
 
     /// Every shard has work: with more shards than the study has units, some would have none

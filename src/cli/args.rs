@@ -1,10 +1,10 @@
 //! Flags shared by the commands that drive the car over roads; each overrides the config file.
 
-use crate::config::{Config, Speeds};
+use crate::config::{AxleSettings, Config, HalfCarSettings, Speeds};
 use crate::error::{Error, Result};
 use crate::model::objective::Comfort;
 use crate::model::road::{Harmonics, PsdConvention};
-use crate::model::{RoadClass, RoadPsd, Weights};
+use crate::model::{RoadClass, RoadPsd, VehicleKind, Weights};
 use crate::sim::{Integrator, Precision};
 use clap::Args;
 use std::path::PathBuf;
@@ -100,6 +100,10 @@ pub struct PhysicsArgs {
     /// Floating-point precision of the time-domain kernel.
     #[arg(help_heading = "Integration", long, value_enum)]
     pub precision: Option<Precision>,
+    /// The vehicle: the quarter car (--sprung-mass, --unsprung-mass, --tyre-stiffness) or the
+    /// half car in its pitch plane (the "Half car" flags, `[half_car]`).
+    #[arg(help_heading = "Vehicle", long, value_enum, value_name = "KIND")]
+    pub vehicle: Option<VehicleKind>,
     /// Sprung mass m_s, kg.
     #[arg(
         help_heading = "Vehicle",
@@ -134,6 +138,8 @@ pub struct PhysicsArgs {
     )]
     pub damping: Option<f64>,
     #[command(flatten)]
+    pub half_car: HalfCarArgs,
+    #[command(flatten)]
     pub damper: DamperArgs,
     /// Semi-active control law of the MR model: Spencer et al.'s field-dependent damper
     /// (`[spencer]`) commanded by this law instead of the paper's fixed damper: passive,
@@ -162,6 +168,102 @@ pub struct PhysicsArgs {
     /// Wk-weighted RMS acceleration a_w (both N, so the weights keep their meaning).
     #[arg(help_heading = "Setup", long, value_name = "MEASURE")]
     pub comfort: Option<Comfort>,
+}
+
+/// The half car's body and wheels (`--vehicle half-car`), each over the config's `[half_car]`.
+#[derive(Debug, Clone, Default, Args)]
+pub struct HalfCarArgs {
+    /// Body mass m_b (this side of the car), kg [default: 750].
+    #[arg(
+        help_heading = "Half car",
+        long,
+        value_name = "KG",
+        allow_hyphen_values = true
+    )]
+    pub body_mass: Option<f64>,
+    /// Body pitch inertia I_p about its centre of mass G, kg m² [default: 1100].
+    #[arg(
+        help_heading = "Half car",
+        long,
+        value_name = "KG_M2",
+        allow_hyphen_values = true
+    )]
+    pub pitch_inertia: Option<f64>,
+    /// a: from G forward to the front axle, m, > 0 [default: 1.2].
+    #[arg(
+        help_heading = "Half car",
+        long,
+        value_name = "M",
+        allow_hyphen_values = true
+    )]
+    pub front_distance: Option<f64>,
+    /// b: from G back to the rear axle, m, > 0 [default: 1.4].
+    #[arg(
+        help_heading = "Half car",
+        long,
+        value_name = "M",
+        allow_hyphen_values = true
+    )]
+    pub rear_distance: Option<f64>,
+    /// Seat position from G, m, positive ahead: where a_w is measured [default: 0].
+    #[arg(
+        help_heading = "Half car",
+        long,
+        value_name = "M",
+        allow_hyphen_values = true
+    )]
+    pub seat_offset: Option<f64>,
+    /// Front unsprung (wheel) mass, kg [default: 60].
+    #[arg(
+        help_heading = "Half car",
+        long,
+        value_name = "KG",
+        allow_hyphen_values = true
+    )]
+    pub front_unsprung_mass: Option<f64>,
+    /// Rear unsprung (wheel) mass, kg [default: 60].
+    #[arg(
+        help_heading = "Half car",
+        long,
+        value_name = "KG",
+        allow_hyphen_values = true
+    )]
+    pub rear_unsprung_mass: Option<f64>,
+    /// Front tyre stiffness, N/m [default: 200000].
+    #[arg(
+        help_heading = "Half car",
+        long,
+        value_name = "N_PER_M",
+        allow_hyphen_values = true
+    )]
+    pub front_tyre_stiffness: Option<f64>,
+    /// Rear tyre stiffness, N/m [default: 200000].
+    #[arg(
+        help_heading = "Half car",
+        long,
+        value_name = "N_PER_M",
+        allow_hyphen_values = true
+    )]
+    pub rear_tyre_stiffness: Option<f64>,
+}
+
+impl HalfCarArgs {
+    /// The flags as settings over the config's half car.
+    fn settings(&self) -> HalfCarSettings {
+        let axle = |unsprung_mass, tyre_stiffness| AxleSettings {
+            unsprung_mass,
+            tyre_stiffness,
+        };
+        HalfCarSettings {
+            body_mass: self.body_mass,
+            pitch_inertia: self.pitch_inertia,
+            a: self.front_distance,
+            b: self.rear_distance,
+            seat_offset: self.seat_offset,
+            front: axle(self.front_unsprung_mass, self.front_tyre_stiffness),
+            rear: axle(self.rear_unsprung_mass, self.rear_tyre_stiffness),
+        }
+    }
 }
 
 /// The MR damper's modified Bouc-Wen parameters in SI units, each over the config's damper.
@@ -380,6 +482,9 @@ impl PhysicsArgs {
         }
         set(&mut integ.integrator, self.integrator);
         set(&mut integ.precision, self.precision);
+        set(&mut cfg.vehicle_kind, self.vehicle);
+        let half_car = self.half_car.settings();
+        half_car.apply(&mut cfg.half_car);
         set(&mut cfg.vehicle.sprung_mass, self.sprung_mass);
         set(&mut cfg.vehicle.unsprung_mass, self.unsprung_mass);
         set(&mut cfg.vehicle.tyre_stiffness, self.tyre_stiffness);
@@ -389,14 +494,31 @@ impl PhysicsArgs {
             cfg.control = crate::config::laws_text::parse(laws)?;
         }
         set(&mut cfg.spencer.control_period, self.control_period);
-        let given = self.control_period.map(|_| "control-period");
-        cfg.refuse_unused_in_car(given.as_slice())?;
+        cfg.refuse_unused_in_car(&self.car_flags_given(&half_car))?;
         if let Some(w) = self.weights {
             cfg.weights.comfort = w.comfort;
             cfg.weights.road_holding = w.road_holding;
         }
         set(&mut cfg.weights.comfort_measure, self.comfort);
         cfg.validate()
+    }
+}
+
+impl PhysicsArgs {
+    /// The flags given of the settings only some cars use, as
+    /// [`Config::refuse_unused_in_car`] names them (`half_car`: this command line's half-car
+    /// flags).
+    fn car_flags_given(&self, half_car: &HalfCarSettings) -> Vec<&'static str> {
+        let own = [
+            ("sprung-mass", self.sprung_mass),
+            ("unsprung-mass", self.unsprung_mass),
+            ("tyre-stiffness", self.tyre_stiffness),
+            ("control-period", self.control_period),
+        ];
+        let half_car = half_car.values().map(|v| (v.flag, v.value));
+        (own.into_iter().chain(half_car))
+            .filter_map(|(flag, value)| value.map(|_| flag))
+            .collect()
     }
 }
 

@@ -122,6 +122,7 @@ fn check_steps(
 
 pub fn run(a: DriveArgs) -> Result<()> {
     let cfg = load_config(&a.physics)?;
+    super::refuse_half_car(&cfg, "drive")?;
     let schedule = Schedule::read(&a.schedule, a.model)?;
     // Checked and locked before the drive runs, as a study's.
     let folder = a

@@ -11,10 +11,10 @@ use crate::designs::{
 use crate::error::{read_bounded, read_limited, Error, Result, MAX_TABLE_INPUT_BYTES};
 use crate::eval::select::Backend;
 use crate::model::frequency::FreqSum;
-use crate::model::{Design, Model, Parameter, QuarterCar};
+use crate::model::{Design, HalfCarDesign, Model, Parameter, QuarterCar, VehicleKind};
 use crate::output::files::{write_atomic_with, write_error};
 use crate::output::progress::CountBar;
-use crate::output::table::{eval_table, EvalReport};
+use crate::output::table::{eval_table, half_car_eval_table, EvalReport};
 use clap::Args;
 use std::io::{BufWriter, ErrorKind, Write};
 use std::path::{Path, PathBuf};
@@ -29,14 +29,21 @@ pub struct EvalArgs {
     /// Suspension model.
     #[arg(long, value_enum, default_value = "mr")]
     pub model: Model,
-    /// Suspension stiffness k_s, N/m.
-    #[arg(
-        long,
-        default_value_t = 16_000.0,
-        value_name = "N_PER_M",
-        allow_hyphen_values = true
-    )]
-    pub ks: f64,
+    /// Suspension stiffness k_s, N/m [default: 16000].
+    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    pub ks: Option<f64>,
+    /// Half car: front suspension stiffness k_f, N/m [default: 16000].
+    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    pub kf: Option<f64>,
+    /// Half car: rear suspension stiffness k_r, N/m [default: 16000].
+    #[arg(long, value_name = "N_PER_M", allow_hyphen_values = true)]
+    pub kr: Option<f64>,
+    /// Half car: front linear damping c_f, N s/m [default: --c, 1425].
+    #[arg(long, value_name = "NS_PER_M", allow_hyphen_values = true)]
+    pub cf: Option<f64>,
+    /// Half car: rear linear damping c_r, N s/m [default: --c, 1425].
+    #[arg(long, value_name = "NS_PER_M", allow_hyphen_values = true)]
+    pub cr: Option<f64>,
     /// Factor on the MR damper's α, c0 and c1 (MR model) [default: 1].
     #[arg(long, allow_hyphen_values = true)]
     pub damper_scale: Option<f64>,
@@ -65,7 +72,7 @@ pub struct EvalArgs {
     /// (N s/m, default --c; linear model), `damper_scale` (default 1; MR model) and the law's
     /// `voltage`, `control_gain`, `blend` (defaults as their flags'), one design per row; all of
     /// them run as one batch and print one row per (design, speed).
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["ks", "damper_scale", "voltage", "control_gain", "blend", "check_accuracy", "json"])]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["ks", "kf", "kr", "cf", "cr", "damper_scale", "voltage", "control_gain", "blend", "check_accuracy", "json"])]
     pub designs: Option<PathBuf>,
     /// Output of --designs (default csv).
     #[arg(long, value_enum, requires = "designs")]
@@ -238,19 +245,25 @@ fn run_designs(a: &EvalArgs, cfg: &Config, path: &Path) -> Result<()> {
 
 pub fn run(a: EvalArgs) -> Result<()> {
     let cfg: Config = load_config(&a.physics)?;
+    refuse_other_axles(&a, cfg.vehicle_kind)?;
+    if cfg.vehicle_kind == VehicleKind::HalfCar {
+        return run_half_car(&a, &cfg);
+    }
     let flags = design_flags(&a, &cfg)?;
     if let Some(path) = &a.designs {
         return run_designs(&a, &cfg, path);
     }
-    let design = (flags.into_iter()).fold(cfg.vehicle.design(a.ks), |d, (p, v)| d.with(p, v));
+    let ks = a.ks.unwrap_or(Design::default().ks);
+    let design = (flags.into_iter()).fold(cfg.vehicle.design(ks), |d, (p, v)| d.with(p, v));
     design.validate()?;
     let report = match method(&a)? {
         Method::Freq => {
             let roads = &cfg.road;
             EvalReport {
+                vehicle: VehicleKind::QuarterCar,
                 model: a.model,
-                backend: "frequency-domain".into(),
-                device: format!("{:?} band form", a.freq_sum).to_lowercase(),
+                backend: FREQUENCY_DOMAIN.into(),
+                device: band_form(a.freq_sum),
                 results: single::frequency_domain(
                     &cfg.vehicle,
                     &design,
@@ -291,6 +304,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
                 None
             };
             EvalReport {
+                vehicle: VehicleKind::QuarterCar,
                 model: a.model,
                 backend: evaluator.backend().name().into(),
                 device: evaluator.device(),
@@ -303,13 +317,104 @@ pub fn run(a: EvalArgs) -> Result<()> {
         }
     };
     if a.json {
-        super::emit(
-            &(serde_json::to_string_pretty(&report).expect("report serialises")
-                + "
-"),
-        )?;
+        super::emit(&json(&report))?;
     } else {
         super::emit(&eval_table(&report))?;
     }
     Ok(())
+}
+
+/// What the report names as the backend of a frequency-domain eval.
+const FREQUENCY_DOMAIN: &str = "frequency-domain";
+
+/// The frequency-domain form as the report names its device: `continuous band form`.
+fn band_form(form: FreqSum) -> String {
+    format!("{form:?} band form").to_lowercase()
+}
+
+/// The report as `--json` prints it.
+fn json<R: serde::Serialize>(report: &EvalReport<R>) -> String {
+    serde_json::to_string_pretty(report).expect("report serialises") + "\n"
+}
+
+/// Refuses the suspension flags of the other kind's axles: `--ks` sets the quarter car's one
+/// axle, `--kf --kr --cf --cr` the half car's two.
+fn refuse_other_axles(a: &EvalArgs, kind: VehicleKind) -> Result<()> {
+    let (flags, why) = match kind {
+        VehicleKind::QuarterCar => (
+            vec![("kf", a.kf), ("kr", a.kr), ("cf", a.cf), ("cr", a.cr)],
+            "sets an axle of the half car (--vehicle half-car); the quarter car has one: use --ks and --c",
+        ),
+        VehicleKind::HalfCar => (
+            vec![("ks", a.ks)],
+            "is the quarter car's stiffness, and the half car has one per axle: use --kf and --kr",
+        ),
+    };
+    match flags.into_iter().find_map(|(f, v)| v.map(|v| (f, v))) {
+        Some((flag, value)) => Err(Error::invalid(flag, value, why)),
+        None => Ok(()),
+    }
+}
+
+/// The half car's time domain is not in eval yet: the one place that says so.
+fn half_car_method(a: &EvalArgs) -> Result<()> {
+    match method(a)? {
+        Method::Freq => Ok(()),
+        Method::Time => Err(Error::invalid(
+            "method",
+            "time",
+            "the half car's time domain (the MR model, --method time) is not wired into eval yet: use --model linear, which runs in the frequency domain",
+        )),
+    }
+}
+
+/// The half car's design from `--kf --kr --cf --cr`: the classic stiffness and the car's damping
+/// (`--c`) where an axle's flag is not given.
+fn half_car_design(a: &EvalArgs, cfg: &Config) -> Result<HalfCarDesign> {
+    let axle = |ks: Option<f64>, damping: Option<f64>| Design {
+        damping: damping.unwrap_or(cfg.vehicle.damping),
+        ..cfg.vehicle.design(ks.unwrap_or(Design::default().ks))
+    };
+    let design = HalfCarDesign {
+        axles: [axle(a.kf, a.cf), axle(a.kr, a.cr)],
+    };
+    design.validate()?;
+    Ok(design)
+}
+
+/// `eval --vehicle half-car`: one design per axle at every speed, in the frequency domain.
+fn run_half_car(a: &EvalArgs, cfg: &Config) -> Result<()> {
+    half_car_method(a)?;
+    // The linear model reads no other design flag; `--c` is the car's damping already.
+    design_flags(a, cfg)?;
+    if a.designs.is_some() {
+        return Err(Error::invalid(
+            "designs",
+            "with --vehicle half-car",
+            "a design table of the half car (columns kf, kr, cf, cr) is not read yet: give one design by --kf --kr --cf --cr",
+        ));
+    }
+    let design = half_car_design(a, cfg)?;
+    let roads = &cfg.road;
+    let report = EvalReport {
+        vehicle: VehicleKind::HalfCar,
+        model: a.model,
+        backend: FREQUENCY_DOMAIN.into(),
+        device: band_form(a.freq_sum),
+        results: single::half_car_frequency_domain(
+            &cfg.half_car,
+            &design,
+            &roads.spectrum(),
+            &roads.harmonics,
+            &cfg.speeds.values,
+            a.freq_sum,
+            &cfg.weights,
+        )?,
+        accuracy: None,
+        damper_static_preload: None,
+    };
+    match a.json {
+        true => super::emit(&json(&report)),
+        false => super::emit(&half_car_eval_table(&report)),
+    }
 }

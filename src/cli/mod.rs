@@ -86,6 +86,19 @@ pub fn tell(quiet: bool, line: &str) {
     }
 }
 
+/// Refuses the half car in `command`, which does not run it yet (the study, `drive`): it would
+/// run the quarter car under the half car's name.
+pub fn refuse_half_car(cfg: &crate::config::Config, command: &str) -> Result<()> {
+    match cfg.vehicle_kind {
+        crate::model::VehicleKind::QuarterCar => Ok(()),
+        crate::model::VehicleKind::HalfCar => Err(crate::error::Error::invalid(
+            "vehicle",
+            "half-car",
+            &format!("`suspgpu {command}` does not run the half car yet: `suspgpu eval --vehicle half-car --model linear` does"),
+        )),
+    }
+}
+
 /// Parses the command line (exit 2 with clap's message on bad flags) and runs the command.
 pub fn main() -> Result<()> {
     use clap::FromArgMatches;

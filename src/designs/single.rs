@@ -5,9 +5,11 @@ use crate::batch::{Item, Prepared};
 use crate::error::Result;
 use crate::eval::Evaluator;
 use crate::model::frequency::{frequency_domain_summary, FreqSum};
+use crate::model::half_car::frequency::{self as half_car_frequency, AxleSummary};
+use crate::model::half_car::AXLE_NAMES;
 use crate::model::objective::Summary;
 use crate::model::road::Harmonics;
-use crate::model::{Design, QuarterCar, RoadPsd, Weights};
+use crate::model::{Design, HalfCar, HalfCarDesign, QuarterCar, RoadPsd, Weights};
 use serde::Serialize;
 
 /// J1 and J2 of one road realisation.
@@ -113,6 +115,77 @@ pub fn frequency_domain(
                 design,
                 frequency_domain_summary(car, design, psd, harmonics, v, form, weights)?,
             ))
+        })
+        .collect()
+}
+
+/// The result of one half-car design at one speed: the car's J, J1, J2 and a_w at the seat, its
+/// heave and pitch, and each axle's share.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct HalfCarSpeedResult {
+    /// Vehicle speed, m/s.
+    pub speed: f64,
+    /// Front and rear suspension stiffness, N/m.
+    pub kf: f64,
+    pub kr: f64,
+    /// Front and rear linear damping, N s/m.
+    pub cf: f64,
+    pub cr: f64,
+    /// J, J1, J2, a_w at the seat; travel and lift-off of the axle where each is larger.
+    #[serde(flatten)]
+    pub summary: Summary,
+    /// RMS heave acceleration of G, m/s².
+    pub heave_rms: f64,
+    /// RMS pitch acceleration, rad/s².
+    pub pitch_rms: f64,
+    /// Front then rear.
+    pub axles: [AxleResult; 2],
+}
+
+/// One axle's share of a half-car result.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct AxleResult {
+    /// `front` or `rear`.
+    pub axle: &'static str,
+    #[serde(flatten)]
+    pub summary: AxleSummary,
+    /// Ride frequency of the corner, Hz (Olley's flat ride compares rear with front).
+    pub ride_frequency_hz: f64,
+}
+
+/// The half car's `design` at every speed, frequency domain (linear model).
+pub fn half_car_frequency_domain(
+    car: &HalfCar,
+    design: &HalfCarDesign,
+    psd: &RoadPsd,
+    harmonics: &Harmonics,
+    speeds: &[f64],
+    form: FreqSum,
+    weights: &Weights,
+) -> Result<Vec<HalfCarSpeedResult>> {
+    let ride = car.ride_frequencies(design);
+    let [front, rear] = design.axles;
+    speeds
+        .iter()
+        .map(|&v| {
+            let s = half_car_frequency::frequency_domain_summary(
+                car, design, psd, harmonics, v, form, weights,
+            )?;
+            Ok(HalfCarSpeedResult {
+                speed: v,
+                kf: front.ks,
+                kr: rear.ks,
+                cf: front.damping,
+                cr: rear.damping,
+                summary: s.summary,
+                heave_rms: s.heave_rms,
+                pitch_rms: s.pitch_rms,
+                axles: std::array::from_fn(|i| AxleResult {
+                    axle: AXLE_NAMES[i],
+                    summary: s.axles[i],
+                    ride_frequency_hz: ride[i],
+                }),
+            })
         })
         .collect()
 }

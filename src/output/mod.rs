@@ -39,5 +39,10 @@ pub fn commented_default_config(commented: bool) -> String {
         out.push_str(line);
         out.push('\n');
     }
+    out.push_str("\n# The half car (or --vehicle half-car): vehicle_kind at the top of the file, and [half_car]\n# in SI units: masses kg, pitch inertia kg m^2 about the centre of mass G, a and b the\n# distances (> 0, m) from G forward to the front axle and back to the rear axle, seat_offset m\n# ahead of G; each axle's wheel (unsprung mass, tyre stiffness) in its own table. It reads\n# [vehicle] damping, not the quarter car's masses and tyre.\n");
+    for line in crate::config::half_car_example().lines() {
+        out.push_str(format!("# {line}").trim_end());
+        out.push('\n');
+    }
     out
 }

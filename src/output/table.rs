@@ -1,19 +1,24 @@
 //! Readable tables for stdout.
 
-use crate::designs::single::SpeedResult;
+use crate::designs::single::{HalfCarSpeedResult, SpeedResult};
+use crate::model::half_car::{FRONT, REAR};
 use crate::model::iso2631::reaction_text;
-use crate::model::{Model, Parameter};
+use crate::model::{Model, Parameter, VehicleKind};
 use crate::study::objective::AccuracyCheck;
 use serde::Serialize;
 use std::fmt::Write;
 
-/// What `suspgpu eval` reports; its JSON form is the command's `--json` output.
+/// What `suspgpu eval` reports, `R` the result of one speed (the quarter car's or the half
+/// car's); its JSON form is the command's `--json` output.
 #[derive(Debug, Serialize)]
-pub struct EvalReport {
+pub struct EvalReport<R = SpeedResult> {
+    /// Not written for the quarter car, whose report reads as before the half car.
+    #[serde(skip_serializing_if = "is_quarter_car")]
+    pub vehicle: VehicleKind,
     pub model: Model,
     pub backend: String,
     pub device: String,
-    pub results: Vec<SpeedResult>,
+    pub results: Vec<R>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub accuracy: Option<AccuracyCheck>,
     /// MR model: the damper's static preload k1 x0, N (balanced at equilibrium).
@@ -21,10 +26,19 @@ pub struct EvalReport {
     pub damper_static_preload: Option<f64>,
 }
 
+fn is_quarter_car(kind: &VehicleKind) -> bool {
+    *kind == VehicleKind::QuarterCar
+}
+
+/// The first line of an eval table: what ran, and where.
+fn eval_heading<R>(r: &EvalReport<R>) -> String {
+    format!("model {}, {} ({})", r.model.name(), r.backend, r.device)
+}
+
 /// The eval report as an aligned table with units.
 pub fn eval_table(r: &EvalReport) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "model {}, {} ({})", r.model.name(), r.backend, r.device);
+    let _ = writeln!(s, "{}", eval_heading(r));
     let _ = writeln!(
         s,
         "{:>7} {:>9} {:>10} {:>10} {:>10} {:>9} {:>10} {:>9} {:>9} {:>9} {:>8}  a_w [m/s²] (ISO 2631-1 reaction)",
@@ -71,6 +85,63 @@ pub fn eval_table(r: &EvalReport) -> String {
             s,
             "accuracy check: {} trajectories re-run at half the step: max relative change J1 {:.2e}, J2 {:.2e}; {} failed",
             a.trajectories, a.max_rel_change_j1, a.max_rel_change_j2, a.failed
+        );
+    }
+    s
+}
+
+/// The half car's eval report as an aligned table with units: per speed the car's J, J1, J2 and
+/// a_w at the seat, heave and pitch, and per axle (front/rear) the travel, lift-off and ride
+/// frequency.
+pub fn half_car_eval_table(r: &EvalReport<HalfCarSpeedResult>) -> String {
+    const NAMES: [&str; 15] = [
+        "v", "kf", "kr", "J", "J1", "J2", "a_w", "heave", "pitch", "x_f rms", "x_r rms", "lift_f",
+        "lift_r", "f_ride_f", "f_ride_r",
+    ];
+    const UNITS: [&str; 15] = [
+        "[m/s]",
+        "[N/m]",
+        "[N/m]",
+        "[N]",
+        "[N]",
+        "[N]",
+        "[m/s²]",
+        "[m/s²]",
+        "[rad/s²]",
+        "[mm]",
+        "[mm]",
+        "[%]",
+        "[%]",
+        "[Hz]",
+        "[Hz]",
+    ];
+    let mut s = String::new();
+    let _ = writeln!(s, "half car, {}", eval_heading(r));
+    for row in [NAMES, UNITS] {
+        let cells: Vec<String> = row.iter().map(|c| format!("{c:>9}")).collect();
+        let _ = writeln!(s, "{}", cells.join(" "));
+    }
+    for x in &r.results {
+        let m = &x.summary;
+        let (f, b) = (&x.axles[FRONT], &x.axles[REAR]);
+        let _ = writeln!(
+            s,
+            "{:>9.2} {:>9.1} {:>9.1} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.3} {:>9.3}",
+            x.speed,
+            x.kf,
+            x.kr,
+            m.j,
+            m.j1,
+            m.j2,
+            m.a_w,
+            x.heave_rms,
+            x.pitch_rms,
+            f.summary.travel_rms * 1e3,
+            b.summary.travel_rms * 1e3,
+            f.summary.lift_off_fraction * 100.0,
+            b.summary.lift_off_fraction * 100.0,
+            f.ride_frequency_hz,
+            b.ride_frequency_hz,
         );
     }
     s

@@ -14,6 +14,7 @@ mod finite;
 mod folders;
 mod gpu;
 mod half_car;
+mod half_car_cli;
 mod half_car_time;
 mod help;
 mod inputs;
