@@ -4,10 +4,10 @@
 use super::args::{load_config, BackendArgs, PhysicsArgs};
 use crate::batch::Item;
 use crate::config::{describe, laws_text, Config, Method};
-use crate::designs::single;
 use crate::designs::{
     frequency_domain_parts, read_designs, DesignEvaluator, Evaluation, Format, RowWriter,
 };
+use crate::designs::{half_car, single};
 use crate::error::{read_bounded, read_limited, Error, Result, MAX_TABLE_INPUT_BYTES};
 use crate::eval::select::Backend;
 use crate::model::frequency::FreqSum;
@@ -71,7 +71,8 @@ pub struct EvalArgs {
     /// CSV of designs (`-`: standard input): a header of genes `ks` (N/m) and optionally `c`
     /// (N s/m, default --c; linear model), `damper_scale` (default 1; MR model) and the law's
     /// `voltage`, `control_gain`, `blend` (defaults as their flags'), one design per row; all of
-    /// them run as one batch and print one row per (design, speed).
+    /// them run as one batch and print one row per (design, speed). The half car's: `kf`, `kr`
+    /// (N/m) and optionally `cf`, `cr` (N s/m, default --c), in the frequency domain.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["ks", "kf", "kr", "cf", "cr", "damper_scale", "voltage", "control_gain", "blend", "check_accuracy", "json"])]
     pub designs: Option<PathBuf>,
     /// Output of --designs (default csv).
@@ -219,15 +220,41 @@ fn run_designs(a: &EvalArgs, cfg: &Config, path: &Path) -> Result<()> {
     let genes = cfg.genes_read(a.model)?;
     let mut bar = CountBar::designs(a.quiet);
     bar.tell(0, designs.len());
-    let mut write = |out: &mut dyn Write, name: &Path| {
+    write_table(a, |out, name| {
         let mut rows = RowWriter::new(out, a.format.unwrap_or(Format::Csv));
         batches.parts(&designs, &mut |part| {
             (rows.write(&part.rows(&designs, &genes, a.per_road))).map_err(write_error(name))?;
             bar.tell(part.end(), designs.len());
             Ok(())
-        })?;
-        Ok(())
-    };
+        })
+    })
+}
+
+/// `eval --vehicle half-car --designs`: the table (columns kf, kr, cf, cr) in the frequency
+/// domain, its rows written part by part as the quarter car's.
+fn run_half_car_designs(a: &EvalArgs, cfg: &Config, path: &Path) -> Result<()> {
+    let (text, source) = read_input(path)?;
+    let designs = half_car::read_designs(&text, &source, cfg)?;
+    drop(text);
+    let mut bar = CountBar::designs(a.quiet);
+    bar.tell(0, designs.len());
+    write_table(a, |out, name| {
+        let mut rows = RowWriter::new(out, a.format.unwrap_or(Format::Csv));
+        half_car::frequency_domain_parts(cfg, &designs, a.freq_sum, &mut |part, done| {
+            rows.write(&part).map_err(write_error(name))?;
+            bar.tell(done, designs.len());
+            Ok(())
+        })
+    })
+}
+
+/// Writes a design table's results by `write` (into the writer given, named in errors by the
+/// path): into `--out`, which appears only once every part ran, or onto standard output as the
+/// parts come.
+fn write_table(
+    a: &EvalArgs,
+    mut write: impl FnMut(&mut dyn Write, &Path) -> Result<()>,
+) -> Result<()> {
     match &a.out {
         Some(out) => write_atomic_with(out, |file| write(file, out)),
         None => {
@@ -387,12 +414,8 @@ fn run_half_car(a: &EvalArgs, cfg: &Config) -> Result<()> {
     half_car_method(a)?;
     // The linear model reads no other design flag; `--c` is the car's damping already.
     design_flags(a, cfg)?;
-    if a.designs.is_some() {
-        return Err(Error::invalid(
-            "designs",
-            "with --vehicle half-car",
-            "a design table of the half car (columns kf, kr, cf, cr) is not read yet: give one design by --kf --kr --cf --cr",
-        ));
+    if let Some(path) = &a.designs {
+        return run_half_car_designs(a, cfg, path);
     }
     let design = half_car_design(a, cfg)?;
     let roads = &cfg.road;

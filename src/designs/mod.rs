@@ -8,6 +8,7 @@
 //! front where its per-road results exceed [`crate::batch::RESULT_MEMORY`]. [`single`] is one
 //! design at every speed, for `eval`.
 
+pub mod half_car;
 pub mod single;
 
 use crate::batch::{check_results, Chunked, Item, RESULT_MEMORY, TABLE_MEMORY};
@@ -327,24 +328,15 @@ pub fn frequency_domain_parts(
 ) -> Result<()> {
     cfg.validate()?;
     validate(designs)?;
-    let psd = cfg.road.spectrum();
-    psd.validate()?;
-    cfg.road.harmonics.validate()?;
+    let psd = checked_spectrum(cfg)?;
+    let h = &cfg.road.harmonics;
     let speeds = &cfg.speeds.values;
-    let chunk = (FREQ_CHUNK_ITEMS / speeds.len().max(1)).max(1);
-    for (i, part) in designs.chunks(chunk).enumerate() {
-        let summaries = part
-            .par_iter()
-            .flat_map_iter(|d| {
-                speeds.iter().map(|&v| {
-                    let h = &cfg.road.harmonics;
-                    crate::signal::check()?;
-                    frequency_domain_summary(&cfg.vehicle, d, &psd, h, v, form, &cfg.weights)
-                })
-            })
-            .collect::<Result<_>>()?;
+    let summary = |d: &Design, v: f64| {
+        frequency_domain_summary(&cfg.vehicle, d, &psd, h, v, form, &cfg.weights)
+    };
+    frequency_parts(designs, speeds, summary, |first, summaries| {
         let evaluation = Evaluation {
-            first: i * chunk,
+            first,
             speeds: speeds.clone(),
             roads: 0,
             weights: cfg.weights,
@@ -352,7 +344,39 @@ pub fn frequency_domain_parts(
             per_road: Vec::new(),
         };
         evaluation.require(designs, Model::Linear)?;
-        each(evaluation)?;
+        each(evaluation)
+    })
+}
+
+/// The road PSD of `cfg`'s frequency domain, checked with its harmonics.
+fn checked_spectrum(cfg: &Config) -> Result<crate::model::RoadPsd> {
+    let psd = cfg.road.spectrum();
+    psd.validate()?;
+    cfg.road.harmonics.validate()?;
+    Ok(psd)
+}
+
+/// `summary` of every design at every speed (design-major), computed in parallel in parts of
+/// about [`FREQ_CHUNK_ITEMS`] (design, speed) pairs, each told to `each` in order with the index
+/// of its first design; a signal stops it between two pairs.
+fn frequency_parts<D: Sync, S: Send>(
+    designs: &[D],
+    speeds: &[f64],
+    summary: impl Fn(&D, f64) -> Result<S> + Sync,
+    mut each: impl FnMut(usize, Vec<S>) -> Result<()>,
+) -> Result<()> {
+    let chunk = (FREQ_CHUNK_ITEMS / speeds.len().max(1)).max(1);
+    for (i, part) in designs.chunks(chunk).enumerate() {
+        let summaries = part
+            .par_iter()
+            .flat_map_iter(|d| {
+                speeds.iter().map(|&v| {
+                    crate::signal::check()?;
+                    summary(d, v)
+                })
+            })
+            .collect::<Result<_>>()?;
+        each(i * chunk, summaries)?;
     }
     Ok(())
 }
@@ -491,7 +515,7 @@ impl<W: Write> RowWriter<W> {
 
     /// Writes `rows` (the header before the first) and flushes them: a reader of a pipe gets
     /// each part as soon as it ran.
-    pub fn write(&mut self, rows: &[Row]) -> std::io::Result<()> {
+    pub fn write<R: Serialize>(&mut self, rows: &[R]) -> std::io::Result<()> {
         match self {
             RowWriter::Csv(w) => {
                 (rows.iter()).try_for_each(|r| w.serialize(r).map_err(io_error))?;
@@ -567,24 +591,28 @@ fn cell_error(e: &csv::Error, header: &csv::StringRecord, record: &csv::StringRe
     }
 }
 
-/// Most designs a table may hold: their genes are what grows with it when it is evaluated part
-/// by part, and they stay within [`RESULT_MEMORY`].
-const MAX_DESIGNS: usize = RESULT_MEMORY / std::mem::size_of::<Design>();
+/// Most designs of type `D` (a quarter car's, a half car's) a table may hold: their genes are
+/// what grows with it when it is evaluated part by part, and they stay within [`RESULT_MEMORY`].
+const fn most_designs<D>() -> usize {
+    RESULT_MEMORY / std::mem::size_of::<D>()
+}
 
-/// Refuses a table of more lines (its header included) than [`MAX_DESIGNS`], counted before any
-/// row is parsed: a table that large is refused at once, not once its designs fill the memory.
-fn check_design_count(text: &str) -> Result<()> {
+/// Refuses a table of more lines (its header included) than [`most_designs`] of `D`, counted
+/// before any row is parsed: a table that large is refused at once, not once its designs fill
+/// the memory.
+fn check_design_count<D>(text: &str) -> Result<()> {
     let lines = text.lines().count();
-    if lines <= MAX_DESIGNS {
+    let most = most_designs::<D>();
+    if lines <= most {
         return Ok(());
     }
     Err(Error::invalid(
         "designs",
         format!("{lines} lines"),
         &format!(
-            "at most {MAX_DESIGNS} designs fit the limit of {:.2} GB ({} B each): split the table",
+            "at most {most} designs fit the limit of {:.2} GB ({} B each): split the table",
             RESULT_MEMORY as f64 / 1e9,
-            std::mem::size_of::<Design>()
+            std::mem::size_of::<D>()
         ),
     ))
 }
@@ -599,12 +627,41 @@ pub fn read_designs(
     cfg: &Config,
     model: Model,
 ) -> Result<Vec<Design>> {
+    read_table(text, source, |row: DesignRow| {
+        for (p, v) in row.genes() {
+            if let Some(why) = cfg.unrun(model, p, v)? {
+                let name = p.name();
+                return Ok(Err(format!("column {name}: {name} = {v}: {why}")));
+            }
+        }
+        let design = (row.genes()).fold(cfg.vehicle.design(row.ks), |d, (p, v)| d.with(p, v));
+        Ok(design.validate().map(|()| design).map_err(column_error))
+    })
+}
+
+/// A design's validation error as a table's row names it: `column c: invalid c = -5: ...`.
+fn column_error(e: Error) -> String {
+    let column = match &e {
+        Error::Invalid { name, .. } => format!("column {name}: "),
+        _ => String::new(),
+    };
+    format!("{column}{e}")
+}
+
+/// The designs of a table (CSV with a header, `#` starts a comment line) from `text`, named
+/// `source` in errors: each row read as a `T` and made a design by `design`, whose message
+/// (`Ok(Err(..))`) is put at the row's line; a table without rows is refused.
+fn read_table<T: serde::de::DeserializeOwned, D>(
+    text: &str,
+    source: &std::path::Path,
+    mut design: impl FnMut(T) -> Result<std::result::Result<D, String>>,
+) -> Result<Vec<D>> {
     let at = |line: u64, message: String| Error::Parse {
         path: source.to_path_buf(),
         line: line as usize,
         message,
     };
-    check_design_count(text)?;
+    check_design_count::<D>(text)?;
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
@@ -625,24 +682,10 @@ pub fn read_designs(
             }
         })?;
         let line = record.position().map_or(1, |p| p.line());
-        let row: DesignRow = record
+        let row: T = record
             .deserialize(Some(&header))
             .map_err(|e| at(line, cell_error(&e, &header, &record)))?;
-        for (p, v) in row.genes() {
-            if let Some(why) = cfg.unrun(model, p, v)? {
-                let name = p.name();
-                return Err(at(line, format!("column {name}: {name} = {v}: {why}")));
-            }
-        }
-        let design = (row.genes()).fold(cfg.vehicle.design(row.ks), |d, (p, v)| d.with(p, v));
-        design.validate().map_err(|e| {
-            let column = match &e {
-                Error::Invalid { name, .. } => format!("column {name}: "),
-                _ => String::new(),
-            };
-            at(line, format!("{column}{e}"))
-        })?;
-        designs.push(design);
+        designs.push(design(row)?.map_err(|message| at(line, message))?);
     }
     if designs.is_empty() {
         return Err(at(
@@ -659,10 +702,12 @@ mod tests {
 
     #[test]
     fn a_table_of_more_designs_than_fit_is_refused_before_it_is_parsed() {
-        let most = "\n".repeat(MAX_DESIGNS);
-        assert!(check_design_count(&most).is_ok());
-        let e = check_design_count(&(most + "\n")).unwrap_err().to_string();
-        let lines = format!("invalid designs = {} lines", MAX_DESIGNS + 1);
+        let most = "\n".repeat(most_designs::<Design>());
+        assert!(check_design_count::<Design>(&most).is_ok());
+        let e = (check_design_count::<Design>(&(most + "\n")))
+            .unwrap_err()
+            .to_string();
+        let lines = format!("invalid designs = {} lines", most_designs::<Design>() + 1);
         assert!(e.contains(&lines) && e.contains("split the table"), "{e}");
     }
 }

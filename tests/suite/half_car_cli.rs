@@ -439,3 +439,95 @@ fn the_quarter_car_is_unchanged() {
         "{bare}"
     );
 }
+
+#[test]
+fn a_design_table_gives_each_designs_eval() {
+    let dir = Scratch::new("half_car_table");
+    // The second row takes the car's damping (--c) at both axles.
+    let table = dir.file(
+        "designs.csv",
+        "kf,kr,cf,cr\n18000,22500,1300,1650\n# a comment\n16000,16000,,\n",
+    );
+    let args = [
+        "eval",
+        "--vehicle",
+        "half-car",
+        "--model",
+        "linear",
+        "--speeds",
+        "15,35",
+        "--c",
+        "1500",
+        "--designs",
+        s(&table),
+        "--format",
+        "jsonl",
+    ];
+    let rows: Vec<serde_json::Value> = ok(&args).lines().map(json).collect();
+    assert_eq!(rows.len(), 4, "{rows:?}");
+    let mut classic = HalfCarDesign::default();
+    classic.axles.iter_mut().for_each(|d| d.damping = 1_500.0);
+    for (row, (design, index)) in rows.chunks(2).zip([(the_design(), 0), (classic, 1)]) {
+        let one = half_car_eval(&[
+            "--c",
+            "1500",
+            "--kf",
+            &design.axles[FRONT].ks.to_string(),
+            "--kr",
+            &design.axles[REAR].ks.to_string(),
+            "--cf",
+            &design.axles[FRONT].damping.to_string(),
+            "--cr",
+            &design.axles[REAR].damping.to_string(),
+        ]);
+        for (r, (e, &v)) in row.iter().zip(one.iter().zip(&SPEEDS)) {
+            assert_eq!(num(r, "design"), index as f64);
+            assert_eq!(num(r, "speed_m_s"), v);
+            assert_eq!(num(r, "cr_N_s_m"), design.axles[REAR].damping);
+            // The same numbers as eval of the one design, bit for bit, and the library's.
+            assert_eq!(num(r, "J_N"), num(e, "J"), "{r}\n{e}");
+            assert_eq!(num(r, "pitch_rms_rad_s2"), num(e, "pitch_rms"));
+            let rear = &e["axles"][REAR];
+            assert_eq!(num(r, "travel_rms_rear_m"), num(rear, "travel_rms"));
+            assert_eq!(
+                num(r, "ride_frequency_rear_hz"),
+                num(rear, "ride_frequency_hz")
+            );
+            let want = library(&HalfCar::default(), &design, v).summary.j;
+            assert!(rel_close(num(r, "J_N"), want, SAME), "{r} vs {want}");
+        }
+    }
+}
+
+#[test]
+fn a_bad_design_table_is_named() {
+    let dir = Scratch::new("half_car_bad_table");
+    let half = |name: &str, text: &str| {
+        let file = dir.file(name, text);
+        let args = [
+            "eval",
+            "--vehicle",
+            "half-car",
+            "--model",
+            "linear",
+            "--designs",
+            s(&file),
+        ];
+        args.map(String::from).to_vec()
+    };
+    refused(
+        half("k.csv", "kf,kr\n16000,16000\n16000,-5\n"),
+        &["k.csv:3", "column kr", "-5", "> 0"],
+    );
+    refused(
+        half("c.csv", "kf,kr,cf\n16000,16000,NaN\n"),
+        &["column cf", "NaN"],
+    );
+    refused(half("ks.csv", "ks\n16000\n"), &["ks", "kf"]);
+    // The quarter car reads no axle columns, and the half car's time domain is not in eval yet.
+    let file = dir.file("q.csv", "kf,kr\n16000,16000\n");
+    refused(quarter(&["--designs", s(&file)]), &["kf"]);
+    let mut time = half("t.csv", "kf,kr\n16000,16000\n");
+    time.extend(["--method".into(), "time".into()]);
+    refused(time, &["not wired into eval yet"]);
+}
