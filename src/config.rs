@@ -897,7 +897,7 @@ impl Config {
     /// the vehicle kind that does not run.
     pub fn refuse_unused_in_car(&self, given: &[&str]) -> Result<()> {
         self.refuse_unused(&car_settings(), given)?;
-        self.refuse_other_vehicle(given)
+        vehicle::refuse_other_kind(self.vehicle_kind, &self.vehicle, &self.half_car, given)
     }
 
     /// Every shard has work: with more shards than the study has units, some would have none

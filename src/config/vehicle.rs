@@ -1,7 +1,6 @@
 //! The vehicle's settings: the `[half_car]` table as an engineer writes it, and the refusal of a
 //! value that the vehicle kind chosen (`vehicle_kind`, `--vehicle`) does not read.
 
-use super::Config;
 use crate::error::{num, Error, Result};
 use crate::model::half_car::{Axle, FRONT, REAR};
 use crate::model::{HalfCar, QuarterCar, VehicleKind};
@@ -179,40 +178,44 @@ pub fn half_car_example() -> String {
 
 /// Whether `value` is its type's default: a setting left at it is not written, so that a quarter
 /// car's configuration (results.json, a checkpoint's digest) reads as it did before the half car.
-pub(super) fn is_default<T: Default + PartialEq>(value: &T) -> bool {
+pub fn is_default<T: Default + PartialEq>(value: &T) -> bool {
     *value == T::default()
 }
 
-impl Config {
-    /// Refuses a value of the vehicle kind that does not run: one whose flag `given` names, or
-    /// one a file set apart from its default. It would be recorded as if it had run.
-    pub(super) fn refuse_other_vehicle(&self, given: &[&str]) -> Result<()> {
-        let (values, defaults, why) = match self.vehicle_kind {
-            VehicleKind::QuarterCar => (
-                Vec::from(HalfCarSettings::of(&self.half_car).values()),
-                Vec::from(HalfCarSettings::of(&HalfCar::default()).values()),
-                "is the half car's, and the vehicle is the quarter car: give --vehicle half-car (vehicle_kind = \"half-car\"), or drop it",
-            ),
-            VehicleKind::HalfCar => (
-                Vec::from(quarter_car_values(&self.vehicle)),
-                Vec::from(quarter_car_values(&QuarterCar::default())),
-                "is the quarter car's, and the half car reads its body and wheels from [half_car] (--body-mass, --front-unsprung-mass, ...): drop it",
-            ),
-        };
-        for (v, default) in values.iter().zip(&defaults) {
-            let flagged = given.contains(&v.flag);
-            // NaN differs from every default.
-            if flagged || v.value != default.value {
-                let name = if flagged { v.flag } else { v.key };
-                return Err(Error::invalid(
-                    name,
-                    v.value.map(num).unwrap_or_default(),
-                    why,
-                ));
-            }
+/// Refuses a value of the car of the kind that does not run (`kind` runs, with the quarter car
+/// `quarter_car` and the half car `half_car` of the configuration): one whose flag `given` names,
+/// or one a file set apart from its default. It would be recorded as if it had run.
+pub fn refuse_other_kind(
+    kind: VehicleKind,
+    quarter_car: &QuarterCar,
+    half_car: &HalfCar,
+    given: &[&str],
+) -> Result<()> {
+    let (values, defaults, why) = match kind {
+        VehicleKind::QuarterCar => (
+            Vec::from(HalfCarSettings::of(half_car).values()),
+            Vec::from(HalfCarSettings::of(&HalfCar::default()).values()),
+            "is the half car's, and the vehicle is the quarter car: give --vehicle half-car (vehicle_kind = \"half-car\"), or drop it",
+        ),
+        VehicleKind::HalfCar => (
+            Vec::from(quarter_car_values(quarter_car)),
+            Vec::from(quarter_car_values(&QuarterCar::default())),
+            "is the quarter car's, and the half car reads its body and wheels from [half_car] (--body-mass, --front-unsprung-mass, ...): drop it",
+        ),
+    };
+    for (v, default) in values.iter().zip(&defaults) {
+        let flagged = given.contains(&v.flag);
+        // NaN differs from every default.
+        if flagged || v.value != default.value {
+            let name = if flagged { v.flag } else { v.key };
+            return Err(Error::invalid(
+                name,
+                v.value.map(num).unwrap_or_default(),
+                why,
+            ));
         }
-        Ok(())
     }
+    Ok(())
 }
 
 fn set<T>(slot: &mut T, value: Option<T>) {
