@@ -398,9 +398,8 @@ fn half_car_method(a: &EvalArgs) -> Result<()> {
 /// The half car's design from `--kf --kr --cf --cr`: the classic stiffness and the car's damping
 /// (`--c`) where an axle's flag is not given.
 fn half_car_design(a: &EvalArgs, cfg: &Config) -> Result<HalfCarDesign> {
-    let axle = |ks: Option<f64>, damping: Option<f64>| Design {
-        damping: damping.unwrap_or(cfg.vehicle.damping),
-        ..cfg.vehicle.design(ks.unwrap_or(Design::default().ks))
+    let axle = |ks: Option<f64>, c| {
+        crate::designs::design(&cfg.vehicle, ks.unwrap_or(Design::default().ks), c, None)
     };
     let design = HalfCarDesign {
         axles: [axle(a.kf, a.cf), axle(a.kr, a.cr)],

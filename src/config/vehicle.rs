@@ -47,8 +47,8 @@ impl AxleSettings {
     }
 
     fn apply(&self, axle: &mut Axle) {
-        set(&mut axle.unsprung_mass, self.unsprung_mass);
-        set(&mut axle.tyre_stiffness, self.tyre_stiffness);
+        axle.unsprung_mass = self.unsprung_mass.unwrap_or(axle.unsprung_mass);
+        axle.tyre_stiffness = self.tyre_stiffness.unwrap_or(axle.tyre_stiffness);
     }
 }
 
@@ -68,11 +68,11 @@ impl HalfCarSettings {
 
     /// Sets the values given over `car`.
     pub fn apply(&self, car: &mut HalfCar) {
-        set(&mut car.body_mass, self.body_mass);
-        set(&mut car.pitch_inertia, self.pitch_inertia);
-        set(&mut car.axles[FRONT].position, self.a);
-        set(&mut car.axles[REAR].position, self.b.map(|b| -b));
-        set(&mut car.seat_offset, self.seat_offset);
+        car.body_mass = self.body_mass.unwrap_or(car.body_mass);
+        car.pitch_inertia = self.pitch_inertia.unwrap_or(car.pitch_inertia);
+        car.axles[FRONT].position = self.a.unwrap_or(car.a());
+        car.axles[REAR].position = -self.b.unwrap_or(car.b());
+        car.seat_offset = self.seat_offset.unwrap_or(car.seat_offset);
         self.front.apply(&mut car.axles[FRONT]);
         self.rear.apply(&mut car.axles[REAR]);
     }
@@ -216,10 +216,4 @@ pub fn refuse_other_kind(
         }
     }
     Ok(())
-}
-
-fn set<T>(slot: &mut T, value: Option<T>) {
-    if let Some(v) = value {
-        *slot = v;
-    }
 }

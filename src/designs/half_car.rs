@@ -2,13 +2,13 @@
 //! optionally `cf`, `cr`, evaluated in the frequency domain (the linear model) part by part and
 //! written as they come, as the quarter car's table is.
 
-use super::{checked_spectrum, column_error, frequency_parts, read_table};
+use super::{checked_spectrum, column_error, design, frequency_parts, read_table};
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::model::frequency::FreqSum;
 use crate::model::half_car::frequency::{frequency_domain_summary, HalfCarSummary};
 use crate::model::half_car::{FRONT, REAR};
-use crate::model::{Design, HalfCarDesign};
+use crate::model::HalfCarDesign;
 use serde::{Deserialize, Serialize};
 
 /// One row of a half car's design table: each axle's stiffness, N/m, and optionally its linear
@@ -33,10 +33,8 @@ pub fn read_designs(
     cfg: &Config,
 ) -> Result<Vec<HalfCarDesign>> {
     read_table(text, source, |row: DesignRow| {
-        let axles = [(row.kf, row.cf), (row.kr, row.cr)].map(|(ks, c)| Design {
-            damping: c.unwrap_or(cfg.vehicle.damping),
-            ..cfg.vehicle.design(ks)
-        });
+        let axles =
+            [(row.kf, row.cf), (row.kr, row.cr)].map(|(ks, c)| design(&cfg.vehicle, ks, c, None));
         for (design, columns) in axles.iter().zip(COLUMNS) {
             if let Err(e) = design.validate() {
                 return Ok(Err(column_error(e.renamed(|name| column(name, columns)))));
