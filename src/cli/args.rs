@@ -2,6 +2,7 @@
 
 use crate::config::{AxleSettings, Config, HalfCarSettings, Speeds};
 use crate::error::{Error, Result};
+use crate::model::half_car::{FRONT, REAR};
 use crate::model::objective::Comfort;
 use crate::model::road::{Harmonics, PsdConvention};
 use crate::model::{RoadClass, RoadPsd, VehicleKind, Weights};
@@ -173,77 +174,32 @@ pub struct PhysicsArgs {
 /// The half car's body and wheels (`--vehicle half-car`), each over the config's `[half_car]`.
 #[derive(Debug, Clone, Default, Args)]
 pub struct HalfCarArgs {
-    /// Body mass m_b (this side of the car), kg [default: 750].
-    #[arg(
-        help_heading = "Half car",
-        long,
-        value_name = "KG",
-        allow_hyphen_values = true
-    )]
+    #[arg(help_heading = "Half car", long, value_name = "KG", allow_hyphen_values = true,
+          help = with_default("Body mass m_b (this side of the car), kg", d().half_car.body_mass))]
     pub body_mass: Option<f64>,
-    /// Body pitch inertia I_p about its centre of mass G, kg m² [default: 1100].
-    #[arg(
-        help_heading = "Half car",
-        long,
-        value_name = "KG_M2",
-        allow_hyphen_values = true
-    )]
+    #[arg(help_heading = "Half car", long, value_name = "KG_M2", allow_hyphen_values = true,
+          help = with_default("Body pitch inertia I_p about its centre of mass G, kg m²", d().half_car.pitch_inertia))]
     pub pitch_inertia: Option<f64>,
-    /// a: from G forward to the front axle, m, > 0 [default: 1.2].
-    #[arg(
-        help_heading = "Half car",
-        long,
-        value_name = "M",
-        allow_hyphen_values = true
-    )]
+    #[arg(help_heading = "Half car", long, value_name = "M", allow_hyphen_values = true,
+          help = with_default("a: from G forward to the front axle, m, > 0", d().half_car.a()))]
     pub front_distance: Option<f64>,
-    /// b: from G back to the rear axle, m, > 0 [default: 1.4].
-    #[arg(
-        help_heading = "Half car",
-        long,
-        value_name = "M",
-        allow_hyphen_values = true
-    )]
+    #[arg(help_heading = "Half car", long, value_name = "M", allow_hyphen_values = true,
+          help = with_default("b: from G back to the rear axle, m, > 0", d().half_car.b()))]
     pub rear_distance: Option<f64>,
-    /// Seat position from G, m, positive ahead: where a_w is measured [default: 0].
-    #[arg(
-        help_heading = "Half car",
-        long,
-        value_name = "M",
-        allow_hyphen_values = true
-    )]
+    #[arg(help_heading = "Half car", long, value_name = "M", allow_hyphen_values = true,
+          help = with_default("Seat position from G, m, positive ahead: where a_w is measured", d().half_car.seat_offset))]
     pub seat_offset: Option<f64>,
-    /// Front unsprung (wheel) mass, kg [default: 60].
-    #[arg(
-        help_heading = "Half car",
-        long,
-        value_name = "KG",
-        allow_hyphen_values = true
-    )]
+    #[arg(help_heading = "Half car", long, value_name = "KG", allow_hyphen_values = true,
+          help = with_default("Front unsprung (wheel) mass, kg", d().half_car.axles[FRONT].unsprung_mass))]
     pub front_unsprung_mass: Option<f64>,
-    /// Rear unsprung (wheel) mass, kg [default: 60].
-    #[arg(
-        help_heading = "Half car",
-        long,
-        value_name = "KG",
-        allow_hyphen_values = true
-    )]
+    #[arg(help_heading = "Half car", long, value_name = "KG", allow_hyphen_values = true,
+          help = with_default("Rear unsprung (wheel) mass, kg", d().half_car.axles[REAR].unsprung_mass))]
     pub rear_unsprung_mass: Option<f64>,
-    /// Front tyre stiffness, N/m [default: 200000].
-    #[arg(
-        help_heading = "Half car",
-        long,
-        value_name = "N_PER_M",
-        allow_hyphen_values = true
-    )]
+    #[arg(help_heading = "Half car", long, value_name = "N_PER_M", allow_hyphen_values = true,
+          help = with_default("Front tyre stiffness, N/m", d().half_car.axles[FRONT].tyre_stiffness))]
     pub front_tyre_stiffness: Option<f64>,
-    /// Rear tyre stiffness, N/m [default: 200000].
-    #[arg(
-        help_heading = "Half car",
-        long,
-        value_name = "N_PER_M",
-        allow_hyphen_values = true
-    )]
+    #[arg(help_heading = "Half car", long, value_name = "N_PER_M", allow_hyphen_values = true,
+          help = with_default("Rear tyre stiffness, N/m", d().half_car.axles[REAR].tyre_stiffness))]
     pub rear_tyre_stiffness: Option<f64>,
 }
 
@@ -520,6 +476,16 @@ impl PhysicsArgs {
             .filter_map(|(flag, value)| value.map(|_| flag))
             .collect()
     }
+}
+
+/// The configuration's defaults, which the help shows.
+pub(super) fn d() -> Config {
+    Config::default()
+}
+
+/// `text [default: value]`, the value from the configuration's defaults.
+pub(super) fn with_default(text: &str, value: impl std::fmt::Display) -> String {
+    format!("{text} [default: {value}]")
 }
 
 fn set<T>(slot: &mut T, value: Option<T>) {

@@ -1,6 +1,6 @@
 //! `suspgpu run`: the study.
 
-use super::args::{load_study_config, BackendArgs, PhysicsArgs};
+use super::args::{d, load_study_config, with_default, BackendArgs, PhysicsArgs};
 use crate::config::{name, Config, Genome, Method, Models, Objectives, Shard};
 use crate::error::{Error, Result};
 use crate::eval::select::{self, Backend};
@@ -147,15 +147,6 @@ pub struct RunArgs {
 }
 
 /// The defaults the help shows: the configuration's own.
-fn d() -> Config {
-    Config::default()
-}
-
-/// `text [default: value]`, the value from the configuration's defaults.
-fn with_default(text: &str, value: impl std::fmt::Display) -> String {
-    format!("{text} [default: {value}]")
-}
-
 fn set<T>(slot: &mut T, v: Option<T>) {
     if let Some(v) = v {
         *slot = v;
