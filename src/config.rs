@@ -13,8 +13,8 @@ use crate::model::semiactive::unread;
 use crate::model::space::DesignGene;
 use crate::model::stability;
 use crate::model::{
-    BoucWen, ControlLaw, Design, HalfCar, Model, Objective, Parameter, QuarterCar, RoadClass,
-    RoadPsd, RoadSet, Spencer, VehicleKind, Weights,
+    BoucWen, ControlLaw, Design, HalfCar, HalfCarDesign, Model, Objective, Parameter, QuarterCar,
+    RoadClass, RoadPsd, RoadSet, Spencer, VehicleKind, Weights,
 };
 use crate::optim::{BrentConfig, GaConfig, Nsga2Config, OptimizerKind};
 use crate::sim::{Integrator, Precision};
@@ -832,6 +832,33 @@ impl Config {
     }
 
     /// [`Config::check_steps`] at the (speed m/s, step s) pairs `steps`.
+    /// [`Config::check_steps`] for the half car's `designs`: each axle's as the corner's quarter
+    /// car (exact at DI = 1; elsewhere the body couples the corners' modes, which this does not
+    /// see), the error naming the axle.
+    pub fn check_half_car_steps(
+        &self,
+        model: Model,
+        designs: &[HalfCarDesign],
+        source: &str,
+    ) -> Result<()> {
+        for design in designs {
+            let corners = self.half_car.corners(design);
+            for (i, corner) in corners.into_iter().enumerate() {
+                let at_corner = Config {
+                    vehicle: corner,
+                    ..self.clone()
+                };
+                let name = crate::model::half_car::AXLE_NAMES[i];
+                at_corner.check_steps(
+                    model,
+                    &[design.axles[i]],
+                    &format!("{name} axle, {source}"),
+                )?;
+            }
+        }
+        Ok(())
+    }
+
     pub fn check_steps_at(
         &self,
         model: Model,
@@ -1132,7 +1159,10 @@ impl Config {
     pub fn scenario(&self, model: Model, roads: Arc<RoadSet>) -> Result<Scenario> {
         Ok(Scenario {
             model,
-            vehicle: crate::model::Vehicle::QuarterCar(self.vehicle.clone()),
+            vehicle: match self.vehicle_kind {
+                VehicleKind::QuarterCar => crate::model::Vehicle::QuarterCar(self.vehicle.clone()),
+                VehicleKind::HalfCar => crate::model::Vehicle::HalfCar(self.half_car.clone()),
+            },
             damper: match model {
                 Model::Linear => self.damper()?,
                 Model::Mr => self.mr_damper()?,

@@ -383,16 +383,40 @@ fn refuse_other_axles(a: &EvalArgs, kind: VehicleKind) -> Result<()> {
     }
 }
 
-/// The half car's time domain is not in eval yet: the one place that says so.
-fn half_car_method(a: &EvalArgs) -> Result<()> {
-    match method(a)? {
-        Method::Freq => Ok(()),
-        Method::Time => Err(Error::invalid(
-            "method",
-            "time",
-            "the half car's time domain (the MR model, --method time) is not wired into eval yet: use --model linear, which runs in the frequency domain",
-        )),
+/// The half car's `design` at every speed in the time domain, on the chosen backend.
+fn half_car_time_domain(
+    a: &EvalArgs,
+    cfg: &Config,
+    design: &HalfCarDesign,
+) -> Result<EvalReport<single::HalfCarSpeedResult>> {
+    cfg.check_half_car_steps(a.model, &[*design], "--kf, --kr and --damper-scale")?;
+    let prepared = cfg
+        .scenario(a.model, Arc::new(cfg.road.build()?))?
+        .prepare()?;
+    let (mut evaluator, line) = a.backend.open(cfg.integration.precision)?;
+    super::tell(a.quiet, &line);
+    let results = single::half_car_time_domain(
+        evaluator.as_mut(),
+        &prepared,
+        &cfg.half_car,
+        design,
+        &cfg.weights,
+    )?;
+    for r in &results {
+        r.summary
+            .require(|| format!("the half car's design {design:?} at {} m/s", r.speed))?;
     }
+    Ok(EvalReport {
+        vehicle: VehicleKind::HalfCar,
+        model: a.model,
+        backend: evaluator.backend().name().into(),
+        device: evaluator.device(),
+        results,
+        accuracy: None,
+        damper_static_preload: (a.model == Model::Mr)
+            .then(|| cfg.damper().map(|d| d.static_preload()))
+            .transpose()?,
+    })
 }
 
 /// The half car's design from `--kf --kr --cf --cr`: the classic stiffness and the car's damping
@@ -408,32 +432,54 @@ fn half_car_design(a: &EvalArgs, cfg: &Config) -> Result<HalfCarDesign> {
     Ok(design)
 }
 
-/// `eval --vehicle half-car`: one design per axle at every speed, in the frequency domain.
+/// The half car's design tables run in the frequency domain only: the one place that says so.
+fn half_car_designs_method(a: &EvalArgs) -> Result<()> {
+    match method(a)? {
+        Method::Freq => Ok(()),
+        Method::Time => Err(Error::invalid(
+            "method",
+            "time",
+            "a half car's design table (--designs) runs in the frequency domain only so far: use --model linear, or one design at a time",
+        )),
+    }
+}
+
+/// `eval --vehicle half-car`: one design per axle at every speed, in the frequency domain
+/// (the linear model's default) or the time domain.
 fn run_half_car(a: &EvalArgs, cfg: &Config) -> Result<()> {
-    half_car_method(a)?;
-    // The linear model reads no other design flag; `--c` is the car's damping already.
-    design_flags(a, cfg)?;
+    // `--c` is each axle's damping where `--cf`/`--cr` are not given (`half_car_design`); the
+    // MR damper's scale and a law's genes are set at both axles.
+    let flags: Vec<_> = (design_flags(a, cfg)?.into_iter())
+        .filter(|&(p, _)| p != Parameter::Damping)
+        .collect();
     if let Some(path) = &a.designs {
+        half_car_designs_method(a)?;
         return run_half_car_designs(a, cfg, path);
     }
-    let design = half_car_design(a, cfg)?;
-    let roads = &cfg.road;
-    let report = EvalReport {
-        vehicle: VehicleKind::HalfCar,
-        model: a.model,
-        backend: FREQUENCY_DOMAIN.into(),
-        device: band_form(a.freq_sum),
-        results: single::half_car_frequency_domain(
-            &cfg.half_car,
-            &design,
-            &roads.spectrum(),
-            &roads.harmonics,
-            &cfg.speeds.values,
-            a.freq_sum,
-            &cfg.weights,
-        )?,
-        accuracy: None,
-        damper_static_preload: None,
+    let mut design = half_car_design(a, cfg)?;
+    for axle in &mut design.axles {
+        *axle = (flags.iter()).fold(*axle, |d, &(p, v)| d.with(p, v));
+    }
+    design.validate()?;
+    let report = match method(a)? {
+        Method::Freq => EvalReport {
+            vehicle: VehicleKind::HalfCar,
+            model: a.model,
+            backend: FREQUENCY_DOMAIN.into(),
+            device: band_form(a.freq_sum),
+            results: single::half_car_frequency_domain(
+                &cfg.half_car,
+                &design,
+                &cfg.road.spectrum(),
+                &cfg.road.harmonics,
+                &cfg.speeds.values,
+                a.freq_sum,
+                &cfg.weights,
+            )?,
+            accuracy: None,
+            damper_static_preload: None,
+        },
+        Method::Time => half_car_time_domain(a, cfg, &design)?,
     };
     match a.json {
         true => super::emit(&json(&report)),

@@ -1,11 +1,11 @@
 //! One design evaluated at every speed: in the time domain on the batch evaluators, or, for the
 //! linear model, in the frequency domain.
 
-use crate::batch::{Item, Prepared};
+use crate::batch::{Item, MetricSet, Prepared};
 use crate::error::Result;
 use crate::eval::Evaluator;
 use crate::model::frequency::{frequency_domain_summary, FreqSum};
-use crate::model::half_car::frequency::{self as half_car_frequency, AxleSummary};
+use crate::model::half_car::frequency::{self as half_car_frequency, AxleSummary, HalfCarSummary};
 use crate::model::half_car::AXLE_NAMES;
 use crate::model::objective::Summary;
 use crate::model::road::Harmonics;
@@ -128,9 +128,12 @@ pub struct HalfCarSpeedResult {
     /// Front and rear suspension stiffness, N/m.
     pub kf: f64,
     pub kr: f64,
-    /// Front and rear linear damping, N s/m.
+    /// Front and rear linear damping, N s/m (linear model).
     pub cf: f64,
     pub cr: f64,
+    /// Front and rear MR damper force scale (MR model).
+    pub damper_scale_front: f64,
+    pub damper_scale_rear: f64,
     /// J, J1, J2, a_w at the seat; travel and lift-off of the axle where each is larger.
     #[serde(flatten)]
     pub summary: Summary,
@@ -153,6 +156,56 @@ pub struct AxleResult {
     pub ride_frequency_hz: f64,
 }
 
+impl HalfCarSpeedResult {
+    fn new(speed: f64, car: &HalfCar, design: &HalfCarDesign, s: HalfCarSummary) -> Self {
+        let ride = car.ride_frequencies(design);
+        let [front, rear] = design.axles;
+        HalfCarSpeedResult {
+            speed,
+            kf: front.ks,
+            kr: rear.ks,
+            cf: front.damping,
+            cr: rear.damping,
+            damper_scale_front: front.damper_scale,
+            damper_scale_rear: rear.damper_scale,
+            summary: s.summary,
+            heave_rms: s.heave_rms,
+            pitch_rms: s.pitch_rms,
+            axles: std::array::from_fn(|i| AxleResult {
+                axle: AXLE_NAMES[i],
+                summary: s.axles[i],
+                ride_frequency_hz: ride[i],
+            }),
+        }
+    }
+}
+
+/// The half car's `design` at every speed of `prepared`, time domain: the means over its roads.
+pub fn half_car_time_domain(
+    evaluator: &mut dyn Evaluator,
+    prepared: &Prepared,
+    car: &HalfCar,
+    design: &HalfCarDesign,
+    weights: &Weights,
+) -> Result<Vec<HalfCarSpeedResult>> {
+    let items: Vec<Item<HalfCarDesign>> = (0..prepared.grids.len())
+        .map(|speed| Item {
+            design: *design,
+            speed,
+        })
+        .collect();
+    let metrics = evaluator.evaluate_half_car(prepared, &items, MetricSet::All)?;
+    let roads = prepared.realisations();
+    Ok(items
+        .iter()
+        .zip(metrics.chunks(roads))
+        .map(|(it, m)| {
+            let v = prepared.scenario.speeds[it.speed];
+            HalfCarSpeedResult::new(v, car, design, HalfCarSummary::of(m, weights))
+        })
+        .collect())
+}
+
 /// The half car's `design` at every speed, frequency domain (linear model).
 pub fn half_car_frequency_domain(
     car: &HalfCar,
@@ -163,29 +216,13 @@ pub fn half_car_frequency_domain(
     form: FreqSum,
     weights: &Weights,
 ) -> Result<Vec<HalfCarSpeedResult>> {
-    let ride = car.ride_frequencies(design);
-    let [front, rear] = design.axles;
     speeds
         .iter()
         .map(|&v| {
             let s = half_car_frequency::frequency_domain_summary(
                 car, design, psd, harmonics, v, form, weights,
             )?;
-            Ok(HalfCarSpeedResult {
-                speed: v,
-                kf: front.ks,
-                kr: rear.ks,
-                cf: front.damping,
-                cr: rear.damping,
-                summary: s.summary,
-                heave_rms: s.heave_rms,
-                pitch_rms: s.pitch_rms,
-                axles: std::array::from_fn(|i| AxleResult {
-                    axle: AXLE_NAMES[i],
-                    summary: s.axles[i],
-                    ride_frequency_hz: ride[i],
-                }),
-            })
+            Ok(HalfCarSpeedResult::new(v, car, design, s))
         })
         .collect()
 }

@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::model::{
     BoucWen, Design, HalfCar, HalfCarDesign, HalfCarMetrics, Metrics, QuarterCar, Vehicle,
 };
-use crate::sim::block::{integrate_block, Grid, Measure};
+use crate::sim::block::{Grid, Measure};
 use crate::sim::dispatch::{StepperKind, WithStepper};
 use crate::sim::kernel::{Alone, Lane, RigidBody, Shared, Stepper};
 #[cfg(not(target_arch = "x86_64"))]
@@ -281,7 +281,7 @@ struct Blocks<S, B: Measure<T, N>, T: Real, const N: usize> {
 /// the quarter car's f32 (the default), not the rare steppers (`Stepper::RARE`), which run their
 /// AVX2 copy on an AVX-512 CPU.
 macro_rules! block_for_units {
-    ($name:ident, $t:ty, $hot:expr, $avx512:ty, $avx2:ty, $avx2_module:ident, $portable:ty) => {
+    ($name:ident, $t:ty, $hot:expr, $avx512:ty, $avx2:ty, $avx2_module:ident, $portable:ty, $plain:ident, $plain_half_car:ident) => {
         fn $name<S: Stepper, B: Measure<$t, N> + Wide, const N: usize>(
             units: VectorUnits,
         ) -> Blocks<S, B, $t, N> {
@@ -324,9 +324,25 @@ macro_rules! block_for_units {
                     }
                     return one(two);
                 }
-                if (B::EVERY_COPY || ($hot && S::EXACT_W && !S::RARE))
+                if !B::EVERY_COPY
+                    && $hot
+                    && S::EXACT_W
+                    && !S::RARE
                     && units != VectorUnits::Portable
                 {
+                    return one((
+                        <Two<$avx2>>::LANES,
+                        |st, body, sh, lanes, roads, grid, set| {
+                            // SAFETY: `detect` found AVX2 and FMA on this CPU.
+                            unsafe {
+                                x86::avx2_half_car::block::<Two<$avx2>, S, B, N>(
+                                    st, body, sh, lanes, roads, grid, set,
+                                )
+                            }
+                        },
+                    ));
+                }
+                if B::EVERY_COPY && units != VectorUnits::Portable {
                     return one((
                         <Two<$avx2>>::LANES,
                         |st, body, sh, lanes, roads, grid, set| {
@@ -341,12 +357,24 @@ macro_rules! block_for_units {
                 }
             }
             let _ = units;
-            one((
-                <$portable>::LANES,
-                |st, body, sh, lanes, roads, grid, set| {
-                    integrate_block::<$portable, S, B, N>(st, body, sh, lanes, roads, grid, set)
-                },
-            ))
+            match B::EVERY_COPY {
+                true => one((
+                    <$portable>::LANES,
+                    |st, body, sh, lanes, roads, grid, set| {
+                        plain::$plain::block::<$portable, S, B, N>(
+                            st, body, sh, lanes, roads, grid, set,
+                        )
+                    },
+                )),
+                false => one((
+                    <$portable>::LANES,
+                    |st, body, sh, lanes, roads, grid, set| {
+                        plain::$plain_half_car::block::<$portable, S, B, N>(
+                            st, body, sh, lanes, roads, grid, set,
+                        )
+                    },
+                )),
+            }
         }
     };
 }
@@ -375,13 +403,64 @@ type Plain32 = Lanes<f32, 8>;
 #[cfg(not(target_arch = "x86_64"))]
 type Plain64 = Lanes<f64, 4>;
 
-block_for_units!(f32_block, f32, true, F32x16, F32x8, avx2_f32, Plain32);
-block_for_units!(f64_block, f64, false, F64x8, F64x4, avx2_f64, Plain64);
+block_for_units!(
+    f32_block,
+    f32,
+    true,
+    F32x16,
+    F32x8,
+    avx2_f32,
+    Plain32,
+    quarter_car_f32,
+    half_car_f32
+);
+block_for_units!(
+    f64_block,
+    f64,
+    false,
+    F64x8,
+    F64x4,
+    avx2_f64,
+    Plain64,
+    quarter_car_f64,
+    half_car_f64
+);
 
-/// The blocks compiled for a vector unit. Each unit and precision has a module of its own
-/// because rustc puts a generic function's copies in the codegen unit of the module defining
-/// it: with one module, all 21 vector-unit copies were one unit, which LLVM compiled on one core
-/// for half of a kernel edit's rebuild (README, "Build cost").
+/// The fallback's blocks, one module per vehicle and precision, so that their copies land in
+/// codegen units of their own (see `x86`).
+mod plain {
+    macro_rules! plain_block {
+        ($unit:ident) => {
+            pub mod $unit {
+                use crate::batch::MetricSet;
+                use crate::sim::block::{integrate_block, Grid, Measure};
+                use crate::sim::kernel::{Lane, Shared, Stepper};
+                use crate::sim::simd::Pack;
+
+                pub fn block<P: Pack, S: Stepper, B: Measure<P::Scalar, N>, const N: usize>(
+                    stepper: S,
+                    body: &B,
+                    sh: &[Shared<P::Scalar>; N],
+                    lanes: &[[Lane<P::Scalar>; N]],
+                    roads: &[[&[f64]; N]],
+                    grid: &Grid,
+                    set: MetricSet,
+                ) -> Vec<B::Metrics> {
+                    integrate_block::<P, S, B, N>(stepper, body, sh, lanes, roads, grid, set)
+                }
+            }
+        };
+    }
+    plain_block!(quarter_car_f32);
+    plain_block!(quarter_car_f64);
+    plain_block!(half_car_f32);
+    plain_block!(half_car_f64);
+}
+
+/// The blocks compiled for a vector unit. Each unit and precision (and the half car's hot path)
+/// has a module of its own because rustc puts a generic function's copies in the codegen unit of
+/// the module defining it: with one module, all 21 vector-unit copies were one unit, which LLVM
+/// compiled on one core for half of a kernel edit's rebuild (README, "Build cost").
 #[cfg(all(target_arch = "x86_64", not(test)))]
 mod x86 {
     macro_rules! target_block {
@@ -417,6 +496,7 @@ mod x86 {
     target_block!(avx512, "avx512f,avx512dq,avx2,fma");
     target_block!(avx2_f32, "avx2,fma");
     target_block!(avx2_f64, "avx2,fma");
+    target_block!(avx2_half_car, "avx2,fma");
 }
 
 /// One block of work: up to one pack of (item, road) trajectories at one speed, on the wide

@@ -4,6 +4,7 @@
 
 pub mod frequency;
 
+use super::objective::{Summary, Weights};
 use super::{Design, Metrics, QuarterCar};
 use crate::error::{positive, Error, Result};
 use serde::{Deserialize, Serialize};
@@ -188,6 +189,37 @@ impl HalfCarMetrics {
             heave_rms,
             pitch_rms,
             axles,
+        }
+    }
+}
+
+impl frequency::HalfCarSummary {
+    /// The means over the roads of one design's per-road metrics (time domain): the car's terms
+    /// as [`Summary::of`] takes them, and each axle's and the body's over the roads that did not
+    /// fail (a travel peak the largest of them).
+    pub fn of(per_road: &[HalfCarMetrics], weights: &Weights) -> Self {
+        let car: Vec<Metrics> = per_road.iter().map(|m| m.car).collect();
+        let ok: Vec<&HalfCarMetrics> = per_road.iter().filter(|m| !m.car.failed).collect();
+        let mean = |f: &dyn Fn(&HalfCarMetrics) -> f64| match ok.is_empty() {
+            true => f64::NAN,
+            false => crate::stats::mean(&ok.iter().map(|m| f(m)).collect::<Vec<_>>()),
+        };
+        let peak = |i: usize| {
+            ok.iter()
+                .map(|m| m.axles[i].travel_peak)
+                .fold(0.0, f64::max)
+        };
+        frequency::HalfCarSummary {
+            summary: Summary::of(&car, weights),
+            heave_rms: mean(&|m| m.heave_rms),
+            pitch_rms: mean(&|m| m.pitch_rms),
+            axles: std::array::from_fn(|i| frequency::AxleSummary {
+                body_force_rms: mean(&|m| m.axles[i].j1),
+                tyre_load_rms: mean(&|m| m.axles[i].j2),
+                travel_rms: mean(&|m| m.axles[i].travel_rms),
+                travel_peak: peak(i),
+                lift_off_fraction: mean(&|m| m.axles[i].lift_off_fraction),
+            }),
         }
     }
 }

@@ -382,20 +382,59 @@ fn bad_half_car_values_are_named() {
     refused(quarter(&["--config", s(&cfg)]), &["wheelbase", "a", "b"]);
 }
 
+/// eval runs the half car in the time domain (the MR model's default): at DI = 1 its front axle
+/// is the quarter car of the front corner mass m_f on the same roads, which eval of that quarter
+/// car gives: the axle's m_f RMS(z̈_bf), RMS tyre load and travel are the quarter car's J1, J2
+/// and travel, to 1e-12 in f64, for the paper's damper and for Spencer's under skyhook.
+#[test]
+fn eval_runs_the_half_car_in_the_time_domain() {
+    let car = HalfCar::default();
+    let decoupled = format!("{:?}", car.body_mass * car.a() * car.b());
+    let m_front = format!("{:?}", car.corner_masses()[FRONT]);
+    for law in [None, Some("skyhook")] {
+        let control: Vec<&str> = law.map_or(vec![], |l| vec!["--control", l]);
+        let common = [
+            &["eval", "--model", "mr", "--precision", "f64"][..],
+            &["--speeds", "15,35", "--length", "40", "--json"],
+            &control,
+        ]
+        .concat();
+        let half = json(&ok(&[
+            &common[..],
+            &["--vehicle", "half-car", "--pitch-inertia", &decoupled],
+            &["--kf", "18000", "--kr", "22500"],
+        ]
+        .concat()));
+        assert_eq!(half["backend"], "cpu", "{half}");
+        let quarter = json(&ok(&[
+            &common[..],
+            &["--sprung-mass", &m_front, "--ks", "18000"],
+        ]
+        .concat()));
+        for (h, q) in results(&half).iter().zip(results(&quarter)) {
+            let front = &h["axles"][FRONT];
+            for (got, want) in [
+                (num(front, "body_force_rms"), num(q, "J1")),
+                (num(front, "tyre_load_rms"), num(q, "J2")),
+                (num(front, "travel_rms"), num(q, "travel_rms")),
+            ] {
+                assert!(
+                    rel_close(got, want, 1e-12),
+                    "{law:?} at {}: half car's front {got} vs quarter car {want}",
+                    num(h, "speed")
+                );
+            }
+            assert!(num(h, "J") > 0.0 && num(h, "pitch_rms") > 0.0);
+        }
+    }
+}
+
 #[test]
 fn what_does_not_run_the_half_car_yet_says_so() {
     refused(
-        vec!["eval", "--vehicle", "half-car", "--speeds", "20"]
-            .into_iter()
-            .map(String::from)
-            .collect(),
-        &[
-            "half car's time domain",
-            "not wired into eval yet",
-            "--model linear",
-        ],
+        half(&["--method", "time", "--designs", "designs.csv"]),
+        &["design table", "frequency domain only"],
     );
-    refused(half(&["--method", "time"]), &["not wired into eval yet"]);
     for command in ["run", "drive"] {
         let mut args = vec![command, "--vehicle", "half-car"];
         if command == "drive" {
@@ -524,10 +563,11 @@ fn a_bad_design_table_is_named() {
         &["column cf", "NaN"],
     );
     refused(half("ks.csv", "ks\n16000\n"), &["ks", "kf"]);
-    // The quarter car reads no axle columns, and the half car's time domain is not in eval yet.
+    // The quarter car reads no axle columns, and the half car's tables run in the frequency
+    // domain only so far.
     let file = dir.file("q.csv", "kf,kr\n16000,16000\n");
     refused(quarter(&["--designs", s(&file)]), &["kf"]);
     let mut time = half("t.csv", "kf,kr\n16000,16000\n");
     time.extend(["--method".into(), "time".into()]);
-    refused(time, &["not wired into eval yet"]);
+    refused(time, &["design table", "frequency domain only"]);
 }
