@@ -42,6 +42,14 @@ impl VehicleKind {
             VehicleKind::HalfCar => "half-car",
         }
     }
+
+    /// Corners that meet the road: the quarter car's one, the half car's front and rear.
+    pub fn corners(self) -> usize {
+        match self {
+            VehicleKind::QuarterCar => 1,
+            VehicleKind::HalfCar => 2,
+        }
+    }
 }
 
 /// The fixed part of the vehicle a batch integrates; the kind decides how many corners its

@@ -530,14 +530,17 @@ impl<P: Pack, B: Body<P::Scalar, N>, const N: usize> Nodes<P, N> for Sums<P, B, 
     }
 }
 
-/// The sums of a body's own motion (heave, pitch, the seat's Wk-weighted acceleration), kept
-/// as the corners' are: plain over [`FOLD`] nodes, folded into compensated sums.
-#[derive(Clone, Copy, Debug)]
-pub struct MotionSums<P> {
-    /// Heave z̈ (m/s)², pitch θ̈ (rad/s²)², the seat's Wk-weighted z̈_s (m/s²)².
-    pub acc: [[P; 2]; 3],
-    part: [P; 3],
-    wk_state: WkState<P>,
+wgsl_struct! {
+    /// The sums of a body's own motion (heave, pitch, the seat's Wk-weighted acceleration), kept
+    /// as the corners' are: plain over [`FOLD`] nodes, folded into compensated sums; the shader
+    /// keeps the same between dispatches.
+    #[derive(Clone, Copy, Debug)]
+    pub struct MotionSums<P> {
+        /// Heave z̈ (m/s)², pitch θ̈ (rad/s²)², the seat's Wk-weighted z̈_s (m/s²)².
+        pub acc: [[P; 2]; 3],
+        pub part: [P; 3],
+        pub wk_state: WkState<P>,
+    }
 }
 
 impl<P: Pack> MotionSums<P> {

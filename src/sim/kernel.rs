@@ -729,20 +729,22 @@ impl<T: Real> Body<T, 1> for Alone {
     fn couple<P: Pack<Scalar = T>>(&self, _r: &mut [Rates<P>; 1]) {}
 }
 
-/// A rigid body over the two corners of a half car (MODEL.md §9), in the kernel's float type.
-/// A full car's would be the same over four.
-#[derive(Clone, Copy, Debug)]
-pub struct RigidBody<T> {
-    /// The body's mobility c_ij = 1/m_b + x_i x_j / I_p (1/kg): the acceleration of the body
-    /// above corner i per unit upward force at corner j ([`HalfCar::mobility`]).
-    pub mobility: [[T; 2]; 2],
-    /// The static corner masses m_i (kg): J1's force at corner i is m_i z̈_bi.
-    pub corner_mass: [T; 2],
-    /// Heave, pitch and the seat's acceleration as combinations of the body's accelerations
-    /// above the corners (the body is rigid): z̈ = Σ_i heave_i z̈_bi, and so on.
-    pub heave: [T; 2],
-    pub pitch: [T; 2],
-    pub seat: [T; 2],
+wgsl_struct! {
+    /// A rigid body over the two corners of a half car (MODEL.md §9), in the kernel's float
+    /// type; the shader's `body`. A full car's would be the same over four.
+    #[derive(Clone, Copy, Debug)]
+    pub struct RigidBody<T> {
+        /// The body's mobility c_ij = 1/m_b + x_i x_j / I_p (1/kg): the acceleration of the body
+        /// above corner i per unit upward force at corner j ([`HalfCar::mobility`]).
+        pub mobility: [[T; 2]; 2],
+        /// The static corner masses m_i (kg): J1's force at corner i is m_i z̈_bi.
+        pub corner_mass: [T; 2],
+        /// Heave, pitch and the seat's acceleration as combinations of the body's accelerations
+        /// above the corners (the body is rigid): z̈ = Σ_i heave_i z̈_bi, and so on.
+        pub heave: [T; 2],
+        pub pitch: [T; 2],
+        pub seat: [T; 2],
+    }
 }
 
 impl<T: Real> RigidBody<T> {
