@@ -1,19 +1,29 @@
-// The GPU twin of `src/sim/kernel.rs` (one step of one trajectory) and of the loop of
-// `src/sim/block.rs` (`integrate_block`, `Accumulator`), in f32.
+// The GPU twin of `src/sim/kernel.rs` (one step of one trajectory of a vehicle of N corners
+// joined by a body) and of the loop of `src/sim/block.rs` (`integrate_block`, `Accumulator`,
+// `MotionSums`), in f32.
 //
 // Names, loop shape and operation order follow the CPU code, so a difference is easy to spot.
 // Where kernel.rs fuses a multiply-add (`mul_add`), this writes a * b + c and leaves contraction
 // to the driver: GPU compilers fuse it anyway, and WGSL's explicit `fma` ran 10-20 % slower on
 // lavapipe (measured on W1).
 // One invocation integrates one trajectory: each dispatch advances it by up to `ctl.chunk`
-// steps from where its `Track` (state, compensated sums, step counter) stands, so a run is
-// many dispatches of the same pipeline and no shader loop comes near llvmpipe's silent cut at
-// 65 535 iterations. The host checks every step counter after the run.
+// steps from where its `Track`s (per corner: state, compensated sums, step counter) stand, so a
+// run is many dispatches of the same pipeline and no shader loop comes near llvmpipe's silent
+// cut at 65 535 iterations. The host checks every step counter after the run.
+//
+// The vehicle: the host compiles this source once per vehicle (src/eval/gpu/pipelines.rs
+// `source`), with its count of corners written into `CORNERS` (1: the quarter car, 2: the
+// half car) and every line that starts `#per_corner` written out once per corner, `#c`
+// replaced by the corner's index: the twin of kernel.rs `per_corner!`. A loop over the corners
+// would not do: llvmpipe unrolls no loop whose body is this size, and every iteration counts
+// toward the 65 535 (measured: a 2-corner loop in a step loop cut it at 16 384 steps).
+// Per-corner data lies at `CORNERS * i + c` (corner c of trajectory i) in `corners` and
+// `tracks`; the quarter car's is where it always was.
 //
 // Every struct the host reads or writes is declared once in Rust with `wgsl_struct!`
 // (src/sim/wgsl.rs): kernel.rs, block.rs and src/eval/gpu/layout.rs, whose `table` lists them
 // in the order they are declared here; a test compares their member names, offsets and sizes
-// with these. Keep them in sync.
+// with these, for each vehicle. Keep them in sync.
 
 // Invocations per workgroup, chosen by the host.
 override WG: u32 = 64u;
@@ -32,6 +42,11 @@ override LAW: u32 = 0u;
 override WK: bool = true;
 // block.rs `FOLD`: nodes summed plainly before the sums are folded into the compensated ones.
 const FOLD: u32 = 32u;
+// The vehicle's corners, written in by the host (see the header).
+const CORNERS: u32 = #corners;
+// Whether the corners carry one rigid body (kernel.rs `RigidBody`, `Body::MOTION`) rather than
+// each its own sprung mass (`Alone`, the quarter car, whose rates are already the car's).
+const RIGID_BODY: bool = CORNERS > 1u;
 
 // kernel.rs `Shared<f32>`: parameters every trajectory of a batch shares.
 struct Shared {
@@ -78,7 +93,7 @@ struct Control {
     _pad: u32,
 }
 
-// kernel.rs `Lane<f32>`: parameters of one trajectory's design.
+// kernel.rs `Lane<f32>`: parameters of one corner's design.
 struct Lane {
     ks: f32,
     damping: f32,
@@ -108,21 +123,37 @@ struct WkState {
     ic: array<array<f32, 2>, 4>,
 }
 
-// One trajectory (src/eval/gpu/layout.rs `Trajectory`): its design, the Wk cascade and grid of
-// its speed (block.rs `Grid`) and where its road is.
+// One trajectory (src/eval/gpu/layout.rs `Trajectory`): the Wk cascade and grid of its speed
+// (block.rs `Grid`).
 struct Trajectory {
-    lane: Lane,
     wk: Weighting,
     // Step h, s.
     h: f32,
-    // Index of z_r(0) in `road`; z_r at t = k h / 2 is road[road + k], k = 0..=2 total.
-    road: u32,
     // Warm-up plus measured steps.
     total: u32,
     // Warm-up steps.
     warm: u32,
     // Steps per control sample (block.rs `Grid::control_steps`).
     control_steps: u32,
+}
+
+// One corner of a trajectory (src/eval/gpu/layout.rs `Corner`): its design and where its road
+// is.
+struct Corner {
+    lane: Lane,
+    // Index of z_r(0) under this corner in `road`; z_r at t = k h / 2 is road[road + k],
+    // k = 0..=2 total.
+    road: u32,
+}
+
+// kernel.rs `RigidBody<f32>`: the body the corners carry (the quarter car's shader never reads
+// it). Per corner, so that a full car is four corners on the same struct.
+struct RigidBody {
+    mobility: array<array<f32, CORNERS>, CORNERS>,
+    corner_mass: array<f32, CORNERS>,
+    heave: array<f32, CORNERS>,
+    pitch: array<f32, CORNERS>,
+    seat: array<f32, CORNERS>,
 }
 
 // kernel.rs `State<f32>`.
@@ -156,8 +187,8 @@ struct Accumulator {
     lift: f32,
 }
 
-// What persists between dispatches (src/eval/gpu/layout.rs `Track`): the state, the sums and
-// the steps done.
+// What persists of one corner between dispatches (src/eval/gpu/layout.rs `Track`): the state,
+// the sums and the steps done.
 struct Track {
     state: State,
     acc: Accumulator,
@@ -167,11 +198,25 @@ struct Track {
     _pad: u32,
 }
 
-@group(0) @binding(0) var<uniform> sh: Shared;
+// block.rs `MotionSums<f32>`: the body's sums (heave, pitch, the seat's Wk-weighted
+// acceleration), kept between dispatches like a corner's.
+struct MotionSums {
+    acc: array<array<f32, 2>, 3>,
+    part: array<f32, 3>,
+    wk_state: WkState,
+}
+
+// Each corner's shared parameters (kernel.rs `Shared` per corner: the half car's corners
+// differ in mass and tyre).
+@group(0) @binding(0) var<uniform> sh: array<Shared, CORNERS>;
 @group(0) @binding(1) var<uniform> ctl: Control;
 @group(0) @binding(2) var<storage, read> trajectories: array<Trajectory>;
 @group(0) @binding(3) var<storage, read> road: array<f32>;
 @group(0) @binding(4) var<storage, read_write> tracks: array<Track>;
+@group(0) @binding(5) var<storage, read> corners: array<Corner>;
+@group(0) @binding(6) var<storage, read> body: RigidBody;
+// The body's sums, one per trajectory (with a rigid body only).
+@group(0) @binding(7) var<storage, read_write> motions: array<MotionSums>;
 
 const SIXTH: f32 = 1.0 / 6.0;
 // log2(e): e^x = 2^(x log2 e).
@@ -206,7 +251,7 @@ fn atanh_pos(x: f32) -> f32 {
 // kernel.rs
 
 // Linear model (paper eq. 1-2).
-fn rates_linear(ln: Lane, s: State, zr: f32) -> Rates {
+fn rates_linear(sh: Shared, ln: Lane, s: State, zr: f32) -> Rates {
     let x = s.zs - s.zu;
     let xd = s.vs - s.vu;
     let spring_damper = ln.ks * x + ln.damping * xd;
@@ -237,12 +282,12 @@ struct Coefficients {
 }
 
 // `Coefficients::fixed`: the paper's fixed damper.
-fn coefficients_fixed(ln: Lane) -> Coefficients {
+fn coefficients_fixed(sh: Shared, ln: Lane) -> Coefficients {
     return Coefficients(sh.y_alpha, sh.y_c0, ln.y_k0, ln.damping);
 }
 
 // `Coefficients::spencer`: Spencer's damper at coil state `coil` (divisions, as kernel.rs).
-fn coefficients_spencer(ln: Lane, coil: f32) -> Coefficients {
+fn coefficients_spencer(sh: Shared, ln: Lane, coil: f32) -> Coefficients {
     let alpha = sh.alpha_b * coil + sh.alpha_a;
     let c0 = sh.c0_b * coil + sh.c0_a;
     let c1 = sh.c1_b * coil + sh.c1_a;
@@ -256,33 +301,33 @@ fn producible(demand: f32, xd: f32) -> bool {
 }
 
 // kernel.rs `on_off`.
-fn on_off(demand: f32, xd: f32) -> f32 {
+fn on_off(sh: Shared, demand: f32, xd: f32) -> f32 {
     return select(0.0, sh.v_max, producible(demand, xd));
 }
 
 // kernel.rs `continuous`.
-fn continuous(ln: Lane, demand: f32, xd: f32) -> f32 {
+fn continuous(sh: Shared, ln: Lane, demand: f32, xd: f32) -> f32 {
     let v = min(ln.gain * abs(demand), sh.v_max);
     return select(0.0, v, producible(demand, xd));
 }
 
 // kernel.rs `command` of the pipeline's law: the command voltage v (V).
-fn command(ln: Lane, s: State) -> f32 {
+fn command(sh: Shared, ln: Lane, s: State) -> f32 {
     let xd = s.vs - s.vu;
     if (LAW == 1u) {
         return min(max(ln.voltage, 0.0), sh.v_max);
     }
     if (LAW == 2u) {
-        return on_off(s.vs, xd);
+        return on_off(sh, s.vs, xd);
     }
     if (LAW == 3u) {
-        return continuous(ln, s.vs, xd);
+        return continuous(sh, ln, s.vs, xd);
     }
     if (LAW == 4u) {
-        return on_off(-s.vu, xd);
+        return on_off(sh, -s.vu, xd);
     }
     let demand = ln.blend * s.vs - (1.0 - ln.blend) * s.vu;
-    return continuous(ln, demand, xd);
+    return continuous(sh, ln, demand, xd);
 }
 
 // `Damper::field`: the coefficients and the coil rate η (v - u_c) toward the held command.
@@ -291,18 +336,18 @@ struct Field {
     coil_rate: f32,
 }
 
-fn field(ln: Lane, s: State) -> Field {
+fn field(sh: Shared, ln: Lane, s: State) -> Field {
     if (LAW == 0u) {
-        return Field(coefficients_fixed(ln), 0.0);
+        return Field(coefficients_fixed(sh, ln), 0.0);
     }
-    return Field(coefficients_spencer(ln, s.coil), sh.eta * (s.command - s.coil));
+    return Field(coefficients_spencer(sh, ln, s.coil), sh.eta * (s.command - s.coil));
 }
 
 // `Damper::settle`: the coil and the held command at the command.
-fn settle(ln: Lane, s: State) -> State {
+fn settle(sh: Shared, ln: Lane, s: State) -> State {
     var out = s;
     if (LAW != 0u) {
-        out.command = command(ln, s);
+        out.command = command(sh, ln, s);
         out.coil = out.command;
     }
     return out;
@@ -310,10 +355,10 @@ fn settle(ln: Lane, s: State) -> State {
 
 // kernel.rs `sampled`: the controller's sample at the start of step n (global), every
 // `control_steps` steps; the command is held in between. Absent for the fixed damper.
-fn sampled(ln: Lane, s: State, n: u32, control_steps: u32) -> State {
+fn sampled(sh: Shared, ln: Lane, s: State, n: u32, control_steps: u32) -> State {
     var out = s;
     if (LAW != 0u && n % control_steps == 0u) {
-        out.command = command(ln, s);
+        out.command = command(sh, ln, s);
     }
     return out;
 }
@@ -326,25 +371,25 @@ struct Damper {
 }
 
 // The MR damper's internal rates for stroke x, ẋ; F = c1 ẏ + k1 x.
-fn damper_rates(k: Coefficients, x: f32, xd: f32, y: f32, w: f32) -> Damper {
+fn damper_rates(sh: Shared, k: Coefficients, x: f32, xd: f32, y: f32, w: f32) -> Damper {
     let yd = k.y_alpha * w + (k.y_c0 * xd + k.y_k0 * (x - y));
     let u = xd - yd;
     return Damper(yd, u, k.c1 * yd + sh.k1 * x);
 }
 
 // ẇ = -γ|u| w|w| - β u w² + A u (n = 2), as (-γ |u w| - β u w) w + A u.
-fn w_rate(u: f32, w: f32) -> f32 {
+fn w_rate(sh: Shared, u: f32, w: f32) -> f32 {
     let uw = u * w;
     let shrink = -sh.gamma * abs(uw) + -sh.beta * uw;
     return shrink * w + sh.a * u;
 }
 
 // MR model: spring k_s in parallel with the modified Bouc-Wen damper.
-fn rates_mr(ln: Lane, s: State, zr: f32) -> Rates {
+fn rates_mr(sh: Shared, ln: Lane, s: State, zr: f32) -> Rates {
     let x = s.zs - s.zu;
     let xd = s.vs - s.vu;
-    let fld = field(ln, s);
-    let dmp = damper_rates(fld.k, x, xd, s.y, s.w);
+    let fld = field(sh, ln, s);
+    let dmp = damper_rates(sh, fld.k, x, xd, s.y, s.w);
     let suspension = ln.ks * x + dmp.force;
     let tyre = sh.tyre_stiffness * (s.zu - zr);
     return Rates(
@@ -354,7 +399,7 @@ fn rates_mr(ln: Lane, s: State, zr: f32) -> Rates {
             s.vu,
             (suspension - tyre) * sh.inv_unsprung_mass,
             dmp.yd,
-            w_rate(dmp.u, s.w),
+            w_rate(sh, dmp.u, s.w),
             fld.coil_rate,
             0.0,
         ),
@@ -368,7 +413,7 @@ fn rates_mr(ln: Lane, s: State, zr: f32) -> Rates {
 // where the tanh branch starts, w = a (t0 (1 + e) + m) / (1 + e + t0 m), e = e^{-2kσ},
 // m = sgn(ds) (1 - e). kernel.rs computes 2^x with its own branch-free `exp2_nonpos`; here the
 // driver's exp2.
-fn advance_w(w0: f32, rate: f32, dt: f32) -> f32 {
+fn advance_w(sh: Shared, w0: f32, rate: f32, dt: f32) -> f32 {
     let per_slip = -2.0 * LOG2_E * sh.w_rate;
     let back = rate * w0 < 0.0;
     // w_start is w where the back branch hands over to the tanh branch, `decay` the power of 2
@@ -409,18 +454,18 @@ fn advance_w(w0: f32, rate: f32, dt: f32) -> f32 {
 
 // Exact w over a step whose slip is rate · dt and whose slip rate goes from u_start to u_end,
 // through the reversal if the slip reverses inside the step.
-fn advance_w_reversing(w0: f32, rate: f32, dt: f32, u_start: f32, u_end: f32, h: f32) -> f32 {
+fn advance_w_reversing(sh: Shared, w0: f32, rate: f32, dt: f32, u_start: f32, u_end: f32, h: f32) -> f32 {
     var first = 0.0;
     if (u_start * u_end < 0.0) {
         let frac = u_start / (u_start - u_end);
         first = (0.5 * h) * u_start * frac;
     }
-    return advance_w(short_slip(w0, first), rate - first / dt, dt);
+    return advance_w(sh, short_slip(sh, w0, first), rate - first / dt, dt);
 }
 
 // w after a short slip ds from w0, to second order (the leg before a reversal); b does not
 // enter where ds or w0 is 0, so "agree" is ds w0 >= 0.
-fn short_slip(w0: f32, ds: f32) -> f32 {
+fn short_slip(sh: Shared, w0: f32, ds: f32) -> f32 {
     let b = select(sh.beta + sh.gamma, sh.beta - sh.gamma, ds * w0 < 0.0);
     let g = sh.a - b * w0 * w0;
     return (g * ds) * (1.0 - b * w0 * ds) + w0;
@@ -469,53 +514,127 @@ fn combine(k1: State, k2: State, k3: State, k4: State) -> State {
     );
 }
 
-// `Stepper::step` returns the new state and the rates at the step's start node.
+// `Stepper::step` returns every corner's new state and rates at the step's start node.
 struct Step {
-    next: State,
-    r: Rates,
+    next: array<State, CORNERS>,
+    r: array<Rates, CORNERS>,
 }
 
-// `Stepper::rates` of the pipeline's stepper.
-fn rates(ln: Lane, s: State, zr: f32) -> Rates {
+// `Stepper::rates` of the pipeline's stepper, for one corner as a quarter car.
+fn rates(sh: Shared, ln: Lane, s: State, zr: f32) -> Rates {
     if (STEPPER == 0u) {
-        return rates_linear(ln, s, zr);
+        return rates_linear(sh, ln, s, zr);
     }
-    return rates_mr(ln, s, zr);
+    return rates_mr(sh, ln, s, zr);
 }
 
-// Classic RK4 (LinearRk4, MrRk4).
-fn rk4(ln: Lane, s: State, zr: array<f32, 3>, h: f32) -> Step {
+// Σ_j a_j b_j over the corners.
+fn dot_corners(a: array<f32, CORNERS>, b: array<f32, CORNERS>) -> f32 {
+    var sum = 0.0;
+    #per_corner sum = a[#c] * b[#c] + sum;
+    return sum;
+}
+
+// kernel.rs `RigidBody::couple`: z̈_bi = Σ_j c_ij f_j from the corners' upward forces f_j;
+// J1's force is m_i z̈_bi.
+fn couple(r: array<Rates, CORNERS>) -> array<Rates, CORNERS> {
+    var force: array<f32, CORNERS>;
+    #per_corner force[#c] = r[#c].sprung_force;
+    var out = r;
+    #per_corner out[#c].d.vs = dot_corners(body.mobility[#c], force);
+    #per_corner out[#c].sprung_force = body.corner_mass[#c] * out[#c].d.vs;
+    return out;
+}
+
+// kernel.rs `Motion`: the body's own accelerations at a node.
+struct Motion {
+    heave: f32,
+    pitch: f32,
+    seat: f32,
+}
+
+// kernel.rs `RigidBody::motion`: heave, pitch and the seat from the body's accelerations above
+// the corners (the body is rigid).
+fn motion(r: array<Rates, CORNERS>) -> Motion {
+    var acc: array<f32, CORNERS>;
+    #per_corner acc[#c] = r[#c].d.vs;
+    return Motion(dot_corners(body.heave, acc), dot_corners(body.pitch, acc), dot_corners(body.seat, acc));
+}
+
+// kernel.rs `corner_rates`: every corner's rates at states `s` on road heights `zr`, coupled
+// through the body.
+fn corner_rates(ln: array<Lane, CORNERS>, s: array<State, CORNERS>, zr: array<f32, CORNERS>) -> array<Rates, CORNERS> {
+    var r: array<Rates, CORNERS>;
+    #per_corner r[#c] = rates(sh[#c], ln[#c], s[#c], zr[#c]);
+    if (RIGID_BODY) {
+        r = couple(r);
+    }
+    return r;
+}
+
+// kernel.rs `node`: every corner's road height at node k of a step (0 start, 1 middle, 2 end).
+fn node(zr: array<array<f32, 3>, CORNERS>, k: u32) -> array<f32, CORNERS> {
+    var out: array<f32, CORNERS>;
+    #per_corner out[#c] = zr[#c][k];
+    return out;
+}
+
+// Classic RK4 (LinearRk4, MrRk4), every corner at once.
+fn rk4(ln: array<Lane, CORNERS>, s: array<State, CORNERS>, zr: array<array<f32, 3>, CORNERS>, h: f32) -> Step {
     let half = h * 0.5;
-    let r1 = rates(ln, s, zr[0]);
-    let r2 = rates(ln, euler(s, r1.d, half), zr[1]);
-    let r3 = rates(ln, euler(s, r2.d, half), zr[1]);
-    let r4 = rates(ln, euler(s, r3.d, h), zr[2]);
-    return Step(euler(s, combine(r1.d, r2.d, r3.d, r4.d), h * SIXTH), r1);
+    let r1 = corner_rates(ln, s, node(zr, 0u));
+    var p2: array<State, CORNERS>;
+    #per_corner p2[#c] = euler(s[#c], r1[#c].d, half);
+    let r2 = corner_rates(ln, p2, node(zr, 1u));
+    var p3: array<State, CORNERS>;
+    #per_corner p3[#c] = euler(s[#c], r2[#c].d, half);
+    let r3 = corner_rates(ln, p3, node(zr, 1u));
+    var p4: array<State, CORNERS>;
+    #per_corner p4[#c] = euler(s[#c], r3[#c].d, h);
+    let r4 = corner_rates(ln, p4, node(zr, 2u));
+    var next: array<State, CORNERS>;
+    #per_corner next[#c] = euler(s[#c], combine(r1[#c].d, r2[#c].d, r3[#c].d, r4[#c].d), h * SIXTH);
+    return Step(next, r1);
 }
 
 // kernel.rs `exact_w_stage`: the RK4 predictor, with w exact for the slip it reaches.
-fn exact_w_stage(s: State, r: Rates, dt: f32) -> State {
+fn exact_w_stage(sh: Shared, s: State, r: Rates, dt: f32) -> State {
     var p = euler(s, r.d, dt);
-    p.w = advance_w(s.w, r.slip, dt);
+    p.w = advance_w(sh, s.w, r.slip, dt);
     return p;
 }
 
-// RK4 of the MR model in the mechanical states and the slip, w exact (MrExactW).
-fn exact_w(ln: Lane, s: State, zr: array<f32, 3>, h: f32) -> Step {
-    let half = h * 0.5;
-    let r1 = rates_mr(ln, s, zr[0]);
-    let r2 = rates_mr(ln, exact_w_stage(s, r1, half), zr[1]);
-    let r3 = rates_mr(ln, exact_w_stage(s, r2, half), zr[1]);
-    let r4 = rates_mr(ln, exact_w_stage(s, r3, h), zr[2]);
-    let sixth = h * SIXTH;
+// One corner's end of an exact-w step: the RK4 mean of the mechanical states and the slip, w
+// exact for that slip through any reversal.
+fn exact_w_next(sh: Shared, s: State, r1: Rates, r2: Rates, r3: Rates, r4: Rates, sixth: f32, h: f32) -> State {
     let slip = rk4_sum(r1.slip, r2.slip, r3.slip, r4.slip);
     var next = euler(s, combine(r1.d, r2.d, r3.d, r4.d), sixth);
-    next.w = advance_w_reversing(s.w, slip, sixth, r1.slip, r4.slip, h);
+    next.w = advance_w_reversing(sh, s.w, slip, sixth, r1.slip, r4.slip, h);
+    return next;
+}
+
+// RK4 of the MR model in the mechanical states and the slip, w exact (MrExactW), every corner
+// at once.
+fn exact_w(ln: array<Lane, CORNERS>, s: array<State, CORNERS>, zr: array<array<f32, 3>, CORNERS>, h: f32) -> Step {
+    let half = h * 0.5;
+    let r1 = corner_rates(ln, s, node(zr, 0u));
+    var p2: array<State, CORNERS>;
+    #per_corner p2[#c] = exact_w_stage(sh[#c], s[#c], r1[#c], half);
+    let r2 = corner_rates(ln, p2, node(zr, 1u));
+    var p3: array<State, CORNERS>;
+    #per_corner p3[#c] = exact_w_stage(sh[#c], s[#c], r2[#c], half);
+    let r3 = corner_rates(ln, p3, node(zr, 1u));
+    var p4: array<State, CORNERS>;
+    #per_corner p4[#c] = exact_w_stage(sh[#c], s[#c], r3[#c], h);
+    let r4 = corner_rates(ln, p4, node(zr, 2u));
+    let sixth = h * SIXTH;
+    var next: array<State, CORNERS>;
+    #per_corner next[#c] = exact_w_next(sh[#c], s[#c], r1[#c], r2[#c], r3[#c], r4[#c], sixth, h);
     return Step(next, r1);
 }
 
 // `Stepper::step` of the pipeline's stepper.
-fn step(ln: Lane, s: State, zr: array<f32, 3>, h: f32) -> Step {
+fn step(ln: array<Lane, CORNERS>, s: array<State, CORNERS>, zr: array<array<f32, 3>, CORNERS>, h: f32) -> Step {
     if (STEPPER == 2u) {
         return exact_w(ln, s, zr, h);
     }
@@ -587,7 +706,7 @@ struct Partial {
 
 // `Partial::add`: adds node rates `r`, the weighted force (read only with WK) and the travel
 // with trapezoid weight `wgt` > 0.
-fn add(part: Partial, r: Rates, weighted: f32, travel: f32, wgt: f32) -> Partial {
+fn add(sh: Shared, part: Partial, r: Rates, weighted: f32, travel: f32, wgt: f32) -> Partial {
     var out = part;
     out.sprung = wgt * r.sprung_force * r.sprung_force + part.sprung;
     if (WK) {
@@ -629,6 +748,68 @@ fn at_rest(zr0: f32) -> State {
     return State(zr0, 0.0, zr0, 0.0, 0.0, 0.0, 0.0, 0.0);
 }
 
+// One corner's share of block.rs `Sums::add`: its Wk-weighted force (with WK), its plain sums
+// where the node has trapezoid weight `wgt` > 0, folded into the compensated ones where
+// `fold_now`.
+fn add_corner(sh: Shared, wk: Weighting, track: Track, s: State, r: Rates, wgt: f32, fold_now: bool) -> Track {
+    var out = track;
+    var wk_state = track.wk_state;
+    let weighted = weighted_force(wk, &wk_state, r.sprung_force);
+    out.wk_state = wk_state;
+    if (wgt > 0.0) {
+        out.part = add(sh, out.part, r, weighted, s.zs - s.zu, wgt);
+    }
+    if (fold_now) {
+        out.acc = fold(out.acc, out.part);
+        out.part = Partial();
+    }
+    return out;
+}
+
+// The body's share of block.rs `Sums::add` (`MotionSums::add`, `MotionSums::fold`): its heave,
+// pitch and the seat's Wk-weighted acceleration, summed like a corner's.
+fn add_body(wk: Weighting, sums: MotionSums, r: array<Rates, CORNERS>, wgt: f32, fold_now: bool) -> MotionSums {
+    var out = sums;
+    let m = motion(r);
+    var wk_state = sums.wk_state;
+    let seat = weighted_force(wk, &wk_state, m.seat);
+    out.wk_state = wk_state;
+    if (wgt > 0.0) {
+        out.part[0] = wgt * m.heave * m.heave + out.part[0];
+        out.part[1] = wgt * m.pitch * m.pitch + out.part[1];
+        if (WK) {
+            out.part[2] = wgt * seat * seat + out.part[2];
+        }
+    }
+    if (fold_now) {
+        out.acc[0] = kahan(out.acc[0], out.part[0]);
+        out.acc[1] = kahan(out.acc[1], out.part[1]);
+        if (WK) {
+            out.acc[2] = kahan(out.acc[2], out.part[2]);
+        }
+        out.part = array<f32, 3>();
+    }
+    return out;
+}
+
+// block.rs `Sums`: each corner's track (its state is the loop's until the dispatch ends) and
+// the body's sums.
+struct Sums {
+    tracks: array<Track, CORNERS>,
+    motion: MotionSums,
+}
+
+// block.rs `Sums::add`: a node's metrics, each corner's, then the body's where the corners
+// carry one.
+fn add_node(sums: Sums, wk: Weighting, s: array<State, CORNERS>, r: array<Rates, CORNERS>, wgt: f32, fold_now: bool) -> Sums {
+    var out = sums;
+    #per_corner out.tracks[#c] = add_corner(sh[#c], wk, sums.tracks[#c], s[#c], r[#c], wgt, fold_now);
+    if (RIGID_BODY) {
+        out.motion = add_body(wk, sums.motion, r, wgt, fold_now);
+    }
+    return out;
+}
+
 // `integrate_block` for one trajectory, resumable: steps n = steps..min(steps + K, total),
 // then, once the last step is done, the final node with weight 1/2.
 @compute @workgroup_size(WG)
@@ -638,58 +819,54 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let tr = trajectories[i];
-    var track = tracks[i];
-    let start = track.steps;
+    let first = CORNERS * i;
+    // Zero at rest: the host clears every track and body before the first dispatch.
+    var sums: Sums;
+    #per_corner sums.tracks[#c] = tracks[first + #c];
+    let start = sums.tracks[0].steps;
     if (start >= tr.total) {
         return;
     }
+    if (RIGID_BODY) {
+        sums.motion = motions[i];
+    }
     let end = start + min(ctl.chunk, tr.total - start);
     let h = tr.h;
-    var st = track.state;
+    var ln: array<Lane, CORNERS>;
+    #per_corner ln[#c] = corners[first + #c].lane;
+    var base: array<u32, CORNERS>;
+    #per_corner base[#c] = corners[first + #c].road;
+    var st: array<State, CORNERS>;
+    #per_corner st[#c] = sums.tracks[#c].state;
     if (start == 0u) {
-        st = settle(tr.lane, at_rest(road[tr.road]));
+        #per_corner st[#c] = settle(sh[#c], ln[#c], at_rest(road[base[#c]]));
     }
-    var acc = track.acc;
-    var part = track.part;
-    // Zero at rest: the host clears every track before the first dispatch.
-    var wk_state = track.wk_state;
     var n = start;
     // Each step's end sample is the next step's start: read it once.
-    var zr_start = road[tr.road + 2u * n];
+    var zr_start: array<f32, CORNERS>;
+    #per_corner zr_start[#c] = road[base[#c] + 2u * n];
     loop {
         if (n >= end) {
             break;
         }
-        let k = tr.road + 2u * n;
-        let zr = array<f32, 3>(zr_start, road[k + 1u], road[k + 2u]);
-        zr_start = zr[2];
+        var zr: array<array<f32, 3>, CORNERS>;
+        #per_corner zr[#c] = array<f32, 3>(zr_start[#c], road[base[#c] + 2u * n + 1u], road[base[#c] + 2u * n + 2u]);
+        #per_corner zr_start[#c] = zr[#c][2];
         let wgt = weight(tr, n);
-        let s = sampled(tr.lane, st, n, tr.control_steps);
-        let next = step(tr.lane, s, zr, h);
-        let weighted = weighted_force(tr.wk, &wk_state, next.r.sprung_force);
-        if (wgt > 0.0) {
-            part = add(part, next.r, weighted, s.zs - s.zu, wgt);
-        }
-        if (n % FOLD == FOLD - 1u) {
-            acc = fold(acc, part);
-            part = Partial();
-        }
+        var s: array<State, CORNERS>;
+        #per_corner s[#c] = sampled(sh[#c], ln[#c], st[#c], n, tr.control_steps);
+        let next = step(ln, s, zr, h);
+        sums = add_node(sums, tr.wk, s, next.r, wgt, n % FOLD == FOLD - 1u);
         st = next.next;
         n = n + 1u;
     }
     if (n == tr.total) {
-        let r = rates(tr.lane, st, road[tr.road + 2u * tr.total]);
-        let weighted = weighted_force(tr.wk, &wk_state, r.sprung_force);
-        part = add(part, r, weighted, st.zs - st.zu, 0.5);
+        sums = add_node(sums, tr.wk, st, corner_rates(ln, st, zr_start), 0.5, true);
     }
-    if (n == tr.total) {
-        acc = fold(acc, part);
-        part = Partial();
+    #per_corner sums.tracks[#c].state = st[#c];
+    #per_corner sums.tracks[#c].steps = n;
+    #per_corner tracks[first + #c] = sums.tracks[#c];
+    if (RIGID_BODY) {
+        motions[i] = sums.motion;
     }
-    track.state = st;
-    track.acc = acc;
-    track.part = part;
-    track.wk_state = wk_state;
-    track.steps = n;
-    tracks[i] = track;
 }

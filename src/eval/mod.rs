@@ -51,19 +51,13 @@ pub trait Evaluator: Send {
         set: MetricSet,
     ) -> Result<Vec<Metrics>>;
     /// The half car's metrics, indexed `item * realisations + road`, for a scenario of the half
-    /// car. Refused by a backend without the half car's kernel.
+    /// car.
     fn evaluate_half_car(
         &mut self,
-        _prepared: &Prepared,
-        _items: &[Item<HalfCarDesign>],
-        _set: MetricSet,
-    ) -> Result<Vec<HalfCarMetrics>> {
-        Err(crate::error::Error::invalid(
-            "backend",
-            self.backend().name(),
-            "the half car's time domain runs on the CPU backend only (its WGSL twin is not written yet): use --backend cpu",
-        ))
-    }
+        prepared: &Prepared,
+        items: &[Item<HalfCarDesign>],
+        set: MetricSet,
+    ) -> Result<Vec<HalfCarMetrics>>;
     /// The phases of the last batch, where the evaluator times them (the GPU path).
     fn phases(&self) -> Option<Phases> {
         None

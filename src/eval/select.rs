@@ -14,7 +14,7 @@ use super::gpu::{describe, GpuConfig, GpuEvaluator};
 use super::Evaluator;
 use crate::batch::{Item, MetricSet, Prepared};
 use crate::error::{Error, Result};
-use crate::model::Metrics;
+use crate::model::{HalfCarDesign, HalfCarMetrics, Metrics};
 use crate::sim::Precision;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -435,6 +435,23 @@ impl Fallback {
     pub fn failure(&self) -> Option<&str> {
         self.failure.as_deref()
     }
+
+    /// `batch` on the GPU until it fails, then (that batch too) on the CPU.
+    fn run<M>(&mut self, batch: impl Fn(&mut dyn Evaluator) -> Result<Vec<M>>) -> Result<Vec<M>> {
+        if let Some(gpu) = &mut self.gpu {
+            match batch(gpu.as_mut()) {
+                Err(Error::Gpu(msg)) => {
+                    eprintln!(
+                        "suspgpu: the GPU failed ({msg}); rerunning this batch, and the rest of the run, on the CPU"
+                    );
+                    self.gpu = None;
+                    self.failure = Some(msg);
+                }
+                other => return other,
+            }
+        }
+        batch(&mut self.cpu)
+    }
 }
 
 impl Evaluator for Fallback {
@@ -462,18 +479,15 @@ impl Evaluator for Fallback {
         items: &[Item],
         set: MetricSet,
     ) -> Result<Vec<Metrics>> {
-        if let Some(gpu) = &mut self.gpu {
-            match gpu.evaluate_set(prepared, items, set) {
-                Err(Error::Gpu(msg)) => {
-                    eprintln!(
-                        "suspgpu: the GPU failed ({msg}); rerunning this batch, and the rest of the run, on the CPU"
-                    );
-                    self.gpu = None;
-                    self.failure = Some(msg);
-                }
-                other => return other,
-            }
-        }
-        self.cpu.evaluate_set(prepared, items, set)
+        self.run(|e| e.evaluate_set(prepared, items, set))
+    }
+
+    fn evaluate_half_car(
+        &mut self,
+        prepared: &Prepared,
+        items: &[Item<HalfCarDesign>],
+        set: MetricSet,
+    ) -> Result<Vec<HalfCarMetrics>> {
+        self.run(|e| e.evaluate_half_car(prepared, items, set))
     }
 }

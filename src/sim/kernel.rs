@@ -1,4 +1,4 @@
-//! One step of one trajectory: the CPU twin of `shaders/quarter_car.wgsl`.
+//! One step of one trajectory: the CPU twin of `shaders/vehicle.wgsl`.
 //!
 //! Names, loop shape and operation order follow the shader, so a difference is easy to spot.
 //! States are measured from static equilibrium (MODEL.md §1); x = z_s - z_u. Every function is

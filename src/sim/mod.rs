@@ -1,5 +1,5 @@
 //! Time-domain integration of the quarter car: the per-step kernel (the CPU twin of
-//! `shaders/quarter_car.wgsl`) and the lane-block driver that runs it over a road.
+//! `shaders/vehicle.wgsl`) and the lane-block driver that runs it over a road.
 
 pub mod block;
 pub mod dispatch;

@@ -1,4 +1,4 @@
-//! Structs the host shares with `shaders/quarter_car.wgsl`, each written out once in Rust:
+//! Structs the host shares with `shaders/vehicle.wgsl`, each written out once in Rust:
 //! [`wgsl_struct!`] declares the struct and makes its f32 instance (the GPU's) a bytemuck
 //! `Pod` with its [`StructLayout`], which a test compares with the WGSL twin as naga lays it out.
 

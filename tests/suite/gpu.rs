@@ -13,13 +13,14 @@ use std::sync::OnceLock;
 use suspgpu::batch::{Item, Prepared};
 use suspgpu::eval::cpu::CpuEvaluator;
 use suspgpu::eval::gpu::{
-    layout, Fault, GpuConfig, GpuEvaluator, StepsPerDispatch, MAX_STEPS_PER_DISPATCH, SHADER,
+    layout, source, Fault, GpuConfig, GpuEvaluator, StepsPerDispatch, MAX_STEPS_PER_DISPATCH,
+    SHADER,
 };
 use suspgpu::eval::select::{
     self, adapter_table, find_adapter, list_adapters_with, open_with, Backend, Fallback, Options,
 };
 use suspgpu::eval::Evaluator;
-use suspgpu::model::{BoucWen, ControlLaw, Design, Model, RoadClass, Spencer};
+use suspgpu::model::{BoucWen, ControlLaw, Design, Model, RoadClass, Spencer, VehicleKind};
 use suspgpu::sim::{Integrator, Precision};
 use suspgpu::Error;
 
@@ -58,9 +59,9 @@ fn device() -> Option<&'static (wgpu::Device, wgpu::Queue, wgpu::AdapterInfo)> {
 /// An evaluator on the shared device, holding the lock that serialises the GPU tests: the
 /// device's error and loss callbacks are device-wide, so a deliberate fault in one test must not
 /// be seen by another running beside it.
-struct Serial {
-    _turn: std::sync::MutexGuard<'static, ()>,
-    gpu: GpuEvaluator,
+pub(crate) struct Serial {
+    pub(crate) _turn: std::sync::MutexGuard<'static, ()>,
+    pub(crate) gpu: GpuEvaluator,
 }
 
 impl std::ops::Deref for Serial {
@@ -77,7 +78,7 @@ impl std::ops::DerefMut for Serial {
 }
 
 /// A GPU evaluator with `config` on the shared device, or None (skipped).
-fn gpu(config: GpuConfig) -> Option<Serial> {
+pub(crate) fn gpu(config: GpuConfig) -> Option<Serial> {
     static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
     let (device, queue, info) = device()?;
@@ -117,48 +118,75 @@ fn parse(path: &str, text: &str) -> naga::Module {
     module
 }
 
+/// Every vehicle's shader, named for errors, parsed and validated.
+fn vehicle_shaders() -> Vec<(VehicleKind, naga::Module)> {
+    <VehicleKind as clap::ValueEnum>::value_variants()
+        .iter()
+        .map(|&v| {
+            (
+                v,
+                parse(&format!("vehicle.wgsl ({})", v.name()), &source(v)),
+            )
+        })
+        .collect()
+}
+
+/// The vehicle shader is what the evaluator embeds; it is only WGSL once written out for a
+/// vehicle (every vehicle's validates), and the quarter car's keeps the file's lines.
 #[test]
 fn every_shader_parses_and_validates() {
     let files = shader_files();
-    assert!(!files.is_empty(), "no shaders found");
-    for (path, text) in &files {
+    let v = files
+        .iter()
+        .find(|(p, _)| p.ends_with("vehicle.wgsl"))
+        .expect("shaders/vehicle.wgsl");
+    assert_eq!(v.1, SHADER);
+    for (path, text) in files.iter().filter(|(p, _)| !p.ends_with("vehicle.wgsl")) {
         parse(&path.display().to_string(), text);
     }
-    // The evaluator embeds the file it validates.
-    let q = files
-        .iter()
-        .find(|(p, _)| p.ends_with("quarter_car.wgsl"))
-        .expect("shaders/quarter_car.wgsl");
-    assert_eq!(q.1, SHADER);
+    assert!(naga::front::wgsl::parse_str(SHADER).is_err());
+    assert_eq!(vehicle_shaders().len(), 2);
+    let quarter = source(VehicleKind::QuarterCar);
+    assert_eq!(quarter.lines().count(), SHADER.lines().count());
+    let directive = |l: &str| l.trim_start().starts_with("#per_corner");
+    assert!(!quarter.lines().any(directive));
+    assert!(!source(VehicleKind::HalfCar).lines().any(directive));
 }
 
 #[test]
 fn shader_has_the_entry_point_and_constants_the_host_uses() {
-    let m = parse("quarter_car.wgsl", SHADER);
-    let ep = m
-        .entry_points
-        .iter()
-        .find(|e| e.name == "integrate")
-        .expect("entry point integrate");
-    assert_eq!(ep.stage, naga::ShaderStage::Compute);
-    let overrides: Vec<&str> = m
-        .overrides
-        .iter()
-        .filter_map(|(_, o)| o.name.as_deref())
-        .collect();
-    for name in ["WG", "STEPPER", "BACK_TANH"] {
-        assert!(
-            overrides.contains(&name),
-            "override {name} missing: {overrides:?}"
-        );
+    for (vehicle, m) in vehicle_shaders() {
+        let ep = m
+            .entry_points
+            .iter()
+            .find(|e| e.name == "integrate")
+            .expect("entry point integrate");
+        assert_eq!(ep.stage, naga::ShaderStage::Compute);
+        let overrides: Vec<&str> = m
+            .overrides
+            .iter()
+            .filter_map(|(_, o)| o.name.as_deref())
+            .collect();
+        for name in ["WG", "STEPPER", "BACK_TANH", "LAW", "WK"] {
+            assert!(
+                overrides.contains(&name),
+                "{vehicle:?}: override {name} missing: {overrides:?}"
+            );
+        }
     }
 }
 
 #[test]
 fn host_structs_match_the_shader_layout() {
-    let m = parse("quarter_car.wgsl", SHADER);
+    for (vehicle, m) in vehicle_shaders() {
+        structs_match(vehicle, &m);
+    }
+}
+
+/// The layouts of [`layout::table`] for `vehicle` against its shader's.
+fn structs_match(vehicle: VehicleKind, m: &naga::Module) {
     let gctx = m.to_ctx();
-    for host in layout::table() {
+    for host in layout::table(vehicle) {
         let ty = m
             .types
             .iter()
@@ -170,7 +198,7 @@ fn host_structs_match_the_shader_layout() {
         };
         assert_eq!(
             *span as usize, host.size,
-            "size of {} (WGSL {span}, Rust {})",
+            "{vehicle:?}: size of {} (WGSL {span}, Rust {})",
             host.name, host.size
         );
         let wgsl: Vec<(String, usize, usize)> = members
@@ -188,7 +216,7 @@ fn host_structs_match_the_shader_layout() {
             .iter()
             .map(|&(n, o, s)| (n.to_string(), o, s))
             .collect();
-        assert_eq!(wgsl, rust, "members of {}", host.name);
+        assert_eq!(wgsl, rust, "{vehicle:?}: members of {}", host.name);
     }
 }
 

@@ -3,7 +3,7 @@
 //! [`Error::Gpu`], never numbers.
 
 use super::config::GpuConfig;
-use super::layout::{TRACK_BYTES, TRAJECTORY_BYTES};
+use super::layout::Footprint;
 use crate::error::{Error, Result};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -109,11 +109,11 @@ impl Gpu {
         b / 16 * 16
     }
 
-    /// Most trajectories one sub-batch may hold: one binding of `binding_bytes` of tracks, one
-    /// dispatch of workgroups of `workgroup`.
-    pub fn max_sub_batch(&self, binding_bytes: u64, workgroup: u32) -> usize {
+    /// Most trajectories of `footprint` one sub-batch may hold: one binding of `binding_bytes`
+    /// in each buffer (the read-back too), one dispatch of workgroups of `workgroup`.
+    pub fn max_sub_batch(&self, footprint: Footprint, binding_bytes: u64, workgroup: u32) -> usize {
         let l = self.device.limits();
-        let by_binding = binding_bytes / TRACK_BYTES.max(TRAJECTORY_BYTES);
+        let by_binding = binding_bytes / footprint.largest_per_trajectory();
         let by_dispatch = l.max_compute_workgroups_per_dimension as u64 * workgroup as u64;
         by_binding.min(by_dispatch).max(1) as usize
     }

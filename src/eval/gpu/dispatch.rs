@@ -17,13 +17,12 @@ use super::config::{
     Fault, StepsPerDispatch, CPU_ADAPTER_STEPS, CPU_ADAPTER_SUB_BATCH, DISPATCH_BUDGET,
     MAX_STEPS_PER_DISPATCH,
 };
-use super::layout::{self, CONTROL_BYTES, TRACK_BYTES};
+use super::layout::{self, BodyLayout, Footprint, CONTROL_BYTES};
 use super::plan::SubBatch;
 use super::readback::{map, pass_seconds, Mapping};
-use super::GpuEvaluator;
-use crate::batch::{Item, MetricSet, Prepared};
+use super::{GpuEvaluator, Job};
 use crate::error::Result;
-use crate::model::Metrics;
+use crate::model::VehicleKind;
 use std::time::{Duration, Instant};
 
 /// Trajectory-steps of the first dispatch before anything was measured: 10 ms at 1e9
@@ -82,13 +81,14 @@ struct Submitted {
 }
 
 impl GpuEvaluator {
-    /// Most trajectories per sub-batch for a batch of `n`: what the device and the config
-    /// allow, at most [`CPU_ADAPTER_SUB_BATCH`] on a CPU adapter (so that a dispatch ends
-    /// within a fraction of a second), and on a hardware adapter at most half a large batch
-    /// (for the overlap).
-    pub(super) fn sub_batch_limit(&self, n: usize) -> usize {
+    /// Most trajectories of `vehicle` per sub-batch for a batch of `n`: what the device and
+    /// the config allow, at most [`CPU_ADAPTER_SUB_BATCH`] on a CPU adapter (so that a dispatch
+    /// ends within a fraction of a second), and on a hardware adapter at most half a large
+    /// batch (for the overlap).
+    pub(super) fn sub_batch_limit(&self, vehicle: VehicleKind, n: usize) -> usize {
         let binding = self.gpu.binding_bytes(self.config.max_binding_bytes);
-        let mut max = self.gpu.max_sub_batch(binding, self.workgroup);
+        let footprint = Footprint::of(vehicle);
+        let mut max = self.gpu.max_sub_batch(footprint, binding, self.workgroup);
         if self.gpu.cpu_adapter() {
             max = max.min(CPU_ADAPTER_SUB_BATCH);
         }
@@ -101,18 +101,17 @@ impl GpuEvaluator {
         max
     }
 
-    /// Integrates the batch laid out in `subs` and reads it back; the measured time sets the
-    /// pace for the next batch's K.
-    pub(super) fn integrate(
+    /// Integrates `job` laid out in `subs` and reads it back; the measured time sets the pace
+    /// for the next batch's K.
+    pub(super) fn integrate<B: BodyLayout<N>, const N: usize>(
         &mut self,
-        prepared: &Prepared,
-        items: &[Item],
+        job: &Job<B, N>,
         subs: &[SubBatch],
         pipeline: wgpu::ComputePipeline,
-        set: MetricSet,
-    ) -> Result<Vec<Metrics>> {
-        let sent = self.submit(subs, &pipeline)?;
-        let read = self.read_back(prepared, items, subs, set, sent.pending, sent.waited_s)?;
+    ) -> Result<Vec<B::Metrics>> {
+        let footprint = Footprint::of(job.prepared.scenario.vehicle.kind());
+        let sent = self.submit(subs, &pipeline, footprint)?;
+        let read = self.read_back(job, subs, sent.pending, sent.waited_s)?;
         let span = sent.start.elapsed().as_secs_f64() - read.readback_s - read.metrics_s;
         let gpu_kernel_s = sent
             .stamps
@@ -126,7 +125,7 @@ impl GpuEvaluator {
         self.stats.sub_batches = subs.len();
         debug_assert_eq!(
             self.stats.trajectories,
-            items.len() * prepared.realisations()
+            job.items * job.prepared.realisations()
         );
         self.stats.phases.kernel_s = read.kernel_s;
         self.stats.phases.readback_s = read.readback_s;
@@ -135,11 +134,17 @@ impl GpuEvaluator {
         Ok(read.metrics)
     }
 
-    /// The submissions of every sub-batch (the first preceded by a probe dispatch when the
-    /// budget has no pace yet): its dispatches in submissions of about [`SUBMISSION_BUDGET`],
-    /// the last ending in the copy of its tracks to its read-back buffer. At most two are in
-    /// flight, and a signal between them stops the batch once the GPU is done with them.
-    fn submit(&mut self, subs: &[SubBatch], pipeline: &wgpu::ComputePipeline) -> Result<Submitted> {
+    /// The submissions of every sub-batch of trajectories of `footprint` (the first preceded by
+    /// a probe dispatch when the budget has no pace yet): its dispatches in submissions of about
+    /// [`SUBMISSION_BUDGET`], the last ending in the copy of its tracks and bodies' sums to its
+    /// read-back buffer. At most two are in flight, and a signal between them stops the batch
+    /// once the GPU is done with them.
+    fn submit(
+        &mut self,
+        subs: &[SubBatch],
+        pipeline: &wgpu::ComputePipeline,
+        footprint: Footprint,
+    ) -> Result<Submitted> {
         let probe = self
             .steps_per_dispatch(subs[0].trajectories.len() as u32)
             .is_none();
@@ -158,10 +163,11 @@ impl GpuEvaluator {
         let mut pending = Vec::with_capacity(subs.len());
         for (i, (sb, slot)) in subs.iter().zip(&self.buffers.slots).enumerate() {
             let count = sb.trajectories.len() as u32;
-            let bytes = count as u64 * TRACK_BYTES;
+            let tracks = footprint.track_bytes(count as u64);
+            let motions = footprint.motion_bytes(count as u64);
             let bind = self.pipelines.bind_group(
                 &self.gpu.device,
-                &self.buffers.shared,
+                &self.buffers.vehicle,
                 slot,
                 &pages[sb.page],
             );
@@ -176,7 +182,10 @@ impl GpuEvaluator {
             }
             let stamps = |pass, begin, end| ts.as_ref().and_then(|t| t.writes(pass, begin, end));
             let mut encoder = self.encoder();
-            encoder.clear_buffer(&slot.tracks, 0, Some(bytes));
+            encoder.clear_buffer(&slot.tracks, 0, Some(tracks));
+            if motions > 0 {
+                encoder.clear_buffer(&slot.motions, 0, Some(motions));
+            }
             let mut done = 0;
             if probe && i == 0 {
                 let k = clamp_steps(PROBE_TRAJECTORY_STEPS / count as f64);
@@ -225,13 +234,16 @@ impl GpuEvaluator {
             self.stats.dispatches += chunks as usize;
             self.stats.steps_per_dispatch = k;
             work += count as f64 * sb.max_total as f64;
-            encoder.copy_buffer_to_buffer(&slot.tracks, 0, &slot.readback, 0, bytes);
+            encoder.copy_buffer_to_buffer(&slot.tracks, 0, &slot.readback, 0, tracks);
+            if motions > 0 {
+                encoder.copy_buffer_to_buffer(&slot.motions, 0, &slot.readback, tracks, motions);
+            }
             if let (Some(t), true) = (&ts, i + 1 == subs.len()) {
                 encoder.resolve_query_set(&t.set, 0..2 * t.passes, &t.resolve, 0);
                 encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.read, 0, t.resolve.size());
             }
             let index = self.gpu.queue.submit(Some(encoder.finish()));
-            pending.push((index.clone(), map(&slot.readback, bytes)));
+            pending.push((index.clone(), map(&slot.readback, tracks + motions)));
             waited_s += self.throttle(&mut newest, index)?;
         }
         let stamps = ts.map(|t| {

@@ -1,18 +1,20 @@
-//! The GPU evaluator (wgpu): `shaders/quarter_car.wgsl` integrates every trajectory of a batch
-//! at once, one invocation per trajectory, in f32, and the host turns the shader's sums into
-//! [`Metrics`] with the same code as the CPU reference.
+//! The GPU evaluator (wgpu): `shaders/vehicle.wgsl` integrates every trajectory of a batch at
+//! once, one invocation per trajectory (the quarter car's, or the half car's two corners and
+//! body), in f32, and the host turns the shader's sums into [`Metrics`] or [`HalfCarMetrics`]
+//! with the same code as the CPU reference.
 //!
 //! [`GpuEvaluator::new`] takes a device (choosing one is `eval::select`'s business, or
 //! [`request_device`] for a given adapter) and keeps what it builds for every later batch. One
 //! file per job:
 //! - `config`: the knobs ([`GpuConfig`]) and their bounds;
 //! - `device`: opening a device, the adapter's facts and limits, the device's health;
-//! - `pipelines`: the shader, compiled once, and its pipelines by stepper and metric set;
+//! - `pipelines`: the shader, written out and compiled once per vehicle, and its pipelines by
+//!   vehicle, stepper and metric set;
 //! - `buffers`: buffers that only grow, and the road-table and batch-layout caches;
 //! - `plan`: road tables packed into pages, trajectories cut into sub-batches;
 //! - `dispatch`: the chunked dispatch loop, K steps per dispatch, submissions that a signal
 //!   stops between, the timers;
-//! - `readback`: mapping, the step-counter check, the reduction to [`Metrics`];
+//! - `readback`: mapping, the step-counter check, the reduction to the vehicle's metrics;
 //! - [`layout`]: the structs shared with the shader.
 
 mod buffers;
@@ -29,15 +31,17 @@ pub use config::{
     MAX_STEPS_PER_DISPATCH,
 };
 pub use device::{describe, request_device};
-pub use pipelines::{compile, SHADER};
+pub use pipelines::{compile, source, SHADER};
 
 use super::{Evaluator, Phases};
-use crate::batch::{Item, MetricSet, Prepared};
+use crate::batch::{CornerDesigns, Item, MetricSet, Prepared};
 use crate::error::{Error, Result};
-use crate::model::Metrics;
+use crate::model::{HalfCarDesign, HalfCarMetrics, Metrics, Vehicle};
 use crate::sim::dispatch::StepperKind;
+use crate::sim::kernel::{Alone, RigidBody, Shared};
 use buffers::Buffers;
 use device::{check_workgroup, workgroup_size, Gpu, Scopes};
+use layout::BodyLayout;
 use pipelines::Pipelines;
 use std::time::Instant;
 
@@ -95,9 +99,8 @@ impl GpuEvaluator {
         let workgroup = workgroup_size(&config, &info);
         check_workgroup(&device.limits(), workgroup)?;
         let gpu = Gpu::new(device, queue, info);
-        let module = compile(&gpu.device, "quarter_car.wgsl", SHADER)?;
         let scopes = Scopes::push(&gpu.device);
-        let pipelines = Pipelines::new(&gpu.device, module);
+        let pipelines = Pipelines::new(&gpu.device)?;
         let buffers = Buffers::new(&gpu.device);
         if let Some(e) = scopes.pop() {
             return Err(Error::Gpu(format!("setting up the GPU evaluator: {e}")));
@@ -149,24 +152,65 @@ impl GpuEvaluator {
         &self.stats
     }
 
-    /// One batch: roads and layout (both cached), then the integration.
-    fn run(&mut self, prepared: &Prepared, items: &[Item], set: MetricSet) -> Result<Vec<Metrics>> {
+    /// A batch of `chassis`'s items, checked, run, and any GPU error caught; after a GPU error
+    /// or a signal the buffers start afresh.
+    fn batch<B: BodyLayout<N>, D: CornerDesigns<N>, const N: usize>(
+        &mut self,
+        prepared: &Prepared,
+        items: &[Item<D>],
+        set: MetricSet,
+        chassis: Chassis<B, N>,
+    ) -> Result<Vec<B::Metrics>> {
+        prepared.check_items(items)?;
+        plan::check_sizes(prepared)?;
+        if items.is_empty() {
+            self.stats = RunStats::default();
+            return Ok(Vec::new());
+        }
+        self.gpu.check_health()?;
+        let scopes = Scopes::push(&self.gpu.device);
+        let result = self.run(prepared, items, set, &chassis);
+        let caught = scopes.pop();
+        let health = self.gpu.check_health();
+        let result = match (caught, health) {
+            (Some(e), _) => Err(Error::Gpu(e)),
+            (None, Err(e)) => Err(e),
+            (None, Ok(())) => result,
+        };
+        if matches!(result, Err(Error::Gpu(_) | Error::Interrupted { .. })) {
+            // Whatever state the buffers are in (a read-back mapped or pending), start afresh
+            // next time.
+            self.buffers.clear();
+        }
+        // The submissions look for a signal between them; one during the read-back stops the
+        // work after it.
+        crate::signal::check()?;
+        result
+    }
+
+    /// One batch: roads and layout (both cached), the vehicle, then the integration.
+    fn run<B: BodyLayout<N>, D: CornerDesigns<N>, const N: usize>(
+        &mut self,
+        prepared: &Prepared,
+        items: &[Item<D>],
+        set: MetricSet,
+        chassis: &Chassis<B, N>,
+    ) -> Result<Vec<B::Metrics>> {
         let sc = &prepared.scenario;
         self.stats = RunStats::default();
         // The same stepper as the CPU evaluator's.
         let kind = StepperKind::of(sc.model, &sc.damper, sc.integrator);
-        let pipeline = self
-            .pipelines
-            .get(&self.gpu.device, kind, set, self.workgroup);
+        let vehicle = sc.vehicle.kind();
+        let pipeline = (self.pipelines).get(&self.gpu.device, vehicle, kind, set, self.workgroup);
         let t = Instant::now();
         let limit = self.gpu.binding_bytes(self.config.max_binding_bytes);
         self.stats.road_uploaded =
             self.buffers
                 .ensure_roads(&self.gpu, prepared, limit, &mut self.stats)?;
-        self.buffers
-            .write_shared(&self.gpu, prepared, &mut self.stats);
+        let body = chassis.body.bytes();
+        (self.buffers).write_vehicle(&self.gpu, &chassis.shared, body, &mut self.stats);
         self.stats.phases.upload_s = t.elapsed().as_secs_f64();
-        let max = self.sub_batch_limit(items.len() * prepared.realisations());
+        let max = self.sub_batch_limit(vehicle, items.len() * prepared.realisations());
         let interleave = self.gpu.cpu_adapter().then_some(self.workgroup as usize);
         self.stats.layout_cached = self.buffers.ensure_layout(
             &self.gpu,
@@ -181,11 +225,33 @@ impl GpuEvaluator {
             .batch
             .take()
             .expect("the layout was just ensured");
-        let result = self.integrate(prepared, items, &batch.subs, pipeline, set);
+        let job = Job {
+            prepared,
+            items: items.len(),
+            set,
+            chassis,
+        };
+        let result = self.integrate(&job, &batch.subs, pipeline);
         self.buffers.batch = Some(batch);
         self.stats.road_pages = self.buffers.roads.as_ref().map_or(0, |c| c.pages.len());
         result
     }
+}
+
+/// What a batch needs of its vehicle: the body that joins its corners (and measures them, as
+/// on the CPU) and each corner's shared parameters, in the kernel's f32.
+pub(super) struct Chassis<B, const N: usize> {
+    pub body: B,
+    pub shared: [Shared<f32>; N],
+}
+
+/// A batch as the dispatch loop and the read-back see it: its Prepared, its count of items, the
+/// metrics it computes and its vehicle.
+pub(super) struct Job<'a, B, const N: usize> {
+    pub prepared: &'a Prepared,
+    pub items: usize,
+    pub set: MetricSet,
+    pub chassis: &'a Chassis<B, N>,
 }
 
 impl Evaluator for GpuEvaluator {
@@ -203,31 +269,39 @@ impl Evaluator for GpuEvaluator {
         items: &[Item],
         set: MetricSet,
     ) -> Result<Vec<Metrics>> {
-        prepared.check_items(items)?;
-        plan::check_sizes(prepared)?;
-        if items.is_empty() {
-            self.stats = RunStats::default();
-            return Ok(Vec::new());
-        }
-        self.gpu.check_health()?;
-        let scopes = Scopes::push(&self.gpu.device);
-        let result = self.run(prepared, items, set);
-        let caught = scopes.pop();
-        let health = self.gpu.check_health();
-        let result = match (caught, health) {
-            (Some(e), _) => Err(Error::Gpu(e)),
-            (None, Err(e)) => Err(e),
-            (None, Ok(())) => result,
+        let sc = &prepared.scenario;
+        let Vehicle::QuarterCar(car) = &sc.vehicle else {
+            return Err(prepared.check_items(items).unwrap_err());
         };
-        if matches!(result, Err(Error::Gpu(_) | Error::Interrupted { .. })) {
-            // Whatever state the buffers are in (a read-back mapped or pending), start afresh
-            // next time.
-            self.buffers.clear();
-        }
-        // The submissions look for a signal between them; one during the read-back stops the
-        // work after it.
-        crate::signal::check()?;
-        result
+        let shared = [Shared::new(car, &sc.damper)];
+        self.batch(
+            prepared,
+            items,
+            set,
+            Chassis {
+                body: Alone,
+                shared,
+            },
+        )
+    }
+
+    fn evaluate_half_car(
+        &mut self,
+        prepared: &Prepared,
+        items: &[Item<HalfCarDesign>],
+        set: MetricSet,
+    ) -> Result<Vec<HalfCarMetrics>> {
+        let sc = &prepared.scenario;
+        let Vehicle::HalfCar(car) = &sc.vehicle else {
+            return Err(prepared.check_items(items).unwrap_err());
+        };
+        // The corners' quarter cars give their masses and tyres; the damping is each lane's.
+        let corners = car.corners(&HalfCarDesign::default());
+        let chassis = Chassis {
+            body: RigidBody::new(car),
+            shared: corners.map(|corner| Shared::new(&corner, &sc.damper)),
+        };
+        self.batch(prepared, items, set, chassis)
     }
 
     fn phases(&self) -> Option<Phases> {

@@ -1,17 +1,44 @@
-//! The shader, compiled once per evaluator, its bind group layout, and one pipeline per stepper
-//! and metric set, built on first use: the stepper, the control law and the metric set are
-//! pipeline constants, so nothing branches on them per step.
+//! The shader, written out and compiled once per vehicle and evaluator, its bind group layout,
+//! and one pipeline per vehicle, stepper and metric set, built on first use: the stepper, the
+//! control law and the metric set are pipeline constants, so nothing branches on them per step.
 
-use super::buffers::Slot;
+use super::buffers::{Slot, VehicleBuffers};
 use super::device::Scopes;
 use crate::batch::MetricSet;
 use crate::error::{Error, Result};
-use crate::model::ControlLaw;
+use crate::model::{ControlLaw, VehicleKind};
 use crate::sim::dispatch::StepperKind;
 use std::collections::HashMap;
 
-/// The shader source (WGSL).
-pub const SHADER: &str = include_str!("../../../shaders/quarter_car.wgsl");
+/// The shader source as written: [`source`] makes it a vehicle's WGSL.
+pub const SHADER: &str = include_str!("../../../shaders/vehicle.wgsl");
+
+/// The shader of `vehicle`: [`SHADER`] with its corner count for `#corners`, and each line
+/// that starts `#per_corner` written out once per corner with the corner's index for `#c` (the
+/// twin of kernel.rs `per_corner!`; the shader's header says why not a loop). A quarter car's
+/// source keeps the file's line numbers.
+pub fn source(vehicle: VehicleKind) -> String {
+    let corners = vehicle.corners();
+    let mut out = String::with_capacity(SHADER.len() + SHADER.len() / 4 * (corners - 1));
+    for line in SHADER.lines() {
+        let code = line.trim_start();
+        match code.strip_prefix("#per_corner ") {
+            Some(each) => {
+                let indent = &line[..line.len() - code.len()];
+                for c in 0..corners {
+                    out.push_str(indent);
+                    out.push_str(&each.replace("#c", &c.to_string()));
+                    out.push('\n');
+                }
+            }
+            None => {
+                out.push_str(&line.replace("#corners", &corners.to_string()));
+                out.push('\n');
+            }
+        }
+    }
+    out
+}
 
 /// Compiles a WGSL module on `device`; a compile error comes back with the real WGSL error
 /// text (from `get_compilation_info`, as the error scope only says that parsing failed).
@@ -70,18 +97,29 @@ fn stepper_constants(kind: StepperKind) -> [(&'static str, f64); 3] {
     ]
 }
 
-/// The compiled shader, its layouts, and the pipelines built so far.
+/// What a pipeline is built for: the vehicle's shader, and its pipeline constants.
+type PipelineKey = (VehicleKind, StepperKind, MetricSet);
+
+/// The compiled shader of each vehicle, their layouts, and the pipelines built so far.
 pub(super) struct Pipelines {
-    module: wgpu::ShaderModule,
+    modules: HashMap<VehicleKind, wgpu::ShaderModule>,
     bind_layout: wgpu::BindGroupLayout,
     pipeline_layout: wgpu::PipelineLayout,
-    built: HashMap<(StepperKind, MetricSet), wgpu::ComputePipeline>,
+    built: HashMap<PipelineKey, wgpu::ComputePipeline>,
 }
 
 impl Pipelines {
-    /// The layouts of the shader's five bindings (`Shared`, `Control`, trajectories, road,
-    /// tracks) for `module`.
-    pub fn new(device: &wgpu::Device, module: wgpu::ShaderModule) -> Self {
+    /// Compiles every vehicle's shader (the real WGSL error text comes back in the error), and
+    /// the layouts of its eight bindings (`Shared` per corner, `Control`, trajectories, road,
+    /// tracks, corners, body, the bodies' sums).
+    pub fn new(device: &wgpu::Device) -> Result<Self> {
+        let modules = <VehicleKind as clap::ValueEnum>::value_variants()
+            .iter()
+            .map(|&v| {
+                let name = format!("vehicle.wgsl ({})", v.name());
+                Ok((v, compile(device, &name, &source(v))?))
+            })
+            .collect::<Result<_>>()?;
         let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,
@@ -103,26 +141,29 @@ impl Pipelines {
             count: None,
         };
         let bind_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("quarter_car"),
+            label: Some("vehicle"),
             entries: &[
                 uniform(0),
                 uniform(1),
                 storage(2, true),
                 storage(3, true),
                 storage(4, false),
+                storage(5, true),
+                storage(6, true),
+                storage(7, false),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("quarter_car"),
+            label: Some("vehicle"),
             bind_group_layouts: &[Some(&bind_layout)],
             immediate_size: 0,
         });
-        Pipelines {
-            module,
+        Ok(Pipelines {
+            modules,
             bind_layout,
             pipeline_layout,
             built: HashMap::new(),
-        }
+        })
     }
 
     /// Drops the pipelines built (they hold the workgroup size).
@@ -130,16 +171,17 @@ impl Pipelines {
         self.built.clear();
     }
 
-    /// The pipeline of a stepper and a metric set (the shader's `WK`) for workgroups of
-    /// `workgroup`, built on first use.
+    /// The pipeline of a vehicle, a stepper and a metric set (the shader's `WK`) for workgroups
+    /// of `workgroup`, built on first use.
     pub fn get(
         &mut self,
         device: &wgpu::Device,
+        vehicle: VehicleKind,
         kind: StepperKind,
         set: MetricSet,
         workgroup: u32,
     ) -> wgpu::ComputePipeline {
-        if let Some(p) = self.built.get(&(kind, set)) {
+        if let Some(p) = self.built.get(&(vehicle, kind, set)) {
             return p.clone();
         }
         let [stepper, back_tanh, law] = stepper_constants(kind);
@@ -151,9 +193,9 @@ impl Pipelines {
             ("WK", if set.weighs() { 1.0 } else { 0.0 }),
         ];
         let p = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("quarter_car"),
+            label: Some(vehicle.name()),
             layout: Some(&self.pipeline_layout),
-            module: &self.module,
+            module: &self.modules[&vehicle],
             entry_point: Some("integrate"),
             compilation_options: wgpu::PipelineCompilationOptions {
                 constants: &constants,
@@ -161,28 +203,31 @@ impl Pipelines {
             },
             cache: None,
         });
-        self.built.insert((kind, set), p.clone());
+        self.built.insert((vehicle, kind, set), p.clone());
         p
     }
 
-    /// The bind group of one sub-batch: the batch's `shared` uniform, its slot and its road
-    /// page.
+    /// The bind group of one sub-batch: the batch's vehicle (its corners' `shared` uniform and
+    /// its `body`), its slot and its road page.
     pub fn bind_group(
         &self,
         device: &wgpu::Device,
-        shared: &wgpu::Buffer,
+        vehicle: &VehicleBuffers,
         slot: &Slot,
         page: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
         device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("quarter_car"),
+            label: Some("vehicle"),
             layout: &self.bind_layout,
             entries: &[
-                entry(0, shared),
+                entry(0, &vehicle.shared),
                 entry(1, &slot.control),
                 entry(2, &slot.trajectories),
                 entry(3, page),
                 entry(4, &slot.tracks),
+                entry(5, &slot.corners),
+                entry(6, &vehicle.body),
+                entry(7, &slot.motions),
             ],
         })
     }

@@ -1,9 +1,9 @@
-//! How a batch is laid out on the GPU: road tables packed into pages of at most one binding,
-//! trajectories ordered so that a workgroup mostly shares (speed, road), and cut into
-//! sub-batches that fit one binding and one dispatch.
+//! How a batch is laid out on the GPU: road tables packed into pages of at most one binding
+//! (each road's tables under every corner together), trajectories ordered so that a workgroup
+//! mostly shares (speed, road), and cut into sub-batches that fit one binding and one dispatch.
 
 use super::layout;
-use crate::batch::{Item, Prepared};
+use crate::batch::{CornerDesigns, Item, Prepared};
 use crate::error::{Error, Result};
 use crate::sim::kernel;
 
@@ -25,7 +25,8 @@ impl RoadKey {
 }
 
 /// Where each (speed, road) table lies: `pages[p]` lists its tables in order, `loc[speed][road]`
-/// gives (page, index of the table's first sample in the page).
+/// gives (page, index of the first sample in the page). A table is the road under every
+/// corner, one after the other: the front's, then (the half car) the rear's.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RoadLayout {
     pub pages: Vec<Vec<(usize, usize)>>,
@@ -43,16 +44,17 @@ impl RoadLayout {
     /// Packs the tables greedily into pages of at most `limit` bytes.
     pub fn pack(prepared: &Prepared, limit: u64) -> Result<Self> {
         let cap = (limit / 4) as usize;
+        let corners = prepared.scenario.corners();
         let mut pages: Vec<Vec<(usize, usize)>> = vec![Vec::new()];
         let mut loc = vec![vec![(0usize, 0u32); prepared.realisations()]; prepared.grids.len()];
         let mut used = 0usize;
         // The first table always starts page 0, so the first page is never empty.
         for speed in speed_order(prepared) {
             for (road, table) in prepared.samples()[speed].iter().enumerate() {
-                let len = table.len();
+                let len = table.len() * corners;
                 if len > cap {
                     return Err(Error::Gpu(format!(
-                        "the road table at {} m/s has {len} samples ({:.1} MiB in f32), more than one GPU binding holds ({:.1} MiB): use a larger dt or a shorter road, or the CPU backend",
+                        "the road table at {} m/s has {len} samples under its corners ({:.1} MiB in f32), more than one GPU binding holds ({:.1} MiB): use a larger dt or a shorter road, or the CPU backend",
                         prepared.scenario.speeds[speed],
                         len as f64 * 4.0 / 1048576.0,
                         limit as f64 / 1048576.0
@@ -70,15 +72,20 @@ impl RoadLayout {
         Ok(RoadLayout { pages, loc })
     }
 
-    /// The f32 samples of one page, tables one after the other.
+    /// The f32 samples of one page, tables one after the other, each the road under every
+    /// corner in turn.
     pub fn page_samples(&self, prepared: &Prepared, tables: &[(usize, usize)]) -> Vec<f32> {
+        let corners = 0..prepared.scenario.corners();
+        let table = |c: usize, (s, r): (usize, usize)| &prepared.corner_samples(c)[s][r];
         let len = tables
             .iter()
-            .map(|&(s, r)| prepared.samples()[s][r].len())
+            .map(|&t| table(0, t).len() * corners.len())
             .sum();
         let mut out = Vec::with_capacity(len);
-        for &(s, r) in tables {
-            out.extend(prepared.samples()[s][r].iter().map(|&z| z as f32));
+        for &t in tables {
+            for c in corners.clone() {
+                out.extend(table(c, t).iter().map(|&z| z as f32));
+            }
         }
         out
     }
@@ -104,6 +111,8 @@ pub struct SubBatch {
     /// Position of the first trajectory in the batch's GPU order (for error messages).
     pub first: usize,
     pub trajectories: Vec<layout::Trajectory>,
+    /// Each trajectory's corners in turn (the vehicle's count of them a trajectory).
+    pub corners: Vec<layout::Corner>,
     /// Per trajectory: (result index `item * realisations + road`, speed index).
     pub outputs: Vec<(usize, usize)>,
     /// Longest run of the sub-batch, steps: it needs ceil(max_total / K) dispatches.
@@ -117,6 +126,7 @@ impl SubBatch {
             page,
             first,
             trajectories: Vec::new(),
+            corners: Vec::new(),
             outputs: Vec::new(),
             max_total: 0,
         }
@@ -128,9 +138,9 @@ impl SubBatch {
 /// into sub-batches of at most `max` trajectories and, given `interleave` (a CPU adapter's
 /// workgroup size), interleaves each sub-batch's workgroups across speeds (see
 /// [`interleave_workgroups`]).
-pub fn sub_batches(
+pub fn sub_batches<D: CornerDesigns<N>, const N: usize>(
     prepared: &Prepared,
-    items: &[Item],
+    items: &[Item<D>],
     roads: &RoadLayout,
     max: usize,
     interleave: Option<usize>,
@@ -141,9 +151,11 @@ pub fn sub_batches(
     for (i, it) in items.iter().enumerate() {
         by_speed[it.speed].push(i);
     }
-    let lanes: Vec<kernel::Lane<f32>> = items
+    let lanes: Vec<[kernel::Lane<f32>; N]> = items
         .iter()
-        .map(|it| kernel::Lane::new(sc.model, &sc.damper, &it.design))
+        .map(|it| {
+            (it.design.corners()).map(|design| kernel::Lane::new(sc.model, &sc.damper, &design))
+        })
         .collect();
     // One cascade per grid: its coefficients depend on the step.
     let weightings: Vec<kernel::Weighting<f32>> = prepared
@@ -158,13 +170,17 @@ pub fn sub_batches(
         for &(speed, road) in tables {
             let grid = &prepared.grids[speed];
             let (_, offset) = roads.loc[speed][road];
+            // The road under corner c follows the tables of the corners before it.
+            let table = 2 * grid.total_steps() as u32 + 1;
             for &i in &by_speed[speed] {
                 let total = grid.total_steps() as u32;
+                cur.corners.extend((0..N).map(|c| layout::Corner {
+                    lane: lanes[i][c],
+                    road: offset + c as u32 * table,
+                }));
                 cur.trajectories.push(layout::Trajectory {
-                    lane: lanes[i],
                     wk: weightings[speed],
                     h: grid.dt as f32,
-                    road: offset,
                     total,
                     warm: grid.warm_steps as u32,
                     // A period beyond u32::MAX steps is beyond every trajectory's steps
@@ -185,7 +201,7 @@ pub fn sub_batches(
     }
     if let Some(workgroup) = interleave {
         for sb in &mut out {
-            interleave_workgroups(sb, workgroup);
+            interleave_workgroups(sb, workgroup, N);
         }
     }
     out
@@ -196,8 +212,9 @@ pub fn sub_batches(
 /// stays last. lavapipe hands each of its threads one contiguous range of a dispatch's
 /// workgroups: grouped by speed, the late dispatches (only the slowest speed still running)
 /// kept one thread busy and the other idle (W1: 1.4 of 2 cores used). Real GPUs schedule
-/// workgroups dynamically and do not mind the order.
-fn interleave_workgroups(sb: &mut SubBatch, workgroup: usize) {
+/// workgroups dynamically and do not mind the order. Each trajectory keeps its `corners`
+/// corners.
+fn interleave_workgroups(sb: &mut SubBatch, workgroup: usize, corners: usize) {
     let n = sb.trajectories.len();
     let full = n / workgroup;
     let mut rank_in_speed = std::collections::HashMap::new();
@@ -214,9 +231,14 @@ fn interleave_workgroups(sb: &mut SubBatch, workgroup: usize) {
         .iter()
         .flat_map(|&(_, _, g)| g * workgroup..(g + 1) * workgroup)
         .chain(full * workgroup..n);
-    let (trajectories, outputs) = order.map(|t| (sb.trajectories[t], sb.outputs[t])).unzip();
-    sb.trajectories = trajectories;
-    sb.outputs = outputs;
+    let order: Vec<usize> = order.collect();
+    sb.corners = (order.iter())
+        .flat_map(|&t| &sb.corners[t * corners..(t + 1) * corners])
+        .copied()
+        .collect();
+    (sb.trajectories, sb.outputs) = (order.iter())
+        .map(|&t| (sb.trajectories[t], sb.outputs[t]))
+        .unzip();
 }
 
 #[cfg(test)]
@@ -225,7 +247,7 @@ mod tests {
 
     /// Workgroups of 2: three of speed 0 (longest), two of speed 1, one of speed 2 and a partial
     /// one; interleaved round-robin, longest first in each round, the partial one last, and
-    /// every trajectory kept with its output.
+    /// every trajectory kept with its output and its two corners.
     #[test]
     fn workgroups_interleave_across_speeds() {
         let speeds = [0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2];
@@ -240,14 +262,26 @@ mod tests {
                     ..bytemuck::Zeroable::zeroed()
                 })
                 .collect(),
+            // Two corners a trajectory, whose roads name it and the corner.
+            corners: (0..2 * speeds.len() as u32)
+                .map(|k| layout::Corner {
+                    road: k,
+                    ..bytemuck::Zeroable::zeroed()
+                })
+                .collect(),
             outputs: speeds.iter().enumerate().map(|(i, &s)| (i, s)).collect(),
             max_total: 300,
         };
-        interleave_workgroups(&mut sb, 2);
+        interleave_workgroups(&mut sb, 2, 2);
         let order: Vec<usize> = sb.outputs.iter().map(|o| o.0).collect();
         assert_eq!(order, [0, 1, 6, 7, 10, 11, 2, 3, 8, 9, 4, 5, 12]);
         for (t, o) in sb.trajectories.iter().zip(&sb.outputs) {
             assert_eq!(t.total, totals[o.1]);
         }
+        let roads: Vec<u32> = sb.corners.iter().map(|c| c.road).collect();
+        let expected: Vec<u32> = (order.iter())
+            .flat_map(|&t| [2 * t as u32, 2 * t as u32 + 1])
+            .collect();
+        assert_eq!(roads, expected);
     }
 }

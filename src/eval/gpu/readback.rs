@@ -1,15 +1,14 @@
-//! Reading a batch back: each sub-batch's tracks are mapped once its submission is done, their
-//! step counters checked (a short count is an [`Error::Gpu`]: a dispatch was cut short or not
-//! run) and their sums turned into [`Metrics`] in parallel, while the GPU integrates the next
-//! sub-batch.
+//! Reading a batch back: each sub-batch's tracks and bodies' sums are mapped once its
+//! submission is done, their step counters checked (a short count is an [`Error::Gpu`]: a
+//! dispatch was cut short or not run) and their sums turned into the vehicle's metrics by the
+//! CPU reference's own [`Measure`], in parallel, while the GPU integrates the next sub-batch.
 
 use super::config::Fault;
-use super::layout::{self, TRACK_BYTES};
+use super::layout::{self, BodyLayout, Footprint};
 use super::plan::SubBatch;
-use super::GpuEvaluator;
-use crate::batch::{Item, MetricSet, Prepared};
+use super::{GpuEvaluator, Job};
 use crate::error::{Error, Result};
-use crate::model::Metrics;
+use crate::sim::block::{Accumulator, LaneSums, MotionSums};
 use rayon::prelude::*;
 use std::sync::mpsc;
 use std::time::Instant;
@@ -74,8 +73,8 @@ pub(super) fn pass_seconds(
 }
 
 /// The metrics of a batch and the host's seconds reading it back.
-pub(super) struct ReadBack {
-    pub metrics: Vec<Metrics>,
+pub(super) struct ReadBack<M> {
+    pub metrics: Vec<M>,
     /// Waiting for the GPU, added to the seconds the batch had waited before.
     pub kernel_s: f64,
     pub readback_s: f64,
@@ -83,19 +82,18 @@ pub(super) struct ReadBack {
 }
 
 impl GpuEvaluator {
-    /// Waits for each sub-batch's submission in order (`pending`: its index and the mapping of
-    /// its slot's read-back buffer), reads it back and reduces it; `kernel_s`: the seconds the
-    /// host already waited for the GPU in this batch.
-    pub(super) fn read_back(
+    /// Waits for each sub-batch's submission of `job` in order (`pending`: its index and the
+    /// mapping of its slot's read-back buffer), reads it back and reduces it; `kernel_s`: the
+    /// seconds the host already waited for the GPU in this batch.
+    pub(super) fn read_back<B: BodyLayout<N>, const N: usize>(
         &mut self,
-        prepared: &Prepared,
-        items: &[Item],
+        job: &Job<B, N>,
         subs: &[SubBatch],
-        set: MetricSet,
         pending: Vec<(wgpu::SubmissionIndex, Mapping)>,
         mut kernel_s: f64,
-    ) -> Result<ReadBack> {
-        let mut out = vec![Metrics::default(); items.len() * prepared.realisations()];
+    ) -> Result<ReadBack<B::Metrics>> {
+        let footprint = Footprint::of(job.prepared.scenario.vehicle.kind());
+        let mut out = vec![B::Metrics::default(); job.items * job.prepared.realisations()];
         let (mut readback_s, mut metrics_s) = (0.0, 0.0);
         let slots = &self.buffers.slots;
         for ((sb, slot), (index, mapping)) in subs.iter().zip(slots).zip(pending) {
@@ -104,11 +102,18 @@ impl GpuEvaluator {
             mapped(&self.gpu.device, mapping)?;
             kernel_s += t.elapsed().as_secs_f64();
             let t = Instant::now();
-            let bytes = sb.trajectories.len() as u64 * TRACK_BYTES;
-            let tracks: Vec<layout::Track> = read_mapped(&slot.readback, bytes)?;
+            let count = sb.trajectories.len() as u64;
+            let raw: Vec<u8> = read_mapped(&slot.readback, footprint.readback_bytes(count))?;
+            let (tracks, motions) = raw.split_at(footprint.track_bytes(count) as usize);
+            let tracks: Vec<layout::Track> = bytemuck::pod_collect_to_vec(tracks);
+            let motions: Vec<MotionSums<f32>> = bytemuck::pod_collect_to_vec(motions);
             readback_s += t.elapsed().as_secs_f64();
             let t = Instant::now();
-            self.stats.compensated += self.reduce(prepared, items, sb, &tracks, set, &mut out)?;
+            let read = Read {
+                tracks: &tracks,
+                motions: &motions,
+            };
+            self.stats.compensated += self.reduce(job, sb, read, &mut out)?;
             metrics_s += t.elapsed().as_secs_f64();
         }
         Ok(ReadBack {
@@ -119,49 +124,56 @@ impl GpuEvaluator {
         })
     }
 
-    /// Checks every step counter of a sub-batch and turns its sums into metrics, in parallel,
-    /// at each trajectory's result index in `out`; returns how many trajectories have a
-    /// non-zero compensation word.
-    fn reduce(
+    /// Checks every step counter of a sub-batch of `job` and turns its sums into metrics as the
+    /// vehicle's body measures them, in parallel, at each trajectory's result index in `out`;
+    /// returns how many trajectories have a non-zero compensation word.
+    fn reduce<B: BodyLayout<N>, const N: usize>(
         &self,
-        prepared: &Prepared,
-        items: &[Item],
+        job: &Job<B, N>,
         sb: &SubBatch,
-        tracks: &[layout::Track],
-        set: MetricSet,
-        out: &mut [Metrics],
+        read: Read,
+        out: &mut [B::Metrics],
     ) -> Result<usize> {
+        let (prepared, chassis) = (job.prepared, job.chassis);
         let roads_n = prepared.realisations();
-        // m_s as the f32 kernel holds it, so that a_w is the CPU twin's (block.rs divides by
-        // `Shared::sprung_mass`).
-        let car = (prepared.scenario.quarter_car())
-            .expect("check_items refuses the half car's scenario for its items");
-        let sprung_mass = f64::from(car.sprung_mass as f32);
         let extra = u64::from(self.config.fault == Some(Fault::ExpectExtraStep));
-        let reduced: Vec<(Metrics, bool)> = tracks
-            .par_iter()
-            .zip(sb.outputs.par_iter())
-            .enumerate()
-            .map(|(t, (track, &(index, speed)))| {
+        let reduced: Vec<(B::Metrics, bool)> = (0..sb.outputs.len())
+            .into_par_iter()
+            .map(|t| {
+                let (index, speed) = sb.outputs[t];
                 let grid = &prepared.grids[speed];
                 let expected = grid.total_steps() + extra;
-                if track.steps as u64 != expected {
+                let corners: [layout::Track; N] = read.tracks[t * N..(t + 1) * N]
+                    .try_into()
+                    .expect("N tracks a trajectory");
+                if let Some(short) = corners.iter().find(|c| c.steps as u64 != expected) {
                     return Err(Error::Gpu(format!(
                         "trajectory {} of {} (item {}, speed {} m/s, road {}) did {} steps, expected {}: the GPU run is incomplete (a dispatch cut short or not run), its results are discarded",
                         sb.first + t,
-                        items.len() * roads_n,
+                        job.items * roads_n,
                         index / roads_n,
                         prepared.scenario.speeds[speed],
                         index % roads_n,
-                        track.steps,
+                        short.steps,
                         expected
                     )));
                 }
-                let mut m = track.acc.metrics_of(set, grid, &track.state, sprung_mass);
-                m.steps = track.steps as u64;
-                let a = &track.acc;
-                let compensated = [a.sprung, a.weighted, a.tyre, a.travel];
-                Ok((m, compensated.iter().any(|s| s[1] != 0.0)))
+                let acc: [Accumulator<f32>; N] = corners.map(|c| c.acc);
+                // A vehicle without a body of its own has no sums of it, and reads none.
+                let motion = read.motions.get(t).copied();
+                let sums = LaneSums {
+                    corners: &acc,
+                    ends: &corners.map(|c| c.state),
+                    motion: &motion.unwrap_or_else(bytemuck::Zeroable::zeroed),
+                    lane: 0,
+                };
+                let m = chassis.body.metrics::<f32>(job.set, grid, &chassis.shared, &sums);
+                let compensated = acc.iter().any(|a| {
+                    [a.sprung, a.weighted, a.tyre, a.travel]
+                        .iter()
+                        .any(|s| s[1] != 0.0)
+                });
+                Ok((m, compensated))
             })
             .collect::<Result<_>>()?;
         for (&(m, _), &(index, _)) in reduced.iter().zip(&sb.outputs) {
@@ -169,4 +181,12 @@ impl GpuEvaluator {
         }
         Ok(reduced.iter().filter(|r| r.1).count())
     }
+}
+
+/// One sub-batch as read back: each trajectory's corners' tracks in turn, and its body's sums
+/// where it has a body.
+#[derive(Clone, Copy)]
+struct Read<'a> {
+    tracks: &'a [layout::Track],
+    motions: &'a [MotionSums<f32>],
 }
