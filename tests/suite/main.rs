@@ -13,6 +13,7 @@ mod figures;
 mod finite;
 mod folders;
 mod gpu;
+mod gpu_half_car;
 mod half_car;
 mod half_car_time;
 mod help;
