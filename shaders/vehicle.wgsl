@@ -16,7 +16,8 @@
 // half car) and every line that starts `#per_corner` written out once per corner, `#c`
 // replaced by the corner's index: the twin of kernel.rs `per_corner!`. A loop over the corners
 // would not do: llvmpipe unrolls no loop whose body is this size, and every iteration counts
-// toward the 65 535 (measured: a 2-corner loop in a step loop cut it at 16 384 steps).
+// toward the 65 535 (measured with a test shader: loops of 2 corners in a loop of 60 000 steps
+// cut it at 16 384).
 // Per-corner data lies at `CORNERS * i + c` (corner c of trajectory i) in `corners` and
 // `tracks`; the quarter car's is where it always was.
 //
@@ -48,7 +49,7 @@ const CORNERS: u32 = #corners;
 // each its own sprung mass (`Alone`, the quarter car, whose rates are already the car's).
 const RIGID_BODY: bool = CORNERS > 1u;
 
-// kernel.rs `Shared<f32>`: parameters every trajectory of a batch shares.
+// kernel.rs `Shared<f32>`: parameters every trajectory of a batch shares at one corner.
 struct Shared {
     inv_sprung_mass: f32,
     inv_unsprung_mass: f32,

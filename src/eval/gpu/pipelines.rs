@@ -19,7 +19,7 @@ pub const SHADER: &str = include_str!("../../../shaders/vehicle.wgsl");
 /// source keeps the file's line numbers.
 pub fn source(vehicle: VehicleKind) -> String {
     let corners = vehicle.corners();
-    let mut out = String::with_capacity(SHADER.len() + SHADER.len() / 4 * (corners - 1));
+    let mut out = String::with_capacity(SHADER.len() * corners);
     for line in SHADER.lines() {
         let code = line.trim_start();
         match code.strip_prefix("#per_corner ") {
