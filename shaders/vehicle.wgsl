@@ -215,7 +215,7 @@ struct MotionSums {
 @group(0) @binding(3) var<storage, read> road: array<f32>;
 @group(0) @binding(4) var<storage, read_write> tracks: array<Track>;
 @group(0) @binding(5) var<storage, read> corners: array<Corner>;
-@group(0) @binding(6) var<storage, read> body: RigidBody;
+@group(0) @binding(6) var<storage, read> rigid_body: RigidBody;
 // The body's sums, one per trajectory (with a rigid body only).
 @group(0) @binding(7) var<storage, read_write> motions: array<MotionSums>;
 
@@ -538,7 +538,7 @@ fn dot_corners(a: array<f32, CORNERS>, b: array<f32, CORNERS>) -> f32 {
 
 // kernel.rs `RigidBody::couple`: z̈_bi = Σ_j c_ij f_j from the corners' upward forces f_j;
 // J1's force is m_i z̈_bi.
-fn couple(r: array<Rates, CORNERS>) -> array<Rates, CORNERS> {
+fn couple(body: RigidBody, r: array<Rates, CORNERS>) -> array<Rates, CORNERS> {
     var force: array<f32, CORNERS>;
     #per_corner force[#c] = r[#c].sprung_force;
     var out = r;
@@ -556,7 +556,7 @@ struct Motion {
 
 // kernel.rs `RigidBody::motion`: heave, pitch and the seat from the body's accelerations above
 // the corners (the body is rigid).
-fn motion(r: array<Rates, CORNERS>) -> Motion {
+fn motion(body: RigidBody, r: array<Rates, CORNERS>) -> Motion {
     var acc: array<f32, CORNERS>;
     #per_corner acc[#c] = r[#c].d.vs;
     return Motion(dot_corners(body.heave, acc), dot_corners(body.pitch, acc), dot_corners(body.seat, acc));
@@ -564,11 +564,11 @@ fn motion(r: array<Rates, CORNERS>) -> Motion {
 
 // kernel.rs `corner_rates`: every corner's rates at states `s` on road heights `zr`, coupled
 // through the body.
-fn corner_rates(ln: array<Lane, CORNERS>, s: array<State, CORNERS>, zr: array<f32, CORNERS>) -> array<Rates, CORNERS> {
+fn corner_rates(body: RigidBody, ln: array<Lane, CORNERS>, s: array<State, CORNERS>, zr: array<f32, CORNERS>) -> array<Rates, CORNERS> {
     var r: array<Rates, CORNERS>;
     #per_corner r[#c] = rates(sh[#c], ln[#c], s[#c], zr[#c]);
     if (RIGID_BODY) {
-        r = couple(r);
+        r = couple(body, r);
     }
     return r;
 }
@@ -581,18 +581,18 @@ fn node(zr: array<array<f32, 3>, CORNERS>, k: u32) -> array<f32, CORNERS> {
 }
 
 // Classic RK4 (LinearRk4, MrRk4), every corner at once.
-fn rk4(ln: array<Lane, CORNERS>, s: array<State, CORNERS>, zr: array<array<f32, 3>, CORNERS>, h: f32) -> Step {
+fn rk4(body: RigidBody, ln: array<Lane, CORNERS>, s: array<State, CORNERS>, zr: array<array<f32, 3>, CORNERS>, h: f32) -> Step {
     let half = h * 0.5;
-    let r1 = corner_rates(ln, s, node(zr, 0u));
+    let r1 = corner_rates(body, ln, s, node(zr, 0u));
     var p2: array<State, CORNERS>;
     #per_corner p2[#c] = euler(s[#c], r1[#c].d, half);
-    let r2 = corner_rates(ln, p2, node(zr, 1u));
+    let r2 = corner_rates(body, ln, p2, node(zr, 1u));
     var p3: array<State, CORNERS>;
     #per_corner p3[#c] = euler(s[#c], r2[#c].d, half);
-    let r3 = corner_rates(ln, p3, node(zr, 1u));
+    let r3 = corner_rates(body, ln, p3, node(zr, 1u));
     var p4: array<State, CORNERS>;
     #per_corner p4[#c] = euler(s[#c], r3[#c].d, h);
-    let r4 = corner_rates(ln, p4, node(zr, 2u));
+    let r4 = corner_rates(body, ln, p4, node(zr, 2u));
     var next: array<State, CORNERS>;
     #per_corner next[#c] = euler(s[#c], combine(r1[#c].d, r2[#c].d, r3[#c].d, r4[#c].d), h * SIXTH);
     return Step(next, r1);
@@ -616,18 +616,18 @@ fn exact_w_next(sh: Shared, s: State, r1: Rates, r2: Rates, r3: Rates, r4: Rates
 
 // RK4 of the MR model in the mechanical states and the slip, w exact (MrExactW), every corner
 // at once.
-fn exact_w(ln: array<Lane, CORNERS>, s: array<State, CORNERS>, zr: array<array<f32, 3>, CORNERS>, h: f32) -> Step {
+fn exact_w(body: RigidBody, ln: array<Lane, CORNERS>, s: array<State, CORNERS>, zr: array<array<f32, 3>, CORNERS>, h: f32) -> Step {
     let half = h * 0.5;
-    let r1 = corner_rates(ln, s, node(zr, 0u));
+    let r1 = corner_rates(body, ln, s, node(zr, 0u));
     var p2: array<State, CORNERS>;
     #per_corner p2[#c] = exact_w_stage(sh[#c], s[#c], r1[#c], half);
-    let r2 = corner_rates(ln, p2, node(zr, 1u));
+    let r2 = corner_rates(body, ln, p2, node(zr, 1u));
     var p3: array<State, CORNERS>;
     #per_corner p3[#c] = exact_w_stage(sh[#c], s[#c], r2[#c], half);
-    let r3 = corner_rates(ln, p3, node(zr, 1u));
+    let r3 = corner_rates(body, ln, p3, node(zr, 1u));
     var p4: array<State, CORNERS>;
     #per_corner p4[#c] = exact_w_stage(sh[#c], s[#c], r3[#c], h);
-    let r4 = corner_rates(ln, p4, node(zr, 2u));
+    let r4 = corner_rates(body, ln, p4, node(zr, 2u));
     let sixth = h * SIXTH;
     var next: array<State, CORNERS>;
     #per_corner next[#c] = exact_w_next(sh[#c], s[#c], r1[#c], r2[#c], r3[#c], r4[#c], sixth, h);
@@ -635,11 +635,11 @@ fn exact_w(ln: array<Lane, CORNERS>, s: array<State, CORNERS>, zr: array<array<f
 }
 
 // `Stepper::step` of the pipeline's stepper.
-fn step(ln: array<Lane, CORNERS>, s: array<State, CORNERS>, zr: array<array<f32, 3>, CORNERS>, h: f32) -> Step {
+fn step(body: RigidBody, ln: array<Lane, CORNERS>, s: array<State, CORNERS>, zr: array<array<f32, 3>, CORNERS>, h: f32) -> Step {
     if (STEPPER == 2u) {
-        return exact_w(ln, s, zr, h);
+        return exact_w(body, ln, s, zr, h);
     }
-    return rk4(ln, s, zr, h);
+    return rk4(body, ln, s, zr, h);
 }
 
 // One section of kernel.rs `weigh`: its output and its updated states.
@@ -769,9 +769,9 @@ fn add_corner(sh: Shared, wk: Weighting, track: Track, s: State, r: Rates, wgt: 
 
 // The body's share of block.rs `Sums::add` (`MotionSums::add`, `MotionSums::fold`): its heave,
 // pitch and the seat's Wk-weighted acceleration, summed like a corner's.
-fn add_body(wk: Weighting, sums: MotionSums, r: array<Rates, CORNERS>, wgt: f32, fold_now: bool) -> MotionSums {
+fn add_body(body: RigidBody, wk: Weighting, sums: MotionSums, r: array<Rates, CORNERS>, wgt: f32, fold_now: bool) -> MotionSums {
     var out = sums;
-    let m = motion(r);
+    let m = motion(body, r);
     var wk_state = sums.wk_state;
     let seat = weighted_force(wk, &wk_state, m.seat);
     out.wk_state = wk_state;
@@ -802,11 +802,11 @@ struct Sums {
 
 // block.rs `Sums::add`: a node's metrics, each corner's, then the body's where the corners
 // carry one.
-fn add_node(sums: Sums, wk: Weighting, s: array<State, CORNERS>, r: array<Rates, CORNERS>, wgt: f32, fold_now: bool) -> Sums {
+fn add_node(body: RigidBody, sums: Sums, wk: Weighting, s: array<State, CORNERS>, r: array<Rates, CORNERS>, wgt: f32, fold_now: bool) -> Sums {
     var out = sums;
     #per_corner out.tracks[#c] = add_corner(sh[#c], wk, sums.tracks[#c], s[#c], r[#c], wgt, fold_now);
     if (RIGID_BODY) {
-        out.motion = add_body(wk, sums.motion, r, wgt, fold_now);
+        out.motion = add_body(body, wk, sums.motion, r, wgt, fold_now);
     }
     return out;
 }
@@ -820,6 +820,8 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let tr = trajectories[i];
+    // Read once a dispatch: a storage read in the step loop is a masked gather on llvmpipe.
+    let body = rigid_body;
     let first = CORNERS * i;
     // Zero at rest: the host clears every track and body before the first dispatch.
     var sums: Sums;
@@ -856,13 +858,13 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
         let wgt = weight(tr, n);
         var s: array<State, CORNERS>;
         #per_corner s[#c] = sampled(sh[#c], ln[#c], st[#c], n, tr.control_steps);
-        let next = step(ln, s, zr, h);
-        sums = add_node(sums, tr.wk, s, next.r, wgt, n % FOLD == FOLD - 1u);
+        let next = step(body, ln, s, zr, h);
+        sums = add_node(body, sums, tr.wk, s, next.r, wgt, n % FOLD == FOLD - 1u);
         st = next.next;
         n = n + 1u;
     }
     if (n == tr.total) {
-        sums = add_node(sums, tr.wk, st, corner_rates(ln, st, zr_start), 0.5, true);
+        sums = add_node(body, sums, tr.wk, st, corner_rates(body, ln, st, zr_start), 0.5, true);
     }
     #per_corner sums.tracks[#c].state = st[#c];
     #per_corner sums.tracks[#c].steps = n;
