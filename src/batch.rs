@@ -246,15 +246,14 @@ impl Scenario {
         Ok(())
     }
 
-    /// The quarter car, for what runs only it (the GPU, the trace, the drive); the half car is
-    /// refused, naming what does run it.
+    /// The quarter car, for what runs only it (the trace, the drive); the half car is refused.
     pub fn quarter_car(&self) -> Result<&QuarterCar> {
         match &self.vehicle {
             Vehicle::QuarterCar(car) => Ok(car),
             Vehicle::HalfCar(_) => Err(Error::invalid(
                 "vehicle",
                 VehicleKind::HalfCar.name(),
-                "this runs the quarter car only; the half car's time domain runs on the CPU backend (`--backend cpu`)",
+                "this runs the quarter car only (the trace, the drive): the half car runs in eval",
             )),
         }
     }
