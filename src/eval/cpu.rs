@@ -215,9 +215,7 @@ impl Chassis<2> for HalfChassis<'_> {
         RigidBody::new(self.0)
     }
     fn shared<T: Real>(&self, damper: &BoucWen) -> [Shared<T>; 2] {
-        // The corners' quarter cars give their masses and tyres; the damping is each lane's.
-        let corners = self.0.corners(&HalfCarDesign::default());
-        std::array::from_fn(|c| Shared::new(&corners[c], damper))
+        Shared::half_car(self.0, damper)
     }
 }
 

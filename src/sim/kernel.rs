@@ -9,7 +9,9 @@ use super::simd::{exp2_nonpos, Pack};
 use super::wgsl::wgsl_struct;
 use super::Real;
 use crate::model::spencer::Semiactive;
-use crate::model::{iso2631, BoucWen, ControlLaw, Design, HalfCar, Model, QuarterCar};
+use crate::model::{
+    iso2631, BoucWen, ControlLaw, Design, HalfCar, HalfCarDesign, Model, QuarterCar,
+};
 use num_traits::{Float, One, Zero};
 
 wgsl_struct! {
@@ -198,6 +200,14 @@ impl<T: Real> Shared<T> {
             v_max: slope(|f| f.v_max),
             _pad: T::zero(),
         }
+    }
+}
+
+impl<T: Real> Shared<T> {
+    /// Each corner's parameters of the half car `car`: its corner quarter cars' masses and tyres
+    /// (the damping is each lane's, so the design they are taken at does not enter).
+    pub fn half_car(car: &HalfCar, damper: &BoucWen) -> [Self; 2] {
+        (car.corners(&HalfCarDesign::default())).map(|corner| Shared::new(&corner, damper))
     }
 }
 

@@ -295,11 +295,9 @@ impl Evaluator for GpuEvaluator {
         let Vehicle::HalfCar(car) = &sc.vehicle else {
             return Err(prepared.check_items(items).unwrap_err());
         };
-        // The corners' quarter cars give their masses and tyres; the damping is each lane's.
-        let corners = car.corners(&HalfCarDesign::default());
         let chassis = Chassis {
             body: RigidBody::new(car),
-            shared: corners.map(|corner| Shared::new(&corner, &sc.damper)),
+            shared: Shared::half_car(car, &sc.damper),
         };
         self.batch(prepared, items, set, chassis)
     }
