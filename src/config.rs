@@ -10,7 +10,8 @@ pub use crate::model::objective::Method;
 use crate::model::objective::ParetoObjective;
 use crate::model::road::{read_phases, read_profile, Harmonics, PsdConvention};
 use crate::model::semiactive::unread;
-use crate::model::space::DesignGene;
+use crate::model::half_car::Position;
+use crate::model::space::{DesignGene, VehicleDesign};
 use crate::model::stability;
 use crate::model::{
     BoucWen, ControlLaw, Design, HalfCar, HalfCarDesign, Model, Objective, Parameter, QuarterCar,
@@ -805,9 +806,9 @@ impl Config {
             if self.study.method(model) == Method::Time {
                 let corners = corners(
                     &self.genes(model)?,
-                    self.vehicle.design(Design::default().ks),
+                    self.vehicle_design(Design::default().ks),
                 );
-                self.check_steps(model, &corners, "a corner of the search bounds")?;
+                self.check_vehicle_steps(model, &corners, "a corner of the search bounds")?;
             }
         }
         Ok(())
@@ -831,7 +832,19 @@ impl Config {
         self.check_steps_at(model, designs, &steps, source)
     }
 
-    /// [`Config::check_steps`] at the (speed m/s, step s) pairs `steps`.
+    /// [`Config::check_steps`] for designs of either vehicle (all of one kind).
+    pub fn check_vehicle_steps(
+        &self,
+        model: Model,
+        designs: &[VehicleDesign],
+        source: &str,
+    ) -> Result<()> {
+        let quarter: Vec<Design> = designs.iter().filter_map(|d| d.quarter_car()).copied().collect();
+        let half: Vec<HalfCarDesign> = designs.iter().filter_map(|d| d.half_car()).copied().collect();
+        self.check_steps(model, &quarter, source)?;
+        self.check_half_car_steps(model, &half, source)
+    }
+
     /// [`Config::check_steps`] for the half car's `designs`: each axle's as the corner's quarter
     /// car (exact at DI = 1; elsewhere the body couples the corners' modes, which this does not
     /// see), the error naming the axle.
@@ -859,6 +872,7 @@ impl Config {
         Ok(())
     }
 
+    /// [`Config::check_steps`] at the (speed m/s, step s) pairs `steps`.
     pub fn check_steps_at(
         &self,
         model: Model,
@@ -1075,8 +1089,28 @@ impl Config {
     }
 
     /// The design parameters `model`'s genome varies, with their bounds.
+    /// The half car's at each axle, k_f, k_r first, each gene's front beside its rear.
     pub fn genes(&self, model: Model) -> Result<Vec<DesignGene>> {
-        self.search.genes(model, self.law_of(model)?)
+        let genes = self.search.genes(model, self.law_of(model)?)?;
+        Ok(match self.vehicle_kind {
+            VehicleKind::QuarterCar => genes,
+            VehicleKind::HalfCar => genes
+                .into_iter()
+                .flat_map(|g| Position::BOTH.map(|a| g.at(a)))
+                .collect(),
+        })
+    }
+
+    /// The design of this configuration's vehicle with suspension stiffness `ks` (N/m) and the
+    /// car's damping at every corner: the base a study's genes replace, and its classic design.
+    pub fn vehicle_design(&self, ks: f64) -> VehicleDesign {
+        let corner = self.vehicle.design(ks);
+        match self.vehicle_kind {
+            VehicleKind::QuarterCar => VehicleDesign::QuarterCar(corner),
+            VehicleKind::HalfCar => VehicleDesign::HalfCar(HalfCarDesign {
+                axles: [corner; 2],
+            }),
+        }
     }
 
     /// The control law `model` runs under: the MR model's [`Config::law`]; the linear model has
@@ -1155,14 +1189,19 @@ impl Config {
         }
     }
 
+    /// The vehicle `vehicle_kind` names, with its settings.
+    pub fn vehicle_model(&self) -> crate::model::Vehicle {
+        match self.vehicle_kind {
+            VehicleKind::QuarterCar => crate::model::Vehicle::QuarterCar(self.vehicle.clone()),
+            VehicleKind::HalfCar => crate::model::Vehicle::HalfCar(self.half_car.clone()),
+        }
+    }
+
     /// The time-domain scenario of `model` on `roads`.
     pub fn scenario(&self, model: Model, roads: Arc<RoadSet>) -> Result<Scenario> {
         Ok(Scenario {
             model,
-            vehicle: match self.vehicle_kind {
-                VehicleKind::QuarterCar => crate::model::Vehicle::QuarterCar(self.vehicle.clone()),
-                VehicleKind::HalfCar => crate::model::Vehicle::HalfCar(self.half_car.clone()),
-            },
+            vehicle: self.vehicle_model(),
             damper: match model {
                 Model::Linear => self.damper()?,
                 Model::Mr => self.mr_damper()?,
@@ -1327,12 +1366,32 @@ pub fn describe(model: Model, d: &Design) -> String {
     }
 }
 
+/// [`describe`] for either vehicle: the half car's genes per axle, front/rear.
+pub fn describe_vehicle(model: Model, d: &VehicleDesign) -> String {
+    match d {
+        VehicleDesign::QuarterCar(d) => describe(model, d),
+        VehicleDesign::HalfCar(h) => {
+            let [f, r] = h.axles;
+            match model {
+                Model::Linear => format!(
+                    "the design k_f/k_r = {:e}/{:e} N/m, c_f/c_r = {:e}/{:e} N s/m",
+                    f.ks, r.ks, f.damping, r.damping
+                ),
+                Model::Mr => format!(
+                    "the design k_f/k_r = {:e}/{:e} N/m, damper scale {:e}/{:e} (front/rear)",
+                    f.ks, r.ks, f.damper_scale, r.damper_scale
+                ),
+            }
+        }
+    }
+}
+
 /// Every corner of the box `genes` spans, from `base`: 2^genes designs.
-fn corners(genes: &[DesignGene], base: Design) -> Vec<Design> {
+fn corners(genes: &[DesignGene], base: VehicleDesign) -> Vec<VehicleDesign> {
     genes.iter().fold(vec![base], |designs, g| {
         designs
             .iter()
-            .flat_map(|d| [g.low, g.high].map(|x| d.with(g.parameter, x)))
+            .flat_map(|d| [g.low, g.high].map(|x| d.with(g, x)))
             .collect()
     })
 }

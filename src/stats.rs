@@ -111,6 +111,65 @@ pub fn bootstrap(
     resamples: usize,
     rng: &mut ChaCha8Rng,
 ) -> Option<Interval> {
+    let (scan, optima) = resampled_optima(j, resamples, rng, |curve| [curve_minimum(ks, curve)])?;
+    Some(Interval {
+        scan: scan[0],
+        ci: percentile_interval(optima.iter().map(|o| o[0]).collect()),
+    })
+}
+
+/// The bootstrap's answer at one speed over a grid of two stiffnesses (the half car's k_f and
+/// k_r): per gene, as [`Interval`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridInterval {
+    /// Optimum of the scan of the mean over every road, N/m, per gene.
+    pub scan: [f64; 2],
+    /// 95 % bootstrap interval of each gene's optimum, N/m.
+    pub ci: [[f64; 2]; 2],
+}
+
+/// [`bootstrap`] over the grid `xs` × `ys` (log-spaced): `j[i * ys.len() + k][r]` is J at
+/// (`xs[i]`, `ys[k]`) on road r. Each resample's optimum is the grid's best point, refined
+/// along each axis by [`curve_minimum`] through it; the interval is each gene's percentiles.
+pub fn bootstrap_grid(
+    xs: &[f64],
+    ys: &[f64],
+    j: &[Vec<f64>],
+    resamples: usize,
+    rng: &mut ChaCha8Rng,
+) -> Option<GridInterval> {
+    let (scan, optima) = resampled_optima(j, resamples, rng, |surface| {
+        grid_minimum(xs, ys, surface)
+    })?;
+    Some(GridInterval {
+        scan,
+        ci: std::array::from_fn(|g| percentile_interval(optima.iter().map(|o| o[g]).collect())),
+    })
+}
+
+/// The optimum of a surface sampled on `xs` × `ys` (`z[i * ys.len() + k]`): the best sample,
+/// each coordinate refined by [`curve_minimum`] along its axis through it.
+pub fn grid_minimum(xs: &[f64], ys: &[f64], z: &[f64]) -> [f64; 2] {
+    let best = (0..z.len())
+        .min_by(|&a, &b| z[a].total_cmp(&z[b]))
+        .expect("non-empty scan");
+    let (i, k) = (best / ys.len(), best % ys.len());
+    let row: Vec<f64> = (0..xs.len()).map(|a| z[a * ys.len() + k]).collect();
+    [
+        curve_minimum(xs, &row),
+        curve_minimum(ys, &z[i * ys.len()..(i + 1) * ys.len()]),
+    ]
+}
+
+/// `optimum` of the mean of `j[point][road]` over every road, and over each of `resamples`
+/// resamples of the roads (with replacement, drawn from `rng`); None with fewer than two roads
+/// or no resamples.
+fn resampled_optima<const N: usize>(
+    j: &[Vec<f64>],
+    resamples: usize,
+    rng: &mut ChaCha8Rng,
+    optimum: impl Fn(&[f64]) -> [f64; N],
+) -> Option<([f64; N], Vec<[f64; N]>)> {
     let roads = j.first().map_or(0, Vec::len);
     if roads < 2 || resamples == 0 {
         return None;
@@ -121,22 +180,24 @@ pub fn bootstrap(
             .collect()
     };
     let all: Vec<usize> = (0..roads).collect();
-    let scan = curve_minimum(ks, &mean_curve(&all));
-    let mut optima: Vec<f64> = (0..resamples)
+    let scan = optimum(&mean_curve(&all));
+    let optima = (0..resamples)
         .map(|_| {
             let pick: Vec<usize> = (0..roads)
                 .map(|_| (rng.next_u64() % roads as u64) as usize)
                 .collect();
-            curve_minimum(ks, &mean_curve(&pick))
+            optimum(&mean_curve(&pick))
         })
         .collect();
+    Some((scan, optima))
+}
+
+/// The 2.5 % and 97.5 % percentiles of `optima` (the nearest ranks).
+fn percentile_interval(mut optima: Vec<f64>) -> [f64; 2] {
     optima.sort_by(f64::total_cmp);
     let q =
         |p: f64| optima[((p * (optima.len() - 1) as f64).round() as usize).min(optima.len() - 1)];
-    Some(Interval {
-        scan,
-        ci: [q(0.025), q(0.975)],
-    })
+    [q(0.025), q(0.975)]
 }
 
 #[cfg(test)]
@@ -176,6 +237,26 @@ mod tests {
     fn a_failed_neighbour_leaves_the_best_sample() {
         let ks = [1.0, 2.0, 4.0];
         assert_eq!(curve_minimum(&ks, &[f64::INFINITY, 1.0, 3.0]), 2.0);
+    }
+
+    /// On a separable bowl J = (ln x − ln 30)² + 2 (ln y − ln 7)² plus a road's offset, the
+    /// grid's optimum is the bowl's (the parabola through three log-spaced samples is exact),
+    /// and resampling offsets that do not depend on the point leaves every interval a point.
+    #[test]
+    fn the_grid_bootstrap_finds_a_separable_bowl() {
+        let (xs, ys) = (log_scan(1.0, 1e3, 21), log_scan(1.0, 1e2, 17));
+        let bowl = |x: f64, y: f64| (x / 30.0).ln().powi(2) + 2.0 * (y / 7.0).ln().powi(2);
+        let j: Vec<Vec<f64>> = (xs.iter())
+            .flat_map(|&x| ys.iter().map(move |&y| (0..5).map(|r| bowl(x, y) + r as f64).collect()))
+            .collect();
+        let mut rng = rand::SeedableRng::seed_from_u64(3);
+        let g = bootstrap_grid(&xs, &ys, &j, 50, &mut rng).unwrap();
+        for (got, want) in g.scan.iter().zip([30.0, 7.0]) {
+            assert!((got / want - 1.0).abs() < 1e-12, "{got} against {want}");
+        }
+        for (ci, want) in g.ci.iter().zip([30.0, 7.0]) {
+            assert!(ci.iter().all(|c| (c / want - 1.0).abs() < 1e-12), "{ci:?}");
+        }
     }
 
     #[test]

@@ -11,6 +11,7 @@ use crate::designs::{half_car, single};
 use crate::error::{read_bounded, read_limited, Error, Result, MAX_TABLE_INPUT_BYTES};
 use crate::eval::select::Backend;
 use crate::model::frequency::FreqSum;
+use crate::model::space::VehicleDesign;
 use crate::model::{Design, HalfCarDesign, Model, Parameter, QuarterCar, VehicleKind};
 use crate::output::files::{write_atomic_with, write_error};
 use crate::output::progress::CountBar;
@@ -318,7 +319,8 @@ pub fn run(a: EvalArgs) -> Result<()> {
                 r.summary.require(what)?;
             }
             let accuracy = if a.check_accuracy {
-                let items: Vec<Item> = (0..prepared.grids.len())
+                let design = VehicleDesign::QuarterCar(design);
+                let items: Vec<Item<_>> = (0..prepared.grids.len())
                     .map(|speed| Item { design, speed })
                     .collect();
                 Some(crate::study::objective::check_accuracy(

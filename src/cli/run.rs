@@ -224,7 +224,6 @@ impl RunArgs {
     /// The study's configuration: file, then flags.
     pub fn config(&self) -> Result<Config> {
         let mut cfg = load_study_config(&self.physics)?;
-        super::refuse_half_car(&cfg, "run")?;
         if self.physics.weights.is_some() {
             cfg.study.objective = Objectives::Custom;
         }

@@ -348,5 +348,6 @@ pub fn frequency_domain_summary(
         travel_peak: GAUSSIAN_PEAK_SIGMAS * v.travel.sqrt(),
         lift_off_fraction: gaussian_exceedance(car.static_wheel_load(), j2),
         failed: 0,
+        body: None,
     })
 }

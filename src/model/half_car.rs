@@ -17,6 +17,31 @@ pub const REAR: usize = 1;
 /// The axles' names, in the order of the per-axle arrays.
 pub const AXLE_NAMES: [&str; 2] = ["front", "rear"];
 
+/// Which axle a per-axle value belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Position {
+    Front,
+    Rear,
+}
+
+impl Position {
+    /// Front then rear, the order of the per-axle arrays.
+    pub const BOTH: [Position; 2] = [Position::Front, Position::Rear];
+
+    /// Its index in the per-axle arrays ([`FRONT`], [`REAR`]).
+    pub fn index(self) -> usize {
+        match self {
+            Position::Front => FRONT,
+            Position::Rear => REAR,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        AXLE_NAMES[self.index()]
+    }
+}
+
 /// One axle's fixed parts; its suspension is a [`Design`]. SI units.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

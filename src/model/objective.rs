@@ -188,6 +188,9 @@ pub struct Summary {
     pub lift_off_fraction: f64,
     /// Realisations that failed (excluded from the means).
     pub failed: usize,
+    /// The half car's body and axles (None: the quarter car).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body: Option<crate::model::half_car::frequency::BodySummary>,
 }
 
 impl Summary {
@@ -219,6 +222,7 @@ impl Summary {
             travel_peak: ok.iter().map(|m| m.travel_peak).fold(0.0, f64::max),
             lift_off_fraction: stats::mean(&field(|m| m.lift_off_fraction)),
             failed,
+            body: None,
         }
     }
 }

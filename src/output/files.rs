@@ -8,7 +8,9 @@
 use crate::config::{Config, Method};
 use crate::error::{Error, Result};
 use crate::model::iso2631::reaction_text;
-use crate::model::{ControlLaw, Model, Objective, Parameter, RoadClass};
+use crate::model::half_car::{FRONT, REAR};
+use crate::model::space::{DesignGene, VehicleDesign};
+use crate::model::{ControlLaw, Design, Model, Objective, Parameter, RoadClass};
 use crate::study::laws::LawOptimum;
 use crate::study::results::ModelRun;
 use serde::{Deserialize, Serialize};
@@ -146,10 +148,26 @@ pub struct ResultRow {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub class: Option<RoadClass>,
     pub speed_m_s: f64,
-    /// The optimum.
-    pub ks_n_per_m: f64,
-    pub c_ns_per_m: f64,
-    pub damper_scale: f64,
+    /// The quarter car's optimum (no columns for the half car).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ks_n_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c_ns_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damper_scale: Option<f64>,
+    /// The half car's optimum, per axle (no columns for the quarter car).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kf_n_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kr_n_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cf_ns_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cr_ns_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damper_scale_front: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damper_scale_rear: Option<f64>,
     /// The MR model's control law (empty: the fixed damper, or the linear model).
     pub control: Option<ControlLaw>,
     /// The control gains where the run optimised them (`--genome stiffness-control`), named
@@ -170,6 +188,17 @@ pub struct ResultRow {
     /// ISO 2631-1 a_w of the optimum, m/s², and its comfort reaction(s).
     pub a_w_m_s2: f64,
     pub reaction: String,
+    /// The half car's RMS heave (m/s²) and pitch (rad/s²) acceleration at the optimum, and
+    /// its front and rear ride frequencies, Hz (no columns for the quarter car).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heave_rms_m_s2: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pitch_rms_rad_s2: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ride_frequency_front_hz: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ride_frequency_rear_hz: Option<f64>,
+    /// The classic design's k_s (the half car's at both axles).
     pub ks_classic_n_per_m: f64,
     #[serde(rename = "J_classic_n")]
     pub j_classic_n: f64,
@@ -181,8 +210,21 @@ pub struct ResultRow {
     pub reaction_classic: String,
     pub improvement_pct: f64,
     pub improvement_stderr_pct: Option<f64>,
-    pub ks_ci_low_n_per_m: Option<f64>,
-    pub ks_ci_high_n_per_m: Option<f64>,
+    /// The quarter car's interval of k_s* (empty without one; no columns for the half car).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ks_ci_low_n_per_m: Option<Option<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ks_ci_high_n_per_m: Option<Option<f64>>,
+    /// The half car's intervals of k_f* and k_r* (empty without them; no columns for the
+    /// quarter car).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kf_ci_low_n_per_m: Option<Option<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kf_ci_high_n_per_m: Option<Option<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kr_ci_low_n_per_m: Option<Option<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kr_ci_high_n_per_m: Option<Option<f64>>,
     pub resolved: Option<bool>,
     pub evaluations: usize,
     pub method: Method,
@@ -214,19 +256,31 @@ pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
         .flat_map(|run| {
             run.speeds.iter().map(|p| {
                 let gene = |g: Parameter| {
-                    run.genes
-                        .iter()
-                        .any(|d| d.parameter == g)
-                        .then(|| p.optimum.get(g))
+                    // The half car's per-axle gains are in schedule.csv.
+                    let d = (run.genes.iter()).find(|d| d.parameter == g && d.axle.is_none())?;
+                    Some(p.optimum.get(d))
                 };
+                let quarter = p.optimum.quarter_car();
+                let axles = p.optimum.half_car().map(|h| h.axles);
+                let axle = |i: usize, f: fn(&Design) -> f64| corner(&p.optimum, Some(i), f);
+                let body = p.opt.body.as_ref();
+                let ride = |i: usize| p.ride_frequencies_hz.map(|f| f[i]);
+                let ci = |i: usize, end: usize| axles.map(|_| p.axle_ks_ci.map(|c| c[i][end]));
+                let ks_ci = |end: usize| quarter.map(|_| p.ks_ci.map(|c| c[end]));
                 ResultRow {
                     model: run.model,
                     objective: run.objective,
                     class: p.class,
                     speed_m_s: p.speed,
-                    ks_n_per_m: p.optimum.ks,
-                    c_ns_per_m: p.optimum.damping,
-                    damper_scale: p.optimum.damper_scale,
+                    ks_n_per_m: corner(&p.optimum, None, |d| d.ks),
+                    c_ns_per_m: corner(&p.optimum, None, |d| d.damping),
+                    damper_scale: corner(&p.optimum, None, |d| d.damper_scale),
+                    kf_n_per_m: axle(FRONT, |d| d.ks),
+                    kr_n_per_m: axle(REAR, |d| d.ks),
+                    cf_ns_per_m: axle(FRONT, |d| d.damping),
+                    cr_ns_per_m: axle(REAR, |d| d.damping),
+                    damper_scale_front: axle(FRONT, |d| d.damper_scale),
+                    damper_scale_rear: axle(REAR, |d| d.damper_scale),
                     control: run.law,
                     voltage_v: gene(Parameter::Voltage),
                     control_gain_v_s_per_m: gene(Parameter::ControlGain),
@@ -239,6 +293,10 @@ pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
                     lift_off_fraction: p.opt.lift_off_fraction,
                     a_w_m_s2: p.opt.a_w,
                     reaction: reaction_text(p.opt.a_w),
+                    heave_rms_m_s2: body.map(|b| b.heave_rms),
+                    pitch_rms_rad_s2: body.map(|b| b.pitch_rms),
+                    ride_frequency_front_hz: ride(FRONT),
+                    ride_frequency_rear_hz: ride(REAR),
                     ks_classic_n_per_m: p.ks_classic,
                     j_classic_n: p.classic.j,
                     j1_classic_n: p.classic.j1,
@@ -247,8 +305,12 @@ pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
                     reaction_classic: reaction_text(p.classic.a_w),
                     improvement_pct: p.improvement_pct,
                     improvement_stderr_pct: p.improvement_stderr_pct,
-                    ks_ci_low_n_per_m: p.ks_ci.map(|c| c[0]),
-                    ks_ci_high_n_per_m: p.ks_ci.map(|c| c[1]),
+                    ks_ci_low_n_per_m: ks_ci(0),
+                    ks_ci_high_n_per_m: ks_ci(1),
+                    kf_ci_low_n_per_m: ci(FRONT, 0),
+                    kf_ci_high_n_per_m: ci(FRONT, 1),
+                    kr_ci_low_n_per_m: ci(REAR, 0),
+                    kr_ci_high_n_per_m: ci(REAR, 1),
                     resolved: p.resolved,
                     evaluations: p.evaluations,
                     method: run.method,
@@ -263,6 +325,16 @@ pub fn result_rows(out: &StudyOutput) -> Vec<ResultRow> {
             })
         })
         .collect()
+}
+
+/// A design's value `f` for a row's column: the quarter car's (`axle` None) or the half car's
+/// at `axle`; None where the design is the other vehicle's (no such column).
+fn corner(design: &VehicleDesign, axle: Option<usize>, f: fn(&Design) -> f64) -> Option<f64> {
+    match (design, axle) {
+        (VehicleDesign::QuarterCar(d), None) => Some(f(d)),
+        (VehicleDesign::HalfCar(h), Some(i)) => Some(f(&h.axles[i])),
+        _ => None,
+    }
 }
 
 /// Serialises `rows` as CSV with a header.
@@ -314,14 +386,16 @@ pub fn history_rows(out: &StudyOutput) -> Vec<HistoryRow> {
 
 /// Speed → optimal parameters: the table a variable-stiffness controller loads. Its columns
 /// are model, objective, class (a study over several road classes only), control (a study under
-/// control laws only: the run's law), speed_m_s and one column per parameter any run optimised,
-/// named as in results.csv and empty for a run that did not optimise it. The columns depend on
-/// the study, so the rows are written field by field.
+/// control laws only: the run's law), speed_m_s and one column per gene any run optimised,
+/// named as in results.csv (the half car's per axle: kf_n_per_m, kr_n_per_m, ...) and empty
+/// for a run that did not optimise it. The half car's add the 95 % intervals of k_f* and k_r*
+/// (empty without a bootstrap) and the optimum's front and rear ride frequencies. The columns
+/// depend on the study, so the rows are written field by field.
 pub fn schedule_csv(out: &StudyOutput) -> String {
-    let mut params: Vec<Parameter> = Vec::new();
+    let mut genes: Vec<DesignGene> = Vec::new();
     for g in out.runs.iter().flat_map(|r| &r.genes) {
-        if !params.contains(&g.parameter) {
-            params.push(g.parameter);
+        if !genes.iter().any(|d| same_gene(d, g)) {
+            genes.push(*g);
         }
     }
     let classes = out
@@ -330,13 +404,16 @@ pub fn schedule_csv(out: &StudyOutput) -> String {
         .flat_map(|r| &r.speeds)
         .any(|p| p.class.is_some());
     let laws = out.runs.iter().any(|r| r.law.is_some());
+    let half_car = genes.iter().any(|g| g.axle.is_some());
+    let columns: Vec<String> = genes.iter().map(DesignGene::column).collect();
     let mut w = csv::Writer::from_writer(Vec::new());
     let header = ["model", "objective"]
         .into_iter()
         .chain(classes.then_some("class"))
         .chain(laws.then_some("control"))
         .chain(["speed_m_s"])
-        .chain(params.iter().map(|p| p.column()));
+        .chain(columns.iter().map(String::as_str))
+        .chain(half_car.then_some(HALF_CAR_SCHEDULE_COLUMNS).into_iter().flatten());
     w.write_record(header).expect("memory writer");
     for run in &out.runs {
         for p in &run.speeds {
@@ -349,16 +426,40 @@ pub fn schedule_csv(out: &StudyOutput) -> String {
                 record.push(run.law.map_or(String::new(), |l| l.name().to_string()));
             }
             record.push(ryu_f64(p.speed));
-            record.extend(params.iter().map(
-                |&g| match run.genes.iter().any(|d| d.parameter == g) {
-                    true => ryu_f64(p.optimum.get(g)),
-                    false => String::new(),
-                },
-            ));
+            record.extend(genes.iter().map(|g| {
+                match run.genes.iter().find(|d| same_gene(d, g)) {
+                    Some(d) => ryu_f64(p.optimum.get(d)),
+                    None => String::new(),
+                }
+            }));
+            if half_car {
+                let text = |x: Option<f64>| x.map_or(String::new(), ryu_f64);
+                let ci = p.axle_ks_ci;
+                for axle in [FRONT, REAR] {
+                    record.extend((0..2).map(|end| text(ci.map(|c| c[axle][end]))));
+                }
+                let ride = p.ride_frequencies_hz;
+                record.extend([FRONT, REAR].map(|axle| text(ride.map(|f| f[axle]))));
+            }
             w.write_record(&record).expect("memory writer");
         }
     }
     String::from_utf8(w.into_inner().expect("memory writer")).expect("CSV is UTF-8")
+}
+
+/// What the half car's schedule.csv holds after its genes.
+pub const HALF_CAR_SCHEDULE_COLUMNS: [&str; 6] = [
+    "kf_ci_low_n_per_m",
+    "kf_ci_high_n_per_m",
+    "kr_ci_low_n_per_m",
+    "kr_ci_high_n_per_m",
+    "ride_frequency_front_hz",
+    "ride_frequency_rear_hz",
+];
+
+/// Whether two genes set the same parameter at the same place (their bounds aside).
+fn same_gene(a: &DesignGene, b: &DesignGene) -> bool {
+    (a.parameter, a.axle) == (b.parameter, b.axle)
 }
 
 /// One row of laws.csv: a control law's optimum at one speed against the best passive design.
@@ -477,9 +578,26 @@ pub struct ParetoRow {
     pub speed_m_s: f64,
     /// `front`, `weighted` (the paper's weighted optimum) or `classic`.
     pub point: String,
-    pub ks_n_per_m: f64,
-    pub c_ns_per_m: f64,
-    pub damper_scale: f64,
+    /// The quarter car's design (no columns for the half car).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ks_n_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c_ns_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damper_scale: Option<f64>,
+    /// The half car's design, per axle (no columns for the quarter car).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kf_n_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kr_n_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cf_ns_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cr_ns_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damper_scale_front: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damper_scale_rear: Option<f64>,
     #[serde(rename = "J1_n")]
     pub j1_n: f64,
     #[serde(rename = "J2_n")]
@@ -495,9 +613,15 @@ pub fn pareto_rows(runs: &[crate::study::results::ParetoRun]) -> Vec<ParetoRow> 
             model,
             speed_m_s: speed,
             point: point.to_string(),
-            ks_n_per_m: p.design.ks,
-            c_ns_per_m: p.design.damping,
-            damper_scale: p.design.damper_scale,
+            ks_n_per_m: corner(&p.design, None, |d| d.ks),
+            c_ns_per_m: corner(&p.design, None, |d| d.damping),
+            damper_scale: corner(&p.design, None, |d| d.damper_scale),
+            kf_n_per_m: corner(&p.design, Some(FRONT), |d| d.ks),
+            kr_n_per_m: corner(&p.design, Some(REAR), |d| d.ks),
+            cf_ns_per_m: corner(&p.design, Some(FRONT), |d| d.damping),
+            cr_ns_per_m: corner(&p.design, Some(REAR), |d| d.damping),
+            damper_scale_front: corner(&p.design, Some(FRONT), |d| d.damper_scale),
+            damper_scale_rear: corner(&p.design, Some(REAR), |d| d.damper_scale),
             j1_n: p.summary.j1,
             j2_n: p.summary.j2,
             travel_rms_m: p.summary.travel_rms,

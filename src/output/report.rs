@@ -135,13 +135,31 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
     let text_columns = if classes { 4 } else { 3 };
     h.push_str("<h2>Summary</h2>\n<table>\n<tr>");
     let class_header = classes.then_some("road class");
+    let half_car = out.config.vehicle_kind == crate::model::VehicleKind::HalfCar;
+    let stiffness_headers: &[&str] = match half_car {
+        false => &["k_s* [N/m]", "95 % interval of k_s* [N/m]"],
+        true => &[
+            "k_f* [N/m]",
+            "k_r* [N/m]",
+            "95 % interval of k_f* [N/m]",
+            "95 % interval of k_r* [N/m]",
+        ],
+    };
+    let body_headers: &[&str] = match half_car {
+        false => &[],
+        true => &[
+            "heave* [m/s²]",
+            "pitch* [rad/s²]",
+            "f_f*, f_r* [Hz]",
+            "f_r*/f_f* (Olley: 1.1–1.3)",
+        ],
+    };
     for c in ["model", "objective", "method"]
         .into_iter()
         .chain(class_header)
+        .chain(["speed v [m/s]"])
+        .chain(stiffness_headers.iter().copied())
         .chain([
-            "speed v [m/s]",
-            "k_s* [N/m]",
-            "95 % interval of k_s* [N/m]",
             "J* [N]",
             "s.e. of J* [N]",
             "J1* [N]",
@@ -154,15 +172,17 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
             "a_w classic [m/s²]",
             "feasible (active limits)",
         ])
+        .chain(body_headers.iter().copied())
     {
         let _ = write!(h, "<th>{}</th>", escape(c));
     }
     h.push_str("</tr>\n");
     for r in &out.runs {
         for s in &r.speeds {
-            let ci = s
-                .ks_ci
-                .map_or("–".to_string(), |c| format!("{:.0} – {:.0}", c[0], c[1]));
+            let stiffness = s.stiffness();
+            let ci = |c: Option<[f64; 2]>| {
+                c.map_or("–".to_string(), |c| format!("{:.0} – {:.0}", c[0], c[1]))
+            };
             let resolved = s.resolved.map_or("–", |b| if b { "yes" } else { "no" });
             let cells = [
                 r.model.name().to_string(),
@@ -171,10 +191,10 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
             ]
             .into_iter()
             .chain(s.class.map(|c| format!("{c:?}")))
+            .chain([format!("{}", s.speed)])
+            .chain(stiffness.iter().map(|(k, _)| format!("{k:.0}")))
+            .chain(stiffness.iter().map(|&(_, c)| ci(c)))
             .chain([
-                format!("{}", s.speed),
-                format!("{:.0}", s.optimum.ks),
-                ci,
                 sig(s.opt.j, 5),
                 sig(s.opt.j_stderr, 3),
                 sig(s.opt.j1, 5),
@@ -192,7 +212,8 @@ pub fn report_html(out: &StudyOutput, figs: &[Rendered], skipped: &[String]) -> 
                         f.active_names()
                     )
                 }),
-            ]);
+            ])
+            .chain(half_car_cells(s));
             h.push_str("<tr>");
             for (i, c) in cells.enumerate() {
                 let class = if i < text_columns { " class=\"t\"" } else { "" };
@@ -298,4 +319,18 @@ fn laws_section(optima: &[crate::study::laws::LawOptimum]) -> String {
 /// a_w (m/s²) with its ISO 2631-1 comfort reaction, e.g. "0.412 (a little uncomfortable)".
 fn with_reaction(a_w: f64) -> String {
     format!("{} ({})", sig(a_w, 3), reaction_text(a_w))
+}
+
+/// The half car's cells beyond the quarter car's: heave and pitch RMS, the ride frequencies
+/// and their ratio; none for the quarter car.
+fn half_car_cells(s: &crate::study::results::SpeedOptimum) -> Vec<String> {
+    let (Some(body), Some([f, r])) = (&s.opt.body, s.ride_frequencies_hz) else {
+        return Vec::new();
+    };
+    vec![
+        sig(body.heave_rms, 4),
+        sig(body.pitch_rms, 4),
+        format!("{}, {}", sig(f, 3), sig(r, 3)),
+        sig(r / f, 3),
+    ]
 }

@@ -169,7 +169,11 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
             run.method.name(),
             run.wall_s
         );
-        let extra = run.genes.get(1).map(|g| g.parameter);
+        if run.genes.iter().any(|g| g.axle.is_some()) {
+            s.push_str(&half_car_run_table(run));
+            continue;
+        }
+        let extra = run.genes.get(1);
         // Realisations per speed, where --target-ci made them differ.
         let adaptive = run.speeds.iter().any(|p| p.target_met.is_some());
         let constrained = !run.constraints.is_empty();
@@ -193,7 +197,7 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
             "evals",
             extra
                 .as_ref()
-                .map_or(String::new(), |e| format!(" {:>12}", e.name())),
+                .map_or(String::new(), |e| format!(" {:>12}", e.parameter.name())),
             if adaptive { "  roads target" } else { "" },
             if constrained { "  feasible active" } else { "" },
         );
@@ -203,7 +207,9 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
                 .map_or("-".to_string(), |c| format!("{:.0}..{:.0}", c[0], c[1]));
             let resolved = p.resolved.map_or("-", |r| if r { "yes" } else { "no" });
             let extra_v = match extra {
-                Some(Parameter::DamperScale) => format!(" {:>12.4}", p.optimum.damper_scale),
+                Some(g) if g.parameter == Parameter::DamperScale => {
+                    format!(" {:>12.4}", p.optimum.get(g))
+                }
                 Some(g) => format!(" {:>12.1}", p.optimum.get(g)),
                 None => String::new(),
             };
@@ -229,7 +235,7 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
                 "{}{:>7.2} {:>10.1} {:>19} {:>8} {:>10.4} {:>10.4} {:>10.4} {:>10.0} {:>8.4} {:>8} {:>8}{}{}  {:.4} / {:.4} ({} / {}){}{}",
                 class_column(p.class.map(|c| format!("{c:?}"))),
                 p.speed,
-                p.optimum.ks,
+                p.stiffness()[0].0,
                 ci,
                 resolved,
                 p.opt.j,
@@ -256,6 +262,79 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
     }
     for n in &out.notes {
         let _ = writeln!(s, "note: {n}");
+    }
+    s
+}
+
+/// A half-car run's rows: per speed k_f* and k_r* with their 95 % intervals, J* against the
+/// classic design, the car's J1 and J2, the body's heave and pitch, a_w at the seat, the ride
+/// frequencies and their ratio (Olley's flat ride: rear 10–30 % above front), and the other
+/// genes per axle.
+fn half_car_run_table(run: &crate::study::results::ModelRun) -> String {
+    let mut s = String::new();
+    let others: Vec<_> = (run.genes.iter())
+        .filter(|g| g.parameter != Parameter::Stiffness)
+        .collect();
+    let _ = writeln!(
+        s,
+        "{}{:>7} {:>9} {:>9} {:>17} {:>17} {:>8} {:>10} {:>9} {:>10} {:>8} {:>8} {:>10} {:>10} {:>8} {:>8} {:>6} {:>6} {:>6}{}",
+        if run.speeds.iter().any(|p| p.class.is_some()) { "class " } else { "" },
+        "v [m/s]",
+        "kf* [N/m]",
+        "kr* [N/m]",
+        "95% CI kf*",
+        "95% CI kr*",
+        "resolved",
+        "J* [N]",
+        "SE J [N]",
+        "J cl. [N]",
+        "gain [%]",
+        "SE gain",
+        "J1* [N]",
+        "J2* [N]",
+        "heave*",
+        "pitch*",
+        "a_w*",
+        "f_f*",
+        "f_r*",
+        others.iter().map(|g| format!(" {:>18}", g.name())).collect::<String>(),
+    );
+    let _ = writeln!(
+        s,
+        "{:>157}",
+        "[m/s²] [rad/s²] [m/s²]  [Hz]   [Hz]"
+    );
+    for p in &run.speeds {
+        let k = p.stiffness();
+        let ci = |i: usize| k[i].1.map_or("-".to_string(), |c| format!("{:.0}..{:.0}", c[0], c[1]));
+        let body = p.opt.body.clone().unwrap_or_default();
+        let [f_f, f_r] = p.ride_frequencies_hz.unwrap_or([f64::NAN; 2]);
+        let _ = writeln!(
+            s,
+            "{}{:>7.2} {:>9.0} {:>9.0} {:>17} {:>17} {:>8} {:>10.4} {:>9.4} {:>10.4} {:>8.4} {:>8} {:>10.4} {:>10.4} {:>8.4} {:>8.4} {:>6.3} {:>6.3} {:>6.3}{}{}",
+            p.class.map_or(String::new(), |c| format!("{:>5} ", format!("{c:?}"))),
+            p.speed,
+            k[FRONT].0,
+            k[REAR].0,
+            ci(FRONT),
+            ci(REAR),
+            p.resolved.map_or("-", |r| if r { "yes" } else { "no" }),
+            p.opt.j,
+            p.opt.j_stderr,
+            p.classic.j,
+            p.improvement_pct,
+            p.improvement_stderr_pct
+                .map_or("-".to_string(), |e| format!("{e:.4}")),
+            p.opt.j1,
+            p.opt.j2,
+            body.heave_rms,
+            body.pitch_rms,
+            p.opt.a_w,
+            f_f,
+            f_r,
+            others.iter().map(|g| format!(" {:>18.4}", p.optimum.get(g))).collect::<String>(),
+            failed_text(p)
+        );
     }
     s
 }

@@ -3,15 +3,15 @@
 //! loop for every optimiser of a study (the GA, Brent's polish, NSGA-II's fronts); the
 //! optimisers own their state and their stopping rules.
 
-use super::objective::BulkObjective;
+use super::objective::{BulkObjective, StudyItem};
 use super::results::ModelRun;
 use super::results::ParetoRun;
 use crate::batch::{Item, MetricSet};
 use crate::error::{Error, Result};
 use crate::model::constraints::Constraints;
 use crate::model::objective::{Method, ParetoObjective, Summary};
-use crate::model::space::{design_from, DesignGene};
-use crate::model::{Design, Weights};
+use crate::model::space::{design_from, DesignGene, VehicleDesign};
+use crate::model::Weights;
 use crate::optim::{AskTell, Fitness, Minimizer, ParetoFitness};
 
 /// What a stage of a study runs.
@@ -179,20 +179,20 @@ impl Scoring for TwoObjectives {
 pub struct Search<O: ?Sized> {
     pub optimiser: Box<O>,
     /// The design whose `space` genes the genome replaces.
-    pub base: Design,
+    pub base: VehicleDesign,
     pub space: Vec<DesignGene>,
 }
 
 impl<O: ?Sized> Search<O> {
     /// The design of genome `x`.
-    pub fn design(&self, x: &[f64]) -> Design {
+    pub fn design(&self, x: &[f64]) -> VehicleDesign {
         design_from(self.base, &self.space, x)
     }
 }
 
 impl Search<dyn Minimizer> {
     /// The best design found so far and its fitness.
-    pub fn best(&self) -> (Design, Fitness) {
+    pub fn best(&self) -> (VehicleDesign, Fitness) {
         let (x, fitness) = self.optimiser.best();
         (self.design(&x), fitness)
     }
@@ -287,7 +287,7 @@ where
     }
 
     /// Every speed's asks as one list of items, speed by speed.
-    fn items(&self, asks: &[Vec<Vec<f64>>]) -> Vec<Item> {
+    fn items(&self, asks: &[Vec<Vec<f64>>]) -> Vec<StudyItem> {
         asks.iter()
             .zip(&self.searches)
             .enumerate()

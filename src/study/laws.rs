@@ -7,7 +7,7 @@
 
 use super::executor::{Observer, Stage};
 use super::journal::Journal;
-use super::objective::{BulkObjective, TimeDomain};
+use super::objective::{BulkObjective, StudyItem, TimeDomain};
 use super::results::ModelRun;
 use super::weighted::{run_study, scan_table};
 use crate::batch::{Item, MetricSet, Scenario, TABLE_MEMORY};
@@ -16,7 +16,7 @@ use crate::error::{Error, Result};
 use crate::eval::Evaluator;
 use crate::model::objective::Summary;
 use crate::model::space::DesignGene;
-use crate::model::{ControlLaw, Design, Model, Objective, Parameter, RoadSet};
+use crate::model::{ControlLaw, Design, Model, Objective, Parameter, RoadSet, VehicleKind};
 use crate::stats::{self, log_scan};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -135,6 +135,9 @@ pub fn check(config: &Config) -> Result<()> {
     if config.study.shard.is_some() {
         return refuse("a comparison of laws does not run in shards: drop --shard");
     }
+    if config.vehicle_kind == VehicleKind::HalfCar {
+        return refuse("a comparison of laws runs on the quarter car: one --control LAW runs the half car");
+    }
     if config.study.target_ci.is_some() {
         return refuse(
             "--target-ci needs the stiffness genome's k_s interval: give --roads instead",
@@ -169,7 +172,7 @@ pub fn run_laws(
         for (k, run) in done.iter().enumerate() {
             let intervals = gene_intervals(&one, roads.clone(), run, evaluator, observer)?;
             let passive = runs.get(k).unwrap_or(run);
-            optima.extend(law_optima(law, run, passive, intervals));
+            optima.extend(law_optima(law, run, passive, intervals)?);
         }
         runs.extend(done);
     }
@@ -214,20 +217,24 @@ fn law_optima(
     run: &ModelRun,
     passive: &ModelRun,
     intervals: Vec<Vec<GeneInterval>>,
-) -> Vec<LawOptimum> {
+) -> Result<Vec<LawOptimum>> {
     run.speeds
         .iter()
         .zip(&passive.speeds)
         .zip(intervals)
-        .map(|((s, p), genes)| LawOptimum {
-            law,
-            objective: run.objective,
-            speed: s.speed,
-            optimum: s.optimum,
-            genes,
-            opt: s.opt.clone(),
-            gain_pct: stats::improvement_pct(p.opt.j, s.opt.j),
-            gain_stderr_pct: stats::paired_gain_stderr_j(&p.opt_j_per_road, &s.opt_j_per_road),
+        .map(|((s, p), genes)| {
+            Ok(LawOptimum {
+                law,
+                objective: run.objective,
+                speed: s.speed,
+                optimum: *s.optimum.quarter_car().ok_or_else(|| {
+                    Error::invalid("vehicle", "half-car", "a comparison of laws runs on the quarter car")
+                })?,
+                genes,
+                opt: s.opt.clone(),
+                gain_pct: stats::improvement_pct(p.opt.j, s.opt.j),
+                gain_stderr_pct: stats::paired_gain_stderr_j(&p.opt_j_per_road, &s.opt_j_per_road),
+            })
         })
         .collect()
 }
@@ -291,14 +298,14 @@ fn gene_intervals(
 ) -> Result<Vec<Vec<GeneInterval>>> {
     let points = config.search.scan_points;
     let scans: Vec<Vec<f64>> = run.genes.iter().map(|g| scan(g, points)).collect();
-    let items: Vec<Item> = run
+    let items: Vec<StudyItem> = run
         .speeds
         .iter()
         .enumerate()
         .flat_map(|(speed, s)| {
             run.genes.iter().zip(&scans).flat_map(move |(g, xs)| {
                 xs.iter().map(move |&x| Item {
-                    design: s.optimum.with(g.parameter, x),
+                    design: s.optimum.with(g, x),
                     speed,
                 })
             })

@@ -8,8 +8,8 @@ use super::weighted::mark_resolved;
 use crate::config::Config;
 use crate::error::{num, Error, Result};
 use crate::model::objective::Summary;
-use crate::model::space::DesignGene;
-use crate::model::{Design, RoadClass};
+use crate::model::space::{DesignGene, VehicleDesign};
+use crate::model::RoadClass;
 use std::cmp::Ordering;
 
 /// The whole study's runs from its shards' (`shards[k]` the runs shard k wrote), for `config`
@@ -128,7 +128,7 @@ fn in_slot_order<T>(
 /// A shard's design at `speed` (m/s) as a study writes it: J, J1, J2 and the standard error
 /// finite and >= 0, every optimised gene within its bounds; anything else is not a study's
 /// result.
-fn plausible(genes: &[DesignGene], speed: f64, o: &Summary, design: &Design) -> Result<()> {
+fn plausible(genes: &[DesignGene], speed: f64, o: &Summary, design: &VehicleDesign) -> Result<()> {
     let at = |what: &str| format!("shard {what} at {} m/s", num(speed));
     for (what, v) in [
         ("J", o.j),
@@ -145,10 +145,10 @@ fn plausible(genes: &[DesignGene], speed: f64, o: &Summary, design: &Design) -> 
         }
     }
     for g in genes {
-        let v = design.get(g.parameter);
+        let v = design.get(g);
         if !(g.low..=g.high).contains(&v) {
             return Err(Error::invalid(
-                &at(g.parameter.name()),
+                &at(&g.name()),
                 v,
                 &format!(
                     "must be within the gene's bounds [{}, {}]",

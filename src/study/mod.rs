@@ -66,13 +66,13 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
             let at_bound: Vec<String> = r
                 .speeds
                 .iter()
-                .filter(|s| gene.on_bound(s.optimum.get(gene.parameter)))
+                .filter(|s| gene.on_bound(s.optimum.get(gene)))
                 .map(|s| format!("{}", s.speed))
                 .collect();
             if !at_bound.is_empty() {
                 notes.push(format!(
                     "{label}: {}* is on a bound of [{}, {}] at {} m/s: the optimum may lie beyond it (widen the search bounds)",
-                    gene.parameter.name(),
+                    gene.name(),
                     gene.low,
                     gene.high,
                     at_bound.join(", ")

@@ -3,15 +3,18 @@
 //! [`Evaluator`]; the frequency domain computes the linear model's response from the road PSD.
 //! The executor and the post-processing see only this trait.
 
-use crate::batch::{check_results, Chunked, Item, MetricSet, Scenario, TABLE_MEMORY};
+use crate::batch::{check_results, check_results_of, Chunked, Item, MetricSet, Scenario, TABLE_MEMORY};
 use crate::config::{Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
+use crate::error::Error;
 use crate::model::frequency::frequency_domain_summary;
 use crate::model::frequency::FreqSum;
+use crate::model::half_car::frequency::{self as half_car_frequency, HalfCarSummary};
 use crate::model::objective::Summary;
 use crate::model::road::Harmonics;
-use crate::model::{Metrics, QuarterCar, RoadPsd, RoadSet, Weights};
+use crate::model::space::VehicleDesign;
+use crate::model::{HalfCarMetrics, Metrics, RoadPsd, RoadSet, Vehicle, Weights};
 use crate::optim::OptimizerKind;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -59,20 +62,41 @@ pub fn memory_plan(config: &Config, roads: &Arc<RoadSet>) -> Result<Option<Memor
         OptimizerKind::Ga => search.ga.population,
         OptimizerKind::Brent => 1,
     };
+    // The half car's scan is a grid over k_f and k_r, and a batch holds its per-road metrics
+    // beside the car's.
+    let (scan, metrics_size) = match scenario.vehicle {
+        Vehicle::QuarterCar(_) => (search.scan_points, std::mem::size_of::<Metrics>()),
+        Vehicle::HalfCar(_) => (
+            search.scan_points.pow(2),
+            std::mem::size_of::<(HalfCarMetrics, Metrics)>(),
+        ),
+    };
     let scan = match search.genome {
-        Genome::Stiffness => search.scan_points,
+        Genome::Stiffness => scan,
         Genome::StiffnessDamping | Genome::StiffnessControl => 0,
     };
     let items = slots.len() * population.max(scan).max(2);
-    check_results(items, realisations, 1, "the study's largest batch")?;
+    match scenario.vehicle {
+        Vehicle::QuarterCar(_) => check_results(items, realisations, 1, "the study's largest batch")?,
+        Vehicle::HalfCar(_) => check_results_of::<(HalfCarMetrics, Metrics)>(
+            items,
+            realisations,
+            1,
+            "the study's largest batch",
+        )?,
+    }
     Ok(Some(MemoryPlan {
         chunks: realisations.div_ceil(chunk),
         table_bytes: chunk as f64 * scenario.table_bytes_per_road()?,
-        result_bytes: (items * realisations * std::mem::size_of::<Metrics>()) as f64,
+        result_bytes: (items * realisations * metrics_size) as f64,
     }))
 }
 
-/// Per-realisation metrics of a batch, indexed `item * roads + road`.
+/// What a study's objectives score: one vehicle's design at one speed.
+pub type StudyItem = Item<VehicleDesign>;
+
+/// Per-realisation metrics of a batch, indexed `item * roads + road` (the half car's: the
+/// car's terms).
 #[derive(Clone, Debug)]
 pub struct PerRoad {
     pub roads: usize,
@@ -101,10 +125,10 @@ pub trait BulkObjective {
     fn method(&self) -> Method;
     /// Every item of `items` under `weights`, with the metrics of `set` (a time-domain batch
     /// holds NaN in those it lacks; J under `weights` must not read them: refused).
-    fn evaluate(&mut self, items: &[Item], weights: &Weights, set: MetricSet) -> Result<Scores>;
+    fn evaluate(&mut self, items: &[StudyItem], weights: &Weights, set: MetricSet) -> Result<Scores>;
     /// The items re-run at half the step: the estimated integration error; None where nothing
     /// is integrated.
-    fn half_step_check(&mut self, items: &[Item]) -> Result<Option<AccuracyCheck>>;
+    fn half_step_check(&mut self, items: &[StudyItem]) -> Result<Option<AccuracyCheck>>;
     /// Trajectories integrated so far (the half-step check's included).
     fn trajectories(&self) -> u64;
     /// Counts `items` evaluated before a resume as integrated (their costs are replayed).
@@ -134,25 +158,21 @@ impl BulkObjective for TimeDomain<'_> {
         Method::Time
     }
 
-    fn evaluate(&mut self, items: &[Item], weights: &Weights, set: MetricSet) -> Result<Scores> {
+    fn evaluate(&mut self, items: &[StudyItem], weights: &Weights, set: MetricSet) -> Result<Scores> {
         set.check(weights)?;
-        let metrics = self
-            .prepared
-            .evaluate_set(&mut *self.evaluator, items, set)?;
+        let (metrics, summaries) =
+            evaluate_vehicle(&mut *self.evaluator, self.prepared, items, set, weights)?;
         self.trajectories += metrics.len() as u64;
-        let per_road = PerRoad {
-            roads: self.prepared.realisations(),
-            metrics,
-        };
         Ok(Scores {
-            summaries: (0..items.len())
-                .map(|i| Summary::of(per_road.item(i), weights))
-                .collect(),
-            per_road: Some(per_road),
+            summaries,
+            per_road: Some(PerRoad {
+                roads: self.prepared.realisations(),
+                metrics,
+            }),
         })
     }
 
-    fn half_step_check(&mut self, items: &[Item]) -> Result<Option<AccuracyCheck>> {
+    fn half_step_check(&mut self, items: &[StudyItem]) -> Result<Option<AccuracyCheck>> {
         let check = check_accuracy(&mut *self.evaluator, self.prepared, items, items.len())?;
         self.trajectories += 2 * check.trajectories as u64;
         Ok(Some(check))
@@ -167,9 +187,66 @@ impl BulkObjective for TimeDomain<'_> {
     }
 }
 
-/// The linear model from the road PSD (paper eq. 9).
+/// `items` integrated on the scenario's vehicle: the car's per-road metrics (indexed
+/// `item * roads + road`) and each item's summary under `weights` (the half car's with its body
+/// and axles). An item of another vehicle is an error.
+fn evaluate_vehicle(
+    evaluator: &mut dyn Evaluator,
+    prepared: &Chunked,
+    items: &[StudyItem],
+    set: MetricSet,
+    weights: &Weights,
+) -> Result<(Vec<Metrics>, Vec<Summary>)> {
+    let roads = prepared.realisations().max(1);
+    match prepared.scenario().vehicle {
+        Vehicle::QuarterCar(_) => {
+            let items = items_of(items, VehicleDesign::quarter_car)?;
+            let metrics = prepared.evaluate_set(evaluator, &items, set)?;
+            let summaries = (metrics.chunks(roads))
+                .map(|m| Summary::of(m, weights))
+                .collect();
+            Ok((metrics, summaries))
+        }
+        Vehicle::HalfCar(_) => {
+            let items = items_of(items, VehicleDesign::half_car)?;
+            let metrics = prepared.evaluate_half_car(evaluator, &items, set)?;
+            let summaries = (metrics.chunks(roads))
+                .map(|m| HalfCarSummary::of(m, weights).into())
+                .collect();
+            Ok((metrics.iter().map(|m| m.car).collect(), summaries))
+        }
+    }
+}
+
+/// The items with `pick`'s design, an error for a design of another vehicle.
+fn items_of<D: Copy>(
+    items: &[StudyItem],
+    pick: fn(&VehicleDesign) -> Option<&D>,
+) -> Result<Vec<Item<D>>> {
+    items
+        .iter()
+        .map(|it| match pick(&it.design) {
+            Some(&design) => Ok(Item {
+                design,
+                speed: it.speed,
+            }),
+            None => Err(another_vehicle(&it.design)),
+        })
+        .collect()
+}
+
+/// A design given to a batch of another vehicle: a study's own error, named.
+fn another_vehicle(design: &VehicleDesign) -> Error {
+    Error::invalid(
+        "design",
+        format!("{design:?}"),
+        "is another vehicle's than the batch's: a study evaluates one vehicle",
+    )
+}
+
+/// The linear model from the road PSD (paper eq. 9; the half car's, MODEL.md §9).
 pub struct FrequencyDomain<'a> {
-    pub car: &'a QuarterCar,
+    pub vehicle: Vehicle,
     /// The road PSD per slot, indexed by `Item::speed` (a slot's road class sets its level).
     pub psd: Vec<RoadPsd>,
     pub harmonics: Harmonics,
@@ -184,20 +261,23 @@ impl BulkObjective for FrequencyDomain<'_> {
     }
 
     /// Every metric, whatever `set` asks: the closed form has them all.
-    fn evaluate(&mut self, items: &[Item], weights: &Weights, _set: MetricSet) -> Result<Scores> {
+    fn evaluate(&mut self, items: &[StudyItem], weights: &Weights, _set: MetricSet) -> Result<Scores> {
         let summaries = items
             .iter()
             .map(|it| {
                 crate::signal::check()?;
-                frequency_domain_summary(
-                    self.car,
-                    &it.design,
-                    &self.psd[it.speed],
-                    &self.harmonics,
-                    self.speeds[it.speed],
-                    self.form,
-                    weights,
-                )
+                let (psd, v) = (&self.psd[it.speed], self.speeds[it.speed]);
+                let (h, form) = (&self.harmonics, self.form);
+                match (&self.vehicle, &it.design) {
+                    (Vehicle::QuarterCar(car), VehicleDesign::QuarterCar(d)) => {
+                        frequency_domain_summary(car, d, psd, h, v, form, weights)
+                    }
+                    (Vehicle::HalfCar(car), VehicleDesign::HalfCar(d)) => {
+                        half_car_frequency::frequency_domain_summary(car, d, psd, h, v, form, weights)
+                            .map(Summary::from)
+                    }
+                    (_, d) => Err(another_vehicle(d)),
+                }
             })
             .collect::<Result<_>>()?;
         Ok(Scores {
@@ -206,7 +286,7 @@ impl BulkObjective for FrequencyDomain<'_> {
         })
     }
 
-    fn half_step_check(&mut self, _: &[Item]) -> Result<Option<AccuracyCheck>> {
+    fn half_step_check(&mut self, _: &[StudyItem]) -> Result<Option<AccuracyCheck>> {
         Ok(None)
     }
 
@@ -258,19 +338,21 @@ impl AccuracyCheck {
 pub fn check_accuracy(
     evaluator: &mut dyn Evaluator,
     coarse: &Chunked,
-    items: &[Item],
+    items: &[StudyItem],
     sample: usize,
 ) -> Result<AccuracyCheck> {
     let scenario = coarse.scenario();
     let stride = items.len().div_ceil(sample.max(1)).max(1);
-    let picked: Vec<Item> = items.iter().step_by(stride).copied().collect();
+    let picked: Vec<StudyItem> = items.iter().step_by(stride).copied().collect();
     let fine = Scenario {
         dt_max: scenario.dt_max / 2.0,
         ..scenario.clone()
     }
     .chunked(TABLE_MEMORY)?;
-    let a = coarse.evaluate_set(evaluator, &picked, MetricSet::Unweighted)?;
-    let b = fine.evaluate_set(evaluator, &picked, MetricSet::Unweighted)?;
+    let set = MetricSet::Unweighted;
+    let weights = Weights::default();
+    let (a, _) = evaluate_vehicle(evaluator, coarse, &picked, set, &weights)?;
+    let (b, _) = evaluate_vehicle(evaluator, &fine, &picked, set, &weights)?;
     let mut check = AccuracyCheck {
         trajectories: a.len(),
         max_rel_change_j1: 0.0,
@@ -325,8 +407,8 @@ mod tests {
         let chunked = scenario.clone().chunked(per_road).unwrap();
         let whole = scenario.chunked(TABLE_MEMORY).unwrap();
         assert_eq!((chunked.chunks(), whole.chunks()), (4, 1));
-        let designs = [9_000.0, 21_000.0, 35_000.0].map(|ks| c.vehicle.design(ks));
-        let items: Vec<Item> = designs
+        let designs = [9_000.0, 21_000.0, 35_000.0].map(|ks| c.vehicle_design(ks));
+        let items: Vec<StudyItem> = designs
             .iter()
             .flat_map(|&design| (0..2).map(move |speed| Item { design, speed }))
             .collect();

@@ -7,7 +7,7 @@
 
 use super::executor::{Executor, Observer, Search, Stage, TwoObjectives};
 use super::journal::Journal;
-use super::objective::{BulkObjective, TimeDomain};
+use super::objective::{BulkObjective, StudyItem, TimeDomain};
 use super::results::{FrontPoint, ModelRun, ParetoRun, SpeedFront};
 use super::weighted::frequency_domain;
 use crate::batch::{Item, MetricSet, TABLE_MEMORY};
@@ -15,7 +15,7 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::eval::Evaluator;
 use crate::model::objective::{Method, ParetoObjective, Summary};
-use crate::model::space::{design_from, genes, DesignGene};
+use crate::model::space::{design_from, genes, DesignGene, VehicleDesign};
 use crate::model::{Design, RoadSet, Weights};
 use crate::optim::nsga2::{by_first_objective, Point};
 use crate::optim::{Nsga2, ParetoFitness};
@@ -81,7 +81,7 @@ fn fronts(
     replay: &[Vec<Vec<ParetoFitness>>],
 ) -> Result<ParetoRun> {
     let space = config.genes(weighted.model)?;
-    let base = config.vehicle.design(Design::default().ks);
+    let base = config.vehicle_design(Design::default().ks);
     let [a, b] = config.study.pareto_objectives;
     let method = bulk.method();
     let mut executor = Executor {
@@ -131,7 +131,7 @@ fn fronts(
     let summaries = bulk
         .evaluate(&items, &scoring.weights, MetricSet::All)?
         .summaries;
-    let point = |design: Design, summary: &Summary| FrontPoint {
+    let point = |design: VehicleDesign, summary: &Summary| FrontPoint {
         design,
         summary: summary.clone(),
         feasible: config
@@ -151,7 +151,7 @@ fn fronts(
                 .map(|(item, s)| point(item.design, s))
                 .collect(),
             weighted: point(w.optimum, &w.opt),
-            classic: point(config.vehicle.design(w.ks_classic), &w.classic),
+            classic: point(config.vehicle_design(w.ks_classic), &w.classic),
         })
         .collect();
     Ok(ParetoRun {
@@ -181,7 +181,7 @@ fn speed_ids(config: &Config, run: &ModelRun) -> Result<Vec<usize>> {
 }
 
 /// Every speed's genomes as one list of items, speed by speed.
-fn items(base: Design, space: &[DesignGene], genomes: &[Vec<Vec<f64>>]) -> Vec<Item> {
+fn items(base: VehicleDesign, space: &[DesignGene], genomes: &[Vec<Vec<f64>>]) -> Vec<StudyItem> {
     genomes
         .iter()
         .enumerate()

@@ -6,8 +6,8 @@ use super::objective::AccuracyCheck;
 use crate::config::Method;
 use crate::model::constraints::{Constraints, Feasibility};
 use crate::model::objective::{ParetoObjective, Summary};
-use crate::model::space::DesignGene;
-use crate::model::{ControlLaw, Design, Model, Objective, RoadClass, Weights};
+use crate::model::space::{DesignGene, VehicleDesign};
+use crate::model::{ControlLaw, Model, Objective, RoadClass, Weights};
 use crate::optim::GenerationRecord;
 use serde::{Deserialize, Serialize};
 
@@ -21,7 +21,7 @@ pub struct SpeedOptimum {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub class: Option<RoadClass>,
     /// The optimal design (genes not optimised keep their defaults).
-    pub optimum: Design,
+    pub optimum: VehicleDesign,
     pub opt: Summary,
     /// J (N) of the optimum on each road (time domain; empty in the frequency domain; None
     /// where the road failed).
@@ -43,6 +43,17 @@ pub struct SpeedOptimum {
     pub ks_ci: Option<[f64; 2]>,
     /// Optimum of the bootstrap's scan of the full mean (a check on the optimiser), N/m.
     pub ks_scan: Option<f64>,
+    /// The half car's [`SpeedOptimum::ks_ci`]: the 95 % intervals of k_f* and k_r*, N/m, front
+    /// then rear, from one bootstrap over the scanned grid of both.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axle_ks_ci: Option<[[f64; 2]; 2]>,
+    /// The half car's [`SpeedOptimum::ks_scan`], N/m, front then rear.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axle_ks_scan: Option<[f64; 2]>,
+    /// The half car's ride frequencies at the optimum, Hz, front then rear (each corner's body
+    /// mass on its spring and tyre in series).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ride_frequencies_hz: Option<[f64; 2]>,
     /// Whether the interval is narrower than the change of the optimum to the neighbouring
     /// speeds (None without an interval or with one speed).
     pub resolved: Option<bool>,
@@ -60,6 +71,21 @@ pub struct SpeedOptimum {
     pub evaluations: usize,
     pub generations: usize,
     pub history: Vec<GenerationRecord>,
+}
+
+impl SpeedOptimum {
+    /// Each corner's optimal k_s (N/m) with its 95 % interval where there is one: the quarter
+    /// car's one, or the half car's front then rear.
+    pub fn stiffness(&self) -> Vec<(f64, Option<[f64; 2]>)> {
+        let ks = self.optimum.corners().iter().map(|d| d.ks);
+        match self.optimum {
+            VehicleDesign::QuarterCar(_) => ks.zip([self.ks_ci]).collect(),
+            VehicleDesign::HalfCar(_) => {
+                let ci = self.axle_ks_ci.map_or([None; 2], |c| c.map(Some));
+                ks.zip(ci).collect()
+            }
+        }
+    }
 }
 
 /// One model under one objective.
@@ -121,7 +147,7 @@ impl ModelRun {
 /// A design beside a front, with its results on the study's roads.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FrontPoint {
-    pub design: Design,
+    pub design: VehicleDesign,
     pub summary: Summary,
     /// Keeps every constraint (true without constraints).
     pub feasible: bool,

@@ -9,14 +9,16 @@
 
 use super::executor::{Executor, Observer, Search, Stage, WeightedJ};
 use super::journal::Journal;
-use super::objective::{AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, TimeDomain};
+use super::objective::{
+    AccuracyCheck, BulkObjective, FrequencyDomain, PerRoad, StudyItem, TimeDomain,
+};
 use super::results::{ModelRun, SpeedOptimum};
 use crate::batch::{Chunked, Item, MetricSet, Scenario, TABLE_MEMORY};
-use crate::config::{describe, Config, Genome, Method};
+use crate::config::{describe_vehicle, Config, Genome, Method};
 use crate::error::Result;
 use crate::eval::Evaluator;
-use crate::model::space::{genes, DesignGene};
-use crate::model::{Design, Model, Objective, RoadClass, RoadSet, Weights};
+use crate::model::space::{genes, DesignGene, VehicleDesign};
+use crate::model::{Design, Model, Objective, RoadClass, RoadSet, Vehicle, Weights};
 use crate::optim::{Brent, BrentConfig, Fitness, Ga, Minimizer, OptimizerKind};
 use crate::stats::{self, Interval};
 use rand::SeedableRng;
@@ -109,7 +111,7 @@ pub fn frequency_domain<'a>(
     classes: &[RoadClass],
 ) -> FrequencyDomain<'a> {
     FrequencyDomain {
-        car: &config.vehicle,
+        vehicle: config.vehicle_model(),
         psd: classes
             .iter()
             .map(|&c| config.road.spectrum_of(c))
@@ -174,9 +176,8 @@ fn to_target(
         let final_round = round.road.realisations >= max_roads;
         let mut unmet = Vec::new();
         for (&p, s) in pending.iter().zip(&run.speeds) {
-            let met = s
-                .ks_ci
-                .is_some_and(|ci| stats::within(ci, s.optimum.ks, target));
+            let met = (s.stiffness().iter())
+                .all(|&(ks, ci)| ci.is_some_and(|ci| stats::within(ci, ks, target)));
             if met || final_round {
                 done[p] = Some(SpeedOptimum {
                     target_met: Some(met),
@@ -203,15 +204,24 @@ fn to_target(
 }
 
 /// Marks each speed's optimum as resolved by its interval or not (see [`stats::resolved`]),
-/// against the neighbouring speeds of its own road class (the slots are class-major). A speed
-/// where roads failed is not resolved: its means and interval leave those roads out.
+/// against the neighbouring speeds of its own road class (the slots are class-major); the half
+/// car's where both k_f* and k_r* are. A speed where roads failed is not resolved: its means
+/// and interval leave those roads out.
 pub fn mark_resolved(speeds: &mut [SpeedOptimum]) {
     for class in speeds.chunk_by_mut(|a, b| a.class == b.class) {
-        let ks: Vec<f64> = class.iter().map(|s| s.optimum.ks).collect();
-        let ci: Vec<Option<[f64; 2]>> = class.iter().map(|s| s.ks_ci).collect();
-        for (s, r) in class.iter_mut().zip(stats::resolved(&ks, &ci)) {
+        let stiffness: Vec<_> = class.iter().map(SpeedOptimum::stiffness).collect();
+        let corners = stiffness.first().map_or(0, Vec::len);
+        let per_corner: Vec<Vec<Option<bool>>> = (0..corners)
+            .map(|c| {
+                let ks: Vec<f64> = stiffness.iter().map(|s| s[c].0).collect();
+                let ci: Vec<Option<[f64; 2]>> = stiffness.iter().map(|s| s[c].1).collect();
+                stats::resolved(&ks, &ci)
+            })
+            .collect();
+        for (i, s) in class.iter_mut().enumerate() {
             let failed = s.opt.failed + s.classic.failed > 0;
-            s.resolved = r.map(|r| r && !failed);
+            let each: Option<Vec<bool>> = per_corner.iter().map(|r| r[i]).collect();
+            s.resolved = each.map(|r| r.iter().all(|&r| r) && !failed);
         }
     }
 }
@@ -256,7 +266,7 @@ fn searches(
             };
             Ok(Search {
                 optimiser,
-                base: config.vehicle.design(Design::default().ks),
+                base: config.vehicle_design(Design::default().ks),
                 space: space.to_vec(),
             })
         })
@@ -275,7 +285,7 @@ const POLISH_BRACKET: f64 = 0.02;
 fn polish(
     config: &Config,
     space: &[DesignGene],
-    best: &mut [(Design, Fitness)],
+    best: &mut [(VehicleDesign, Fitness)],
     bulk: &mut dyn BulkObjective,
     weights: &Weights,
     observer: &mut dyn Observer,
@@ -291,7 +301,7 @@ fn polish(
             searches: best
                 .iter()
                 .map(|(design, _)| -> Result<Search<dyn Minimizer>> {
-                    let bracket = gene.around(design.get(gene.parameter), POLISH_BRACKET)?;
+                    let bracket = gene.around(design.get(gene), POLISH_BRACKET)?;
                     Ok(Search {
                         optimiser: Box::new(Brent::new(&[bracket.gene()], &brent)?),
                         base: *design,
@@ -302,7 +312,7 @@ fn polish(
         };
         observer.stage(
             Stage::Polish,
-            &format!("polish of {}", gene.parameter.name()),
+            &format!("polish of {}", gene.name()),
             Some(brent.max_iterations + 1),
         );
         let scoring = WeightedJ {
@@ -356,7 +366,8 @@ fn optimise(
     };
     executor.run(bulk, &scoring, observer)?;
     observer.done();
-    let mut best: Vec<(Design, Fitness)> = executor.searches.iter().map(Search::best).collect();
+    let mut best: Vec<(VehicleDesign, Fitness)> =
+        executor.searches.iter().map(Search::best).collect();
     let polish_evaluations = match config.search.polish {
         true if config.search.optimizer == OptimizerKind::Ga => {
             polish(config, &space, &mut best, bulk, &goal.weights, observer)?
@@ -365,9 +376,9 @@ fn optimise(
     };
 
     // The optimum and the classic design of each speed, on the same roads.
-    let optima: Vec<Design> = best.iter().map(|b| b.0).collect();
-    let classic = config.vehicle.design(goal.ks_classic);
-    let pairs: Vec<Item> = (0..speeds.len())
+    let optima: Vec<VehicleDesign> = best.iter().map(|b| b.0).collect();
+    let classic = config.vehicle_design(goal.ks_classic);
+    let pairs: Vec<StudyItem> = (0..speeds.len())
         .flat_map(|speed| [optima[speed], classic].map(|design| Item { design, speed }))
         .collect();
     let scores = bulk.evaluate(&pairs, &goal.weights, MetricSet::All)?;
@@ -376,7 +387,7 @@ fn optimise(
         summary.require(|| {
             format!(
                 "{} at {v} m/s ({label})",
-                describe(goal.model, &item.design)
+                describe_vehicle(goal.model, &item.design)
             )
         })?;
     }
@@ -384,11 +395,15 @@ fn optimise(
     let time_domain = method == Method::Time;
     let intervals = if time_domain && config.search.genome == Genome::Stiffness {
         observer.stage(Stage::Bootstrap, &format!("{label}: bootstrap scan"), None);
-        let ci = bootstrap(config, &space[0], &goal.weights, &goal.speed_ids, bulk)?;
+        let ci = bootstrap(config, &space, &goal.weights, &goal.speed_ids, bulk)?;
         observer.done();
         ci
     } else {
         vec![None; speeds.len()]
+    };
+    let ride_frequencies = |design: &VehicleDesign| match (&config.vehicle_model(), design) {
+        (Vehicle::HalfCar(car), VehicleDesign::HalfCar(d)) => Some(car.ride_frequencies(d)),
+        _ => None,
     };
     let per_road_j = |i: usize| -> Vec<Option<f64>> {
         scores.per_road.as_ref().map_or(Vec::new(), |p| {
@@ -420,8 +435,11 @@ fn optimise(
                 ks_classic: goal.ks_classic,
                 classic: cl,
                 classic_j_per_road: per_road_j(2 * s + 1),
-                ks_ci: intervals[s].map(|c| c.ci),
-                ks_scan: intervals[s].map(|c| c.scan),
+                ks_ci: intervals[s].and_then(|c| c.corner().map(|c| c.ci)),
+                ks_scan: intervals[s].and_then(|c| c.corner().map(|c| c.scan)),
+                axle_ks_ci: intervals[s].and_then(|c| c.axles().map(|c| c.ci)),
+                axle_ks_scan: intervals[s].and_then(|c| c.axles().map(|c| c.scan)),
+                ride_frequencies_hz: ride_frequencies(&optima[s]),
                 resolved: None,
                 realisations: scores.per_road.as_ref().map_or(0, |p| p.roads),
                 target_met: None,
@@ -433,7 +451,7 @@ fn optimise(
         })
         .collect();
     mark_resolved(&mut out);
-    let at_optima: Vec<Item> = (0..speeds.len())
+    let at_optima: Vec<StudyItem> = (0..speeds.len())
         .map(|speed| Item {
             design: optima[speed],
             speed,
@@ -466,24 +484,51 @@ fn optimise(
     })
 }
 
-/// Per speed: the bootstrap interval of the optimal k_s, from one scan of J(k_s) per road
-/// (log-spaced in the gene's bounds).
+/// A speed's bootstrap interval of the optimal stiffness: the quarter car's k_s, or the half
+/// car's k_f and k_r.
+#[derive(Clone, Copy, Debug)]
+enum StiffnessInterval {
+    Corner(Interval),
+    Axles(stats::GridInterval),
+}
+
+impl StiffnessInterval {
+    fn corner(self) -> Option<Interval> {
+        match self {
+            StiffnessInterval::Corner(i) => Some(i),
+            StiffnessInterval::Axles(_) => None,
+        }
+    }
+
+    fn axles(self) -> Option<stats::GridInterval> {
+        match self {
+            StiffnessInterval::Axles(i) => Some(i),
+            StiffnessInterval::Corner(_) => None,
+        }
+    }
+}
+
+/// Per speed: the bootstrap interval of the optimal stiffness, from one scan of J per road:
+/// of k_s (log-spaced in the gene's bounds), or of the half car's grid over k_f × k_r (the
+/// stiffness genome's two genes, each as many points).
 fn bootstrap(
     config: &Config,
-    gene: &DesignGene,
+    space: &[DesignGene],
     weights: &Weights,
     speed_ids: &[usize],
     bulk: &mut dyn BulkObjective,
-) -> Result<Vec<Option<Interval>>> {
+) -> Result<Vec<Option<StiffnessInterval>>> {
     let speeds = config.speeds.values.len();
-    let ks = stats::log_scan(gene.low, gene.high, config.search.scan_points);
-    let items: Vec<Item> = (0..speeds)
-        .flat_map(|speed| {
-            ks.iter().map(move |&k| Item {
-                design: config.vehicle.design(k),
-                speed,
-            })
-        })
+    let scan = |g: &DesignGene| stats::log_scan(g.low, g.high, config.search.scan_points);
+    let axes: Vec<Vec<f64>> = space.iter().map(scan).collect();
+    let base = config.vehicle_design(Design::default().ks);
+    let points: Vec<VehicleDesign> = axes.iter().zip(space).fold(vec![base], |designs, (axis, g)| {
+        (designs.iter())
+            .flat_map(|d| axis.iter().map(move |&k| d.with(g, k)))
+            .collect()
+    });
+    let items: Vec<StudyItem> = (0..speeds)
+        .flat_map(|speed| points.iter().map(move |&design| Item { design, speed }))
         .collect();
     let set = MetricSet::read_by(weights);
     let Some(per_road) = bulk.evaluate(&items, weights, set)?.per_road else {
@@ -491,12 +536,18 @@ fn bootstrap(
     };
     Ok((0..speeds)
         .map(|s| {
-            let j = scan_table(&per_road, s * ks.len(), ks.len(), weights);
+            let j = scan_table(&per_road, s * points.len(), points.len(), weights);
             // One random stream per speed of the study: an interval does not depend on which
             // speeds ran beside it (a shard, a round).
             let mut rng = ChaCha8Rng::seed_from_u64(config.search.seed ^ 0x5eed_b007);
             rng.set_stream(speed_ids[s] as u64);
-            stats::bootstrap(&ks, &j, config.search.bootstrap, &mut rng)
+            let resamples = config.search.bootstrap;
+            match axes.as_slice() {
+                [ks] => stats::bootstrap(ks, &j, resamples, &mut rng).map(StiffnessInterval::Corner),
+                [kf, kr] => stats::bootstrap_grid(kf, kr, &j, resamples, &mut rng)
+                    .map(StiffnessInterval::Axles),
+                _ => None,
+            }
         })
         .collect())
 }

@@ -243,6 +243,32 @@ pub struct HalfCarSummary {
     pub axles: [AxleSummary; 2],
 }
 
+/// What a half car's [`Summary`] holds beyond the car's terms: [`HalfCarSummary`] less its
+/// `summary`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BodySummary {
+    /// RMS heave acceleration of G, m/s².
+    pub heave_rms: f64,
+    /// RMS pitch acceleration, rad/s².
+    pub pitch_rms: f64,
+    /// Front and rear axle.
+    pub axles: [AxleSummary; 2],
+}
+
+impl From<HalfCarSummary> for Summary {
+    /// The car's terms, with the body's and the axles' in [`Summary::body`].
+    fn from(h: HalfCarSummary) -> Summary {
+        Summary {
+            body: Some(BodySummary {
+                heave_rms: h.heave_rms,
+                pitch_rms: h.pitch_rms,
+                axles: h.axles,
+            }),
+            ..h.summary
+        }
+    }
+}
+
 /// The linear half car's metrics at speed v from the road PSD (MODEL.md §9). Each corner keeps
 /// the quarter car's meaning: J1 = sqrt(½ Σ_i m_i² ⟨z̈_bi²⟩) (Wk-weighted z̈_bi under
 /// [`crate::model::objective::Comfort::Wk`]), J2 = sqrt(½ Σ_i ⟨F_ti²⟩), m_i the static corner
@@ -300,6 +326,7 @@ pub fn frequency_domain_summary(
             travel_peak: larger(|a| a.travel_peak),
             lift_off_fraction: larger(|a| a.lift_off_fraction),
             failed: 0,
+            body: None,
         },
         heave_rms: v.heave.sqrt(),
         pitch_rms: v.pitch.sqrt(),

@@ -10,7 +10,9 @@
 //! | --- | --- | --- |
 //! | road_profiles.svg | z_r(t) of one realisation of class A and class C at 10 m/s | Fig. 2 |
 //! | road_psd.svg | periodogram of the study's realisations against the target PSD | |
-//! | ks_opt.svg | optimal k_s vs speed, linear dashed, MR solid, 95 % interval shaded | Fig. 3 |
+//! | ks_opt.svg | optimal k_s vs speed, linear dashed, MR solid, 95 % interval shaded (the half car: k_f and k_r) | Fig. 3 |
+//! | ride_frequency_ratio.svg | the half car: f_r/f_f of the optimum vs speed beside Olley's flat-ride band | |
+//! | wheelbase_filter.svg | the half car: the heave and pitch gains of the wheelbase delay at three speeds | |
 //! | j_linear.svg, j_mr.svg | per objective: J at the optimum and at the classic k_s vs speed, ± 1 s.e., and the gain in %, ± 1 paired s.e. | Fig. 4, 5 |
 //! | j1_j2_mr.svg | the same for J1 of the comfort run and J2 of the tyre run, MR model | Fig. 6 |
 //! | pareto_linear.svg, pareto_mr.svg | `--objective pareto`: one front per speed, the weighted optimum and the classic design marked | |
@@ -20,6 +22,7 @@
 
 mod axis;
 mod data;
+mod half_car;
 mod laws;
 mod pareto;
 mod render;
@@ -27,6 +30,7 @@ mod road;
 mod study;
 
 pub use data::{color_hex, Axis, Band, Figure, Panel, Rendered, Rgb, Series, Stroke};
+pub use half_car::{olley_figure, wheelbase_filter_figure, OLLEY_BAND};
 pub use laws::{force_velocity_figure, laws_j_figure};
 pub use pareto::pareto_figures;
 pub use render::{render, write_figures};

@@ -10,7 +10,7 @@ use super::data::{
 use super::road::{psd_name, road_profiles_figure, road_psd_figure};
 use crate::config::Method;
 use crate::model::objective::Summary;
-use crate::model::{Model, Objective};
+use crate::model::{Model, Objective, VehicleKind};
 use crate::optim::{GenerationRecord, OptimizerKind};
 use crate::output::files::StudyOutput;
 use crate::study::results::{ModelRun, SpeedOptimum};
@@ -35,6 +35,13 @@ pub fn study_figures(out: &StudyOutput) -> (Vec<Figure>, Vec<String>) {
         ..out.clone()
     };
     figs.extend(ks_opt_figure(&per_class));
+    if out.config.vehicle_kind == VehicleKind::HalfCar {
+        figs.extend(super::half_car::olley_figure(&per_class));
+        figs.extend(super::half_car::wheelbase_filter_figure(
+            &out.config.half_car,
+            &out.config.speeds.values,
+        ));
+    }
     figs.extend(j_figure(&per_class, Model::Linear));
     figs.extend(j_figure(&per_class, Model::Mr));
     figs.extend(j1_j2_figure(&per_class));
@@ -53,7 +60,7 @@ fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// The lowest and highest speed of `runs`, m/s.
-fn speed_span<'a>(runs: impl IntoIterator<Item = &'a ModelRun>) -> (f64, f64) {
+pub(super) fn speed_span<'a>(runs: impl IntoIterator<Item = &'a ModelRun>) -> (f64, f64) {
     span(
         runs.into_iter()
             .flat_map(|r| r.speeds.iter().map(|s| s.speed)),
@@ -67,10 +74,29 @@ pub fn ks_opt_figure(out: &StudyOutput) -> Option<Figure> {
     if out.runs.iter().all(|r| r.speeds.is_empty()) {
         return None;
     }
+    let classes = out.config.classes();
+    let title = match classes.len() {
+        1 => format!(
+            "{} road realisations, {}",
+            out.realisations,
+            psd_name(&out.config.road)
+        ),
+        _ => format!(
+            "{} road realisations at classes {} (the same phases scaled)",
+            out.realisations,
+            classes
+                .iter()
+                .map(|c| format!("{c:?}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    if out.config.vehicle_kind == VehicleKind::HalfCar {
+        return Some(super::half_car::axle_ks_figure(out, title));
+    }
     let mut bands = Vec::new();
     let mut series = Vec::new();
     let mut classic_done: Vec<(Objective, f64)> = Vec::new();
-    let classes = out.config.classes();
     for r in &out.runs {
         let color = match r.class() {
             Some(c) => ramp(
@@ -83,7 +109,7 @@ pub fn ks_opt_figure(out: &StudyOutput) -> Option<Figure> {
         series.push(
             Series::line(
                 format!("k_s*, {} ({})", r.label(), r.method.name()),
-                r.speeds.iter().map(|s| (s.speed, s.optimum.ks)).collect(),
+                r.speeds.iter().map(|s| (s.speed, s.stiffness()[0].0)).collect(),
                 color,
             )
             .stroke(match r.model {
@@ -115,22 +141,7 @@ pub fn ks_opt_figure(out: &StudyOutput) -> Option<Figure> {
         "ks_opt.svg",
         "Optimal k_s* vs speed (linear dashed, MR solid)".into(),
         vec![Panel {
-            title: match classes.len() {
-                1 => format!(
-                    "{} road realisations, {}",
-                    out.realisations,
-                    psd_name(&out.config.road)
-                ),
-                _ => format!(
-                    "{} road realisations at classes {} (the same phases scaled)",
-                    out.realisations,
-                    classes
-                        .iter()
-                        .map(|c| format!("{c:?}"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            },
+            title,
             x: Axis::linear("speed v [m/s]"),
             y: Axis::linear("k_s [N/m]"),
             bands,
