@@ -6,11 +6,11 @@ use crate::error::{num, Error, Result};
 use crate::model::constraints::Constraints;
 use crate::model::damper::PaperBoucWen;
 use crate::model::frequency::FreqSum;
+use crate::model::half_car::Position;
 pub use crate::model::objective::Method;
 use crate::model::objective::ParetoObjective;
 use crate::model::road::{read_phases, read_profile, Harmonics, PsdConvention};
 use crate::model::semiactive::unread;
-use crate::model::half_car::Position;
 use crate::model::space::{DesignGene, VehicleDesign};
 use crate::model::stability;
 use crate::model::{
@@ -839,8 +839,16 @@ impl Config {
         designs: &[VehicleDesign],
         source: &str,
     ) -> Result<()> {
-        let quarter: Vec<Design> = designs.iter().filter_map(|d| d.quarter_car()).copied().collect();
-        let half: Vec<HalfCarDesign> = designs.iter().filter_map(|d| d.half_car()).copied().collect();
+        let quarter: Vec<Design> = designs
+            .iter()
+            .filter_map(|d| d.quarter_car())
+            .copied()
+            .collect();
+        let half: Vec<HalfCarDesign> = designs
+            .iter()
+            .filter_map(|d| d.half_car())
+            .copied()
+            .collect();
         self.check_steps(model, &quarter, source)?;
         self.check_half_car_steps(model, &half, source)
     }
@@ -1107,9 +1115,7 @@ impl Config {
         let corner = self.vehicle.design(ks);
         match self.vehicle_kind {
             VehicleKind::QuarterCar => VehicleDesign::QuarterCar(corner),
-            VehicleKind::HalfCar => VehicleDesign::HalfCar(HalfCarDesign {
-                axles: [corner; 2],
-            }),
+            VehicleKind::HalfCar => VehicleDesign::HalfCar(HalfCarDesign { axles: [corner; 2] }),
         }
     }
 

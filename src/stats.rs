@@ -138,9 +138,8 @@ pub fn bootstrap_grid(
     resamples: usize,
     rng: &mut ChaCha8Rng,
 ) -> Option<GridInterval> {
-    let (scan, optima) = resampled_optima(j, resamples, rng, |surface| {
-        grid_minimum(xs, ys, surface)
-    })?;
+    let (scan, optima) =
+        resampled_optima(j, resamples, rng, |surface| grid_minimum(xs, ys, surface))?;
     Some(GridInterval {
         scan,
         ci: std::array::from_fn(|g| percentile_interval(optima.iter().map(|o| o[g]).collect())),
@@ -247,7 +246,10 @@ mod tests {
         let (xs, ys) = (log_scan(1.0, 1e3, 21), log_scan(1.0, 1e2, 17));
         let bowl = |x: f64, y: f64| (x / 30.0).ln().powi(2) + 2.0 * (y / 7.0).ln().powi(2);
         let j: Vec<Vec<f64>> = (xs.iter())
-            .flat_map(|&x| ys.iter().map(move |&y| (0..5).map(|r| bowl(x, y) + r as f64).collect()))
+            .flat_map(|&x| {
+                ys.iter()
+                    .map(move |&y| (0..5).map(|r| bowl(x, y) + r as f64).collect())
+            })
             .collect();
         let mut rng = rand::SeedableRng::seed_from_u64(3);
         let g = bootstrap_grid(&xs, &ys, &j, 50, &mut rng).unwrap();

@@ -190,7 +190,36 @@ pub struct Summary {
     pub failed: usize,
     /// The half car's body and axles (None: the quarter car).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub body: Option<crate::model::half_car::frequency::BodySummary>,
+    pub body: Option<BodySummary>,
+}
+
+/// One axle's share of a half car's summary.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct AxleSummary {
+    /// RMS body acceleration above the axle as a force, m_i RMS(z̈_bi), N: the corner's J1 term.
+    pub body_force_rms: f64,
+    /// RMS tyre dynamic load, N: the corner's J2 term.
+    pub tyre_load_rms: f64,
+    /// RMS suspension travel, m.
+    pub travel_rms: f64,
+    /// Peak travel, m: the largest |x| over the roads (time domain), or the travel exceeded
+    /// 0.27 % of the time, the Gaussian peak factor × the RMS (frequency domain).
+    pub travel_peak: f64,
+    /// Fraction of time the tyre load exceeds the corner's static wheel load (the frequency
+    /// domain's Gaussian estimate).
+    pub lift_off_fraction: f64,
+}
+
+/// What a half car's [`Summary`] holds beyond the car's terms: the half car's summary less
+/// the car's terms.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BodySummary {
+    /// RMS heave acceleration of G, m/s².
+    pub heave_rms: f64,
+    /// RMS pitch acceleration, rad/s².
+    pub pitch_rms: f64,
+    /// Front and rear axle.
+    pub axles: [AxleSummary; 2],
 }
 
 impl Summary {

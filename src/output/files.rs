@@ -7,8 +7,8 @@
 
 use crate::config::{Config, Method};
 use crate::error::{Error, Result};
-use crate::model::iso2631::reaction_text;
 use crate::model::half_car::{FRONT, REAR};
+use crate::model::iso2631::reaction_text;
 use crate::model::space::{DesignGene, VehicleDesign};
 use crate::model::{ControlLaw, Design, Model, Objective, Parameter, RoadClass};
 use crate::study::laws::LawOptimum;
@@ -413,7 +413,12 @@ pub fn schedule_csv(out: &StudyOutput) -> String {
         .chain(laws.then_some("control"))
         .chain(["speed_m_s"])
         .chain(columns.iter().map(String::as_str))
-        .chain(half_car.then_some(HALF_CAR_SCHEDULE_COLUMNS).into_iter().flatten());
+        .chain(
+            half_car
+                .then_some(HALF_CAR_SCHEDULE_COLUMNS)
+                .into_iter()
+                .flatten(),
+        );
     w.write_record(header).expect("memory writer");
     for run in &out.runs {
         for p in &run.speeds {
@@ -426,12 +431,14 @@ pub fn schedule_csv(out: &StudyOutput) -> String {
                 record.push(run.law.map_or(String::new(), |l| l.name().to_string()));
             }
             record.push(ryu_f64(p.speed));
-            record.extend(genes.iter().map(|g| {
-                match run.genes.iter().find(|d| same_gene(d, g)) {
-                    Some(d) => ryu_f64(p.optimum.get(d)),
-                    None => String::new(),
-                }
-            }));
+            record.extend(
+                genes
+                    .iter()
+                    .map(|g| match run.genes.iter().find(|d| same_gene(d, g)) {
+                        Some(d) => ryu_f64(p.optimum.get(d)),
+                        None => String::new(),
+                    }),
+            );
             if half_car {
                 let text = |x: Option<f64>| x.map_or(String::new(), ryu_f64);
                 let ci = p.axle_ks_ci;

@@ -299,14 +299,13 @@ fn half_car_run_table(run: &crate::study::results::ModelRun) -> String {
         "f_r*",
         others.iter().map(|g| format!(" {:>18}", g.name())).collect::<String>(),
     );
-    let _ = writeln!(
-        s,
-        "{:>157}",
-        "[m/s²] [rad/s²] [m/s²]  [Hz]   [Hz]"
-    );
+    let _ = writeln!(s, "{:>157}", "[m/s²] [rad/s²] [m/s²]  [Hz]   [Hz]");
     for p in &run.speeds {
         let k = p.stiffness();
-        let ci = |i: usize| k[i].1.map_or("-".to_string(), |c| format!("{:.0}..{:.0}", c[0], c[1]));
+        let ci = |i: usize| {
+            k[i].1
+                .map_or("-".to_string(), |c| format!("{:.0}..{:.0}", c[0], c[1]))
+        };
         let body = p.opt.body.clone().unwrap_or_default();
         let [f_f, f_r] = p.ride_frequencies_hz.unwrap_or([f64::NAN; 2]);
         let _ = writeln!(

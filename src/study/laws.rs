@@ -136,7 +136,9 @@ pub fn check(config: &Config) -> Result<()> {
         return refuse("a comparison of laws does not run in shards: drop --shard");
     }
     if config.vehicle_kind == VehicleKind::HalfCar {
-        return refuse("a comparison of laws runs on the quarter car: one --control LAW runs the half car");
+        return refuse(
+            "a comparison of laws runs on the quarter car: one --control LAW runs the half car",
+        );
     }
     if config.study.target_ci.is_some() {
         return refuse(
@@ -228,7 +230,11 @@ fn law_optima(
                 objective: run.objective,
                 speed: s.speed,
                 optimum: *s.optimum.quarter_car().ok_or_else(|| {
-                    Error::invalid("vehicle", "half-car", "a comparison of laws runs on the quarter car")
+                    Error::invalid(
+                        "vehicle",
+                        "half-car",
+                        "a comparison of laws runs on the quarter car",
+                    )
                 })?,
                 genes,
                 opt: s.opt.clone(),

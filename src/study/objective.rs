@@ -3,11 +3,13 @@
 //! [`Evaluator`]; the frequency domain computes the linear model's response from the road PSD.
 //! The executor and the post-processing see only this trait.
 
-use crate::batch::{check_results, check_results_of, Chunked, Item, MetricSet, Scenario, TABLE_MEMORY};
+use crate::batch::{
+    check_results, check_results_of, Chunked, Item, MetricSet, Scenario, TABLE_MEMORY,
+};
 use crate::config::{Config, Genome, Method};
+use crate::error::Error;
 use crate::error::Result;
 use crate::eval::Evaluator;
-use crate::error::Error;
 use crate::model::frequency::frequency_domain_summary;
 use crate::model::frequency::FreqSum;
 use crate::model::half_car::frequency::{self as half_car_frequency, HalfCarSummary};
@@ -77,7 +79,9 @@ pub fn memory_plan(config: &Config, roads: &Arc<RoadSet>) -> Result<Option<Memor
     };
     let items = slots.len() * population.max(scan).max(2);
     match scenario.vehicle {
-        Vehicle::QuarterCar(_) => check_results(items, realisations, 1, "the study's largest batch")?,
+        Vehicle::QuarterCar(_) => {
+            check_results(items, realisations, 1, "the study's largest batch")?
+        }
         Vehicle::HalfCar(_) => check_results_of::<(HalfCarMetrics, Metrics)>(
             items,
             realisations,
@@ -125,7 +129,12 @@ pub trait BulkObjective {
     fn method(&self) -> Method;
     /// Every item of `items` under `weights`, with the metrics of `set` (a time-domain batch
     /// holds NaN in those it lacks; J under `weights` must not read them: refused).
-    fn evaluate(&mut self, items: &[StudyItem], weights: &Weights, set: MetricSet) -> Result<Scores>;
+    fn evaluate(
+        &mut self,
+        items: &[StudyItem],
+        weights: &Weights,
+        set: MetricSet,
+    ) -> Result<Scores>;
     /// The items re-run at half the step: the estimated integration error; None where nothing
     /// is integrated.
     fn half_step_check(&mut self, items: &[StudyItem]) -> Result<Option<AccuracyCheck>>;
@@ -158,7 +167,12 @@ impl BulkObjective for TimeDomain<'_> {
         Method::Time
     }
 
-    fn evaluate(&mut self, items: &[StudyItem], weights: &Weights, set: MetricSet) -> Result<Scores> {
+    fn evaluate(
+        &mut self,
+        items: &[StudyItem],
+        weights: &Weights,
+        set: MetricSet,
+    ) -> Result<Scores> {
         set.check(weights)?;
         let (metrics, summaries) =
             evaluate_vehicle(&mut *self.evaluator, self.prepared, items, set, weights)?;
@@ -261,7 +275,12 @@ impl BulkObjective for FrequencyDomain<'_> {
     }
 
     /// Every metric, whatever `set` asks: the closed form has them all.
-    fn evaluate(&mut self, items: &[StudyItem], weights: &Weights, _set: MetricSet) -> Result<Scores> {
+    fn evaluate(
+        &mut self,
+        items: &[StudyItem],
+        weights: &Weights,
+        _set: MetricSet,
+    ) -> Result<Scores> {
         let summaries = items
             .iter()
             .map(|it| {
@@ -273,8 +292,10 @@ impl BulkObjective for FrequencyDomain<'_> {
                         frequency_domain_summary(car, d, psd, h, v, form, weights)
                     }
                     (Vehicle::HalfCar(car), VehicleDesign::HalfCar(d)) => {
-                        half_car_frequency::frequency_domain_summary(car, d, psd, h, v, form, weights)
-                            .map(Summary::from)
+                        half_car_frequency::frequency_domain_summary(
+                            car, d, psd, h, v, form, weights,
+                        )
+                        .map(Summary::from)
                     }
                     (_, d) => Err(another_vehicle(d)),
                 }

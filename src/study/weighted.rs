@@ -522,11 +522,14 @@ fn bootstrap(
     let scan = |g: &DesignGene| stats::log_scan(g.low, g.high, config.search.scan_points);
     let axes: Vec<Vec<f64>> = space.iter().map(scan).collect();
     let base = config.vehicle_design(Design::default().ks);
-    let points: Vec<VehicleDesign> = axes.iter().zip(space).fold(vec![base], |designs, (axis, g)| {
-        (designs.iter())
-            .flat_map(|d| axis.iter().map(move |&k| d.with(g, k)))
-            .collect()
-    });
+    let points: Vec<VehicleDesign> =
+        axes.iter()
+            .zip(space)
+            .fold(vec![base], |designs, (axis, g)| {
+                (designs.iter())
+                    .flat_map(|d| axis.iter().map(move |&k| d.with(g, k)))
+                    .collect()
+            });
     let items: Vec<StudyItem> = (0..speeds)
         .flat_map(|speed| points.iter().map(move |&design| Item { design, speed }))
         .collect();
@@ -543,7 +546,9 @@ fn bootstrap(
             rng.set_stream(speed_ids[s] as u64);
             let resamples = config.search.bootstrap;
             match axes.as_slice() {
-                [ks] => stats::bootstrap(ks, &j, resamples, &mut rng).map(StiffnessInterval::Corner),
+                [ks] => {
+                    stats::bootstrap(ks, &j, resamples, &mut rng).map(StiffnessInterval::Corner)
+                }
                 [kf, kr] => stats::bootstrap_grid(kf, kr, &j, resamples, &mut rng)
                     .map(StiffnessInterval::Axles),
                 _ => None,

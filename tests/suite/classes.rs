@@ -43,12 +43,12 @@ fn assert_scales_with_amplitude(cfg: &Config, run: &ModelRun, j_tol: f64) {
         let a = slot(run, RoadClass::A, v);
         for (class, factor) in [(RoadClass::B, 2.0), (RoadClass::C, 4.0)] {
             let k = slot(run, class, v);
-            let d_ks = (k.optimum.ks - a.optimum.ks).abs();
+            let d_ks = (k.optimum.corners()[0].ks - a.optimum.corners()[0].ks).abs();
             assert!(
                 d_ks <= ks_tol,
                 "{v} m/s class {class:?}: ks* {} vs class A {} (tolerance {ks_tol})",
-                k.optimum.ks,
-                a.optimum.ks
+                k.optimum.corners()[0].ks,
+                a.optimum.corners()[0].ks
             );
             for (what, ratio, tol) in [
                 ("J*", k.opt.j / a.opt.j, j_tol),

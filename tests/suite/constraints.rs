@@ -114,7 +114,7 @@ fn travel_limit_is_active_at_the_feasible_scan_minimum(speed: f64, genome: Genom
     assert!(f.feasible, "{f:?}");
     assert_eq!(f.active, [Constraint::TravelRms]);
     assert!(p.opt.travel_rms <= limit && p.opt.travel_rms > 0.99 * limit);
-    let direct = summary(&cfg, speed, p.optimum);
+    let direct = summary(&cfg, speed, p.optimum.corners()[0]);
     assert_eq!(direct.j, p.opt.j, "the reported J is the optimum's own");
     let best = feasible_scan_minimum(&cfg, speed, genome).expect("feasible points exist");
     assert!(

@@ -467,7 +467,7 @@ fn linear_study_draws_its_figures() {
     let speeds = &out.runs[0].speeds;
     assert_eq!(line.points.len(), 3);
     for (p, s) in line.points.iter().zip(speeds) {
-        assert_eq!(*p, (s.speed, s.optimum.ks));
+        assert_eq!(*p, (s.speed, s.optimum.corners()[0].ks));
     }
     // The frequency domain has no realisations: no interval.
     assert!(panel.bands.is_empty());
@@ -836,7 +836,7 @@ fn check_report(dir: &Path) {
     let out = results(dir);
     for r in &out.runs {
         for s in &r.speeds {
-            assert!(html.contains(&format!("<td>{:.0}</td>", s.optimum.ks)));
+            assert!(html.contains(&format!("<td>{:.0}</td>", s.optimum.corners()[0].ks)));
         }
     }
     for n in &out.notes {

@@ -435,7 +435,7 @@ fn what_does_not_run_the_half_car_yet_says_so() {
         half(&["--method", "time", "--designs", "designs.csv"]),
         &["design table", "frequency domain only"],
     );
-    for command in ["run", "drive"] {
+    for command in ["drive"] {
         let mut args = vec![command, "--vehicle", "half-car"];
         if command == "drive" {
             args.extend([

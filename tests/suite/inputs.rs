@@ -179,7 +179,7 @@ fn plot_reads_the_previous_schema_and_refuses_an_unknown_one() {
     let stdout = ok(&["plot", s(&old)]);
     assert!(stdout.contains("j_linear.svg"), "{stdout}");
     let read = suspgpu::cli::plot::read_results(&old.join("results.json")).unwrap();
-    let design = read.runs[0].speeds[0].optimum;
+    let design = read.runs[0].speeds[0].optimum.corners()[0];
     let default = suspgpu::model::Design::default();
     assert_eq!(
         (design.voltage, design.control_gain, design.blend),

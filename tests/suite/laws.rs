@@ -119,7 +119,7 @@ fn gains_and_paired_errors_are_the_hand_computation() {
             "{what}: {got} vs {se}"
         );
         assert_eq!(row.j_n, law_j.opt.j, "{what}");
-        assert_eq!(row.ks_n_per_m, law_j.optimum.ks, "{what}");
+        assert_eq!(row.ks_n_per_m, law_j.optimum.corners()[0].ks, "{what}");
         if row.control == ControlLaw::Passive {
             assert_eq!((row.gain_over_passive_pct, got), (0.0, 0.0), "{what}");
         }

@@ -45,7 +45,7 @@ fn a_study_without_wk_in_its_generations_reports_the_full_a_w() {
     let mut full = TimeDomain::new(&mut cpu, &prepared);
     for (speed, p) in runs[0].speeds.iter().enumerate() {
         let items =
-            [p.optimum, cfg.vehicle.design(p.ks_classic)].map(|design| Item { design, speed });
+            [p.optimum, cfg.vehicle_design(p.ks_classic)].map(|design| Item { design, speed });
         let want = full.evaluate(&items, &cfg.weights, MetricSet::All).unwrap();
         for (got, want) in [&p.opt, &p.classic].iter().zip(&want.summaries) {
             assert!(
@@ -114,7 +114,11 @@ fn an_unweighted_batch_keeps_every_other_metric_and_refuses_wk_comfort() {
     };
     assert_eq!(MetricSet::read_by(&wk), MetricSet::All);
     let err = TimeDomain::new(&mut cpu, &prepared)
-        .evaluate(&items, &wk, MetricSet::Unweighted)
+        .evaluate(
+            &crate::common::study_items(&items),
+            &wk,
+            MetricSet::Unweighted,
+        )
         .unwrap_err()
         .to_string();
     assert!(

@@ -365,7 +365,7 @@ fn rk4_past_its_stability_limit_is_caught_by_the_half_step_check() {
     let check = suspgpu::study::objective::check_accuracy(
         &mut CpuEvaluator::new(Precision::F64),
         &prepare(sc).into(),
-        &items,
+        &crate::common::study_items(&items),
         4,
     )
     .unwrap();

@@ -54,10 +54,10 @@ fn linear_ga_optimum_matches_a_dense_scan() {
         let best = curve_minimum(&ks, &j);
         let j_best = j_linear(&cfg, p.speed, best);
         assert!(
-            (p.optimum.ks / best - 1.0).abs() < 0.01,
+            (p.optimum.corners()[0].ks / best - 1.0).abs() < 0.01,
             "v {}: GA {} vs scan {best}",
             p.speed,
-            p.optimum.ks
+            p.optimum.corners()[0].ks
         );
         assert!(
             (p.opt.j / j_best - 1.0).abs() < 1e-4,
@@ -73,7 +73,11 @@ fn linear_ga_optimum_matches_a_dense_scan() {
         );
     }
     // ...and the optimum's change shrinks as speed grows.
-    let ks: Vec<f64> = runs[0].speeds.iter().map(|p| p.optimum.ks).collect();
+    let ks: Vec<f64> = runs[0]
+        .speeds
+        .iter()
+        .map(|p| p.optimum.corners()[0].ks)
+        .collect();
     let steps: Vec<f64> = ks.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
     assert!(
         steps.windows(2).all(|s| s[1] < s[0]),
@@ -106,10 +110,10 @@ fn polish_reaches_the_dense_scan_minimum_with_few_evaluations() {
         let j: Vec<f64> = ks.iter().map(|&k| j_linear(&cfg, p.speed, k)).collect();
         let best = curve_minimum(&ks, &j);
         assert!(
-            (p.optimum.ks / best - 1.0).abs() < 2e-4,
+            (p.optimum.corners()[0].ks / best - 1.0).abs() < 2e-4,
             "v {}: polished {} vs scan {best}",
             p.speed,
-            p.optimum.ks
+            p.optimum.corners()[0].ks
         );
         assert!(p.opt.j <= g.opt.j, "v {}: polish made J worse", p.speed);
         assert!(
@@ -157,10 +161,10 @@ fn target_ci_rounds_end_where_plain_studies_agree() {
     for (i, p) in adaptive[0].speeds.iter().enumerate() {
         let met = p.target_met.expect("every speed states the target");
         let ci = p.ks_ci.expect("an interval");
-        let half = 0.3 * p.optimum.ks;
+        let half = 0.3 * p.optimum.corners()[0].ks;
         assert_eq!(
             met,
-            p.optimum.ks - ci[0] <= half && ci[1] - p.optimum.ks <= half
+            p.optimum.corners()[0].ks - ci[0] <= half && ci[1] - p.optimum.corners()[0].ks <= half
         );
         assert!(
             met || p.realisations == 8,
@@ -208,11 +212,11 @@ fn brent_and_ga_agree_on_the_linear_model() {
     let brent = run(&linear_config(OptimizerKind::Brent));
     for (a, b) in ga[0].speeds.iter().zip(&brent[0].speeds) {
         assert!(
-            (a.optimum.ks / b.optimum.ks - 1.0).abs() < 0.01,
+            (a.optimum.corners()[0].ks / b.optimum.corners()[0].ks - 1.0).abs() < 0.01,
             "v {}: GA {} vs Brent {}",
             a.speed,
-            a.optimum.ks,
-            b.optimum.ks
+            a.optimum.corners()[0].ks,
+            b.optimum.corners()[0].ks
         );
         assert!((a.opt.j / b.opt.j - 1.0).abs() < 1e-6);
         assert!(
@@ -249,7 +253,10 @@ fn mr_study_is_reproducible_and_brackets_its_optimum() {
         "{check:?}"
     );
     for (x, y) in a[0].speeds.iter().zip(&b[0].speeds) {
-        assert_eq!(x.optimum.ks.to_bits(), y.optimum.ks.to_bits());
+        assert_eq!(
+            x.optimum.corners()[0].ks.to_bits(),
+            y.optimum.corners()[0].ks.to_bits()
+        );
         assert_eq!(x.opt.j.to_bits(), y.opt.j.to_bits());
         let ci = x.ks_ci.expect("time domain has an interval");
         assert!(ci[0] <= ci[1] && ci[0] >= 4_000.0 && ci[1] <= 60_000.0);
@@ -334,7 +341,7 @@ fn run_writes_files_that_agree_with_stdout() {
             stdout.contains(&format!("{ks:.1}")),
             "stdout lacks ks* {ks:.1}"
         );
-        assert_eq!(row.ks_n_per_m, ks);
+        assert_eq!(row.ks_n_per_m, Some(ks));
         assert_eq!(row.j_n, p["opt"]["J"].as_f64().unwrap());
         assert_eq!(row.speed_m_s, p["speed"].as_f64().unwrap());
     }
@@ -347,7 +354,7 @@ fn run_writes_files_that_agree_with_stdout() {
     assert!(header.starts_with("model,objective,speed_m_s,ks_n_per_m\n"));
     for (s, row) in schedule.iter().zip(&rows) {
         assert_eq!(s[2].parse::<f64>().unwrap(), row.speed_m_s);
-        assert_eq!(s[3].parse::<f64>().unwrap(), row.ks_n_per_m);
+        assert_eq!(Some(s[3].parse::<f64>().unwrap()), row.ks_n_per_m);
     }
     let history = std::fs::read_to_string(dir.join("history.csv")).unwrap();
     assert!(history.lines().count() > 4);

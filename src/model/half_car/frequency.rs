@@ -10,6 +10,7 @@ use crate::model::frequency::{
     gaussian_exceedance, road_variances, FreqSum, Moments, QuadratureError,
 };
 use crate::model::iso2631;
+pub use crate::model::objective::{AxleSummary, BodySummary};
 use crate::model::objective::{Summary, Weights};
 use crate::model::road::{Harmonics, RoadPsd};
 use crate::model::Design;
@@ -214,39 +215,12 @@ pub fn variances(
     )
 }
 
-/// One axle's share of a half car's summary.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct AxleSummary {
-    /// RMS body acceleration above the axle as a force, m_i RMS(z̈_bi), N: the corner's J1 term.
-    pub body_force_rms: f64,
-    /// RMS tyre dynamic load, N: the corner's J2 term.
-    pub tyre_load_rms: f64,
-    /// RMS suspension travel, m.
-    pub travel_rms: f64,
-    /// The travel exceeded 0.27 % of the time, [`GAUSSIAN_PEAK_SIGMAS`] × the RMS, m.
-    pub travel_peak: f64,
-    /// Gaussian fraction of time the tyre load exceeds the corner's static wheel load.
-    pub lift_off_fraction: f64,
-}
-
 /// A half car's metrics at one speed.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct HalfCarSummary {
     /// J, J1, J2 and a_w (at the seat) of the car; travel and lift-off of the axle with the
     /// larger, so that a limit the quarter car's constraints hold it to holds at each axle.
     pub summary: Summary,
-    /// RMS heave acceleration of G, m/s².
-    pub heave_rms: f64,
-    /// RMS pitch acceleration, rad/s².
-    pub pitch_rms: f64,
-    /// Front and rear axle.
-    pub axles: [AxleSummary; 2],
-}
-
-/// What a half car's [`Summary`] holds beyond the car's terms: [`HalfCarSummary`] less its
-/// `summary`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct BodySummary {
     /// RMS heave acceleration of G, m/s².
     pub heave_rms: f64,
     /// RMS pitch acceleration, rad/s².

@@ -4,6 +4,7 @@
 
 use crate::model::objective::Method;
 use crate::model::{Model, Objective};
+use crate::study::results::ModelRun;
 
 /// Colours (RGB).
 pub type Rgb = [u8; 3];
@@ -251,4 +252,19 @@ pub(super) fn method_text(method: Method, realisations: usize) -> String {
         Method::Freq => "frequency domain".into(),
         Method::Time => format!("time domain, {realisations} roads"),
     }
+}
+
+/// The lowest and highest of `values` (inf, -inf for none).
+pub(super) fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    })
+}
+
+/// The lowest and highest speed of `runs`, m/s.
+pub(super) fn speed_span<'a>(runs: impl IntoIterator<Item = &'a ModelRun>) -> (f64, f64) {
+    span(
+        runs.into_iter()
+            .flat_map(|r| r.speeds.iter().map(|s| s.speed)),
+    )
 }

@@ -1,8 +1,10 @@
 //! The half car's figures: the optimal stiffness per axle against speed, the ratio of the ride
 //! frequencies against Olley's flat-ride band, and the wheelbase filter.
 
-use super::data::{Axis, Band, Figure, Panel, Rgb, Series, Stroke, BLUE, GREEN, ORANGE, RED};
-use super::study::speed_span;
+use super::data::{
+    ramp, run_color, speed_span, Axis, Band, Figure, Panel, Rgb, Series, Stroke, BLUE, GREEN,
+    ORANGE, RED,
+};
 use crate::model::half_car::{Position, FRONT, REAR};
 use crate::model::{HalfCar, Model};
 use crate::output::files::StudyOutput;
@@ -51,20 +53,33 @@ pub fn axle_ks_figure(out: &StudyOutput, title: String) -> Figure {
                 .map(|s| (s.speed, s.stiffness()[i].0))
                 .collect();
             series.push(
-                Series::line(format!("{name} ({})", r.method.name()), points, axle_color(axle))
-                    .stroke(model_stroke(r.model))
-                    .markers(),
+                Series::line(
+                    format!("{name} ({})", r.method.name()),
+                    points,
+                    axle_color(axle),
+                )
+                .stroke(model_stroke(r.model))
+                .markers(),
             );
         }
     }
     let (lo, hi) = speed_span(&out.runs);
-    let mut classic: Vec<f64> = out.runs.iter().filter_map(|r| r.speeds.first()).map(|s| s.ks_classic).collect();
+    let mut classic: Vec<f64> = out
+        .runs
+        .iter()
+        .filter_map(|r| r.speeds.first())
+        .map(|s| s.ks_classic)
+        .collect();
     classic.dedup();
     for ks in classic {
         series.push(
-            Series::line(format!("classic k_s = {ks} N/m at both axles"), vec![(lo, ks), (hi, ks)], GREEN)
-                .stroke(Stroke::Dotted)
-                .width(2),
+            Series::line(
+                format!("classic k_s = {ks} N/m at both axles"),
+                vec![(lo, ks), (hi, ks)],
+                GREEN,
+            )
+            .stroke(Stroke::Dotted)
+            .width(2),
         );
     }
     Figure::new(
@@ -99,18 +114,29 @@ pub fn olley_figure(out: &StudyOutput) -> Option<Figure> {
             let points = (r.speeds.iter())
                 .filter_map(|s| Some((s.speed, ratio(s.ride_frequencies_hz?))))
                 .collect();
-            Series::line(format!("f_r*/f_f*, {}", r.label()), points, super::data::run_color(r.model, r.objective))
-                .stroke(model_stroke(r.model))
-                .markers()
+            Series::line(
+                format!("f_r*/f_f*, {}", r.label()),
+                points,
+                run_color(r.model, r.objective),
+            )
+            .stroke(model_stroke(r.model))
+            .markers()
         })
         .collect();
     let car = &out.config.half_car;
-    let classic = (runs.first()?.speeds.first())
-        .map(|s| ratio(car.ride_frequencies(&crate::model::HalfCarDesign { axles: [out.config.vehicle.design(s.ks_classic); 2] })))?;
+    let classic = (runs.first()?.speeds.first()).map(|s| {
+        ratio(car.ride_frequencies(&crate::model::HalfCarDesign {
+            axles: [out.config.vehicle.design(s.ks_classic); 2],
+        }))
+    })?;
     series.push(
-        Series::line(format!("classic design ({classic:.3})"), vec![(lo, classic), (hi, classic)], RED)
-            .stroke(Stroke::Dotted)
-            .width(2),
+        Series::line(
+            format!("classic design ({classic:.3})"),
+            vec![(lo, classic), (hi, classic)],
+            RED,
+        )
+        .stroke(Stroke::Dotted)
+        .width(2),
     );
     Some(Figure::new(
         "ride_frequency_ratio.svg",
@@ -135,7 +161,9 @@ pub fn olley_figure(out: &StudyOutput) -> Option<Figure> {
 pub fn wheelbase_filter_figure(car: &HalfCar, speeds: &[f64]) -> Option<Figure> {
     let chosen = three_speeds(speeds)?;
     let wheelbase = car.wheelbase();
-    let frequencies: Vec<f64> = (0..=800).map(|i| 0.1 * 200f64.powf(i as f64 / 800.0)).collect();
+    let frequencies: Vec<f64> = (0..=800)
+        .map(|i| 0.1 * 200f64.powf(i as f64 / 800.0))
+        .collect();
     let panel = |title: &str, gain: fn(f64) -> f64| Panel {
         title: title.into(),
         x: Axis::log("road input frequency f [Hz]"),
@@ -146,7 +174,7 @@ pub fn wheelbase_filter_figure(car: &HalfCar, speeds: &[f64]) -> Option<Figure> 
                 let points = (frequencies.iter())
                     .map(|&f| (f, gain(std::f64::consts::PI * f * wheelbase / v)))
                     .collect();
-                Series::line(format!("{v} m/s"), points, super::data::ramp(k, chosen.len()))
+                Series::line(format!("{v} m/s"), points, ramp(k, chosen.len()))
             })
             .collect(),
     };

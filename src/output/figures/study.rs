@@ -4,8 +4,8 @@
 
 use super::axis::power_of_ten;
 use super::data::{
-    method_text, num, ramp, run_color, sig4, Axis, Band, Figure, Panel, Rgb, Series, Stroke, BLACK,
-    BLUE, GREY, ORANGE,
+    method_text, num, ramp, run_color, sig4, span, speed_span, Axis, Band, Figure, Panel, Rgb,
+    Series, Stroke, BLACK, BLUE, GREY, ORANGE,
 };
 use super::road::{psd_name, road_profiles_figure, road_psd_figure};
 use crate::config::Method;
@@ -52,21 +52,6 @@ pub fn study_figures(out: &StudyOutput) -> (Vec<Figure>, Vec<String>) {
     (figs, skipped)
 }
 
-/// The lowest and highest of `values` (inf, -inf for none).
-fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    })
-}
-
-/// The lowest and highest speed of `runs`, m/s.
-pub(super) fn speed_span<'a>(runs: impl IntoIterator<Item = &'a ModelRun>) -> (f64, f64) {
-    span(
-        runs.into_iter()
-            .flat_map(|r| r.speeds.iter().map(|s| s.speed)),
-    )
-}
-
 /// The paper's Fig. 3: optimal k_s against speed per run (linear dashed, MR solid, markers at
 /// the speeds), the 95 % bootstrap interval shaded, the classic k_s dotted. The runs of one
 /// road class of several ([`ModelRun::by_class`]) are coloured by class.
@@ -109,7 +94,10 @@ pub fn ks_opt_figure(out: &StudyOutput) -> Option<Figure> {
         series.push(
             Series::line(
                 format!("k_s*, {} ({})", r.label(), r.method.name()),
-                r.speeds.iter().map(|s| (s.speed, s.stiffness()[0].0)).collect(),
+                r.speeds
+                    .iter()
+                    .map(|s| (s.speed, s.stiffness()[0].0))
+                    .collect(),
                 color,
             )
             .stroke(match r.model {

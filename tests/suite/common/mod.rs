@@ -44,6 +44,16 @@ pub fn prepare(s: Scenario) -> Prepared {
 }
 
 /// Every stiffness at every speed index.
+/// `items` as a study's objectives take them.
+pub fn study_items(items: &[Item]) -> Vec<Item<suspgpu::model::space::VehicleDesign>> {
+    (items.iter())
+        .map(|it| Item {
+            design: suspgpu::model::space::VehicleDesign::QuarterCar(it.design),
+            speed: it.speed,
+        })
+        .collect()
+}
+
 pub fn items(ks: &[f64], speeds: usize) -> Vec<Item> {
     (0..speeds)
         .flat_map(|speed| {
