@@ -172,6 +172,29 @@ fn a_constrained_study_resumes_to_the_uninterrupted_results() {
     );
 }
 
+/// The half car under a peak-travel limit: its per-axle genes and the car's violations replay
+/// bit for bit, and a feasible optimum keeps the limit at each axle.
+#[test]
+fn a_constrained_half_car_study_resumes_to_the_uninterrupted_results() {
+    let limit = 0.012;
+    let runs = resumes_to_the_uninterrupted_results(
+        "half-car",
+        &[
+            "--vehicle",
+            "half-car",
+            "--max-travel-peak",
+            &limit.to_string(),
+        ],
+    );
+    for s in runs[0]["speeds"].as_array().unwrap() {
+        if s["feasibility"]["feasible"].as_bool().unwrap() {
+            for axle in s["opt"]["body"]["axles"].as_array().unwrap() {
+                assert!(axle["travel_peak"].as_f64().unwrap() <= limit, "{s}");
+            }
+        }
+    }
+}
+
 #[test]
 fn sigterm_exits_143_with_a_checkpoint() {
     let config = config_file("term-config");

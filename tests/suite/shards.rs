@@ -162,3 +162,13 @@ fn shard_from_slurm_and_kubernetes_variables() {
     );
     assert!(String::from_utf8_lossy(&k8s.stderr).contains("--shards"));
 }
+
+/// The half car's study in shards: its per-axle genes, grid-bootstrap intervals and ride
+/// frequencies merge back as the unsharded study's, bit for bit.
+#[test]
+fn merged_shards_of_the_half_car_are_the_unsharded_study() {
+    let study = [STUDY, &["--vehicle", "half-car"]].concat();
+    let (whole, _, _) = whole_and_merged(&study, "half-car", 2);
+    let schedule = std::fs::read_to_string(whole.join("schedule.csv")).unwrap();
+    assert!(schedule.starts_with("model,objective,speed_m_s,kf_n_per_m,kr_n_per_m,"));
+}
