@@ -72,7 +72,8 @@ pub struct EvalArgs {
     /// (N s/m, default --c; linear model), `damper_scale` (default 1; MR model) and the law's
     /// `voltage`, `control_gain`, `blend` (defaults as their flags'), one design per row; all of
     /// them run as one batch and print one row per (design, speed). The half car's: `kf`, `kr`
-    /// (N/m) and optionally `cf`, `cr` (N s/m, default --c), in the frequency domain.
+    /// (N/m) and optionally each axle's other genes, `cf`, `cr` (N s/m, default --c),
+    /// `damper_scale_front`, `damper_scale_rear` and the law's `<gene>_front`, `<gene>_rear`.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["ks", "kf", "kr", "cf", "cr", "damper_scale", "voltage", "control_gain", "blend", "check_accuracy", "json"])]
     pub designs: Option<PathBuf>,
     /// Output of --designs (default csv).
@@ -230,21 +231,39 @@ fn run_designs(a: &EvalArgs, cfg: &Config, path: &Path) -> Result<()> {
     })
 }
 
-/// `eval --vehicle half-car --designs`: the table (columns kf, kr, cf, cr) in the frequency
-/// domain, its rows written part by part as the quarter car's.
+/// `eval --vehicle half-car --designs`: the table (columns kf, kr and each axle's other genes)
+/// in the frequency domain or as one batch in the time domain, its rows written part by part as
+/// the quarter car's.
 fn run_half_car_designs(a: &EvalArgs, cfg: &Config, path: &Path) -> Result<()> {
+    let method = method(a)?;
     let (text, source) = read_input(path)?;
-    let designs = half_car::read_designs(&text, &source, cfg)?;
+    let designs = half_car::read_designs(&text, &source, cfg, a.model)?;
     drop(text);
+    let mut evaluator = match method {
+        Method::Freq => None,
+        Method::Time => {
+            cfg.check_half_car_steps(a.model, &designs, "the design table")?;
+            let backend = Backend::resolve(a.backend.backend)?;
+            let ev = DesignEvaluator::open(cfg, a.model, backend, a.backend.adapter.as_deref())?;
+            super::tell(a.quiet, ev.backend_line());
+            Some(ev)
+        }
+    };
+    let genes = cfg.genes_read(a.model)?;
     let mut bar = CountBar::designs(a.quiet);
     bar.tell(0, designs.len());
     write_table(a, |out, name| {
         let mut rows = RowWriter::new(out, a.format.unwrap_or(Format::Csv));
-        half_car::frequency_domain_parts(cfg, &designs, a.freq_sum, &mut |part, done| {
-            rows.write(&part).map_err(write_error(name))?;
-            bar.tell(done, designs.len());
+        let mut each = |part: crate::designs::HalfCarEvaluation| {
+            let part_rows = part.rows(&cfg.half_car, &designs, &genes, a.per_road);
+            rows.write(&part_rows).map_err(write_error(name))?;
+            bar.tell(part.end(), designs.len());
             Ok(())
-        })
+        };
+        match &mut evaluator {
+            None => half_car::frequency_domain_parts(cfg, &designs, a.freq_sum, &mut each),
+            Some(ev) => ev.evaluate_parts(&designs, &mut each),
+        }
     })
 }
 
@@ -432,18 +451,6 @@ fn half_car_design(a: &EvalArgs, cfg: &Config) -> Result<HalfCarDesign> {
     Ok(design)
 }
 
-/// The half car's design tables run in the frequency domain only: the one place that says so.
-fn half_car_designs_method(a: &EvalArgs) -> Result<()> {
-    match method(a)? {
-        Method::Freq => Ok(()),
-        Method::Time => Err(Error::invalid(
-            "method",
-            "time",
-            "a half car's design table (--designs) runs in the frequency domain only so far: use --model linear, or one design at a time",
-        )),
-    }
-}
-
 /// `eval --vehicle half-car`: one design per axle at every speed, in the frequency domain
 /// (the linear model's default) or the time domain.
 fn run_half_car(a: &EvalArgs, cfg: &Config) -> Result<()> {
@@ -453,7 +460,6 @@ fn run_half_car(a: &EvalArgs, cfg: &Config) -> Result<()> {
         .filter(|&(p, _)| p != Parameter::Damping)
         .collect();
     if let Some(path) = &a.designs {
-        half_car_designs_method(a)?;
         return run_half_car_designs(a, cfg, path);
     }
     let mut design = half_car_design(a, cfg)?;

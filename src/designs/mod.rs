@@ -11,14 +11,18 @@
 pub mod half_car;
 pub mod single;
 
-use crate::batch::{check_results, Chunked, Item, RESULT_MEMORY, TABLE_MEMORY};
+use crate::batch::{Chunked, Item, MetricSet, RESULT_MEMORY, TABLE_MEMORY};
 use crate::config::{describe, Config};
 use crate::error::{Error, Result};
 use crate::eval::select::Backend;
 use crate::eval::Evaluator;
 use crate::model::frequency::{frequency_domain_summary, FreqSum};
+use crate::model::half_car::frequency::HalfCarSummary;
 use crate::model::objective::Summary;
-use crate::model::{Design, Metrics, Model, Parameter, QuarterCar, Weights};
+use crate::model::{
+    Design, HalfCarDesign, HalfCarMetrics, Metrics, Model, Parameter, QuarterCar, VehicleKind,
+    Weights,
+};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -38,9 +42,10 @@ pub struct DesignEvaluator {
 }
 
 /// Metrics of `designs × speeds` (design-major), and of every road in the time domain: of a
-/// whole table, or of one part of it.
+/// whole table, or of one part of it. The quarter car's by default (`S`, `M`: a (design, speed)'s
+/// summary and a road's metrics); [`HalfCarEvaluation`] the half car's.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Evaluation {
+pub struct Evaluation<S = Summary, M = Metrics> {
     /// Index in the table of the first design evaluated here (0 for a whole table).
     pub first: usize,
     /// Vehicle speeds, m/s.
@@ -50,9 +55,117 @@ pub struct Evaluation {
     /// Weights of J.
     pub weights: Weights,
     /// Per (design, speed): the means over the roads.
-    pub summaries: Vec<Summary>,
+    pub summaries: Vec<S>,
     /// Per (design, speed, road); empty in the frequency domain.
-    pub per_road: Vec<Metrics>,
+    pub per_road: Vec<M>,
+}
+
+/// A half car's table evaluated: per (design, speed) its [`HalfCarSummary`], per road its
+/// [`HalfCarMetrics`].
+pub type HalfCarEvaluation = Evaluation<HalfCarSummary, HalfCarMetrics>;
+
+/// A vehicle's design as a design table holds it: the quarter car's [`Design`] or the half car's
+/// [`HalfCarDesign`], with what its batch gives per road and per (design, speed). What a table
+/// of either goes through (validation, the batch in parts, the means, the memory limit) is
+/// written once, over this.
+pub trait TableDesign: Copy + Send + Sync + 'static {
+    /// The vehicle whose designs these are.
+    const KIND: VehicleKind;
+    /// One trajectory's metrics.
+    type PerRoad: Copy + Default + Send;
+    /// A (design, speed)'s means over the roads.
+    type Summary;
+    /// Checks every design; a bad one is named by its index: `invalid c[3] = -5: ...`.
+    fn validate_all(designs: &[Self]) -> Result<()>;
+    /// `items` over every road of `prepared` on `evaluator`, every metric.
+    fn batch(
+        prepared: &Chunked,
+        evaluator: &mut dyn Evaluator,
+        items: &[Item<Self>],
+    ) -> Result<Vec<Self::PerRoad>>;
+    /// The means of one (design, speed) over its roads.
+    fn summary(per_road: &[Self::PerRoad], weights: &Weights) -> Self::Summary;
+    /// The car's J, J1, J2 (and failures) in a summary.
+    fn car(summary: &Self::Summary) -> &Summary;
+    /// The design as an error names it, under `model`.
+    fn describe(&self, model: Model) -> String;
+}
+
+impl TableDesign for Design {
+    const KIND: VehicleKind = VehicleKind::QuarterCar;
+    type PerRoad = Metrics;
+    type Summary = Summary;
+    fn validate_all(designs: &[Self]) -> Result<()> {
+        validate(designs)
+    }
+    fn batch(
+        prepared: &Chunked,
+        evaluator: &mut dyn Evaluator,
+        items: &[Item<Self>],
+    ) -> Result<Vec<Metrics>> {
+        prepared.evaluate(evaluator, items)
+    }
+    fn summary(per_road: &[Metrics], weights: &Weights) -> Summary {
+        Summary::of(per_road, weights)
+    }
+    fn car(summary: &Summary) -> &Summary {
+        summary
+    }
+    fn describe(&self, model: Model) -> String {
+        describe(model, self)
+    }
+}
+
+impl TableDesign for HalfCarDesign {
+    const KIND: VehicleKind = VehicleKind::HalfCar;
+    type PerRoad = HalfCarMetrics;
+    type Summary = HalfCarSummary;
+    fn validate_all(designs: &[Self]) -> Result<()> {
+        half_car::validate(designs)
+    }
+    fn batch(
+        prepared: &Chunked,
+        evaluator: &mut dyn Evaluator,
+        items: &[Item<Self>],
+    ) -> Result<Vec<HalfCarMetrics>> {
+        prepared.evaluate_half_car(evaluator, items, MetricSet::All)
+    }
+    fn summary(per_road: &[HalfCarMetrics], weights: &Weights) -> HalfCarSummary {
+        HalfCarSummary::of(per_road, weights)
+    }
+    fn car(summary: &HalfCarSummary) -> &Summary {
+        &summary.summary
+    }
+    fn describe(&self, model: Model) -> String {
+        half_car::describe(model, self)
+    }
+}
+
+/// Refuses an evaluation kept whole of `items` (design, speed) pairs over `roads` roads where
+/// what it holds would not fit [`RESULT_MEMORY`]: each road's metrics (`M`) and `road_extra`
+/// bytes made of them, each pair's summary (`S`) and `item_extra` bytes (a caller's copies: the
+/// Python package's arrays).
+fn check_held<S, M>(
+    items: usize,
+    roads: usize,
+    road_extra: usize,
+    item_extra: usize,
+) -> Result<()> {
+    let per_item = roads as f64 * (std::mem::size_of::<M>() + road_extra) as f64
+        + (std::mem::size_of::<S>() + item_extra) as f64;
+    let need = items as f64 * per_item;
+    if need <= RESULT_MEMORY as f64 {
+        return Ok(());
+    }
+    Err(Error::invalid(
+        "roads",
+        roads,
+        &format!(
+            "the designs at every speed (evaluate them in parts): {items} items × {roads} roads of per-road metrics and what is made of them need {:.2} GB, above the limit of {:.2} GB: use fewer roads, speeds or items",
+            need / 1e9,
+            RESULT_MEMORY as f64 / 1e9
+        ),
+    ))
 }
 
 /// A metric of the batch, as a mean per (design, speed) and per road.
@@ -131,21 +244,39 @@ impl Evaluation {
         let w = &self.weights;
         self.per_road.iter().map(|m| metric.of_road(m, w)).collect()
     }
+}
 
+impl<S, M> Evaluation<S, M> {
     /// Index in the table after the last design evaluated here: the designs done once this
     /// part is told.
     pub fn end(&self) -> usize {
         self.first + self.summaries.len() / self.speeds.len()
     }
+
+    /// Ok unless every road of a (design, speed) failed: that is an error naming the design (of
+    /// `model`, in the table `designs`) and the speed, never a row of inf.
+    pub fn require<D: TableDesign<Summary = S, PerRoad = M>>(
+        &self,
+        designs: &[D],
+        model: Model,
+    ) -> Result<()> {
+        let speeds = self.speeds.len();
+        for (k, s) in self.summaries.iter().enumerate() {
+            let (i, v) = (self.first + k / speeds, self.speeds[k % speeds]);
+            let what = || format!("design {i} ({}) at {v} m/s", designs[i].describe(model));
+            D::car(s).require(what)?;
+        }
+        Ok(())
+    }
 }
 
 /// The parts of a table of `designs` that `run` tells, in order, joined into one evaluation,
 /// its space reserved once the first part gives the shape.
-fn joined(
+fn joined<S, M>(
     designs: usize,
-    run: impl FnOnce(&mut dyn FnMut(Evaluation) -> Result<()>) -> Result<()>,
-) -> Result<Evaluation> {
-    let mut all: Option<Evaluation> = None;
+    run: impl FnOnce(&mut dyn FnMut(Evaluation<S, M>) -> Result<()>) -> Result<()>,
+) -> Result<Evaluation<S, M>> {
+    let mut all: Option<Evaluation<S, M>> = None;
     run(&mut |part| {
         match &mut all {
             Some(all) => {
@@ -260,43 +391,66 @@ impl DesignEvaluator {
     }
 
     /// Every design at every speed over every road, as one evaluation; refused up front where
-    /// its per-road metrics exceed [`RESULT_MEMORY`] (a table that large goes part by part,
+    /// what it holds exceeds [`RESULT_MEMORY`] (a table that large goes part by part,
     /// [`Self::evaluate_parts`]). An error names a design whose every road failed.
-    pub fn evaluate(&mut self, designs: &[Design]) -> Result<Evaluation> {
-        check_results(
-            designs.len().saturating_mul(self.speeds().len()),
-            self.roads(),
-            1,
-            "the designs at every speed (evaluate them in parts)",
-        )?;
+    pub fn evaluate<D: TableDesign>(
+        &mut self,
+        designs: &[D],
+    ) -> Result<Evaluation<D::Summary, D::PerRoad>> {
+        self.evaluate_holding(designs, 0, 0)
+    }
+
+    /// [`Self::evaluate`] for a caller that makes `road_extra` bytes of each road's metrics and
+    /// `item_extra` of each (design, speed)'s while it holds them (the Python package's arrays):
+    /// the memory limit counts them too.
+    pub fn evaluate_holding<D: TableDesign>(
+        &mut self,
+        designs: &[D],
+        road_extra: usize,
+        item_extra: usize,
+    ) -> Result<Evaluation<D::Summary, D::PerRoad>> {
+        let items = designs.len().saturating_mul(self.speeds().len());
+        check_held::<D::Summary, D::PerRoad>(items, self.roads(), road_extra, item_extra)?;
         joined(designs.len(), |each| self.evaluate_parts(designs, each))
     }
 
     /// Every design at every speed over every road, in parts of at most
     /// [`CHUNK_TRAJECTORIES`] trajectories, each told to `each` in order once it ran: what is
     /// held is one part, whatever the number of designs. An error names a design whose every
-    /// road failed; the parts before it were told.
-    pub fn evaluate_parts(
+    /// road failed; the parts before it were told. The designs are the scenario's vehicle's (a
+    /// half car's on a half car's configuration): another kind is refused.
+    pub fn evaluate_parts<D: TableDesign>(
         &mut self,
-        designs: &[Design],
-        each: &mut dyn FnMut(Evaluation) -> Result<()>,
+        designs: &[D],
+        each: &mut dyn FnMut(Evaluation<D::Summary, D::PerRoad>) -> Result<()>,
     ) -> Result<()> {
-        validate(designs)?;
+        let kind = self.prepared.scenario().vehicle.kind();
+        if kind != D::KIND {
+            return Err(Error::invalid(
+                "designs",
+                format!("the {}'s", D::KIND.name()),
+                &format!(
+                    "the evaluator was opened for the {}: give its designs",
+                    kind.name()
+                ),
+            ));
+        }
+        D::validate_all(designs)?;
         let (speeds, roads) = (self.speeds().len(), self.roads());
         let chunk = (CHUNK_TRAJECTORIES / (speeds * roads)).max(1);
         for (i, part) in designs.chunks(chunk).enumerate() {
-            let items: Vec<Item> = part
+            let items: Vec<Item<D>> = part
                 .iter()
                 .flat_map(|&design| (0..speeds).map(move |speed| Item { design, speed }))
                 .collect();
-            let per_road = self.prepared.evaluate(&mut *self.evaluator, &items)?;
+            let per_road = D::batch(&self.prepared, &mut *self.evaluator, &items)?;
             let evaluation = Evaluation {
                 first: i * chunk,
                 speeds: self.speeds().to_vec(),
                 roads,
                 weights: self.weights,
                 summaries: (per_road.chunks(roads))
-                    .map(|m| Summary::of(m, &self.weights))
+                    .map(|m| D::summary(m, &self.weights))
                     .collect(),
                 per_road,
             };
@@ -429,17 +583,6 @@ pub struct Row {
 }
 
 impl Evaluation {
-    /// Ok unless every road of a (design, speed) failed: that is an error naming the design (of
-    /// `model`, in the table `designs`) and the speed, never a row of inf.
-    pub fn require(&self, designs: &[Design], model: Model) -> Result<()> {
-        let speeds = self.speeds.len();
-        for (k, s) in self.summaries.iter().enumerate() {
-            let (i, v) = (self.first + k / speeds, self.speeds[k % speeds]);
-            s.require(|| format!("design {i} ({}) at {v} m/s", describe(model, &designs[i])))?;
-        }
-        Ok(())
-    }
-
     /// The rows of the designs evaluated here (of the table `designs`), with the genes `genes`
     /// (those the model and its law read, [`Config::genes_read`]): per (design, speed) the
     /// mean, followed with `per_road` by one row per road.

@@ -431,10 +431,6 @@ fn eval_runs_the_half_car_in_the_time_domain() {
 
 #[test]
 fn what_does_not_run_the_half_car_yet_says_so() {
-    refused(
-        half(&["--method", "time", "--designs", "designs.csv"]),
-        &["design table", "frequency domain only"],
-    );
     for command in ["run", "drive"] {
         let mut args = vec![command, "--vehicle", "half-car"];
         if command == "drive" {
@@ -563,11 +559,15 @@ fn a_bad_design_table_is_named() {
         &["column cf", "NaN"],
     );
     refused(half("ks.csv", "ks\n16000\n"), &["ks", "kf"]);
-    // The quarter car reads no axle columns, and the half car's tables run in the frequency
-    // domain only so far.
+    // The quarter car reads no axle columns; the linear model no MR damper scale.
     let file = dir.file("q.csv", "kf,kr\n16000,16000\n");
     refused(quarter(&["--designs", s(&file)]), &["kf"]);
-    let mut time = half("t.csv", "kf,kr\n16000,16000\n");
-    time.extend(["--method".into(), "time".into()]);
-    refused(time, &["design table", "frequency domain only"]);
+    refused(
+        half("m.csv", "kf,kr,damper_scale_front\n16000,16000,2\n"),
+        &[
+            "m.csv:2",
+            "column damper_scale_front",
+            "scales the MR damper",
+        ],
+    );
 }

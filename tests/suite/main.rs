@@ -16,6 +16,7 @@ mod gpu;
 mod gpu_half_car;
 mod half_car;
 mod half_car_cli;
+mod half_car_designs;
 mod half_car_time;
 mod help;
 mod inputs;
