@@ -4,20 +4,22 @@
 
 use numpy::ndarray::IntoDimension;
 use numpy::prelude::*;
-use numpy::{AllowTypeChange, PyArray, PyArray1, PyArray2, PyArray3, PyArrayLike1};
+use numpy::{AllowTypeChange, PyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayLike1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyAnyMethods;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, MutexGuard};
-use suspgpu::config::{Config, Speeds};
-use suspgpu::designs::{self, DesignEvaluator, Evaluation, Metric};
+use suspgpu::config::{AxleSettings, Config, HalfCarSettings, Speeds};
+use suspgpu::designs::half_car::{self, Values};
+use suspgpu::designs::{self, DesignEvaluator, Evaluation, HalfCarEvaluation, Metric};
 use suspgpu::error::parse_kind;
 use suspgpu::eval::select::Backend;
 use suspgpu::model::frequency::FreqSum;
+use suspgpu::model::half_car::frequency::AxleSummary;
 use suspgpu::model::semiactive::unread;
-use suspgpu::model::{Model, Parameter, RoadClass};
+use suspgpu::model::{Design, HalfCarDesign, Model, Parameter, RoadClass, VehicleKind};
 
 fn value_error(e: suspgpu::Error) -> PyErr {
     PyValueError::new_err(e.to_string())
@@ -58,11 +60,83 @@ struct Settings {
     road_phases: Option<PathBuf>,
     road_profile: Option<PathBuf>,
     length: Option<f64>,
-    vehicle: Option<BTreeMap<String, f64>>,
+    vehicle: Vehicle,
     damper: Option<BTreeMap<String, f64>>,
     integrator: Option<String>,
     dt: Option<f64>,
     precision: Option<String>,
+}
+
+/// The `vehicle` keyword: the kind (`"quarter-car"`, `"half-car"`, as `--vehicle`) or the quarter
+/// car's `[vehicle]` section as a dict; and the half car's own keywords.
+#[derive(Default)]
+struct Vehicle {
+    kind: Option<String>,
+    section: Option<BTreeMap<String, f64>>,
+    half_car: HalfCar,
+}
+
+impl Vehicle {
+    /// `vehicle` as given: a string is the kind, a dict the `[vehicle]` section.
+    fn of(vehicle: Option<&Bound<'_, PyAny>>, half_car: HalfCar) -> PyResult<Self> {
+        let Some(v) = vehicle else {
+            return Ok(Vehicle {
+                half_car,
+                ..Vehicle::default()
+            });
+        };
+        if let Ok(kind) = v.extract::<String>() {
+            return Ok(Vehicle {
+                kind: Some(kind),
+                section: None,
+                half_car,
+            });
+        }
+        let section = v.extract::<BTreeMap<String, f64>>().map_err(|_| {
+            PyValueError::new_err(format!(
+                "invalid vehicle: {}; expected \"quarter-car\", \"half-car\" or a dict of the [vehicle] section's numbers",
+                v.repr().map_or("?".into(), |r| r.to_string())
+            ))
+        })?;
+        Ok(Vehicle {
+            kind: None,
+            section: Some(section),
+            half_car,
+        })
+    }
+}
+
+/// The half car's keywords, named as its flags (`body_mass` is `--body-mass`), SI units.
+#[derive(Default)]
+struct HalfCar {
+    body_mass: Option<f64>,
+    pitch_inertia: Option<f64>,
+    front_distance: Option<f64>,
+    rear_distance: Option<f64>,
+    seat_offset: Option<f64>,
+    front_unsprung_mass: Option<f64>,
+    rear_unsprung_mass: Option<f64>,
+    front_tyre_stiffness: Option<f64>,
+    rear_tyre_stiffness: Option<f64>,
+}
+
+impl HalfCar {
+    /// As the command line's flags read into the half car's settings.
+    fn settings(&self) -> HalfCarSettings {
+        let axle = |unsprung_mass, tyre_stiffness| AxleSettings {
+            unsprung_mass,
+            tyre_stiffness,
+        };
+        HalfCarSettings {
+            body_mass: self.body_mass,
+            pitch_inertia: self.pitch_inertia,
+            a: self.front_distance,
+            b: self.rear_distance,
+            seat_offset: self.seat_offset,
+            front: axle(self.front_unsprung_mass, self.front_tyre_stiffness),
+            rear: axle(self.rear_unsprung_mass, self.rear_tyre_stiffness),
+        }
+    }
 }
 
 impl Settings {
@@ -84,9 +158,19 @@ impl Settings {
         road.phases_file = self.road_phases;
         road.profile_file = self.road_profile;
         road.length = self.length.unwrap_or(road.length);
-        if let Some(vehicle) = section("vehicle", self.vehicle)? {
+        if let Some(kind) = &self.vehicle.kind {
+            cfg.vehicle_kind = check(parse_kind("vehicle", kind))?;
+        }
+        if let Some(vehicle) = section("vehicle", self.vehicle.section)? {
             cfg.vehicle = vehicle;
         }
+        let half_car = self.vehicle.half_car.settings();
+        half_car.apply(&mut cfg.half_car);
+        // A keyword of the kind that does not run is refused by its flag, as on the command line.
+        let given: Vec<&str> = (half_car.values().into_iter())
+            .filter_map(|v| v.value.map(|_| v.flag))
+            .collect();
+        check(cfg.refuse_unused_in_car(&given))?;
         cfg.damper = section("damper", self.damper)?;
         if let Some(integrator) = self.integrator {
             cfg.integration.integrator = check(parse_kind("integrator", &integrator))?;
@@ -230,6 +314,286 @@ impl Results {
     }
 }
 
+/// Bytes the quarter car's arrays take per road and per (design, speed) (six floats and a
+/// flag; seven floats and a count): the memory limit of a batch counts them beside the
+/// library's own results, which they are made from while both are held.
+const QUARTER_CAR_ARRAYS: (usize, usize) = (6 * 8 + 1, 8 * 8);
+
+/// The half car's: per road six floats, five per axle and a flag, and the one per-axle array
+/// being filled; per (design, speed) seven floats, five per axle and a count.
+const HALF_CAR_ARRAYS: (usize, usize) = ((6 + 2 * 5) * 8 + 1 + 2 * 8, (8 + 2 * 5) * 8);
+
+/// Per-road metrics of a half car's time-domain batch: arrays of shape (designs, speeds, roads),
+/// the per-axle ones (designs, speeds, roads, 2), front then rear.
+#[pyclass(frozen, module = "suspgpu")]
+struct HalfCarPerRoad {
+    #[pyo3(get, name = "J")]
+    j: Py<PyArray3<f64>>,
+    #[pyo3(get, name = "J1")]
+    j1: Py<PyArray3<f64>>,
+    #[pyo3(get, name = "J2")]
+    j2: Py<PyArray3<f64>>,
+    #[pyo3(get)]
+    a_w: Py<PyArray3<f64>>,
+    #[pyo3(get)]
+    heave_rms: Py<PyArray3<f64>>,
+    #[pyo3(get)]
+    pitch_rms: Py<PyArray3<f64>>,
+    #[pyo3(get)]
+    body_force_rms: Py<PyArray4<f64>>,
+    #[pyo3(get)]
+    tyre_load_rms: Py<PyArray4<f64>>,
+    #[pyo3(get)]
+    travel_rms: Py<PyArray4<f64>>,
+    #[pyo3(get)]
+    travel_peak: Py<PyArray4<f64>>,
+    #[pyo3(get)]
+    lift_off_fraction: Py<PyArray4<f64>>,
+    #[pyo3(get)]
+    failed: Py<PyArray3<bool>>,
+}
+
+/// A half car's metrics: arrays of shape (designs, speeds), the per-axle ones
+/// (designs, speeds, 2), front then rear.
+#[pyclass(frozen, module = "suspgpu")]
+struct HalfCarResults {
+    #[pyo3(get, name = "J")]
+    j: Py<PyArray2<f64>>,
+    #[pyo3(get, name = "J1")]
+    j1: Py<PyArray2<f64>>,
+    #[pyo3(get, name = "J2")]
+    j2: Py<PyArray2<f64>>,
+    #[pyo3(get, name = "J_stderr")]
+    j_stderr: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    a_w: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    heave_rms: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    pitch_rms: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    body_force_rms: Py<PyArray3<f64>>,
+    #[pyo3(get)]
+    tyre_load_rms: Py<PyArray3<f64>>,
+    #[pyo3(get)]
+    travel_rms: Py<PyArray3<f64>>,
+    #[pyo3(get)]
+    travel_peak: Py<PyArray3<f64>>,
+    #[pyo3(get)]
+    lift_off_fraction: Py<PyArray3<f64>>,
+    #[pyo3(get)]
+    ride_frequency: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    failed: Py<PyArray2<i64>>,
+    #[pyo3(get)]
+    speeds: Py<PyArray1<f64>>,
+    #[pyo3(get)]
+    per_road: Option<Py<HalfCarPerRoad>>,
+}
+
+/// One axle's term of a summary.
+type AxleTerm = fn(&AxleSummary) -> f64;
+
+/// The per-axle terms, as the arrays name them.
+const AXLE_TERMS: [AxleTerm; 5] = [
+    |a| a.body_force_rms,
+    |a| a.tyre_load_rms,
+    |a| a.travel_rms,
+    |a| a.travel_peak,
+    |a| a.lift_off_fraction,
+];
+
+impl HalfCarResults {
+    fn new(
+        py: Python<'_>,
+        e: &HalfCarEvaluation,
+        car: &suspgpu::model::HalfCar,
+        designs: &[HalfCarDesign],
+    ) -> PyResult<Self> {
+        let s = [designs.len(), e.speeds.len()];
+        let means = e.summary_values();
+        let mean = |f: &dyn Fn(&Values) -> f64| shaped(py, means.iter().map(f).collect(), s);
+        let axle_mean = |f: AxleTerm| {
+            let values = means.iter().flat_map(|v| v.axles.iter().map(f)).collect();
+            shaped(py, values, [s[0], s[1], 2])
+        };
+        let per_road = if e.per_road.is_empty() {
+            None
+        } else {
+            let r = [designs.len(), e.speeds.len(), e.roads];
+            let w = &e.weights;
+            let of_road = |m| Values::of_road(m, w);
+            let road = |f: &dyn Fn(&Values) -> f64| {
+                shaped(py, e.per_road.iter().map(|m| f(&of_road(m))).collect(), r)
+            };
+            let axle_road = |f: AxleTerm| {
+                let values = (e.per_road.iter())
+                    .flat_map(|m| of_road(m).axles.map(|a| f(&a)))
+                    .collect();
+                shaped(py, values, [r[0], r[1], r[2], 2])
+            };
+            let [body, tyre, travel, peak, lift_off] = AXLE_TERMS;
+            let failed = e.per_road.iter().map(|m| m.car.failed).collect();
+            let p = HalfCarPerRoad {
+                j: road(&|v| v.j)?,
+                j1: road(&|v| v.j1)?,
+                j2: road(&|v| v.j2)?,
+                a_w: road(&|v| v.a_w)?,
+                heave_rms: road(&|v| v.heave_rms)?,
+                pitch_rms: road(&|v| v.pitch_rms)?,
+                body_force_rms: axle_road(body)?,
+                tyre_load_rms: axle_road(tyre)?,
+                travel_rms: axle_road(travel)?,
+                travel_peak: axle_road(peak)?,
+                lift_off_fraction: axle_road(lift_off)?,
+                failed: shaped(py, failed, r)?,
+            };
+            Some(Py::new(py, p)?)
+        };
+        let [body, tyre, travel, peak, lift_off] = AXLE_TERMS;
+        let ride = designs
+            .iter()
+            .flat_map(|d| car.ride_frequencies(d))
+            .collect();
+        let stderr = e.summaries.iter().map(|x| x.summary.j_stderr).collect();
+        Ok(HalfCarResults {
+            j: mean(&|v| v.j)?,
+            j1: mean(&|v| v.j1)?,
+            j2: mean(&|v| v.j2)?,
+            j_stderr: shaped(py, stderr, s)?,
+            a_w: mean(&|v| v.a_w)?,
+            heave_rms: mean(&|v| v.heave_rms)?,
+            pitch_rms: mean(&|v| v.pitch_rms)?,
+            body_force_rms: axle_mean(body)?,
+            tyre_load_rms: axle_mean(tyre)?,
+            travel_rms: axle_mean(travel)?,
+            travel_peak: axle_mean(peak)?,
+            lift_off_fraction: axle_mean(lift_off)?,
+            ride_frequency: shaped(py, ride, [designs.len(), 2])?,
+            failed: shaped(py, means.iter().map(|v| v.failed as i64).collect(), s)?,
+            speeds: PyArray1::from_vec(py, e.speeds.clone()).unbind(),
+            per_road,
+        })
+    }
+}
+
+/// The genes of one batch as the keywords give them: the quarter car's `ks`, `c`,
+/// `damper_scale`, or the half car's per axle.
+struct Genes<'py> {
+    ks: Option<Bound<'py, PyAny>>,
+    c: Option<Bound<'py, PyAny>>,
+    damper_scale: Option<Bound<'py, PyAny>>,
+    kf: Option<Bound<'py, PyAny>>,
+    kr: Option<Bound<'py, PyAny>>,
+    cf: Option<Bound<'py, PyAny>>,
+    cr: Option<Bound<'py, PyAny>>,
+    damper_scale_front: Option<Bound<'py, PyAny>>,
+    damper_scale_rear: Option<Bound<'py, PyAny>>,
+}
+
+/// The designs of a batch: the quarter car's or the half car's.
+enum Designs {
+    QuarterCar(Vec<Design>),
+    HalfCar(Vec<HalfCarDesign>),
+}
+
+impl Genes<'_> {
+    /// The designs of `cfg`'s vehicle under `model`: a keyword of the other kind's axles is
+    /// refused, as `--kf` is with the quarter car and `--ks` with the half car.
+    fn designs(&self, cfg: &Config, model: Model) -> PyResult<Designs> {
+        let quarter = [
+            ("ks", &self.ks),
+            ("c", &self.c),
+            ("damper_scale", &self.damper_scale),
+        ];
+        let half = [
+            ("kf", &self.kf),
+            ("kr", &self.kr),
+            ("cf", &self.cf),
+            ("cr", &self.cr),
+            ("damper_scale_front", &self.damper_scale_front),
+            ("damper_scale_rear", &self.damper_scale_rear),
+        ];
+        let refuse = |given: &[(&str, &Option<Bound<'_, PyAny>>)], why: &str| match given
+            .iter()
+            .find(|(_, v)| v.is_some())
+        {
+            Some((name, _)) => Err(PyValueError::new_err(format!("invalid {name}: {why}"))),
+            None => Ok(()),
+        };
+        match cfg.vehicle_kind {
+            VehicleKind::QuarterCar => {
+                refuse(&half, "sets an axle of the half car (vehicle=\"half-car\"); the quarter car has one: use ks, c and damper_scale")?;
+                let Some(ks) = &self.ks else {
+                    return Err(PyValueError::new_err(
+                        "invalid ks: missing; the quarter car's designs need ks (N/m)",
+                    ));
+                };
+                let ks = values("ks", "N/m", ks)?;
+                let c = optional_values("c", "N s/m", self.c.as_ref())?;
+                let scale =
+                    optional_values("damper_scale", "(a factor)", self.damper_scale.as_ref())?;
+                for (p, column) in [(Parameter::Damping, &c), (Parameter::DamperScale, &scale)] {
+                    // The model's refusal, as `eval --designs` refuses the column.
+                    if let Some(why) = column.as_ref().and_then(|_| unread(model, None, p)) {
+                        return Err(value_error(suspgpu::Error::invalid(
+                            p.name(),
+                            format!("(with model {})", model.name()),
+                            &why,
+                        )));
+                    }
+                }
+                Ok(Designs::QuarterCar(check(designs::from_columns(
+                    &cfg.vehicle,
+                    &ks,
+                    c.as_deref(),
+                    scale.as_deref(),
+                ))?))
+            }
+            VehicleKind::HalfCar => {
+                refuse(&quarter, "is the quarter car's gene, and the half car has one per axle: use kf, kr, cf, cr, damper_scale_front, damper_scale_rear")?;
+                let axle = |name: &str, unit: &str, a: &Option<Bound<'_, PyAny>>| {
+                    let Some(a) = a else {
+                        return Err(PyValueError::new_err(format!(
+                            "invalid {name}: missing; the half car's designs need kf and kr (N/m)"
+                        )));
+                    };
+                    values(name, unit, a)
+                };
+                let (kf, kr) = (axle("kf", "N/m", &self.kf)?, axle("kr", "N/m", &self.kr)?);
+                let genes = [
+                    (Parameter::Damping, 0, "N s/m", &self.cf),
+                    (Parameter::Damping, 1, "N s/m", &self.cr),
+                    (
+                        Parameter::DamperScale,
+                        0,
+                        "(a factor)",
+                        &self.damper_scale_front,
+                    ),
+                    (
+                        Parameter::DamperScale,
+                        1,
+                        "(a factor)",
+                        &self.damper_scale_rear,
+                    ),
+                ];
+                let mut given = Vec::new();
+                for (p, axle, unit, a) in genes {
+                    let name = half_car::column(p, axle);
+                    if let Some(v) = optional_values(&name, unit, a.as_ref())? {
+                        given.push((p, axle, v));
+                    }
+                }
+                let given: Vec<(Parameter, usize, &[f64])> =
+                    given.iter().map(|(p, a, v)| (*p, *a, &v[..])).collect();
+                Ok(Designs::HalfCar(check(half_car::from_columns(
+                    cfg, model, &kf, &kr, &given,
+                ))?))
+            }
+        }
+    }
+}
+
 /// The time-domain evaluator of one scenario: roads prepared once, the backend kept open.
 #[pyclass(frozen, module = "suspgpu")]
 struct Evaluator {
@@ -243,7 +607,10 @@ impl Evaluator {
     #[new]
     #[pyo3(signature = (model="mr", speeds=None, roads=None, road_class=None, psd=None,
         seed=None, road_phases=None, road_profile=None, length=None, vehicle=None, damper=None,
-        integrator=None, dt=None, precision=None, backend="auto", adapter=None))]
+        integrator=None, dt=None, precision=None, backend="auto", adapter=None, body_mass=None,
+        pitch_inertia=None, front_distance=None, rear_distance=None, seat_offset=None,
+        front_unsprung_mass=None, rear_unsprung_mass=None, front_tyre_stiffness=None,
+        rear_tyre_stiffness=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -256,16 +623,37 @@ impl Evaluator {
         road_phases: Option<PathBuf>,
         road_profile: Option<PathBuf>,
         length: Option<f64>,
-        vehicle: Option<BTreeMap<String, f64>>,
+        vehicle: Option<Bound<'_, PyAny>>,
         damper: Option<BTreeMap<String, f64>>,
         integrator: Option<String>,
         dt: Option<f64>,
         precision: Option<String>,
         backend: &str,
         adapter: Option<String>,
+        body_mass: Option<f64>,
+        pitch_inertia: Option<f64>,
+        front_distance: Option<f64>,
+        rear_distance: Option<f64>,
+        seat_offset: Option<f64>,
+        front_unsprung_mass: Option<f64>,
+        rear_unsprung_mass: Option<f64>,
+        front_tyre_stiffness: Option<f64>,
+        rear_tyre_stiffness: Option<f64>,
     ) -> PyResult<Self> {
+        let half_car = HalfCar {
+            body_mass,
+            pitch_inertia,
+            front_distance,
+            rear_distance,
+            seat_offset,
+            front_unsprung_mass,
+            rear_unsprung_mass,
+            front_tyre_stiffness,
+            rear_tyre_stiffness,
+        };
+        let vehicle = Vehicle::of(vehicle.as_ref(), half_car)?;
         // The car's damping is a gene the MR model does not read: refused as `--c` is.
-        let damping = vehicle.as_ref().and_then(|v| v.get("damping").copied());
+        let damping = (vehicle.section.as_ref()).and_then(|v| v.get("damping").copied());
         let cfg = Settings {
             speeds: optional_values("speeds", "m/s", speeds.as_ref())?,
             roads,
@@ -295,41 +683,59 @@ impl Evaluator {
         })
     }
 
-    /// Every design at every speed over every road, as one batch (the GIL released).
-    #[pyo3(signature = (ks, c=None, damper_scale=None))]
+    /// Every design at every speed over every road, as one batch (the GIL released): the
+    /// quarter car's designs (`ks`, `c`, `damper_scale`) or the half car's (`kf`, `kr`, `cf`,
+    /// `cr`, `damper_scale_front`, `damper_scale_rear`).
+    #[pyo3(signature = (ks=None, c=None, damper_scale=None, *, kf=None, kr=None, cf=None,
+        cr=None, damper_scale_front=None, damper_scale_rear=None))]
+    #[allow(clippy::too_many_arguments)]
     fn evaluate(
         &self,
         py: Python<'_>,
-        ks: Bound<'_, PyAny>,
+        ks: Option<Bound<'_, PyAny>>,
         c: Option<Bound<'_, PyAny>>,
         damper_scale: Option<Bound<'_, PyAny>>,
-    ) -> PyResult<Results> {
-        let ks = values("ks", "N/m", &ks)?;
-        let c = optional_values("c", "N s/m", c.as_ref())?;
-        let scale = optional_values("damper_scale", "(a factor)", damper_scale.as_ref())?;
-        for (p, column) in [(Parameter::Damping, &c), (Parameter::DamperScale, &scale)] {
-            // The model's refusal, as `eval --designs` refuses the column.
-            if let Some(why) = column.as_ref().and_then(|_| unread(self.model, None, p)) {
-                return Err(value_error(suspgpu::Error::invalid(
-                    p.name(),
-                    format!("(with model {})", self.model.name()),
-                    &why,
-                )));
+        kf: Option<Bound<'_, PyAny>>,
+        kr: Option<Bound<'_, PyAny>>,
+        cf: Option<Bound<'_, PyAny>>,
+        cr: Option<Bound<'_, PyAny>>,
+        damper_scale_front: Option<Bound<'_, PyAny>>,
+        damper_scale_rear: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<Py<PyAny>> {
+        let genes = Genes {
+            ks,
+            c,
+            damper_scale,
+            kf,
+            kr,
+            cf,
+            cr,
+            damper_scale_front,
+            damper_scale_rear,
+        };
+        let inner = &self.inner;
+        // A panicked batch left no half-written state behind the lock.
+        let lock = || inner.lock().unwrap_or_else(|p| p.into_inner());
+        match genes.designs(&self.cfg, self.model)? {
+            Designs::QuarterCar(designs) => {
+                let (road, item) = QUARTER_CAR_ARRAYS;
+                let e = py.detach(|| lock().evaluate_holding(&designs, road, item));
+                let r = Results::new(py, &check(e)?, designs.len())?;
+                Ok(Py::new(py, r)?.into_any())
+            }
+            Designs::HalfCar(designs) => {
+                let (road, item) = HALF_CAR_ARRAYS;
+                let e = py.detach(|| lock().evaluate_holding(&designs, road, item));
+                let r = HalfCarResults::new(py, &check(e)?, &self.cfg.half_car, &designs)?;
+                Ok(Py::new(py, r)?.into_any())
             }
         }
-        let designs = check(designs::from_columns(
-            &self.cfg.vehicle,
-            &ks,
-            c.as_deref(),
-            scale.as_deref(),
-        ))?;
-        let inner = &self.inner;
-        let e = py.detach(|| {
-            // A panicked batch left no half-written state behind the lock.
-            let mut ev = inner.lock().unwrap_or_else(|p| p.into_inner());
-            ev.evaluate(&designs)
-        });
-        Results::new(py, &check(e)?, designs.len())
+    }
+
+    /// "quarter-car" or "half-car".
+    #[getter]
+    fn vehicle(&self) -> &'static str {
+        self.cfg.vehicle_kind.name()
     }
 
     /// "cpu" or "gpu".
@@ -369,35 +775,80 @@ impl Evaluator {
     }
 }
 
-/// The linear model from the road PSD (paper eq. 9): no roads, no backend.
+/// The linear model from the road PSD (paper eq. 9), the quarter car's or the half car's
+/// (exact with the wheelbase delay): no roads, no backend.
 #[pyfunction]
-#[pyo3(signature = (ks, c=None, speeds=None, road_class=None, psd=None, vehicle=None,
-    form="continuous"))]
+#[pyo3(signature = (ks=None, c=None, speeds=None, road_class=None, psd=None, vehicle=None,
+    form="continuous", *, kf=None, kr=None, cf=None, cr=None, body_mass=None,
+    pitch_inertia=None, front_distance=None, rear_distance=None, seat_offset=None,
+    front_unsprung_mass=None, rear_unsprung_mass=None, front_tyre_stiffness=None,
+    rear_tyre_stiffness=None))]
 #[allow(clippy::too_many_arguments)]
 fn frequency_domain(
     py: Python<'_>,
-    ks: Bound<'_, PyAny>,
+    ks: Option<Bound<'_, PyAny>>,
     c: Option<Bound<'_, PyAny>>,
     speeds: Option<Bound<'_, PyAny>>,
     road_class: Option<String>,
     psd: Option<String>,
-    vehicle: Option<BTreeMap<String, f64>>,
+    vehicle: Option<Bound<'_, PyAny>>,
     form: &str,
-) -> PyResult<Results> {
+    kf: Option<Bound<'_, PyAny>>,
+    kr: Option<Bound<'_, PyAny>>,
+    cf: Option<Bound<'_, PyAny>>,
+    cr: Option<Bound<'_, PyAny>>,
+    body_mass: Option<f64>,
+    pitch_inertia: Option<f64>,
+    front_distance: Option<f64>,
+    rear_distance: Option<f64>,
+    seat_offset: Option<f64>,
+    front_unsprung_mass: Option<f64>,
+    rear_unsprung_mass: Option<f64>,
+    front_tyre_stiffness: Option<f64>,
+    rear_tyre_stiffness: Option<f64>,
+) -> PyResult<Py<PyAny>> {
+    let half_car = HalfCar {
+        body_mass,
+        pitch_inertia,
+        front_distance,
+        rear_distance,
+        seat_offset,
+        front_unsprung_mass,
+        rear_unsprung_mass,
+        front_tyre_stiffness,
+        rear_tyre_stiffness,
+    };
     let cfg = Settings {
         speeds: optional_values("speeds", "m/s", speeds.as_ref())?,
         road_class,
         psd,
-        vehicle,
+        vehicle: Vehicle::of(vehicle.as_ref(), half_car)?,
         ..Settings::default()
     }
     .config()?;
     let form: FreqSum = check(parse_kind("form", form))?;
-    let ks = values("ks", "N/m", &ks)?;
-    let c = optional_values("c", "N s/m", c.as_ref())?;
-    let designs = check(designs::from_columns(&cfg.vehicle, &ks, c.as_deref(), None))?;
-    let e = py.detach(|| designs::frequency_domain(&cfg, &designs, form));
-    Results::new(py, &check(e)?, designs.len())
+    let genes = Genes {
+        ks,
+        c,
+        damper_scale: None,
+        kf,
+        kr,
+        cf,
+        cr,
+        damper_scale_front: None,
+        damper_scale_rear: None,
+    };
+    match genes.designs(&cfg, Model::Linear)? {
+        Designs::QuarterCar(designs) => {
+            let e = py.detach(|| designs::frequency_domain(&cfg, &designs, form));
+            Ok(Py::new(py, Results::new(py, &check(e)?, designs.len())?)?.into_any())
+        }
+        Designs::HalfCar(designs) => {
+            let e = py.detach(|| half_car::frequency_domain(&cfg, &designs, form));
+            let r = HalfCarResults::new(py, &check(e)?, &cfg.half_car, &designs)?;
+            Ok(Py::new(py, r)?.into_any())
+        }
+    }
 }
 
 /// Time s, distance m and road height m at the nodes of a time grid.
@@ -461,6 +912,8 @@ fn suspgpu_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Evaluator>()?;
     m.add_class::<Results>()?;
     m.add_class::<PerRoad>()?;
+    m.add_class::<HalfCarResults>()?;
+    m.add_class::<HalfCarPerRoad>()?;
     m.add_function(wrap_pyfunction!(frequency_domain, m)?)?;
     m.add_function(wrap_pyfunction!(road, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -326,3 +326,197 @@ def test_arrays_of_the_wrong_shape_are_value_errors_naming_the_shape():
     # Speeds are numbers, passed as numbers: a numpy array of them works like a list.
     ev = suspgpu.Evaluator(backend="cpu", **{**SMALL, "speeds": np.array([10.0, 20.0])})
     assert list(ev.speeds) == [10.0, 20.0]
+
+
+# The half car: a car unlike the default in every value (so that a keyword that does not arrive,
+# or lands on the other axle, changes the numbers), as keywords and as the command line's flags.
+HALF_CAR = dict(body_mass=820.0, pitch_inertia=1300.0, front_distance=1.05, rear_distance=1.55,
+                seat_offset=0.35, front_unsprung_mass=55.0, rear_unsprung_mass=68.0,
+                front_tyre_stiffness=190000.0, rear_tyre_stiffness=230000.0)
+HALF_CAR_FLAGS = ["--vehicle", "half-car"] + [
+    x for k, v in HALF_CAR.items() for x in ("--" + k.replace("_", "-"), repr(v))]
+HALF_METRICS = {
+    "J": "J_N", "J1": "J1_N", "J2": "J2_N", "a_w": "a_w_m_s2", "heave_rms": "heave_rms_m_s2",
+    "pitch_rms": "pitch_rms_rad_s2",
+}
+AXLE_METRICS = {
+    "body_force_rms": "body_force_rms_{}_N", "tyre_load_rms": "tyre_load_rms_{}_N",
+    "travel_rms": "travel_rms_{}_m", "travel_peak": "travel_peak_{}_m",
+    "lift_off_fraction": "lift_off_fraction_{}",
+}
+
+
+def half_car_table(**columns):
+    """A half car's design table of the columns given (lists of one length)."""
+    names = list(columns)
+    rows = zip(*columns.values())
+    return ",".join(names) + "\n" + "".join(",".join(map(repr, r)) + "\n" for r in rows)
+
+
+def assert_half_car_equal_to_cli(results, rows, designs, exact):
+    """Every (design, speed) mean, and every road, of a half car equals the CLI's CSV row."""
+    speeds = list(results.speeds)
+    assert len([r for r in rows if r["road"] == ""]) == designs * len(speeds)
+    same = (lambda a, b: a == b) if exact else (lambda a, b: np.isclose(a, b, rtol=1e-9))
+    for row in rows:
+        d, s = int(row["design"]), speeds.index(float(row["speed_m_s"]))
+        mean, road = row["road"] == "", row["road"]
+        source = results if mean else results.per_road
+        at = (d, s) if mean else (d, s, int(road))
+        for name, column in HALF_METRICS.items():
+            got = getattr(source, name)[at]
+            assert same(got, float(row[column])), (name, at, got, row[column])
+        for name, column in AXLE_METRICS.items():
+            for axle, axle_name in enumerate(["front", "rear"]):
+                got = getattr(source, name)[at + (axle,)]
+                want = float(row[column.format(axle_name)])
+                assert same(got, want), (name, axle_name, at, got, want)
+        if mean:
+            assert results.failed[d, s] == int(row["failed"])
+            assert same(results.J_stderr[d, s], float(row["J_stderr_N"]))
+            for axle, axle_name in enumerate(["front", "rear"]):
+                want = float(row[f"ride_frequency_{axle_name}_hz"])
+                assert same(results.ride_frequency[d, axle], want)
+        else:
+            assert results.per_road.failed[at] == bool(int(row["failed"]))
+
+
+def test_half_car_mr_values_equal_the_command_line_bit_for_bit():
+    kf, kr = [16000.0, 9000.0, 40000.0], [22000.0, 30000.0, 12000.0]
+    sf, sr = [1.0, 0.5, 3.0], [1.5, 2.0, 0.7]
+    table = half_car_table(kf=kf, kr=kr, damper_scale_front=sf, damper_scale_rear=sr)
+    rows = cli_rows(table, "--backend", "cpu", "--per-road", *SMALL_FLAGS, *HALF_CAR_FLAGS)
+    ev = suspgpu.Evaluator(backend="cpu", vehicle="half-car", **SMALL, **HALF_CAR)
+    assert ev.vehicle == "half-car"
+    r = ev.evaluate(kf=np.array(kf), kr=kr, damper_scale_front=sf, damper_scale_rear=sr)
+    assert isinstance(r, suspgpu.HalfCarResults)
+    assert_half_car_equal_to_cli(r, rows, designs=3, exact=True)
+    # The keywords reached the car: the default car gives other numbers.
+    default = suspgpu.Evaluator(backend="cpu", vehicle="half-car", **SMALL)
+    other = default.evaluate(kf=kf, kr=kr, damper_scale_front=sf, damper_scale_rear=sr)
+    assert not np.array_equal(other.J, r.J)
+
+
+def test_half_car_linear_values_equal_the_command_line_in_both_domains():
+    kf, kr, cf, cr = [18000.0, 12000.0], [22500.0, 30000.0], [1300.0, 900.0], [1650.0, 4000.0]
+    table = half_car_table(kf=kf, kr=kr, cf=cf, cr=cr)
+    flags = ["--backend", "cpu", "--model", "linear", *SMALL_FLAGS, *HALF_CAR_FLAGS]
+    time_rows = cli_rows(table, "--method", "time", "--per-road", *flags)
+    ev = suspgpu.Evaluator(model="linear", backend="cpu", vehicle="half-car", **SMALL, **HALF_CAR)
+    assert_half_car_equal_to_cli(ev.evaluate(kf=kf, kr=kr, cf=cf, cr=cr), time_rows, designs=2,
+                                 exact=True)
+    freq_rows = cli_rows(table, "--method", "freq", *flags)
+    freq = suspgpu.frequency_domain(kf=kf, kr=kr, cf=cf, cr=cr, speeds=SMALL["speeds"],
+                                    vehicle="half-car", **HALF_CAR)
+    assert freq.per_road is None and isinstance(freq, suspgpu.HalfCarResults)
+    assert_half_car_equal_to_cli(freq, freq_rows, designs=2, exact=True)
+    # The frequency domain's travel peak is 3 σ, its standard error 0.
+    np.testing.assert_array_equal(freq.travel_peak, 3.0 * freq.travel_rms)
+    assert not freq.J_stderr.any()
+
+
+def test_half_car_shapes_and_dtypes():
+    ev = suspgpu.Evaluator(backend="cpu", vehicle="half-car", **SMALL)
+    r = ev.evaluate(kf=np.linspace(10000, 30000, 4), kr=np.full(4, 20000.0))
+    for name in ["J", "J1", "J2", "J_stderr", "a_w", "heave_rms", "pitch_rms"]:
+        a = getattr(r, name)
+        assert a.shape == (4, 2) and a.dtype == np.float64 and np.all(np.isfinite(a)), name
+    for name in AXLE_METRICS:
+        a = getattr(r, name)
+        assert a.shape == (4, 2, 2) and a.dtype == np.float64, name
+        assert getattr(r.per_road, name).shape == (4, 2, 3, 2), name
+    for name in HALF_METRICS:
+        assert getattr(r.per_road, name).shape == (4, 2, 3), name
+    assert r.ride_frequency.shape == (4, 2) and r.failed.dtype == np.int64
+    assert r.per_road.failed.shape == (4, 2, 3) and r.per_road.failed.dtype == np.bool_
+    np.testing.assert_allclose(r.J, 0.15 * r.J1 + 0.85 * r.J2, rtol=1e-12)
+    np.testing.assert_allclose(r.J, r.per_road.J.mean(axis=2), rtol=1e-12)
+    np.testing.assert_allclose(r.heave_rms, r.per_road.heave_rms.mean(axis=2), rtol=1e-12)
+    assert np.array_equal(r.travel_peak, r.per_road.travel_peak.max(axis=2))
+    # J1 and J2 are the RMS over the axles of their terms (MODEL.md §14).
+    np.testing.assert_allclose(r.per_road.J2, np.sqrt((r.per_road.tyre_load_rms ** 2).mean(axis=3)),
+                               rtol=1e-12)
+    # The rear carries less body (m_r = m_b a/L < m_f): on the same spring it rides higher.
+    assert r.ride_frequency[1, 1] > r.ride_frequency[1, 0]  # kf = 16 667, kr = 20 000 N/m
+
+
+def test_half_car_errors_name_the_value_as_the_command_line_does():
+    ev = suspgpu.Evaluator(backend="cpu", vehicle="half-car", **SMALL)
+    flags = ["eval", "--designs", "-", "--backend", "cpu", *SMALL_FLAGS, "--vehicle", "half-car"]
+    with pytest.raises(ValueError, match=r"^invalid kr: missing; the half car's designs need kf and kr"):
+        ev.evaluate(kf=[16000.0])
+    line = cli_error(*flags, stdin="kf\n16000\n")
+    assert "no column kr" in line, line
+    line = cli_error(*flags, stdin="kf,kr\n16000,NaN\n")
+    assert line.endswith("column kr: invalid kr = NaN: must be a finite number > 0 N/m"), line
+    with pytest.raises(ValueError, match=r"^invalid kr\[1\] = NaN: must be a finite number > 0 N/m$"):
+        ev.evaluate(kf=[16000.0, 16000.0], kr=[16000.0, np.nan])
+    line = cli_error(*flags, stdin="kf,kr,damper_scale_rear\n16000,16000,-2\n")
+    assert "column damper_scale_rear: invalid damper_scale_rear = -2" in line, line
+    with pytest.raises(ValueError, match=r"^invalid damper_scale_rear\[0\] = -2: "):
+        ev.evaluate(kf=[16000.0], kr=[16000.0], damper_scale_rear=[-2.0])
+    with pytest.raises(ValueError, match=r"^invalid cf\[0\] = 1000: the MR model's damping"):
+        ev.evaluate(kf=[16000.0], kr=[16000.0], cf=[1000.0])
+    with pytest.raises(ValueError, match="one value per design"):
+        ev.evaluate(kf=[16000.0, 9000.0], kr=[1000.0])
+    with pytest.raises(ValueError, match=r"^invalid ks: is the quarter car's gene"):
+        ev.evaluate([16000.0])
+    with pytest.raises(ValueError, match=r"invalid kr: an array of shape \[1, 1\]"):
+        ev.evaluate(kf=[16000.0], kr=[[16000.0]])
+    quarter = suspgpu.Evaluator(backend="cpu", **SMALL)
+    with pytest.raises(ValueError, match=r"^invalid kf: sets an axle of the half car"):
+        quarter.evaluate([16000.0], kf=[16000.0])
+    # The car's keywords are refused or checked as their flags are.
+    for kwargs, car_flags in [
+        (dict(body_mass=820.0), ["--body-mass", "820"]),
+        (dict(vehicle="half-car", body_mass=-1.0), ["--vehicle", "half-car", "--body-mass", "-1"]),
+        (dict(vehicle="half-car", front_distance=0.0),
+         ["--vehicle", "half-car", "--front-distance", "0"]),
+        (dict(vehicle="half-car", seat_offset=float("nan")),
+         ["--vehicle", "half-car", "--seat-offset", "NaN"]),
+        (dict(vehicle="full-car"), ["--vehicle", "full-car"]),
+    ]:
+        with pytest.raises(ValueError) as e:
+            suspgpu.Evaluator(backend="cpu", **{**SMALL, **kwargs})
+        if kwargs.get("vehicle") != "full-car":
+            expected = cli_error("eval", "--backend", "cpu", *small_flags(*car_flags))
+            assert str(e.value) == expected, kwargs
+        else:
+            assert "invalid vehicle = full-car: one of quarter-car, half-car" in str(e.value)
+    with pytest.raises(ValueError, match="invalid vehicle: 3"):
+        suspgpu.Evaluator(backend="cpu", vehicle=3, **SMALL)
+
+
+def test_the_one_shot_memory_limit_counts_the_arrays_made_of_the_results():
+    """A batch whose per-road metrics alone would fit the limit (2.15 GB) but not with the arrays
+    made of them is refused up front, for both cars: 25 000 quarter-car designs × 1 000 roads are
+    1.8 GB of metrics (72 B a road) and 3.0 GB with the arrays (49 B more); 8 000 half-car designs
+    × 1 000 roads 1.9 GB (232 B) and 3.0 GB (145 B more)."""
+    small = dict(speeds=[20.0], roads=1000, length=0.5, dt=5e-3, backend="cpu")
+    for ev, genes in [
+        (suspgpu.Evaluator(**small), dict(ks=np.full(25000, 16000.0))),
+        (suspgpu.Evaluator(vehicle="half-car", **small),
+         dict(kf=np.full(8000, 16000.0), kr=np.full(8000, 16000.0))),
+    ]:
+        with pytest.raises(ValueError, match=r"3\.0\d GB, above the limit of 2\.15 GB"):
+            ev.evaluate(**genes)
+
+
+def test_half_car_gpu_backend_matches_the_cpu_and_the_command_line():
+    try:
+        gpu = suspgpu.Evaluator(backend="gpu", vehicle="half-car", **SMALL)
+    except ValueError as e:
+        if os.environ.get("SUSPGPU_REQUIRE_GPU") == "1":
+            pytest.fail(f"SUSPGPU_REQUIRE_GPU=1 but the GPU backend does not open: {e}")
+        pytest.skip(f"no GPU adapter: {e}")
+    assert gpu.backend == "gpu"
+    kf, kr, sf = [16000.0, 8000.0, 40000.0], [20000.0, 12000.0, 30000.0], [1.0, 0.5, 3.0]
+    r = gpu.evaluate(kf=kf, kr=kr, damper_scale_front=sf)
+    cpu = suspgpu.Evaluator(backend="cpu", vehicle="half-car", **SMALL)
+    c = cpu.evaluate(kf=kf, kr=kr, damper_scale_front=sf)
+    # f32 on both, different instruction orders: close, not equal.
+    for name in ["J1", "J2", "heave_rms", "pitch_rms", "travel_rms"]:
+        np.testing.assert_allclose(getattr(r, name), getattr(c, name), rtol=2e-3, err_msg=name)
+    table = half_car_table(kf=kf, kr=kr, damper_scale_front=sf)
+    rows = cli_rows(table, "--backend", "gpu", "--per-road", *SMALL_FLAGS, "--vehicle", "half-car")
+    assert_half_car_equal_to_cli(r, rows, designs=3, exact=False)
