@@ -17,6 +17,10 @@ pub const REAR: usize = 1;
 /// The axles' names, in the order of the per-axle arrays.
 pub const AXLE_NAMES: [&str; 2] = ["front", "rear"];
 
+/// Olley's flat ride: the rear ride frequency some 10–30 % above the front's (MODEL.md §9), as
+/// f_r/f_f; a reference the outputs set the optimum beside, never a constraint.
+pub const OLLEY_BAND: [f64; 2] = [1.1, 1.3];
+
 /// Which axle a per-axle value belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

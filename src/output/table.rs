@@ -268,72 +268,113 @@ pub fn study_table(out: &crate::output::files::StudyOutput) -> String {
 
 /// A half-car run's rows: per speed k_f* and k_r* with their 95 % intervals, J* against the
 /// classic design, the car's J1 and J2, the body's heave and pitch, a_w at the seat, the ride
-/// frequencies and their ratio (Olley's flat ride: rear 10–30 % above front), and the other
-/// genes per axle.
+/// frequencies and their ratio (Olley's flat ride: 1.1 to 1.3), the other genes per axle, and
+/// the roads and target (`--target-ci`) and feasibility (constraints) where the study has them.
 fn half_car_run_table(run: &crate::study::results::ModelRun) -> String {
-    let mut s = String::new();
     let others: Vec<_> = (run.genes.iter())
         .filter(|g| g.parameter != Parameter::Stiffness)
         .collect();
-    let _ = writeln!(
-        s,
-        "{}{:>7} {:>9} {:>9} {:>17} {:>17} {:>8} {:>10} {:>9} {:>10} {:>8} {:>8} {:>10} {:>10} {:>8} {:>8} {:>6} {:>6} {:>6}{}",
-        if run.speeds.iter().any(|p| p.class.is_some()) { "class " } else { "" },
-        "v [m/s]",
-        "kf* [N/m]",
-        "kr* [N/m]",
-        "95% CI kf*",
-        "95% CI kr*",
-        "resolved",
-        "J* [N]",
-        "SE J [N]",
-        "J cl. [N]",
-        "gain [%]",
-        "SE gain",
-        "J1* [N]",
-        "J2* [N]",
-        "heave*",
-        "pitch*",
-        "a_w*",
-        "f_f*",
-        "f_r*",
-        others.iter().map(|g| format!(" {:>18}", g.name())).collect::<String>(),
+    let classes = run.speeds.iter().any(|p| p.class.is_some());
+    let adaptive = run.speeds.iter().any(|p| p.target_met.is_some());
+    let constrained = !run.constraints.is_empty();
+    let mut header: Vec<String> = classes.then(|| "class".to_string()).into_iter().collect();
+    header.extend(
+        [
+            "v [m/s]",
+            "kf* [N/m]",
+            "kr* [N/m]",
+            "95% CI kf*",
+            "95% CI kr*",
+            "resolved",
+            "J* [N]",
+            "SE J [N]",
+            "J cl. [N]",
+            "gain [%]",
+            "SE gain",
+            "J1* [N]",
+            "J2* [N]",
+            "heave* [m/s²]",
+            "pitch* [rad/s²]",
+            "a_w* [m/s²]",
+            "f_f* [Hz]",
+            "f_r* [Hz]",
+            "f_r/f_f",
+        ]
+        .map(String::from),
     );
-    let _ = writeln!(s, "{:>157}", "[m/s²] [rad/s²] [m/s²]  [Hz]   [Hz]");
-    for p in &run.speeds {
-        let k = p.stiffness();
-        let ci = |i: usize| {
-            k[i].1
-                .map_or("-".to_string(), |c| format!("{:.0}..{:.0}", c[0], c[1]))
-        };
-        let body = p.opt.body.clone().unwrap_or_default();
-        let [f_f, f_r] = p.ride_frequencies_hz.unwrap_or([f64::NAN; 2]);
-        let _ = writeln!(
-            s,
-            "{}{:>7.2} {:>9.0} {:>9.0} {:>17} {:>17} {:>8} {:>10.4} {:>9.4} {:>10.4} {:>8.4} {:>8} {:>10.4} {:>10.4} {:>8.4} {:>8.4} {:>6.3} {:>6.3} {:>6.3}{}{}",
-            p.class.map_or(String::new(), |c| format!("{:>5} ", format!("{c:?}"))),
-            p.speed,
-            k[FRONT].0,
-            k[REAR].0,
-            ci(FRONT),
-            ci(REAR),
-            p.resolved.map_or("-", |r| if r { "yes" } else { "no" }),
-            p.opt.j,
-            p.opt.j_stderr,
-            p.classic.j,
-            p.improvement_pct,
-            p.improvement_stderr_pct
-                .map_or("-".to_string(), |e| format!("{e:.4}")),
-            p.opt.j1,
-            p.opt.j2,
-            body.heave_rms,
-            body.pitch_rms,
-            p.opt.a_w,
-            f_f,
-            f_r,
-            others.iter().map(|g| format!(" {:>18.4}", p.optimum.get(g))).collect::<String>(),
-            failed_text(p)
-        );
+    header.extend(others.iter().map(|g| g.name()));
+    if adaptive {
+        header.extend(["roads", "target"].map(String::from));
+    }
+    if constrained {
+        header.extend(["feasible", "active"].map(String::from));
+    }
+    let rows: Vec<Vec<String>> = (run.speeds.iter())
+        .map(|p| {
+            let k = p.stiffness();
+            let ci = |i: usize| {
+                k[i].1
+                    .map_or("-".to_string(), |c| format!("{:.0}..{:.0}", c[0], c[1]))
+            };
+            let body = p.opt.body.clone().unwrap_or_default();
+            let [f_f, f_r] = p.ride_frequencies_hz.unwrap_or([f64::NAN; 2]);
+            let mut row: Vec<String> = p.class.map(|c| format!("{c:?}")).into_iter().collect();
+            row.extend([
+                format!("{:.2}", p.speed),
+                format!("{:.0}", k[FRONT].0),
+                format!("{:.0}", k[REAR].0),
+                ci(FRONT),
+                ci(REAR),
+                p.resolved
+                    .map_or("-", |r| if r { "yes" } else { "no" })
+                    .into(),
+                format!("{:.4}", p.opt.j),
+                format!("{:.4}", p.opt.j_stderr),
+                format!("{:.4}", p.classic.j),
+                format!("{:.4}", p.improvement_pct),
+                p.improvement_stderr_pct
+                    .map_or("-".to_string(), |e| format!("{e:.4}")),
+                format!("{:.4}", p.opt.j1),
+                format!("{:.4}", p.opt.j2),
+                format!("{:.4}", body.heave_rms),
+                format!("{:.4}", body.pitch_rms),
+                format!("{:.3}", p.opt.a_w),
+                format!("{f_f:.3}"),
+                format!("{f_r:.3}"),
+                format!("{:.3}", f_r / f_f),
+            ]);
+            row.extend(others.iter().map(|g| format!("{:.4}", p.optimum.get(g))));
+            if adaptive {
+                row.push(p.realisations.to_string());
+                row.push(match p.target_met {
+                    Some(true) => "met".into(),
+                    Some(false) => "NOT".into(),
+                    None => "-".into(),
+                });
+            }
+            if let (true, Some(f)) = (constrained, &p.feasibility) {
+                row.push(if f.feasible { "yes" } else { "NO" }.into());
+                row.push(f.active_names());
+            }
+            row
+        })
+        .collect();
+    let width = |c: usize| {
+        (std::iter::once(&header).chain(&rows))
+            .filter_map(|r| r.get(c))
+            .map(|t| t.chars().count())
+            .max()
+            .unwrap_or(0)
+    };
+    let line = |cells: &[String]| -> String {
+        let padded: Vec<String> = (cells.iter().enumerate())
+            .map(|(c, t)| format!("{}{t}", " ".repeat(width(c) - t.chars().count())))
+            .collect();
+        padded.join(" ")
+    };
+    let mut s = line(&header) + "\n";
+    for (row, p) in rows.iter().zip(&run.speeds) {
+        s += &format!("{}{}\n", line(row), failed_text(p));
     }
     s
 }

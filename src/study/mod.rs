@@ -34,14 +34,19 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
         let label = r.label();
         let realisations = realisations_text(r, realisations);
         let flags: Vec<bool> = r.speeds.iter().filter_map(|s| s.resolved).collect();
+        let ks = match r.genes.iter().any(|g| g.axle.is_some()) {
+            true => "kf* or kr*",
+            false => "ks*",
+        };
         if !flags.is_empty() {
             let ok = flags.iter().filter(|&&f| f).count();
             notes.push(if ok == flags.len() {
-                format!("{label}: with {realisations} realisations every 95 % interval of ks* is narrower than the change of ks* to the neighbouring speeds: the schedule is resolved")
+                format!("{label}: with {realisations} realisations every 95 % interval of {ks} is narrower than its change to the neighbouring speeds: the schedule is resolved")
             } else {
-                format!("{label}: at {} of {} speeds the 95 % interval of ks* is wider than the change of ks* to the neighbouring speeds: the schedule is NOT resolved with {realisations} realisations; use more (--roads)", flags.len() - ok, flags.len())
+                format!("{label}: at {} of {} speeds a 95 % interval of {ks} is wider than its change to the neighbouring speeds: the schedule is NOT resolved with {realisations} realisations; use more (--roads)", flags.len() - ok, flags.len())
             });
         }
+        notes.extend(olley_note(r, &label));
         // The half-step check covers every class of a run: said once, with its first class.
         let first_class =
             r.speeds.first().map(|s| s.class) == whole.speeds.first().map(|s| s.class);
@@ -93,6 +98,40 @@ pub fn notes(runs: &[ModelRun], realisations: usize) -> Vec<String> {
         }
     }
     notes
+}
+
+/// The half car: at which speeds the optimum's rear-to-front ride-frequency ratio lies within
+/// Olley's flat-ride band, below it or above it (a reference, not a constraint).
+fn olley_note(r: &ModelRun, label: &str) -> Option<String> {
+    use crate::model::half_car::OLLEY_BAND;
+    let ratios: Vec<(f64, f64)> = (r.speeds.iter())
+        .filter_map(|s| s.ride_frequencies_hz.map(|[f, r]| (s.speed, r / f)))
+        .collect();
+    if ratios.is_empty() {
+        return None;
+    }
+    let at = |keep: &dyn Fn(f64) -> bool| -> Vec<String> {
+        (ratios.iter())
+            .filter(|(_, q)| keep(*q))
+            .map(|(v, q)| format!("{v} ({q:.3})"))
+            .collect()
+    };
+    let [lo, hi] = OLLEY_BAND;
+    let parts: Vec<String> = [
+        ("within", at(&|q| (lo..=hi).contains(&q))),
+        ("below", at(&|q| q < lo)),
+        ("above", at(&|q| q > hi)),
+    ]
+    .into_iter()
+    .filter(|(_, speeds)| !speeds.is_empty())
+    .map(|(where_, speeds)| format!("{where_} it at {} m/s", speeds.join(", ")))
+    .collect();
+    Some(format!(
+        "{label}: the optimum's f_r/f_f against Olley's flat ride (rear {:.0}–{:.0} % above front, a reference): {}",
+        100.0 * (lo - 1.0),
+        100.0 * (hi - 1.0),
+        parts.join("; ")
+    ))
 }
 
 /// Where no design met the limits: one line per run naming the speeds, the least-violating

@@ -431,18 +431,16 @@ fn eval_runs_the_half_car_in_the_time_domain() {
 
 #[test]
 fn what_does_not_run_the_half_car_yet_says_so() {
-    for command in ["drive"] {
-        let mut args = vec![command, "--vehicle", "half-car"];
-        if command == "drive" {
-            args.extend([
-                "--schedule",
-                "schedule.csv",
-                "--speed-profile",
-                "ramp:15:25:2",
-            ]);
-        }
-        usage_error(&args, &["vehicle", "half-car", command]);
-    }
+    let args = [
+        "drive",
+        "--vehicle",
+        "half-car",
+        "--schedule",
+        "schedule.csv",
+        "--speed-profile",
+        "ramp:15:25:2",
+    ];
+    usage_error(&args, &["vehicle", "half-car", "drive"]);
 }
 
 #[test]

@@ -5,14 +5,10 @@ use super::data::{
     ramp, run_color, speed_span, Axis, Band, Figure, Panel, Rgb, Series, Stroke, BLUE, GREEN,
     ORANGE, RED,
 };
-use crate::model::half_car::{Position, FRONT, REAR};
+use crate::model::half_car::{Position, FRONT, OLLEY_BAND, REAR};
 use crate::model::{HalfCar, Model};
 use crate::output::files::StudyOutput;
 use crate::study::results::ModelRun;
-
-/// Olley's flat ride: the rear ride frequency some 10–30 % above the front's (MODEL.md §9), a
-/// reference drawn beside the optimum, never a constraint.
-pub const OLLEY_BAND: [f64; 2] = [1.1, 1.3];
 
 /// The colour of an axle's curves: front blue, rear orange.
 fn axle_color(axle: Position) -> Rgb {

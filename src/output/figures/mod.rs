@@ -30,7 +30,7 @@ mod road;
 mod study;
 
 pub use data::{color_hex, Axis, Band, Figure, Panel, Rendered, Rgb, Series, Stroke};
-pub use half_car::{olley_figure, wheelbase_filter_figure, OLLEY_BAND};
+pub use half_car::{olley_figure, wheelbase_filter_figure};
 pub use laws::{force_velocity_figure, laws_j_figure};
 pub use pareto::pareto_figures;
 pub use render::{render, write_figures};
