@@ -246,14 +246,14 @@ impl Scenario {
         Ok(())
     }
 
-    /// The quarter car, for what runs only it (the trace, the drive); the half car is refused.
+    /// The quarter car, for what runs only it (the trace); the half car is refused.
     pub fn quarter_car(&self) -> Result<&QuarterCar> {
         match &self.vehicle {
             Vehicle::QuarterCar(car) => Ok(car),
             Vehicle::HalfCar(_) => Err(Error::invalid(
                 "vehicle",
                 VehicleKind::HalfCar.name(),
-                "this runs the quarter car only (the trace, the drive): the half car runs in eval",
+                "this runs the quarter car only (the trace): the half car runs in eval and drive",
             )),
         }
     }
@@ -430,7 +430,7 @@ impl Scenario {
 
     /// Road a run reads beyond the distance it drives, m: a measured profile's first
     /// wheelbase under the half car ([`Scenario::corner_starts`]).
-    fn road_ahead(&self) -> f64 {
+    pub fn road_ahead(&self) -> f64 {
         match (&self.vehicle, self.roads.length().is_finite()) {
             (Vehicle::HalfCar(car), true) => car.wheelbase(),
             _ => 0.0,
@@ -438,7 +438,7 @@ impl Scenario {
     }
 
     /// What the road-length error adds under the half car on a measured profile.
-    fn wheelbase_note(&self) -> &'static str {
+    pub fn wheelbase_note(&self) -> &'static str {
         match self.road_ahead() > 0.0 {
             true => " (the half car's rear axle starts at the profile's start, its front a wheelbase on)",
             false => "",

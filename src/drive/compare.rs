@@ -1,12 +1,12 @@
 //! The scheduled drive against fixed stiffnesses on the same roads: the best fixed k_s (a log
-//! scan, refined by Brent's method on the mean J) and the classic one, with the schedule's
-//! paired gain over each.
+//! scan, refined by Brent's method on the mean J; the half car's (k_f, k_r) by a 2-D log grid
+//! refined by Nelder-Mead) and the classic one, with the schedule's paired gain over each.
 
 use super::actuator::StiffnessLaw;
 use super::course::DriveSetup;
 use crate::error::Result;
 use crate::model::objective::Summary;
-use crate::model::{Design, Metrics, Weights};
+use crate::model::{Design, HalfCarDesign, HalfCarMetrics, Metrics, Weights};
 use crate::optim::brent_min;
 use crate::stats::{improvement_pct, log_scan};
 
@@ -99,6 +99,187 @@ pub fn fixed(setup: &DriveSetup, design: &Design, ks: f64) -> FixedDrive {
         ks,
         metrics: setup.drive(StiffnessLaw::Fixed(ks), design),
     }
+}
+
+/// Points per axle of the half car's log grid over the bounds (the grid's cell holding the
+/// best point seeds the simplex).
+const AXLE_GRID: usize = 5;
+
+/// Most Nelder-Mead drives after the grid: a simplex in two dimensions shrinks from half a grid
+/// cell (0.69 in ln k over the default bounds) to [`LOG_KS_TOL`] in 40-60 of them.
+const MAX_SIMPLEX_DRIVES: usize = 120;
+
+/// Drives the search for the half car's best fixed (k_f, k_r) plans ahead: the grid's
+/// (Nelder-Mead's steps are not known ahead; the best is not driven again).
+pub const PLANNED_AXLES: usize = AXLE_GRID * AXLE_GRID;
+
+/// A fixed stiffness per axle: the half car's drive.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FixedAxles {
+    /// k_f, k_r, N/m.
+    pub ks: [f64; 2],
+    /// One per road realisation.
+    pub metrics: Vec<HalfCarMetrics>,
+}
+
+/// The half car's drive at fixed k_f, k_r (N/m).
+pub fn fixed_axles(setup: &DriveSetup, design: &HalfCarDesign, ks: [f64; 2]) -> FixedAxles {
+    FixedAxles {
+        ks,
+        metrics: setup.drive_half_car(ks.map(StiffnessLaw::Fixed), design),
+    }
+}
+
+/// The car's terms of each road's half-car metrics (J, J1, J2 are the car's).
+pub fn car_metrics(metrics: &[HalfCarMetrics]) -> Vec<Metrics> {
+    metrics.iter().map(|m| m.car).collect()
+}
+
+/// One point of the (ln k_f, ln k_r) search and its drive.
+#[derive(Clone, Debug)]
+struct Point {
+    u: [f64; 2],
+    j: f64,
+    drive: FixedAxles,
+}
+
+/// The half car's best fixed (k_f, k_r) over the drive: the lowest mean J with each axle within
+/// `bounds` (N/m). A 5 × 5 grid log-spaced over the bounds finds the basin; Nelder-Mead in
+/// (ln k_f, ln k_r) from the best grid point (a simplex of half a grid cell along each axis,
+/// a point beyond a bound mirrored back inside it) refines it until every vertex is within [`LOG_KS_TOL`]
+/// of the best in each ln k, restarted from its result with a smaller simplex until a restart
+/// ends where it began, or after [`MAX_SIMPLEX_DRIVES`]. Each drive is told to `tally`
+/// (whose plan holds [`PLANNED_AXLES`] of them). Returns the best with the number of drives the
+/// search took.
+pub fn best_fixed_axles(
+    setup: &DriveSetup,
+    design: &HalfCarDesign,
+    bounds: [f64; 2],
+    weights: &Weights,
+    tally: &mut Tally<'_>,
+) -> Result<(FixedAxles, usize)> {
+    let (lo, hi) = (bounds[0].ln(), bounds[1].ln());
+    let drives = std::cell::Cell::new(0);
+    let eval = |u: [f64; 2], tally: &mut Tally<'_>| {
+        // Mirrored back into the bounds: a point clamped onto a bound would flatten the
+        // simplex against it.
+        let u = u.map(|x| {
+            let x = if x > hi { 2.0 * hi - x } else { x };
+            let x = if x < lo { 2.0 * lo - x } else { x };
+            x.clamp(lo, hi)
+        });
+        let drive = fixed_axles(setup, design, u.map(f64::exp));
+        let j = Summary::of(&car_metrics(&drive.metrics), weights).j;
+        tally.drove();
+        drives.set(drives.get() + 1);
+        Point { u, j, drive }
+    };
+    let ks = crate::stats::log_scan(bounds[0], bounds[1], AXLE_GRID);
+    let mut grid = Vec::with_capacity(AXLE_GRID * AXLE_GRID);
+    for &kf in &ks {
+        for &kr in &ks {
+            grid.push(eval([kf.ln(), kr.ln()], tally));
+        }
+    }
+    let mut best = (grid.into_iter())
+        .min_by(|p, q| p.j.total_cmp(&q.j))
+        .expect("a non-empty grid");
+    // Nelder-Mead from the best grid point, then restarted from its result with a simplex a
+    // quarter that size until a restart ends where it began: a simplex can collapse (onto a
+    // bound, or flat along a valley) short of the minimum, and a fresh one leaves it.
+    let mut size = (hi - lo) / (AXLE_GRID - 1) as f64 / 2.0;
+    loop {
+        let start = best.u;
+        best = simplex_search(best, size, [lo, hi], &eval, &drives, tally)?;
+        let moved = (0..2)
+            .map(|i| (best.u[i] - start[i]).abs())
+            .fold(0.0, f64::max);
+        if moved < LOG_KS_TOL || drives.get() >= PLANNED_AXLES + MAX_SIMPLEX_DRIVES {
+            break;
+        }
+        size /= 4.0;
+    }
+    crate::signal::check()?;
+    Ok((best.drive, drives.get()))
+}
+
+/// Nelder-Mead in (ln k_f, ln k_r) from `best` with a simplex of `size` along each axis (toward
+/// the inside of `bounds`), every point by `eval`, until every vertex is within [`LOG_KS_TOL`] of
+/// the best in each ln k or `drives` reaches the search's budget. Returns the best vertex.
+fn simplex_search(
+    best: Point,
+    size: f64,
+    [lo, hi]: [f64; 2],
+    eval: &dyn Fn([f64; 2], &mut Tally<'_>) -> Point,
+    drives: &std::cell::Cell<usize>,
+    tally: &mut Tally<'_>,
+) -> Result<Point> {
+    let along = |axis: usize| {
+        let mut u = best.u;
+        u[axis] += if u[axis] + size <= hi || u[axis] - size < lo {
+            size
+        } else {
+            -size
+        };
+        u
+    };
+    let (a, b) = (along(0), along(1));
+    tally.plan_one();
+    let pa = eval(a, tally);
+    tally.plan_one();
+    let pb = eval(b, tally);
+    let mut simplex = [best, pa, pb];
+    let by_j = |simplex: &mut [Point; 3]| simplex.sort_by(|p, q| p.j.total_cmp(&q.j));
+    by_j(&mut simplex);
+    while drives.get() < PLANNED_AXLES + MAX_SIMPLEX_DRIVES {
+        crate::signal::check()?;
+        let spread = (simplex[1..].iter())
+            .flat_map(|p| (0..2).map(|i| (p.u[i] - simplex[0].u[i]).abs()))
+            .fold(0.0, f64::max);
+        if spread < LOG_KS_TOL {
+            break;
+        }
+        let centroid = [0, 1].map(|i| (simplex[0].u[i] + simplex[1].u[i]) / 2.0);
+        let worst = simplex[2].u;
+        // The point centroid + t (worst - centroid): t = -1 reflects the worst vertex, -2
+        // expands, -1/2 and 1/2 contract outside and inside.
+        let step = |t: f64, tally: &mut Tally<'_>| {
+            tally.plan_one();
+            eval(
+                [0, 1].map(|i| centroid[i] + t * (worst[i] - centroid[i])),
+                tally,
+            )
+        };
+        let reflected = step(-1.0, tally);
+        if reflected.j < simplex[0].j {
+            let expanded = step(-2.0, tally);
+            simplex[2] = match expanded.j < reflected.j {
+                true => expanded,
+                false => reflected,
+            };
+        } else if reflected.j < simplex[1].j {
+            simplex[2] = reflected;
+        } else {
+            let (t, bar) = match reflected.j < simplex[2].j {
+                true => (-0.5, reflected.j),
+                false => (0.5, simplex[2].j),
+            };
+            let contracted = step(t, tally);
+            if contracted.j < bar {
+                simplex[2] = contracted;
+            } else {
+                // Shrink toward the best vertex.
+                for k in 1..3 {
+                    let u = [0, 1].map(|i| (simplex[0].u[i] + simplex[k].u[i]) / 2.0);
+                    tally.plan_one();
+                    simplex[k] = eval(u, tally);
+                }
+            }
+        }
+        by_j(&mut simplex);
+    }
+    let [best, ..] = simplex;
+    Ok(best)
 }
 
 /// The gain of one drive over another on the same roads.

@@ -1,10 +1,34 @@
 //! The stiffness schedule a study wrote (schedule.csv): k_s against speed for one model and
-//! objective, read back and interpolated.
+//! objective, read back and interpolated; a half car's gives k_f and k_r, one schedule per axle.
 
 use crate::error::{num, parse_error, read_bounded, Error, Result, MAX_SMALL_INPUT_BYTES};
 use crate::model::{ControlLaw, Model, Objective, Parameter};
+use serde::de::DeserializeOwned;
 use serde::Deserialize;
 use std::path::Path;
+
+/// The quarter car's stiffness column.
+pub const QUARTER_CAR_COLUMN: &str = "ks_n_per_m";
+/// The half car's stiffness columns, front then rear (`run --vehicle half-car` writes them).
+pub const HALF_CAR_COLUMNS: [&str; 2] = ["kf_n_per_m", "kr_n_per_m"];
+
+/// The columns of a half car's schedule.csv that are not genes: the keys, the stiffnesses'
+/// intervals and the ride frequencies. Any other column is a gene the drive does not follow.
+const HALF_CAR_KNOWN: [&str; 13] = [
+    "model",
+    "objective",
+    "class",
+    "control",
+    "speed_m_s",
+    "kf_n_per_m",
+    "kr_n_per_m",
+    "kf_ci_low_n_per_m",
+    "kf_ci_high_n_per_m",
+    "kr_ci_low_n_per_m",
+    "kr_ci_high_n_per_m",
+    "ride_frequency_front_hz",
+    "ride_frequency_rear_hz",
+];
 
 /// One row of schedule.csv (the columns `output::files::schedule_csv` writes; a column for a
 /// gene the drive does not follow, c or damper_scale, is not read).
@@ -17,6 +41,86 @@ pub struct ScheduleRow {
     /// The control law of a study under `--control` (empty: the fixed damper).
     #[serde(default)]
     pub control: Option<ControlLaw>,
+}
+
+/// One row of a half car's schedule.csv: the columns the drive reads (the other genes, the
+/// intervals and the ride frequencies are not read).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+pub struct HalfCarScheduleRow {
+    pub model: Model,
+    pub objective: Objective,
+    pub speed_m_s: f64,
+    pub kf_n_per_m: f64,
+    pub kr_n_per_m: f64,
+    #[serde(default)]
+    pub control: Option<ControlLaw>,
+}
+
+/// What the reader needs of a row: its keys and its `N` stiffnesses.
+trait Row<const N: usize>: DeserializeOwned + Copy {
+    /// The row's columns, for the message of one that does not parse.
+    const EXPECTED: &'static str;
+    fn model(&self) -> Model;
+    fn objective(&self) -> Objective;
+    fn speed(&self) -> f64;
+    fn control(&self) -> Option<ControlLaw>;
+    fn ks(&self) -> [f64; N];
+    /// Its speed and stiffnesses as the message of a value that is not finite and > 0 gives
+    /// them.
+    fn values(&self) -> String;
+}
+
+impl Row<1> for ScheduleRow {
+    const EXPECTED: &'static str = "model,objective,speed_m_s,ks_n_per_m";
+    fn model(&self) -> Model {
+        self.model
+    }
+    fn objective(&self) -> Objective {
+        self.objective
+    }
+    fn speed(&self) -> f64 {
+        self.speed_m_s
+    }
+    fn control(&self) -> Option<ControlLaw> {
+        self.control
+    }
+    fn ks(&self) -> [f64; 1] {
+        [self.ks_n_per_m]
+    }
+    fn values(&self) -> String {
+        format!(
+            "speed {} m/s, k_s {} N/m: both must be finite and > 0",
+            num(self.speed_m_s),
+            num(self.ks_n_per_m)
+        )
+    }
+}
+
+impl Row<2> for HalfCarScheduleRow {
+    const EXPECTED: &'static str = "model,objective,speed_m_s,kf_n_per_m,kr_n_per_m";
+    fn model(&self) -> Model {
+        self.model
+    }
+    fn objective(&self) -> Objective {
+        self.objective
+    }
+    fn speed(&self) -> f64 {
+        self.speed_m_s
+    }
+    fn control(&self) -> Option<ControlLaw> {
+        self.control
+    }
+    fn ks(&self) -> [f64; 2] {
+        [self.kf_n_per_m, self.kr_n_per_m]
+    }
+    fn values(&self) -> String {
+        format!(
+            "speed {} m/s, k_f {} N/m, k_r {} N/m: each must be finite and > 0",
+            num(self.speed_m_s),
+            num(self.kf_n_per_m),
+            num(self.kr_n_per_m)
+        )
+    }
 }
 
 /// k_s against speed: linear between the rows, clamped at the ends.
@@ -32,110 +136,87 @@ pub struct Schedule {
     pub unused_columns: Vec<String>,
 }
 
+/// The rows of one model and objective, sorted by speed, each with its `N` stiffnesses.
+struct Rows<const N: usize> {
+    model: Model,
+    objective: Objective,
+    speeds: Vec<f64>,
+    ks: Vec<[f64; N]>,
+    /// The file's columns.
+    headers: Vec<String>,
+    /// The columns with a value in a row read.
+    filled: Vec<String>,
+}
+
 impl Schedule {
     /// The rows of `model` (default: the first row's model) for the first objective that model
     /// has in the file.
     pub fn read(path: &Path, model: Option<Model>) -> Result<Self> {
-        let text = read_bounded(path, MAX_SMALL_INPUT_BYTES)?;
-        let parse = |line: usize, message: String| parse_error(path, line, message);
-        let mut reader = csv::Reader::from_reader(text.as_bytes());
-        let headers = reader
-            .headers()
-            .map_err(|e| parse(1, format!("no header: {e}")))?
-            .clone();
-        let unused_columns = [Parameter::Damping, Parameter::DamperScale]
-            .iter()
-            .map(|p| p.column().to_string())
-            .filter(|c| headers.iter().any(|h| h == c))
-            .collect();
-        let mut rows: Vec<(usize, ScheduleRow)> = Vec::new();
-        for record in reader.records() {
-            let record = record.map_err(|e| {
-                let line = e.position().map_or(1, |p| p.line() as usize);
-                parse(line, format!("unreadable row: {e}"))
-            })?;
-            let line = record.position().map_or(1, |p| p.line() as usize);
-            let row: ScheduleRow = record.deserialize(Some(&headers)).map_err(|e| {
-                parse(
-                    line,
-                    format!("expected a schedule row model,objective,speed_m_s,ks_n_per_m: {e}"),
-                )
-            })?;
-            let positive = |x: f64| x.is_finite() && x > 0.0;
-            if !(positive(row.speed_m_s) && positive(row.ks_n_per_m)) {
-                return Err(parse(
-                    line,
-                    format!(
-                        "speed {} m/s, k_s {} N/m: both must be finite and > 0",
-                        num(row.speed_m_s),
-                        num(row.ks_n_per_m)
+        let rows = read_rows::<ScheduleRow, 1>(path, model, |headers| {
+            let has = |c: &str| headers.iter().any(|h| h == c);
+            if !has(QUARTER_CAR_COLUMN) && HALF_CAR_COLUMNS.iter().any(|c| has(c)) {
+                return Err(Error::invalid(
+                    "schedule",
+                    path.display(),
+                    &format!(
+                        "its columns {} are a half car's (`suspgpu run --vehicle half-car`), and the quarter car reads {QUARTER_CAR_COLUMN}: drive it with --vehicle half-car",
+                        HALF_CAR_COLUMNS.join(", ")
                     ),
                 ));
             }
-            rows.push((line, row));
-        }
-        let Some((_, first)) = rows.first() else {
-            return Err(parse(1, "no rows: the schedule is empty".into()));
-        };
-        let model = model.unwrap_or(first.model);
-        let Some(objective) = rows
+            Ok(())
+        })?;
+        let unused_columns = [Parameter::Damping, Parameter::DamperScale]
             .iter()
-            .find(|(_, r)| r.model == model)
-            .map(|(_, r)| r.objective)
-        else {
-            let mut found: Vec<&str> = rows.iter().map(|(_, r)| r.model.name()).collect();
-            found.dedup();
-            return Err(Error::invalid(
-                "model",
-                model.name(),
-                &format!(
-                    "{} has rows of model {} only",
-                    path.display(),
-                    found.join(", ")
-                ),
-            ));
-        };
-        let mut mine: Vec<(usize, ScheduleRow)> = rows
-            .into_iter()
-            .filter(|(_, r)| r.model == model && r.objective == objective)
+            .map(|p| p.column().to_string())
+            .filter(|c| rows.headers.iter().any(|h| h == c))
             .collect();
-        if let Some(law) = mine.iter().find_map(|(_, r)| r.control) {
-            // Its k_s was optimised for Spencer's damper under that law; the drive runs the
-            // fixed damper.
-            return Err(Error::invalid(
-                "schedule",
-                path.display(),
-                &format!(
-                    "its {} rows are of control law {}: the drive follows k_s on the paper's fixed damper only",
-                    model.name(),
-                    law.name()
-                ),
-            ));
-        }
-        // Stable: of two rows at one speed, the later is named.
-        mine.sort_by(|(_, a), (_, b)| a.speed_m_s.total_cmp(&b.speed_m_s));
-        if let Some(w) = mine
-            .windows(2)
-            .find(|w| w[0].1.speed_m_s == w[1].1.speed_m_s)
-        {
-            return Err(parse(
-                w[1].0,
-                format!(
-                    "a second row of {} {} at {} m/s (line {}): one k_s per speed",
-                    model.name(),
-                    objective.name(),
-                    num(w[0].1.speed_m_s),
-                    w[0].0
-                ),
-            ));
-        }
         Ok(Schedule {
-            model,
-            objective,
-            speeds: mine.iter().map(|(_, r)| r.speed_m_s).collect(),
-            ks: mine.iter().map(|(_, r)| r.ks_n_per_m).collect(),
+            model: rows.model,
+            objective: rows.objective,
+            speeds: rows.speeds,
+            ks: rows.ks.iter().map(|[k]| *k).collect(),
             unused_columns,
         })
+    }
+
+    /// A half car's schedule (`kf_n_per_m`, `kr_n_per_m`) as one schedule per axle, front then
+    /// rear, over the same speeds: the rows of `model` (default: the first row's) for the first
+    /// objective it has. A gene column other than the stiffnesses with a value in those rows is
+    /// in `unused_columns` (the drive keeps the configuration's damping).
+    pub fn read_axles(path: &Path, model: Option<Model>) -> Result<[Self; 2]> {
+        let rows = read_rows::<HalfCarScheduleRow, 2>(path, model, |headers| {
+            let has = |c: &str| headers.iter().any(|h| h == c);
+            let missing: Vec<&str> = HALF_CAR_COLUMNS.into_iter().filter(|c| !has(c)).collect();
+            if missing.is_empty() {
+                return Ok(());
+            }
+            let why = match has(QUARTER_CAR_COLUMN) {
+                true => format!(
+                    "its column {QUARTER_CAR_COLUMN} is a quarter car's, and the half car reads {}: drive it without --vehicle half-car, or drive a schedule of `suspgpu run --vehicle half-car`",
+                    HALF_CAR_COLUMNS.join(" and ")
+                ),
+                false => format!(
+                    "it has no column {}: the half car's drive reads {} (`suspgpu run --vehicle half-car` writes them)",
+                    missing.join(", "),
+                    HALF_CAR_COLUMNS.join(" and ")
+                ),
+            };
+            Err(Error::invalid("schedule", path.display(), &why))
+        })?;
+        let unused: Vec<String> = rows
+            .filled
+            .iter()
+            .filter(|c| !HALF_CAR_KNOWN.contains(&c.as_str()))
+            .cloned()
+            .collect();
+        Ok(std::array::from_fn(|axle| Schedule {
+            model: rows.model,
+            objective: rows.objective,
+            speeds: rows.speeds.clone(),
+            ks: rows.ks.iter().map(|k| k[axle]).collect(),
+            unused_columns: unused.clone(),
+        }))
     }
 
     /// k_s at speed v (m/s), N/m: linear in speed between rows, the end rows' value outside.
@@ -156,6 +237,109 @@ impl Schedule {
     pub fn speed_range(&self) -> [f64; 2] {
         [self.speeds[0], self.speeds[self.speeds.len() - 1]]
     }
+}
+
+/// The rows of `model` (default: the first row's model) for the first objective that model has
+/// in the file at `path`, read as `R`, after `check_header` has seen the header.
+fn read_rows<R: Row<N>, const N: usize>(
+    path: &Path,
+    model: Option<Model>,
+    check_header: impl FnOnce(&csv::StringRecord) -> Result<()>,
+) -> Result<Rows<N>> {
+    let text = read_bounded(path, MAX_SMALL_INPUT_BYTES)?;
+    let parse = |line: usize, message: String| parse_error(path, line, message);
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
+    let headers = reader
+        .headers()
+        .map_err(|e| parse(1, format!("no header: {e}")))?
+        .clone();
+    check_header(&headers)?;
+    let mut rows: Vec<(usize, R, csv::StringRecord)> = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(|e| {
+            let line = e.position().map_or(1, |p| p.line() as usize);
+            parse(line, format!("unreadable row: {e}"))
+        })?;
+        let line = record.position().map_or(1, |p| p.line() as usize);
+        let row: R = record.deserialize(Some(&headers)).map_err(|e| {
+            parse(
+                line,
+                format!("expected a schedule row {}: {e}", R::EXPECTED),
+            )
+        })?;
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !(positive(row.speed()) && row.ks().iter().all(|&k| positive(k))) {
+            return Err(parse(line, row.values()));
+        }
+        rows.push((line, row, record));
+    }
+    let Some((_, first, _)) = rows.first() else {
+        return Err(parse(1, "no rows: the schedule is empty".into()));
+    };
+    let model = model.unwrap_or(first.model());
+    let Some(objective) = rows
+        .iter()
+        .find(|(_, r, _)| r.model() == model)
+        .map(|(_, r, _)| r.objective())
+    else {
+        let mut found: Vec<&str> = rows.iter().map(|(_, r, _)| r.model().name()).collect();
+        found.dedup();
+        return Err(Error::invalid(
+            "model",
+            model.name(),
+            &format!(
+                "{} has rows of model {} only",
+                path.display(),
+                found.join(", ")
+            ),
+        ));
+    };
+    let mut mine: Vec<(usize, R, csv::StringRecord)> = rows
+        .into_iter()
+        .filter(|(_, r, _)| r.model() == model && r.objective() == objective)
+        .collect();
+    if let Some(law) = mine.iter().find_map(|(_, r, _)| r.control()) {
+        // Its k_s was optimised for Spencer's damper under that law; the drive runs the
+        // fixed damper.
+        return Err(Error::invalid(
+            "schedule",
+            path.display(),
+            &format!(
+                "its {} rows are of control law {}: the drive follows k_s on the paper's fixed damper only",
+                model.name(),
+                law.name()
+            ),
+        ));
+    }
+    // Stable: of two rows at one speed, the later is named.
+    mine.sort_by(|(_, a, _), (_, b, _)| a.speed().total_cmp(&b.speed()));
+    if let Some(w) = mine.windows(2).find(|w| w[0].1.speed() == w[1].1.speed()) {
+        return Err(parse(
+            w[1].0,
+            format!(
+                "a second row of {} {} at {} m/s (line {}): one k_s per speed",
+                model.name(),
+                objective.name(),
+                num(w[0].1.speed()),
+                w[0].0
+            ),
+        ));
+    }
+    let filled = (headers.iter().enumerate())
+        .filter(|&(i, _)| {
+            mine.iter()
+                .any(|(_, _, rec)| rec.get(i).is_some_and(|v| !v.trim().is_empty()))
+        })
+        .map(|(_, h)| h.to_string())
+        .collect();
+    Ok(Rows {
+        model,
+        objective,
+        headers: headers.iter().map(str::to_string).collect(),
+        speeds: mine.iter().map(|(_, r, _)| r.speed()).collect(),
+        ks: mine.iter().map(|(_, r, _)| r.ks()).collect(),
+        filled,
+    })
 }
 
 #[cfg(test)]

@@ -544,7 +544,8 @@ wgsl_struct! {
 }
 
 impl<P: Pack> MotionSums<P> {
-    fn zero() -> Self {
+    /// Every sum zero, the seat's Wk cascade at rest.
+    pub fn zero() -> Self {
         let z = P::splat(P::Scalar::zero());
         MotionSums {
             acc: [[z; 2]; 3],
@@ -553,8 +554,10 @@ impl<P: Pack> MotionSums<P> {
         }
     }
 
+    /// Adds a node's motion `m` and the seat's Wk-weighted acceleration `seat` (m/s², read only
+    /// when `WK`) with trapezoid weight `wgt` to the plain sums.
     #[inline(always)]
-    fn add<const WK: bool>(&mut self, m: &Motion<P>, seat: P, wgt: P::Scalar) {
+    pub fn add<const WK: bool>(&mut self, m: &Motion<P>, seat: P, wgt: P::Scalar) {
         let w = P::splat(wgt);
         self.part[0] = (w * m.heave).mul_add(m.heave, self.part[0]);
         self.part[1] = (w * m.pitch).mul_add(m.pitch, self.part[1]);
@@ -563,8 +566,9 @@ impl<P: Pack> MotionSums<P> {
         }
     }
 
+    /// Folds the plain sums into the compensated ones and clears them.
     #[inline(always)]
-    fn fold<const WK: bool>(&mut self) {
+    pub fn fold<const WK: bool>(&mut self) {
         let sums = if WK { 3 } else { 2 };
         for k in 0..sums {
             kahan(&mut self.acc[k], self.part[k]);

@@ -435,16 +435,9 @@ fn what_does_not_run_the_half_car_yet_says_so() {
         half(&["--method", "time", "--designs", "designs.csv"]),
         &["design table", "frequency domain only"],
     );
-    for command in ["run", "drive"] {
-        let mut args = vec![command, "--vehicle", "half-car"];
-        if command == "drive" {
-            args.extend([
-                "--schedule",
-                "schedule.csv",
-                "--speed-profile",
-                "ramp:15:25:2",
-            ]);
-        }
+    // `drive --vehicle half-car` runs it (tests/suite/drive_half_car.rs).
+    for command in ["run"] {
+        let args = vec![command, "--vehicle", "half-car"];
         usage_error(&args, &["vehicle", "half-car", command]);
     }
 }

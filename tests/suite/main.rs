@@ -9,6 +9,7 @@ mod control;
 mod designs;
 mod dispatch;
 mod drive;
+mod drive_half_car;
 mod figures;
 mod finite;
 mod folders;

@@ -362,6 +362,12 @@ impl RoadProfile {
             .collect()
     }
 
+    /// The length after which a periodic road repeats, m (None for a measured profile): the
+    /// period [`RoadProfile::sample_uniform_from`] reads a start modulo.
+    pub fn period(&self) -> Option<f64> {
+        self.periodic.then(|| self.cells() as f64 * self.spacing)
+    }
+
     /// Whether the road repeats (a harmonic road), so that it can be read at any x.
     pub fn is_periodic(&self) -> bool {
         self.periodic
