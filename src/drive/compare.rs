@@ -105,6 +105,14 @@ pub fn fixed(setup: &DriveSetup, design: &Design, ks: f64) -> FixedDrive {
 /// best point seeds the simplex).
 const AXLE_GRID: usize = 5;
 
+/// Nelder-Mead also stops where the simplex's J agree to this, relative: the best fixed J is then
+/// known far better than any gain is reported (1e-4 %), where a flat valley would take the
+/// simplex many more drives to shrink to [`LOG_KS_TOL`] along it.
+const J_TOL: f64 = 1e-10;
+
+/// The simplex of a restart, in ln k: 1 % in k, a hundred times the tolerance.
+const RESTART_SIZE: f64 = 1e-2;
+
 /// Most Nelder-Mead drives after the grid: a simplex in two dimensions shrinks from half a grid
 /// cell (0.69 in ln k over the default bounds) to [`LOG_KS_TOL`] in 40-60 of them.
 const MAX_SIMPLEX_DRIVES: usize = 120;
@@ -145,12 +153,12 @@ struct Point {
 
 /// The half car's best fixed (k_f, k_r) over the drive: the lowest mean J with each axle within
 /// `bounds` (N/m). A 5 × 5 grid log-spaced over the bounds finds the basin; Nelder-Mead in
-/// (ln k_f, ln k_r) from the best grid point (a simplex of half a grid cell along each axis,
-/// a point beyond a bound mirrored back inside it) refines it until every vertex is within [`LOG_KS_TOL`]
-/// of the best in each ln k, restarted from its result with a smaller simplex until a restart
-/// ends where it began, or after [`MAX_SIMPLEX_DRIVES`]. Each drive is told to `tally`
-/// (whose plan holds [`PLANNED_AXLES`] of them). Returns the best with the number of drives the
-/// search took.
+/// (ln k_f, ln k_r) from the best grid point (a simplex of half a grid cell along each axis, a
+/// point beyond a bound mirrored back inside it) refines it until every vertex is within
+/// [`LOG_KS_TOL`] of the best in each ln k or their J agree to [`J_TOL`], restarted from its
+/// result with a simplex of [`RESTART_SIZE`] until a restart ends where it began, or after
+/// [`MAX_SIMPLEX_DRIVES`]. Each drive is told to `tally` (whose plan holds [`PLANNED_AXLES`] of
+/// them). Returns the best with the number of drives the search took.
 pub fn best_fixed_axles(
     setup: &DriveSetup,
     design: &HalfCarDesign,
@@ -184,9 +192,10 @@ pub fn best_fixed_axles(
     let mut best = (grid.into_iter())
         .min_by(|p, q| p.j.total_cmp(&q.j))
         .expect("a non-empty grid");
-    // Nelder-Mead from the best grid point, then restarted from its result with a simplex a
-    // quarter that size until a restart ends where it began: a simplex can collapse (onto a
-    // bound, or flat along a valley) short of the minimum, and a fresh one leaves it.
+    // Nelder-Mead from the best grid point, then restarted from its result with a simplex of
+    // RESTART_SIZE until a restart ends where it began: a simplex can collapse (onto a bound,
+    // or flat along a valley) short of the minimum, and a fresh one leaves it (expanding where
+    // the minimum is far).
     let mut size = (hi - lo) / (AXLE_GRID - 1) as f64 / 2.0;
     loop {
         let start = best.u;
@@ -197,7 +206,7 @@ pub fn best_fixed_axles(
         if moved < LOG_KS_TOL || drives.get() >= PLANNED_AXLES + MAX_SIMPLEX_DRIVES {
             break;
         }
-        size /= 4.0;
+        size = RESTART_SIZE;
     }
     crate::signal::check()?;
     Ok((best.drive, drives.get()))
@@ -205,7 +214,8 @@ pub fn best_fixed_axles(
 
 /// Nelder-Mead in (ln k_f, ln k_r) from `best` with a simplex of `size` along each axis (toward
 /// the inside of `bounds`), every point by `eval`, until every vertex is within [`LOG_KS_TOL`] of
-/// the best in each ln k or `drives` reaches the search's budget. Returns the best vertex.
+/// the best in each ln k, their J agree to [`J_TOL`], or `drives` reaches the search's budget.
+/// Returns the best vertex.
 fn simplex_search(
     best: Point,
     size: f64,
@@ -236,7 +246,8 @@ fn simplex_search(
         let spread = (simplex[1..].iter())
             .flat_map(|p| (0..2).map(|i| (p.u[i] - simplex[0].u[i]).abs()))
             .fold(0.0, f64::max);
-        if spread < LOG_KS_TOL {
+        let j_spread = (simplex[2].j - simplex[0].j) / simplex[0].j;
+        if spread < LOG_KS_TOL || j_spread <= J_TOL {
             break;
         }
         let centroid = [0, 1].map(|i| (simplex[0].u[i] + simplex[1].u[i]) / 2.0);

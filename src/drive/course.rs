@@ -428,12 +428,11 @@ pub fn trace_axles(course: &Course, laws: [StiffnessLaw; 2], rows: u64) -> Vec<A
         .collect()
 }
 
-/// (t, v, each law's (target, k)) at the nodes [`trace`] keeps.
-fn traced<const N: usize>(
-    course: &Course,
-    laws: [StiffnessLaw; N],
-    rows: u64,
-) -> Vec<(f64, f64, [(f64, f64); N])> {
+/// A kept node of a trace: t (s), v (m/s) and each law's (target, k) (N/m).
+type Traced<const N: usize> = (f64, f64, [(f64, f64); N]);
+
+/// The nodes [`trace`] keeps.
+fn traced<const N: usize>(course: &Course, laws: [StiffnessLaw; N], rows: u64) -> Vec<Traced<N>> {
     let grid = &course.grid;
     let stride = grid.steps.div_ceil(rows.max(1)).max(1);
     let kept = |node: u64| {

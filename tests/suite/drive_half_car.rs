@@ -67,9 +67,11 @@ fn worst_half_car(a: &HalfCarMetrics, b: &HalfCarMetrics) -> f64 {
 /// The half car `car` in the default configuration with `integrator`, a short road and a
 /// warm-up.
 fn config(car: HalfCar, integrator: Integrator, length: f64) -> Config {
-    let mut cfg = Config::default();
-    cfg.vehicle_kind = VehicleKind::HalfCar;
-    cfg.half_car = car;
+    let mut cfg = Config {
+        vehicle_kind: VehicleKind::HalfCar,
+        half_car: car,
+        ..Config::default()
+    };
     cfg.integration.integrator = integrator;
     cfg.road.length = length;
     cfg.road.warmup = 10.0;
@@ -614,17 +616,36 @@ mr,mixed,,10,32000,26000,1.1,0.9,,,,,1.2,1.2\n\
 mr,mixed,,30,22000,28000,1.0,1.2,,,,,1.1,1.3\n",
     );
     let [front, rear] = Schedule::read_axles(&path, None).unwrap();
-    assert_eq!((front.model, front.objective), (Model::Linear, Objective::Mixed));
+    assert_eq!(
+        (front.model, front.objective),
+        (Model::Linear, Objective::Mixed)
+    );
     assert_eq!(front.speeds, vec![10.0, 40.0]);
     assert_eq!(rear.speeds, front.speeds);
-    assert_eq!((front.ks.clone(), rear.ks.clone()), (vec![30_000.0, 19_000.0], vec![24_000.0, 23_000.0]));
-    assert!(front.unused_columns.is_empty(), "{:?}", front.unused_columns);
+    assert_eq!(
+        (front.ks.clone(), rear.ks.clone()),
+        (vec![30_000.0, 19_000.0], vec![24_000.0, 23_000.0])
+    );
+    assert!(
+        front.unused_columns.is_empty(),
+        "{:?}",
+        front.unused_columns
+    );
     assert_eq!(front.ks_at(20.0), 30_000.0 + (19_000.0 - 30_000.0) / 3.0);
     assert_eq!(rear.ks_at(50.0), 23_000.0);
     let [front, rear] = Schedule::read_axles(&path, Some(Model::Mr)).unwrap();
-    assert_eq!((front.ks.clone(), rear.ks.clone()), (vec![32_000.0, 22_000.0], vec![26_000.0, 28_000.0]));
-    assert_eq!(front.unused_columns, vec!["damper_scale_front", "damper_scale_rear"]);
+    assert_eq!(
+        (front.ks.clone(), rear.ks.clone()),
+        (vec![32_000.0, 22_000.0], vec![26_000.0, 28_000.0])
+    );
+    assert_eq!(
+        front.unused_columns,
+        vec!["damper_scale_front", "damper_scale_rear"]
+    );
     // The quarter car's reader refuses it, naming the columns and the flag.
     let e = Schedule::read(&path, None).unwrap_err().to_string();
-    assert!(e.contains("kf_n_per_m, kr_n_per_m") && e.contains("--vehicle half-car"), "{e}");
+    assert!(
+        e.contains("kf_n_per_m, kr_n_per_m") && e.contains("--vehicle half-car"),
+        "{e}"
+    );
 }

@@ -436,10 +436,10 @@ fn what_does_not_run_the_half_car_yet_says_so() {
         &["design table", "frequency domain only"],
     );
     // `drive --vehicle half-car` runs it (tests/suite/drive_half_car.rs).
-    for command in ["run"] {
-        let args = vec![command, "--vehicle", "half-car"];
-        usage_error(&args, &["vehicle", "half-car", command]);
-    }
+    usage_error(
+        &["run", "--vehicle", "half-car"],
+        &["vehicle", "half-car", "run"],
+    );
 }
 
 #[test]
