@@ -430,20 +430,6 @@ fn eval_runs_the_half_car_in_the_time_domain() {
 }
 
 #[test]
-fn what_does_not_run_the_half_car_yet_says_so() {
-    let args = [
-        "drive",
-        "--vehicle",
-        "half-car",
-        "--schedule",
-        "schedule.csv",
-        "--speed-profile",
-        "ramp:15:25:2",
-    ];
-    usage_error(&args, &["vehicle", "half-car", "drive"]);
-}
-
-#[test]
 fn the_quarter_car_is_unchanged() {
     let args = ["eval", "--model", "linear", "--speeds", "10,25", "--json"];
     let default = ok(&args);
