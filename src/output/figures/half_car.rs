@@ -119,12 +119,13 @@ pub fn olley_figure(out: &StudyOutput) -> Option<Figure> {
             .markers()
         })
         .collect();
-    let car = &out.config.half_car;
-    let classic = (runs.first()?.speeds.first()).map(|s| {
-        ratio(car.ride_frequencies(&crate::model::HalfCarDesign {
-            axles: [out.config.vehicle.design(s.ks_classic); 2],
-        }))
-    })?;
+    let ks_classic = runs.first()?.speeds.first()?.ks_classic;
+    let classic_design = out.config.vehicle_design(ks_classic);
+    let classic = ratio(
+        out.config
+            .half_car
+            .ride_frequencies(classic_design.half_car()?),
+    );
     series.push(
         Series::line(
             format!("classic design ({classic:.3})"),
