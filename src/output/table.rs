@@ -354,7 +354,12 @@ fn half_car_run_table(run: &crate::study::results::ModelRun) -> String {
             }
             if let (true, Some(f)) = (constrained, &p.feasibility) {
                 row.push(if f.feasible { "yes" } else { "NO" }.into());
-                row.push(f.active_names());
+                let active = f.active_names();
+                row.push(if active.is_empty() {
+                    "-".into()
+                } else {
+                    active
+                });
             }
             row
         })

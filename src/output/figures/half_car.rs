@@ -119,22 +119,23 @@ pub fn olley_figure(out: &StudyOutput) -> Option<Figure> {
             .markers()
         })
         .collect();
-    let ks_classic = runs.first()?.speeds.first()?.ks_classic;
-    let classic_design = out.config.vehicle_design(ks_classic);
-    let classic = ratio(
-        out.config
-            .half_car
-            .ride_frequencies(classic_design.half_car()?),
-    );
-    series.push(
-        Series::line(
-            format!("classic design ({classic:.3})"),
-            vec![(lo, classic), (hi, classic)],
-            RED,
-        )
-        .stroke(Stroke::Dotted)
-        .width(2),
-    );
+    let mut classics: Vec<f64> = (runs.iter())
+        .filter_map(|r| Some(r.speeds.first()?.ks_classic))
+        .collect();
+    classics.dedup();
+    for ks in classics {
+        let design = out.config.vehicle_design(ks);
+        let classic = ratio(out.config.half_car.ride_frequencies(design.half_car()?));
+        series.push(
+            Series::line(
+                format!("classic k_s = {ks} N/m at both axles ({classic:.3})"),
+                vec![(lo, classic), (hi, classic)],
+                RED,
+            )
+            .stroke(Stroke::Dotted)
+            .width(2),
+        );
+    }
     Some(Figure::new(
         "ride_frequency_ratio.svg",
         "Rear-to-front ride frequency ratio of the optimum vs speed, beside Olley's flat ride (rear 10–30 % above front, shaded)".into(),
