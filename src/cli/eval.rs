@@ -3,7 +3,7 @@
 
 use super::args::{load_config, BackendArgs, PhysicsArgs};
 use crate::batch::Item;
-use crate::config::{describe, laws_text, Config, Method};
+use crate::config::{describe, describe_vehicle, laws_text, Config, Method};
 use crate::designs::{
     frequency_domain_parts, read_designs, DesignEvaluator, Evaluation, Format, RowWriter,
 };
@@ -423,9 +423,10 @@ fn half_car_time_domain(
         design,
         &cfg.weights,
     )?;
+    let named = describe_vehicle(a.model, &VehicleDesign::HalfCar(*design));
     for r in &results {
         r.summary
-            .require(|| format!("the half car's design {design:?} at {} m/s", r.speed))?;
+            .require(|| format!("{named} at {} m/s", r.speed))?;
     }
     Ok(EvalReport {
         vehicle: VehicleKind::HalfCar,

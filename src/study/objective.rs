@@ -251,9 +251,13 @@ fn items_of<D: Copy>(
 
 /// A design given to a batch of another vehicle: a study's own error, named.
 fn another_vehicle(design: &VehicleDesign) -> Error {
+    let kind = match design {
+        VehicleDesign::QuarterCar(_) => "quarter-car",
+        VehicleDesign::HalfCar(_) => "half-car",
+    };
     Error::invalid(
         "design",
-        format!("{design:?}"),
+        format!("of the {kind}"),
         "is another vehicle's than the batch's: a study evaluates one vehicle",
     )
 }
