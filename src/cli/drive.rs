@@ -195,12 +195,7 @@ pub fn run(a: DriveArgs) -> Result<()> {
                 to_csv(&trace(&setup.course, law, TRACE_ROWS)),
             ),
         ];
-        for (name, text) in files {
-            write_atomic(&folder.staging().join(name), text.as_bytes())?;
-        }
-        for path in folder.commit()? {
-            eprintln!("wrote {}", path.display());
-        }
+        write_files(folder, files)?;
     }
     Ok(())
 }
@@ -300,12 +295,18 @@ fn run_half_car(a: DriveArgs, cfg: Config) -> Result<()> {
                 to_csv(&trace_axles(&setup.course, laws, TRACE_ROWS)),
             ),
         ];
-        for (name, text) in files {
-            write_atomic(&folder.staging().join(name), text.as_bytes())?;
-        }
-        for path in folder.commit()? {
-            eprintln!("wrote {}", path.display());
-        }
+        write_files(folder, files)?;
+    }
+    Ok(())
+}
+
+/// Writes a drive's files into `folder`, staged then committed as one set, and says where.
+fn write_files(folder: RunFolder, files: [(&str, String); 2]) -> Result<()> {
+    for (name, text) in files {
+        write_atomic(&folder.staging().join(name), text.as_bytes())?;
+    }
+    for path in folder.commit()? {
+        eprintln!("wrote {}", path.display());
     }
     Ok(())
 }
